@@ -1,0 +1,582 @@
+//! glTF 2.0 (.gltf and .glb) loading into the scene model.
+//!
+//! Buffers and images are resolved here rather than by the gltf crate's
+//! importer, so that every failure names the file and the reference that broke
+//! (and so that a malformed URI is an error, not a panic).
+
+use super::animation::{Animation, Channel, Interpolation, Property, Trs};
+use super::texture::{Texture, Wrap};
+use super::{LightKind, LoadReport, Local, Material, Node, Perspective, Primitive, PunctualLight, Scene};
+use base64::Engine;
+use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
+use gltf::accessor::{DataType, Dimensions};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Extensions whose content the scene model uses.
+const SUPPORTED_EXTENSIONS: &[&str] = &["KHR_lights_punctual", "KHR_materials_emissive_strength"];
+
+#[derive(Debug, thiserror::Error)]
+pub enum LoadError {
+    #[error("cannot read '{path}': {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("'{path}' is not a valid glTF file: {message}")]
+    Malformed { path: PathBuf, message: String },
+    #[error("'{path}': {what} '{uri}' cannot be loaded: {message}")]
+    Reference { path: PathBuf, what: &'static str, uri: String, message: String },
+    #[error("'{path}': {message}")]
+    Invalid { path: PathBuf, message: String },
+    #[error("no scene file '{0}', and no built-in scene of that name (built-ins: {built_ins})", built_ins = super::generate::BUILTIN.join(", "))]
+    NotFound(String),
+}
+
+/// Opens a scene by file path, or by built-in name when no such file exists.
+pub fn open(spec: &str) -> Result<Scene, LoadError> {
+    let path = Path::new(spec);
+    if path.exists() {
+        return load_file(path);
+    }
+    match super::generate::builtin(spec) {
+        Some(text) => load_bytes(text.as_bytes(), Path::new(&format!("<built-in {spec}>")), Path::new("."), spec.into()),
+        None if spec.ends_with(".gltf") || spec.ends_with(".glb") => {
+            Err(LoadError::Io { path: path.to_owned(), source: std::io::ErrorKind::NotFound.into() })
+        }
+        None => Err(LoadError::NotFound(spec.into())),
+    }
+}
+
+/// Loads a .gltf or .glb file.
+pub fn load_file(path: &Path) -> Result<Scene, LoadError> {
+    let bytes = std::fs::read(path).map_err(|source| LoadError::Io { path: path.to_owned(), source })?;
+    let base = path.parent().map(Path::to_owned).unwrap_or_default();
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    load_bytes(&bytes, path, &base, name)
+}
+
+/// Loads glTF from memory. `path` names the source in messages; relative
+/// URIs resolve against `base`.
+pub fn load_bytes(bytes: &[u8], path: &Path, base: &Path, name: String) -> Result<Scene, LoadError> {
+    let malformed = |message: String| LoadError::Malformed { path: path.to_owned(), message };
+    if bytes.is_empty() {
+        return Err(malformed("the file is empty".into()));
+    }
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| malformed(e.to_string()))?;
+    let mut loader = Loader {
+        path,
+        base,
+        doc: &gltf.document,
+        buffers: Vec::new(),
+        report: LoadReport::default(),
+        textures: Vec::new(),
+        texture_map: HashMap::new(),
+    };
+    loader.load_buffers(gltf.blob.clone())?;
+    loader.build(name)
+}
+
+struct Loader<'a> {
+    path: &'a Path,
+    base: &'a Path,
+    doc: &'a gltf::Document,
+    buffers: Vec<Vec<u8>>,
+    report: LoadReport,
+    textures: Vec<Texture>,
+    texture_map: HashMap<usize, usize>,
+}
+
+impl Loader<'_> {
+    fn invalid(&self, message: impl Into<String>) -> LoadError {
+        LoadError::Invalid { path: self.path.to_owned(), message: message.into() }
+    }
+
+    fn reference(&self, what: &'static str, uri: &str, message: impl Into<String>) -> LoadError {
+        let uri = if uri.len() > 80 { format!("{}…", &uri[..uri.floor_char_boundary(60)]) } else { uri.into() };
+        LoadError::Reference { path: self.path.to_owned(), what, uri, message: message.into() }
+    }
+
+    /// Reads a URI: a base64 `data:` URI or a path relative to the file.
+    fn read_uri(&self, what: &'static str, uri: &str) -> Result<Vec<u8>, LoadError> {
+        if let Some(rest) = uri.strip_prefix("data:") {
+            let (_, data) = rest
+                .split_once(";base64,")
+                .ok_or_else(|| self.reference(what, uri, "only base64 data URIs are supported"))?;
+            return base64::engine::general_purpose::STANDARD
+                .decode(data.trim())
+                .map_err(|e| self.reference(what, uri, format!("bad base64: {e}")));
+        }
+        if uri.contains("://") && !uri.starts_with("file://") {
+            return Err(self.reference(what, uri, "only relative paths and data URIs are supported"));
+        }
+        let rel = uri.strip_prefix("file://").unwrap_or(uri);
+        let decoded = percent_decode(rel).ok_or_else(|| self.reference(what, uri, "bad %-escape in the URI"))?;
+        let file = self.base.join(decoded);
+        std::fs::read(&file).map_err(|e| self.reference(what, uri, format!("{} ({})", e, file.display())))
+    }
+
+    fn load_buffers(&mut self, mut blob: Option<Vec<u8>>) -> Result<(), LoadError> {
+        for buffer in self.doc.buffers() {
+            let (data, uri) = match buffer.source() {
+                gltf::buffer::Source::Bin => {
+                    let d = blob.take().ok_or_else(|| self.invalid("the GLB file has no binary chunk"))?;
+                    (d, "GLB binary chunk".to_string())
+                }
+                gltf::buffer::Source::Uri(uri) => (self.read_uri("buffer", uri)?, uri.to_string()),
+            };
+            if data.len() < buffer.length() {
+                return Err(self.reference(
+                    "buffer",
+                    &uri,
+                    format!("it has {} bytes but byteLength is {} (truncated?)", data.len(), buffer.length()),
+                ));
+            }
+            self.buffers.push(data);
+        }
+        Ok(())
+    }
+
+    fn build(mut self, name: String) -> Result<Scene, LoadError> {
+        let doc = self.doc;
+        for ext in doc.extensions_used() {
+            if !SUPPORTED_EXTENSIONS.contains(&ext) {
+                self.report.ignore(ext);
+            }
+        }
+        let scene_count = doc.scenes().len();
+        let scene = match doc.default_scene() {
+            Some(s) => s,
+            None => {
+                let s = doc.scenes().next().ok_or_else(|| self.invalid("the file contains no scene"))?;
+                if scene_count > 0 {
+                    self.report.notes.push("no default scene is set; using scene 0".into());
+                }
+                s
+            }
+        };
+        if scene_count > 1 {
+            self.report.notes.push(format!("the file has {scene_count} scenes; using scene {}", scene.index()));
+        }
+        if doc.skins().len() > 0 {
+            self.report.ignored.insert("skins".into(), doc.skins().len());
+        }
+        for cam in doc.cameras() {
+            if let gltf::camera::Projection::Orthographic(_) = cam.projection() {
+                self.report.ignore("orthographic cameras");
+            }
+        }
+
+        // Materials: the file's, then the glTF default material.
+        let mut materials = Vec::new();
+        for m in doc.materials() {
+            materials.push(self.material(&m)?);
+        }
+        let default_material = materials.len();
+        materials.push(Material::DEFAULT);
+
+        let mut meshes = Vec::new();
+        for mesh in doc.meshes() {
+            let mut prims = Vec::new();
+            for prim in mesh.primitives() {
+                if let Some(p) = self.primitive(&mesh, &prim, default_material)? {
+                    prims.push(p);
+                }
+            }
+            if mesh.weights().is_some() || mesh.primitives().any(|p| p.morph_targets().len() > 0) {
+                self.report.ignore("morph targets");
+            }
+            meshes.push(prims);
+        }
+
+        let mut cameras = Vec::new();
+        let mut camera_map = HashMap::new();
+        for cam in doc.cameras() {
+            if let gltf::camera::Projection::Perspective(p) = cam.projection() {
+                camera_map.insert(cam.index(), cameras.len());
+                let yfov = p.yfov();
+                if !(yfov.is_finite() && yfov > 0.0 && yfov < std::f32::consts::PI) {
+                    return Err(self.invalid(format!("camera {} has an invalid yfov {yfov}", cam.index())));
+                }
+                cameras.push(Perspective { yfov, znear: p.znear(), zfar: p.zfar() });
+            }
+        }
+
+        let mut lights = Vec::new();
+        if let Some(ls) = doc.lights() {
+            for l in ls {
+                let intensity = Vec3::from_array(l.color()) * l.intensity();
+                if !intensity.is_finite() || intensity.min_element() < 0.0 {
+                    return Err(self.invalid(format!("light {} has an invalid colour or intensity", l.index())));
+                }
+                if l.range().is_some() {
+                    self.report.ignore("light range (inverse-square falloff is used)");
+                }
+                let kind = match l.kind() {
+                    gltf::khr_lights_punctual::Kind::Point => LightKind::Point,
+                    gltf::khr_lights_punctual::Kind::Directional => LightKind::Directional,
+                    gltf::khr_lights_punctual::Kind::Spot { inner_cone_angle, outer_cone_angle } => {
+                        LightKind::Spot { inner: inner_cone_angle, outer: outer_cone_angle }
+                    }
+                };
+                lights.push(PunctualLight { kind, intensity });
+            }
+        }
+
+        let mut nodes = Vec::new();
+        for n in doc.nodes() {
+            let local = match n.transform() {
+                gltf::scene::Transform::Matrix { matrix } => {
+                    let m = Mat4::from_cols_array_2d(&matrix);
+                    if !m.is_finite() {
+                        return Err(self.invalid(format!("node {} has a non-finite matrix", n.index())));
+                    }
+                    Local::Matrix(m)
+                }
+                gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
+                    let trs = Trs {
+                        translation: Vec3::from_array(translation),
+                        rotation: Quat::from_array(rotation),
+                        scale: Vec3::from_array(scale),
+                    };
+                    if !(trs.translation.is_finite() && trs.rotation.is_finite() && trs.scale.is_finite()) {
+                        return Err(self.invalid(format!("node {} has a non-finite transform", n.index())));
+                    }
+                    let rotation = if trs.rotation.length_squared() > 0.0 { trs.rotation.normalize() } else { Quat::IDENTITY };
+                    Local::Trs(Trs { rotation, ..trs })
+                }
+            };
+            nodes.push(Node {
+                name: n.name().map(str::to_owned),
+                children: n.children().map(|c| c.index()).collect(),
+                local,
+                mesh: n.mesh().map(|m| m.index()),
+                camera: n.camera().and_then(|c| camera_map.get(&c.index()).copied()),
+                light: n.light().map(|l| l.index()),
+            });
+        }
+        let roots: Vec<usize> = scene.nodes().map(|n| n.index()).collect();
+        check_acyclic(&nodes, &roots).map_err(|n| self.invalid(format!("node {n} is its own ancestor")))?;
+
+        let animation = self.animation()?;
+
+        Ok(Scene {
+            name,
+            textures: Arc::from(std::mem::take(&mut self.textures)),
+            materials: Arc::from(materials),
+            meshes,
+            nodes,
+            roots,
+            lights,
+            cameras,
+            animation,
+            report: self.report,
+        })
+    }
+
+    fn material(&mut self, m: &gltf::Material) -> Result<Material, LoadError> {
+        let pbr = m.pbr_metallic_roughness();
+        if pbr.metallic_factor() > 0.0 || pbr.metallic_roughness_texture().is_some() {
+            self.report.ignore("metallic-roughness");
+        }
+        if m.normal_texture().is_some() {
+            self.report.ignore("normal maps");
+        }
+        if m.occlusion_texture().is_some() {
+            self.report.ignore("occlusion maps");
+        }
+        if m.alpha_mode() != gltf::material::AlphaMode::Opaque {
+            self.report.ignore("alpha blending and masking");
+        }
+        let bc = Vec4::from_array(pbr.base_color_factor());
+        let albedo = bc.truncate();
+        let strength = m.emissive_strength().unwrap_or(1.0);
+        let emission = Vec3::from_array(m.emissive_factor()) * strength;
+        let label = m.index().map_or("default".to_string(), |i| i.to_string());
+        if !albedo.is_finite() || albedo.min_element() < 0.0 || !emission.is_finite() || emission.min_element() < 0.0 {
+            return Err(self.invalid(format!("material {label} has a negative or non-finite colour")));
+        }
+        if albedo.max_element() > 1.0 {
+            return Err(self.invalid(format!("material {label} has a base colour above 1, which creates energy")));
+        }
+        let albedo_texture = match pbr.base_color_texture() {
+            Some(info) => self.texture(&info)?,
+            None => None,
+        };
+        let emission_texture = match m.emissive_texture() {
+            Some(info) => self.texture(&info)?,
+            None => None,
+        };
+        Ok(Material { name: m.name().map(str::to_owned), albedo, albedo_texture, emission, emission_texture })
+    }
+
+    fn texture(&mut self, info: &gltf::texture::Info) -> Result<Option<usize>, LoadError> {
+        if info.tex_coord() != 0 {
+            self.report.ignore("texture coordinate sets other than 0");
+            return Ok(None);
+        }
+        let tex = info.texture();
+        if let Some(&i) = self.texture_map.get(&tex.index()) {
+            return Ok(Some(i));
+        }
+        let image = tex.source();
+        let (bytes, uri) = match image.source() {
+            gltf::image::Source::Uri { uri, .. } => (self.read_uri("image", uri)?, uri.to_string()),
+            gltf::image::Source::View { view, .. } => {
+                let uri = format!("bufferView {}", view.index());
+                let buf = &self.buffers[view.buffer().index()];
+                let bytes = buf
+                    .get(view.offset()..view.offset().saturating_add(view.length()))
+                    .ok_or_else(|| self.reference("image", &uri, "the bufferView lies outside its buffer"))?;
+                (bytes.to_vec(), uri)
+            }
+        };
+        let img = image::load_from_memory(&bytes).map_err(|e| self.reference("image", &uri, e.to_string()))?;
+        let sampler = tex.sampler();
+        let t = Texture::from_srgb_image(&img, Wrap::from(sampler.wrap_s()), Wrap::from(sampler.wrap_t()));
+        self.textures.push(t);
+        let idx = self.textures.len() - 1;
+        self.texture_map.insert(tex.index(), idx);
+        Ok(Some(idx))
+    }
+
+    fn check_accessor(
+        &self,
+        what: &str,
+        a: &gltf::Accessor,
+        dims: Dimensions,
+        types: &[DataType],
+    ) -> Result<(), LoadError> {
+        if a.dimensions() != dims || !types.contains(&a.data_type()) {
+            return Err(self.invalid(format!(
+                "{what}: accessor {} is {:?} of {:?}, expected {:?} of {:?}",
+                a.index(),
+                a.dimensions(),
+                a.data_type(),
+                dims,
+                types
+            )));
+        }
+        if a.count() == 0 {
+            return Err(self.invalid(format!("{what}: accessor {} has count 0", a.index())));
+        }
+        Ok(())
+    }
+
+    fn out_of_range(&self, what: &str) -> LoadError {
+        self.invalid(format!("{what}: accessor data lies outside its buffer (truncated or bad offsets)"))
+    }
+
+    fn primitive(
+        &mut self,
+        mesh: &gltf::Mesh,
+        prim: &gltf::Primitive,
+        default_material: usize,
+    ) -> Result<Option<Primitive>, LoadError> {
+        use gltf::mesh::Mode;
+        let what = format!("mesh {} primitive {}", mesh.name().map_or(mesh.index().to_string(), |n| format!("'{n}'")), prim.index());
+        let mode = prim.mode();
+        if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
+            self.report.ignore("point and line primitives");
+            return Ok(None);
+        }
+        if prim.get(&gltf::Semantic::Colors(0)).is_some() {
+            self.report.ignore("vertex colours");
+        }
+        let Some(pos_acc) = prim.get(&gltf::Semantic::Positions) else {
+            self.report.ignore("primitives without POSITION");
+            return Ok(None);
+        };
+        self.check_accessor(&what, &pos_acc, Dimensions::Vec3, &[DataType::F32])?;
+        let buffers = &self.buffers;
+        let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.as_slice()));
+        let positions: Vec<Vec3> =
+            reader.read_positions().ok_or_else(|| self.out_of_range(&what))?.map(Vec3::from_array).collect();
+        if positions.len() != pos_acc.count() {
+            return Err(self.out_of_range(&what));
+        }
+        if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+            return Err(self.invalid(format!("{what}: vertex {i} has a non-finite position {}", positions[i])));
+        }
+        let n = positions.len();
+        let mut normals = match prim.get(&gltf::Semantic::Normals) {
+            Some(acc) => {
+                self.check_accessor(&what, &acc, Dimensions::Vec3, &[DataType::F32])?;
+                let v: Vec<Vec3> =
+                    reader.read_normals().ok_or_else(|| self.out_of_range(&what))?.map(Vec3::from_array).collect();
+                if v.len() != n {
+                    return Err(self.out_of_range(&what));
+                }
+                if let Some(i) = v.iter().position(|p| !p.is_finite()) {
+                    return Err(self.invalid(format!("{what}: vertex {i} has a non-finite normal")));
+                }
+                Some(v)
+            }
+            None => None,
+        };
+        let uvs: Vec<Vec2> = match prim.get(&gltf::Semantic::TexCoords(0)) {
+            Some(acc) => {
+                self.check_accessor(&what, &acc, Dimensions::Vec2, &[DataType::F32, DataType::U8, DataType::U16])?;
+                let v: Vec<Vec2> = reader
+                    .read_tex_coords(0)
+                    .ok_or_else(|| self.out_of_range(&what))?
+                    .into_f32()
+                    .map(Vec2::from_array)
+                    .collect();
+                if v.len() != n {
+                    return Err(self.out_of_range(&what));
+                }
+                v
+            }
+            None => Vec::new(),
+        };
+        let flat: Vec<u32> = match prim.indices() {
+            Some(acc) => {
+                self.check_accessor(&what, &acc, Dimensions::Scalar, &[DataType::U8, DataType::U16, DataType::U32])?;
+                let v: Vec<u32> =
+                    reader.read_indices().ok_or_else(|| self.out_of_range(&what))?.into_u32().collect();
+                if v.len() != acc.count() {
+                    return Err(self.out_of_range(&what));
+                }
+                if let Some(&bad) = v.iter().find(|&&i| i as usize >= n) {
+                    return Err(self.invalid(format!("{what}: index {bad} is out of range ({n} vertices)")));
+                }
+                v
+            }
+            None => (0..n as u32).collect(),
+        };
+        let tris: Vec<[u32; 3]> = match mode {
+            Mode::Triangles => flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            Mode::TriangleStrip => (2..flat.len())
+                .map(|i| if i % 2 == 0 { [flat[i - 2], flat[i - 1], flat[i]] } else { [flat[i - 1], flat[i - 2], flat[i]] })
+                .collect(),
+            _ => (2..flat.len()).map(|i| [flat[0], flat[i - 1], flat[i]]).collect(),
+        };
+        let mut indices = Vec::with_capacity(tris.len());
+        for t in tris {
+            let [a, b, c] = t.map(|i| positions[i as usize]);
+            let area2 = (b - a).cross(c - a).length();
+            if area2 > 0.0 && area2.is_finite() {
+                indices.push(t);
+            } else {
+                self.report.degenerate_triangles += 1;
+            }
+        }
+        if normals.is_none() {
+            normals = Some(vertex_normals(&positions, &indices));
+        }
+        let material = prim.material().index().unwrap_or(default_material);
+        Ok(Some(Primitive { positions, normals: normals.unwrap_or_default(), uvs, indices, material }))
+    }
+
+    fn animation(&mut self) -> Result<Option<Animation>, LoadError> {
+        let count = self.doc.animations().len();
+        let Some(anim) = self.doc.animations().next() else { return Ok(None) };
+        if count > 1 {
+            self.report.notes.push(format!("the file has {count} animations; playing animation 0"));
+        }
+        let buffers = &self.buffers;
+        let mut channels = Vec::new();
+        for ch in anim.channels() {
+            let what = format!("animation 0 channel {}", ch.index());
+            let property = match ch.target().property() {
+                gltf::animation::Property::Translation => Property::Translation,
+                gltf::animation::Property::Rotation => Property::Rotation,
+                gltf::animation::Property::Scale => Property::Scale,
+                gltf::animation::Property::MorphTargetWeights => {
+                    self.report.ignore("morph-target animation");
+                    continue;
+                }
+            };
+            let interpolation = match ch.sampler().interpolation() {
+                gltf::animation::Interpolation::Step => Interpolation::Step,
+                gltf::animation::Interpolation::Linear => Interpolation::Linear,
+                gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
+            };
+            let input = ch.sampler().input();
+            self.check_accessor(&what, &input, Dimensions::Scalar, &[DataType::F32])?;
+            let reader = ch.reader(|b| buffers.get(b.index()).map(|d| d.as_slice()));
+            let times: Vec<f32> = reader.read_inputs().ok_or_else(|| self.out_of_range(&what))?.collect();
+            use gltf::animation::util::ReadOutputs;
+            let values: Vec<Vec4> = match reader.read_outputs().ok_or_else(|| self.out_of_range(&what))? {
+                ReadOutputs::Translations(it) => it.map(|v| Vec3::from_array(v).extend(0.0)).collect(),
+                ReadOutputs::Scales(it) => it.map(|v| Vec3::from_array(v).extend(0.0)).collect(),
+                ReadOutputs::Rotations(r) => r.into_f32().map(Vec4::from_array).collect(),
+                ReadOutputs::MorphTargetWeights(_) => continue,
+            };
+            let c = Channel { node: ch.target().node().index(), property, interpolation, times, values };
+            c.validate().map_err(|m| self.invalid(format!("{what} {m}")))?;
+            channels.push(c);
+        }
+        Ok(Some(Animation { name: anim.name().map(str::to_owned), channels }))
+    }
+}
+
+/// Area-weighted vertex normals for primitives that have none.
+fn vertex_normals(positions: &[Vec3], indices: &[[u32; 3]]) -> Vec<Vec3> {
+    let mut n = vec![Vec3::ZERO; positions.len()];
+    for t in indices {
+        let [a, b, c] = t.map(|i| positions[i as usize]);
+        let f = (b - a).cross(c - a);
+        for &i in t {
+            n[i as usize] += f;
+        }
+    }
+    n.into_iter().map(|v| v.normalize_or_zero()).collect()
+}
+
+fn check_acyclic(nodes: &[Node], roots: &[usize]) -> Result<(), usize> {
+    // 0 = unseen, 1 = on the current path, 2 = done. Iterative: files can nest deeply.
+    let mut state = vec![0u8; nodes.len()];
+    for &r in roots {
+        if state[r] == 2 {
+            continue;
+        }
+        let mut stack = vec![(r, 0usize)];
+        state[r] = 1;
+        while let Some(&mut (n, ref mut next)) = stack.last_mut() {
+            if let Some(&c) = nodes[n].children.get(*next) {
+                *next += 1;
+                match state[c] {
+                    1 => return Err(c),
+                    0 => {
+                        state[c] = 1;
+                        stack.push((c, 0));
+                    }
+                    _ => {}
+                }
+            } else {
+                state[n] = 2;
+                stack.pop();
+            }
+        }
+    }
+    Ok(())
+}
+
+fn percent_decode(s: &str) -> Option<String> {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = std::str::from_utf8(b.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percent_decoding() {
+        assert_eq!(percent_decode("a%20b.bin").as_deref(), Some("a b.bin"));
+        assert_eq!(percent_decode("bad%2"), None);
+        assert_eq!(percent_decode("bad%zz"), None);
+    }
+}

@@ -1,0 +1,449 @@
+//! The scene model: only what diffuse global illumination uses.
+//!
+//! Units (see README, "Units"):
+//! - emitted radiance `L_e = emissiveFactor × emissiveTexture × emissiveStrength`,
+//!   in W·sr⁻¹·m⁻², linear RGB, front side (counter-clockwise winding) only;
+//! - point and spot lights: `color × intensity` is radiant intensity in W/sr
+//!   (no 683 lm/W factor); spot cones use glTF's smooth falloff;
+//! - directional lights: `color × intensity` is irradiance in W/m² on a
+//!   surface facing the light;
+//! - lengths are the file's (glTF: metres).
+//!
+//! A [`Scene`] is the file as loaded; [`Scene::world`] instances it at a time
+//! t into world-space triangles, lights and cameras.
+
+pub mod animation;
+pub mod emitters;
+pub mod generate;
+pub mod load;
+pub mod texture;
+
+use animation::{Animation, Trs};
+use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
+use std::collections::BTreeMap;
+use std::sync::Arc;
+pub use load::{LoadError, load_bytes, load_file, open};
+use texture::Texture;
+
+/// A Lambertian material, possibly emissive.
+#[derive(Clone, Debug)]
+pub struct Material {
+    pub name: Option<String>,
+    /// Linear albedo factor (baseColorFactor.rgb).
+    pub albedo: Vec3,
+    pub albedo_texture: Option<usize>,
+    /// Emitted radiance factor (emissiveFactor × emissiveStrength).
+    pub emission: Vec3,
+    pub emission_texture: Option<usize>,
+}
+
+impl Material {
+    pub const DEFAULT: Material = Material {
+        name: None,
+        albedo: Vec3::ONE,
+        albedo_texture: None,
+        emission: Vec3::ZERO,
+        emission_texture: None,
+    };
+
+    pub fn is_emissive(&self) -> bool {
+        self.emission.max_element() > 0.0
+    }
+}
+
+/// One glTF primitive as triangles, in the space of its mesh.
+#[derive(Clone, Debug, Default)]
+pub struct Primitive {
+    pub positions: Vec<Vec3>,
+    pub normals: Vec<Vec3>,
+    pub uvs: Vec<Vec2>,
+    pub indices: Vec<[u32; 3]>,
+    pub material: usize,
+}
+
+#[derive(Clone, Debug)]
+pub enum Local {
+    Trs(Trs),
+    Matrix(Mat4),
+}
+
+#[derive(Clone, Debug)]
+pub struct Node {
+    pub name: Option<String>,
+    pub children: Vec<usize>,
+    pub local: Local,
+    pub mesh: Option<usize>,
+    pub camera: Option<usize>,
+    pub light: Option<usize>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightKind {
+    Point,
+    /// Cone angles in radians from the spot's axis.
+    Spot { inner: f32, outer: f32 },
+    Directional,
+}
+
+/// A KHR_lights_punctual light; `intensity` is colour × intensity (see units).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PunctualLight {
+    pub kind: LightKind,
+    pub intensity: Vec3,
+}
+
+/// A perspective camera as the file describes it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Perspective {
+    pub yfov: f32,
+    pub znear: f32,
+    pub zfar: Option<f32>,
+}
+
+/// What the loader saw and did not use, and what it had to mend.
+#[derive(Clone, Debug, Default)]
+pub struct LoadReport {
+    /// Feature → how many times it occurs. Printed as one line.
+    pub ignored: BTreeMap<String, usize>,
+    /// Zero-area triangles, which are skipped.
+    pub degenerate_triangles: usize,
+    /// Choices the loader made (scene, animation), one sentence each.
+    pub notes: Vec<String>,
+}
+
+impl LoadReport {
+    pub fn ignore(&mut self, feature: impl Into<String>) {
+        *self.ignored.entry(feature.into()).or_default() += 1;
+    }
+
+    /// The one line that lists everything ignored, if anything was.
+    pub fn ignored_line(&self) -> Option<String> {
+        if self.ignored.is_empty() {
+            return None;
+        }
+        let items: Vec<String> = self.ignored.iter().map(|(k, n)| format!("{k} ({n})")).collect();
+        Some(format!("ignored (not used by diffuse GI): {}", items.join(", ")))
+    }
+}
+
+/// A loaded scene. Materials and textures are shared with every [`World`].
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub name: String,
+    pub textures: Arc<[Texture]>,
+    pub materials: Arc<[Material]>,
+    /// Meshes, each a list of primitives.
+    pub meshes: Vec<Vec<Primitive>>,
+    pub nodes: Vec<Node>,
+    pub roots: Vec<usize>,
+    pub lights: Vec<PunctualLight>,
+    pub cameras: Vec<Perspective>,
+    pub animation: Option<Animation>,
+    pub report: LoadReport,
+}
+
+/// A camera in world space. Looks down `forward`; `yfov` is the full
+/// vertical field of view; the aspect ratio is the image's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Camera {
+    pub position: Vec3,
+    pub forward: Vec3,
+    pub right: Vec3,
+    pub up: Vec3,
+    pub yfov: f32,
+    pub znear: f32,
+    pub zfar: Option<f32>,
+}
+
+impl Camera {
+    pub fn look_at(position: Vec3, target: Vec3, up: Vec3, yfov: f32) -> Self {
+        let forward = (target - position).normalize();
+        let right = forward.cross(up).normalize();
+        let up = right.cross(forward);
+        Self { position, forward, right, up, yfov, znear: 0.01, zfar: None }
+    }
+
+    /// The direction through film position `(x, y)` in pixels (continuous,
+    /// (0, 0) the top-left corner) of a `w`×`h` image. Not normalised.
+    pub fn direction(&self, x: f32, y: f32, w: u32, h: u32) -> Vec3 {
+        let tan = (0.5 * self.yfov).tan();
+        let aspect = w as f32 / h as f32;
+        let sx = (2.0 * x / w as f32 - 1.0) * tan * aspect;
+        let sy = (1.0 - 2.0 * y / h as f32) * tan;
+        self.forward + self.right * sx + self.up * sy
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum WorldLightKind {
+    Point,
+    Spot { cos_inner: f32, cos_outer: f32 },
+    Directional,
+}
+
+/// A punctual light in world space. `direction` is where it points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WorldLight {
+    pub kind: WorldLightKind,
+    pub position: Vec3,
+    pub direction: Vec3,
+    pub intensity: Vec3,
+}
+
+impl WorldLight {
+    /// Incident light at `p`: the unit direction towards the light, the
+    /// distance (∞ for directional) and the irradiance on a surface facing it.
+    pub fn incident(&self, p: Vec3) -> (Vec3, f32, Vec3) {
+        match self.kind {
+            WorldLightKind::Directional => (-self.direction, f32::INFINITY, self.intensity),
+            WorldLightKind::Point | WorldLightKind::Spot { .. } => {
+                let d = self.position - p;
+                let dist2 = d.length_squared();
+                let dist = dist2.sqrt();
+                let wi = d / dist;
+                let mut e = self.intensity / dist2;
+                if let WorldLightKind::Spot { cos_inner, cos_outer } = self.kind {
+                    e *= spot_falloff(self.direction.dot(-wi), cos_inner, cos_outer);
+                }
+                (wi, dist, e)
+            }
+        }
+    }
+}
+
+/// glTF's recommended spot falloff: a squared linear ramp in cos θ.
+pub fn spot_falloff(cos: f32, cos_inner: f32, cos_outer: f32) -> f32 {
+    let t = ((cos - cos_outer) / (cos_inner - cos_outer).max(1e-4)).clamp(0.0, 1.0);
+    t * t
+}
+
+/// Per-triangle shading data.
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[repr(C)]
+pub struct TriShading {
+    pub normals: [Vec3; 3],
+    pub uvs: [Vec2; 3],
+    pub material: u32,
+}
+
+/// The scene instanced at one time: world-space triangles (counter-clockwise
+/// is the front), lights and cameras. Triangle order is the same at every
+/// time, so acceleration structures can be refitted.
+#[derive(Clone, Debug)]
+pub struct World {
+    pub triangles: Vec<[Vec3; 3]>,
+    pub shading: Vec<TriShading>,
+    pub materials: Arc<[Material]>,
+    pub textures: Arc<[Texture]>,
+    pub lights: Vec<WorldLight>,
+    pub cameras: Vec<Camera>,
+    pub bounds: (Vec3, Vec3),
+}
+
+impl World {
+    pub fn material(&self, tri: usize) -> &Material {
+        &self.materials[self.shading[tri].material as usize]
+    }
+
+    pub fn uv(&self, tri: usize, b: Vec2) -> Vec2 {
+        let s = &self.shading[tri];
+        s.uvs[0] * (1.0 - b.x - b.y) + s.uvs[1] * b.x + s.uvs[2] * b.y
+    }
+
+    /// Interpolated shading normal (falls back to `ng` if degenerate).
+    pub fn shading_normal(&self, tri: usize, b: Vec2, ng: Vec3) -> Vec3 {
+        let s = &self.shading[tri];
+        let n = s.normals[0] * (1.0 - b.x - b.y) + s.normals[1] * b.x + s.normals[2] * b.y;
+        n.try_normalize().unwrap_or(ng)
+    }
+
+    pub fn albedo(&self, tri: usize, uv: Vec2) -> Vec3 {
+        let m = self.material(tri);
+        match m.albedo_texture {
+            Some(t) => m.albedo * self.textures[t].sample(uv),
+            None => m.albedo,
+        }
+    }
+
+    pub fn emission(&self, tri: usize, uv: Vec2) -> Vec3 {
+        let m = self.material(tri);
+        match m.emission_texture {
+            Some(t) => m.emission * self.textures[t].sample(uv),
+            None => m.emission,
+        }
+    }
+
+    /// Mean emitted radiance of a triangle's material, for light selection.
+    pub fn mean_emission(&self, tri: usize) -> Vec3 {
+        let m = self.material(tri);
+        match m.emission_texture {
+            Some(t) => m.emission * self.textures[t].mean(),
+            None => m.emission,
+        }
+    }
+
+    pub fn has_light(&self) -> bool {
+        !self.lights.is_empty()
+            || (0..self.triangles.len()).any(|t| self.mean_emission(t).max_element() > 0.0)
+    }
+
+    /// Camera `index`, or one that frames the scene if the file has none.
+    pub fn camera(&self, index: Option<usize>) -> Camera {
+        match index {
+            Some(i) if i < self.cameras.len() => self.cameras[i],
+            _ => self.cameras.first().copied().unwrap_or_else(|| self.framing_camera()),
+        }
+    }
+
+    /// Looks down −Z at the centre of the bounds, from far enough that the
+    /// bounding sphere fits a 45° vertical field of view.
+    pub fn framing_camera(&self) -> Camera {
+        let (lo, hi) = self.bounds;
+        let (c, r) = if lo.cmple(hi).all() {
+            (0.5 * (lo + hi), (0.5 * (hi - lo).length()).max(1e-3))
+        } else {
+            (Vec3::ZERO, 1.0)
+        };
+        let yfov = 45f32.to_radians();
+        let d = r / (0.5 * yfov).sin();
+        let mut cam = Camera::look_at(c + Vec3::Z * d, c, Vec3::Y, yfov);
+        cam.znear = (d - r).max(d * 1e-3) * 0.5;
+        cam
+    }
+}
+
+impl Scene {
+    pub fn duration(&self) -> f32 {
+        self.animation.as_ref().map_or(0.0, |a| a.duration())
+    }
+
+    pub fn is_animated(&self) -> bool {
+        self.animation.as_ref().is_some_and(|a| !a.channels.is_empty())
+    }
+
+    /// Local transforms of every node at time `t`.
+    fn locals_at(&self, t: f32) -> Vec<Mat4> {
+        let mut trs: Vec<Option<Trs>> = self
+            .nodes
+            .iter()
+            .map(|n| match &n.local {
+                Local::Trs(x) => Some(*x),
+                Local::Matrix(_) => None,
+            })
+            .collect();
+        if let Some(anim) = &self.animation {
+            for ch in &anim.channels {
+                let slot = &mut trs[ch.node];
+                if slot.is_none() {
+                    // glTF forbids animating a matrix node; decompose it anyway.
+                    if let Local::Matrix(m) = &self.nodes[ch.node].local {
+                        let (s, r, tr) = m.to_scale_rotation_translation();
+                        *slot = Some(Trs { translation: tr, rotation: r, scale: s });
+                    }
+                }
+                if let Some(x) = slot.as_mut() {
+                    x.apply(ch, t);
+                }
+            }
+        }
+        self.nodes
+            .iter()
+            .zip(trs)
+            .map(|(n, x)| match (x, &n.local) {
+                (Some(x), _) => x.matrix(),
+                (None, Local::Matrix(m)) => *m,
+                (None, Local::Trs(x)) => x.matrix(),
+            })
+            .collect()
+    }
+
+    /// World transform of every node reachable from the roots, at time `t`.
+    pub fn world_transforms(&self, t: f32) -> Vec<Option<Mat4>> {
+        let locals = self.locals_at(t);
+        let mut world = vec![None; self.nodes.len()];
+        let mut stack: Vec<(usize, Mat4)> = self.roots.iter().rev().map(|&r| (r, Mat4::IDENTITY)).collect();
+        while let Some((n, parent)) = stack.pop() {
+            if world[n].is_some() {
+                continue; // The loader rejects cycles; this guards shared children.
+            }
+            let m = parent * locals[n];
+            world[n] = Some(m);
+            for &c in self.nodes[n].children.iter().rev() {
+                stack.push((c, m));
+            }
+        }
+        world
+    }
+
+    /// The scene at time `t` (seconds) in world space.
+    pub fn world(&self, t: f32) -> World {
+        let xforms = self.world_transforms(t);
+        let mut triangles = Vec::new();
+        let mut shading = Vec::new();
+        let mut lights = Vec::new();
+        let mut cameras = Vec::new();
+        let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+        for (ni, node) in self.nodes.iter().enumerate() {
+            let Some(m) = xforms[ni] else { continue };
+            if let Some(mesh) = node.mesh {
+                let nm = Mat3::from_mat4(m).inverse().transpose();
+                let flip = m.determinant() < 0.0;
+                for prim in &self.meshes[mesh] {
+                    let wp: Vec<Vec3> = prim.positions.iter().map(|&p| m.transform_point3(p)).collect();
+                    let wn: Vec<Vec3> =
+                        prim.normals.iter().map(|&n| (nm * n).try_normalize().unwrap_or(Vec3::ZERO)).collect();
+                    for &[a, b, c] in &prim.indices {
+                        let [a, b, c] = if flip { [a, c, b] } else { [a, b, c] }.map(|i| i as usize);
+                        let tri = [wp[a], wp[b], wp[c]];
+                        for v in tri {
+                            lo = lo.min(v);
+                            hi = hi.max(v);
+                        }
+                        triangles.push(tri);
+                        let uv = |i: usize| prim.uvs.get(i).copied().unwrap_or(Vec2::ZERO);
+                        shading.push(TriShading {
+                            normals: [wn[a], wn[b], wn[c]],
+                            uvs: [uv(a), uv(b), uv(c)],
+                            material: prim.material as u32,
+                        });
+                    }
+                }
+            }
+            let (_, rot, pos) = m.to_scale_rotation_translation();
+            let rot = if rot.is_finite() { rot.normalize() } else { Quat::IDENTITY };
+            let forward = rot * Vec3::NEG_Z;
+            if let Some(li) = node.light {
+                let l = self.lights[li];
+                let kind = match l.kind {
+                    LightKind::Point => WorldLightKind::Point,
+                    LightKind::Directional => WorldLightKind::Directional,
+                    LightKind::Spot { inner, outer } => {
+                        WorldLightKind::Spot { cos_inner: inner.cos(), cos_outer: outer.cos() }
+                    }
+                };
+                lights.push(WorldLight { kind, position: pos, direction: forward, intensity: l.intensity });
+            }
+            if let Some(ci) = node.camera {
+                let p = self.cameras[ci];
+                cameras.push(Camera {
+                    position: pos,
+                    forward,
+                    right: rot * Vec3::X,
+                    up: rot * Vec3::Y,
+                    yfov: p.yfov,
+                    znear: p.znear,
+                    zfar: p.zfar,
+                });
+            }
+        }
+        World {
+            triangles,
+            shading,
+            materials: self.materials.clone(),
+            textures: self.textures.clone(),
+            lights,
+            cameras,
+            bounds: (lo, hi),
+        }
+    }
+}

@@ -1,0 +1,107 @@
+//! Textures as diffuse GI reads them: linear RGB, bilinear, with glTF wrap modes.
+
+use glam::{Vec2, Vec3};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Wrap {
+    Repeat,
+    Clamp,
+    Mirror,
+}
+
+impl From<gltf::texture::WrappingMode> for Wrap {
+    fn from(m: gltf::texture::WrappingMode) -> Self {
+        match m {
+            gltf::texture::WrappingMode::Repeat => Wrap::Repeat,
+            gltf::texture::WrappingMode::ClampToEdge => Wrap::Clamp,
+            gltf::texture::WrappingMode::MirroredRepeat => Wrap::Mirror,
+        }
+    }
+}
+
+/// A texture decoded to linear RGB (the sRGB transfer function removed).
+#[derive(Clone, Debug)]
+pub struct Texture {
+    pub width: u32,
+    pub height: u32,
+    pub texels: Vec<Vec3>,
+    pub wrap_s: Wrap,
+    pub wrap_t: Wrap,
+}
+
+impl Texture {
+    /// From an sRGB-encoded image (glTF base colour and emissive textures).
+    pub fn from_srgb_image(img: &image::DynamicImage, wrap_s: Wrap, wrap_t: Wrap) -> Self {
+        let rgb = img.to_rgb32f();
+        let texels = rgb
+            .pixels()
+            .map(|p| Vec3::new(p.0[0], p.0[1], p.0[2]).map(crate::frame::srgb_to_linear))
+            .collect();
+        Self { width: rgb.width(), height: rgb.height(), texels, wrap_s, wrap_t }
+    }
+
+    /// The mean texel, used to weigh emissive triangles.
+    pub fn mean(&self) -> Vec3 {
+        self.texels.iter().copied().sum::<Vec3>() / self.texels.len().max(1) as f32
+    }
+
+    fn texel(&self, x: i64, y: i64) -> Vec3 {
+        let x = wrap(x, self.width as i64, self.wrap_s);
+        let y = wrap(y, self.height as i64, self.wrap_t);
+        self.texels[(y * self.width as i64 + x) as usize]
+    }
+
+    /// Bilinear lookup. glTF's uv origin is the top-left texel.
+    pub fn sample(&self, uv: Vec2) -> Vec3 {
+        if !uv.is_finite() {
+            return self.texel(0, 0);
+        }
+        let x = uv.x * self.width as f32 - 0.5;
+        let y = uv.y * self.height as f32 - 0.5;
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        // Clamp far-away coordinates to keep the integer maths in range.
+        let (x0, y0) = (x0.clamp(-1e9, 1e9) as i64, y0.clamp(-1e9, 1e9) as i64);
+        let a = self.texel(x0, y0).lerp(self.texel(x0 + 1, y0), fx);
+        let b = self.texel(x0, y0 + 1).lerp(self.texel(x0 + 1, y0 + 1), fx);
+        a.lerp(b, fy)
+    }
+}
+
+fn wrap(i: i64, n: i64, mode: Wrap) -> i64 {
+    match mode {
+        Wrap::Clamp => i.clamp(0, n - 1),
+        Wrap::Repeat => i.rem_euclid(n),
+        Wrap::Mirror => {
+            let m = i.rem_euclid(2 * n);
+            if m < n { m } else { 2 * n - 1 - m }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_modes() {
+        assert_eq!(wrap(-1, 4, Wrap::Repeat), 3);
+        assert_eq!(wrap(5, 4, Wrap::Clamp), 3);
+        assert_eq!(wrap(4, 4, Wrap::Mirror), 3);
+        assert_eq!(wrap(-1, 4, Wrap::Mirror), 0);
+    }
+
+    #[test]
+    fn bilinear_interpolates_between_texel_centres() {
+        let t = Texture {
+            width: 2,
+            height: 1,
+            texels: vec![Vec3::ZERO, Vec3::ONE],
+            wrap_s: Wrap::Clamp,
+            wrap_t: Wrap::Clamp,
+        };
+        assert_eq!(t.sample(Vec2::new(0.25, 0.5)), Vec3::ZERO);
+        assert_eq!(t.sample(Vec2::new(0.75, 0.5)), Vec3::ONE);
+        assert!((t.sample(Vec2::new(0.5, 0.5)) - Vec3::splat(0.5)).length() < 1e-6);
+    }
+}
