@@ -12,7 +12,7 @@ pub type Rng = rand_pcg::Pcg32;
 
 /// A stream keyed by `(seed, key)`: the same pair always gives the same numbers.
 pub fn stream(seed: u64, key: u64) -> Rng {
-    Rng::new(mix64(seed ^ mix64(key.wrapping_add(0x9e37_79b9_7f4a_7c15))), mix64(key) | 1)
+    Rng::new(mix64(seed ^ mix64(key.wrapping_add(0x9e37_79b9_7f4a_7c15))), mix64(key ^ mix64(seed)) | 1)
 }
 
 /// A seeded stream for one-off uses (tests, generators).

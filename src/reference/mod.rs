@@ -12,7 +12,7 @@ use crate::frame::{Frame, FrameError};
 use crate::sampling::{self, Rng, cosine_hemisphere, uniform, uniform2};
 use crate::scene::World;
 use crate::scene::emitters::Emitters;
-use crate::trace::{Bvh, Ray, geometric_normal, offset_origin, point_on};
+use crate::trace::{Bvh, Ray, geometric_normal, point_on, surface_origin};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::f32::consts::FRAC_1_PI;
@@ -102,12 +102,12 @@ impl<'a> Context<'a> {
             if albedo.max_element() <= 0.0 {
                 break;
             }
-            let origin = offset_origin(p, ng_f);
+            let origin = surface_origin(t, p, ng_f);
             let brdf = albedo * FRAC_1_PI;
 
             if nee {
                 if let Some(s) = self.emitters.sample(world, uniform(rng), uniform2(rng)) {
-                    let target = offset_origin(s.point, s.normal);
+                    let target = surface_origin(&world.triangles[s.tri as usize], s.point, s.normal);
                     let d = target - origin;
                     let dist2 = d.length_squared();
                     let wi = d / dist2.sqrt();

@@ -98,9 +98,11 @@ impl Builder {
     /// Adds a planar quad (a, b, c, d in order around its edge), oriented so
     /// that its front faces the point `towards`.
     pub fn quad(&mut self, q: [Vec3; 4], towards: Vec3) {
-        let n = (q[1] - q[0]).cross(q[2] - q[0]);
-        let q = if n.dot(towards - q[0]) < 0.0 { [q[3], q[2], q[1], q[0]] } else { q };
-        let n = (q[1] - q[0]).cross(q[2] - q[0]).normalize();
+        // Newell's normal: robust when one of the two triangles is degenerate.
+        let newell = |q: &[Vec3; 4]| (0..4).map(|i| q[i].cross(q[(i + 1) % 4])).sum::<Vec3>();
+        let c = q.iter().sum::<Vec3>() / 4.0;
+        let q = if newell(&q).dot(towards - c) < 0.0 { [q[3], q[2], q[1], q[0]] } else { q };
+        let n = newell(&q).normalize();
         for t in [[0, 1, 2], [0, 2, 3]] {
             for i in t {
                 self.pos.push(q[i]);

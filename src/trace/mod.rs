@@ -38,9 +38,12 @@ pub fn geometric_normal(tri: &[Vec3; 3]) -> Vec3 {
 }
 
 /// A point on a triangle from barycentrics. Interpolating the vertices keeps
-/// the error relative to the triangle, not to the ray's length.
+/// the error relative to the triangle, not to the ray's length; clamping to
+/// the triangle's bounds keeps rounding from pushing a point near an edge
+/// through the neighbouring face.
 pub fn point_on(tri: &[Vec3; 3], b: Vec2) -> Vec3 {
-    tri[0] * (1.0 - b.x - b.y) + tri[1] * b.x + tri[2] * b.y
+    let p = tri[0] * (1.0 - b.x - b.y) + tri[1] * b.x + tri[2] * b.y;
+    p.clamp(tri[0].min(tri[1]).min(tri[2]), tri[0].max(tri[1]).max(tri[2]))
 }
 
 /// Moves `p` off its surface along the geometric normal `n` (pointing to the
@@ -50,13 +53,22 @@ pub fn point_on(tri: &[Vec3; 3], b: Vec2) -> Vec3 {
 pub fn offset_origin(p: Vec3, n: Vec3) -> Vec3 {
     const ORIGIN: f32 = 1.0 / 32.0;
     const FLOAT_SCALE: f32 = 1.0 / 65536.0;
-    const INT_SCALE: f32 = 256.0;
+    const INT_SCALE: f32 = 32.0;
     let f = |p: f32, n: f32| {
         let of = (INT_SCALE * n) as i32;
         let pi = f32::from_bits((p.to_bits() as i32 + if p < 0.0 { -of } else { of }) as u32);
         if p.abs() < ORIGIN { p + FLOAT_SCALE * n } else { pi }
     };
     Vec3::new(f(p.x, n.x), f(p.y, n.y), f(p.z, n.z))
+}
+
+/// The origin of a ray that leaves triangle `tri` at `p` on the side of `n`:
+/// off the surface along `n`, and a few ulps towards the triangle's centroid,
+/// so that a point rounded onto an edge is not left lying in the plane of the
+/// neighbouring face (a ray from there can slip out through that face).
+pub fn surface_origin(tri: &[Vec3; 3], p: Vec3, n: Vec3) -> Vec3 {
+    let inward = ((tri[0] + tri[1] + tri[2]) / 3.0 - p).normalize_or_zero();
+    offset_origin(p, (n + inward).normalize_or(n))
 }
 
 /// Closest hit by testing every triangle: the oracle for BVH tests.

@@ -32,7 +32,7 @@ impl RayPrep {
     }
 }
 
-/// Hit distance in (0, t_max) and barycentrics (b1, b2), or `None`.
+/// Hit distance in [0, t_max) and barycentrics (b1, b2), or `None`.
 /// Both faces are hit.
 #[inline]
 pub fn intersect_triangle(r: &RayPrep, tri: &[Vec3; 3], t_max: f32) -> Option<(f32, Vec2)> {
@@ -67,7 +67,9 @@ pub fn intersect_triangle(r: &RayPrep, tri: &[Vec3; 3], t_max: f32) -> Option<(f
     let cz = r.sz * c[kz];
     let t_scaled = u * az + v * bz + w * cz;
     let (t_scaled, det_abs) = if det < 0.0 { (-t_scaled, -det) } else { (t_scaled, det) };
-    if t_scaled <= 0.0 || t_scaled >= t_max * det_abs {
+    // t = 0 counts (as in the paper): a ray that starts exactly on a
+    // neighbouring face, at an edge, must not slip out through it.
+    if t_scaled < 0.0 || t_scaled >= t_max * det_abs {
         return None;
     }
     let inv = 1.0 / det;
