@@ -26,11 +26,20 @@ pub enum FrameError {
     #[error("'{0}' already exists; pass --force to overwrite it")]
     Exists(PathBuf),
     #[error("could not write '{path}': {source}")]
-    Write { path: PathBuf, source: std::io::Error },
+    Write {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("could not encode '{path}': {source}")]
-    Encode { path: PathBuf, source: image::ImageError },
+    Encode {
+        path: PathBuf,
+        source: image::ImageError,
+    },
     #[error("could not read image '{path}': {source}")]
-    Read { path: PathBuf, source: image::ImageError },
+    Read {
+        path: PathBuf,
+        source: image::ImageError,
+    },
     #[error("'{0}' has size {1}x{2}, but {3}x{4} was expected")]
     SizeMismatch(PathBuf, u32, u32, u32, u32),
 }
@@ -48,8 +57,14 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("'{s}' is not a size; write it as WIDTHxHEIGHT, e.g. 256x256"))?;
-    let w: u32 = w.trim().parse().map_err(|_| format!("'{w}' is not a width in pixels"))?;
-    let h: u32 = h.trim().parse().map_err(|_| format!("'{h}' is not a height in pixels"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{w}' is not a width in pixels"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{h}' is not a height in pixels"))?;
     check_size(w, h).map_err(|e| e.to_string())?;
     Ok((w, h))
 }
@@ -74,12 +89,20 @@ impl Frame {
             .try_reserve_exact(n)
             .map_err(|_| FrameError::OutOfMemory(width, height, n * std::mem::size_of::<Vec3>()))?;
         pixels.resize(n, Vec3::ZERO);
-        Ok(Self { width, height, pixels })
+        Ok(Self {
+            width,
+            height,
+            pixels,
+        })
     }
 
     pub fn from_pixels(width: u32, height: u32, pixels: Vec<Vec3>) -> Self {
         assert_eq!(pixels.len(), width as usize * height as usize);
-        Self { width, height, pixels }
+        Self {
+            width,
+            height,
+            pixels,
+        }
     }
 
     pub fn get(&self, x: u32, y: u32) -> Vec3 {
@@ -111,11 +134,18 @@ impl Frame {
 
     pub fn read_exr(path: &Path) -> Result<Self, FrameError> {
         let img = image::open(path)
-            .map_err(|source| FrameError::Read { path: path.to_owned(), source })?
+            .map_err(|source| FrameError::Read {
+                path: path.to_owned(),
+                source,
+            })?
             .to_rgb32f();
         let (w, h) = img.dimensions();
         let pixels = img.pixels().map(|p| Vec3::from_array(p.0)).collect();
-        Ok(Self { width: w, height: h, pixels })
+        Ok(Self {
+            width: w,
+            height: h,
+            pixels,
+        })
     }
 
     pub fn write_exr(&self, path: &Path, force: bool) -> Result<(), FrameError> {
@@ -130,7 +160,9 @@ impl Frame {
     pub fn write_png(&self, path: &Path, exposure_ev: f32, force: bool) -> Result<(), FrameError> {
         let img = image::RgbImage::from_raw(self.width, self.height, self.to_srgb8(exposure_ev))
             .expect("pixel count matches the frame size");
-        write_atomic(path, force, |tmp| img.save_with_format(tmp, image::ImageFormat::Png))
+        write_atomic(path, force, |tmp| {
+            img.save_with_format(tmp, image::ImageFormat::Png)
+        })
     }
 }
 
@@ -150,18 +182,33 @@ pub fn write_atomic(
     write: impl FnOnce(&Path) -> image::ImageResult<()>,
 ) -> Result<(), FrameError> {
     check_overwrite(path, force)?;
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir).map_err(|source| FrameError::Write { path: path.to_owned(), source })?;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|source| FrameError::Write {
+        path: path.to_owned(),
+        source,
+    })?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     // Keep the extension last: the encoders pick the format from it.
     let tmp = dir.join(format!(".{}.{}.tmp.{name}", std::process::id(), unique()));
     if let Err(source) = write(&tmp) {
         let _ = std::fs::remove_file(&tmp);
-        return Err(FrameError::Encode { path: path.to_owned(), source });
+        return Err(FrameError::Encode {
+            path: path.to_owned(),
+            source,
+        });
     }
     std::fs::rename(&tmp, path).map_err(|source| {
         let _ = std::fs::remove_file(&tmp);
-        FrameError::Write { path: path.to_owned(), source }
+        FrameError::Write {
+            path: path.to_owned(),
+            source,
+        }
     })
 }
 
@@ -179,11 +226,19 @@ pub fn aces_filmic(x: f32) -> f32 {
 }
 
 pub fn linear_to_srgb(x: f32) -> f32 {
-    if x <= 0.003_130_8 { 12.92 * x } else { 1.055 * x.powf(1.0 / 2.4) - 0.055 }
+    if x <= 0.003_130_8 {
+        12.92 * x
+    } else {
+        1.055 * x.powf(1.0 / 2.4) - 0.055
+    }
 }
 
 pub fn srgb_to_linear(x: f32) -> f32 {
-    if x <= 0.040_45 { x / 12.92 } else { ((x + 0.055) / 1.055).powf(2.4) }
+    if x <= 0.040_45 {
+        x / 12.92
+    } else {
+        ((x + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 fn encode_srgb8(x: f32) -> u8 {
@@ -222,10 +277,17 @@ mod tests {
         f.pixels[5] = Vec3::new(0.001, 0.0, 7.0);
         f.write_exr(&path, false).unwrap();
         assert_eq!(Frame::read_exr(&path).unwrap(), f);
-        assert!(matches!(f.write_exr(&path, false), Err(FrameError::Exists(_))));
+        assert!(matches!(
+            f.write_exr(&path, false),
+            Err(FrameError::Exists(_))
+        ));
         f.write_exr(&path, true).unwrap();
         let leftovers = std::fs::read_dir(&dir).unwrap().filter(|e| {
-            e.as_ref().unwrap().file_name().to_string_lossy().contains(".tmp.")
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .contains(".tmp.")
         });
         assert_eq!(leftovers.count(), 0);
         std::fs::remove_dir_all(&dir).unwrap();

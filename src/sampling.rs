@@ -12,7 +12,10 @@ pub type Rng = rand_pcg::Pcg32;
 
 /// A stream keyed by `(seed, key)`: the same pair always gives the same numbers.
 pub fn stream(seed: u64, key: u64) -> Rng {
-    Rng::new(mix64(seed ^ mix64(key.wrapping_add(0x9e37_79b9_7f4a_7c15))), mix64(key ^ mix64(seed)) | 1)
+    Rng::new(
+        mix64(seed ^ mix64(key.wrapping_add(0x9e37_79b9_7f4a_7c15))),
+        mix64(key ^ mix64(seed)) | 1,
+    )
 }
 
 /// A seeded stream for one-off uses (tests, generators).
@@ -159,7 +162,10 @@ mod tests {
         // E[cos θ] under pdf cos/π is 2/3.
         let n = Vec3::new(0.3, -0.5, 0.8).normalize();
         let mut rng = seeded(1);
-        let m: f32 = (0..100_000).map(|_| cosine_hemisphere(n, uniform2(&mut rng)).dot(n)).sum::<f32>() / 1e5;
+        let m: f32 = (0..100_000)
+            .map(|_| cosine_hemisphere(n, uniform2(&mut rng)).dot(n))
+            .sum::<f32>()
+            / 1e5;
         assert!((m - 2.0 / 3.0).abs() < 5e-3, "{m}");
     }
 

@@ -20,7 +20,13 @@ fn render(scene: &Scene, s: &Settings) -> Frame {
 }
 
 fn settings(size: u32, spp: u32, seed: u64) -> Settings {
-    Settings { width: size, height: size, spp, seed, ..Settings::default() }
+    Settings {
+        width: size,
+        height: size,
+        spp,
+        seed,
+        ..Settings::default()
+    }
 }
 
 /// Every pixel of the furnace sees radiance E / (1 − ρ).
@@ -31,7 +37,12 @@ fn furnace_matches_the_analytic_answer() {
         let img = render(&scene, &settings(32, 128, 1));
         let expected = 1.0 / (1.0 - rho as f64);
         let rel = (img.mean() - expected).abs() / expected;
-        assert!(rel < 0.01, "ρ = {rho}: mean {} against {expected} ({:.2}% off)", img.mean(), rel * 100.0);
+        assert!(
+            rel < 0.01,
+            "ρ = {rho}: mean {} against {expected} ({:.2}% off)",
+            img.mean(),
+            rel * 100.0
+        );
     }
 }
 
@@ -42,11 +53,18 @@ fn furnace_bounce_count_is_exact() {
     let rho = 0.5f32;
     let scene = scene_from(&generate::furnace(rho, 1.0));
     for k in 0..4u32 {
-        let s = Settings { max_bounces: Some(k), ..settings(16, 64, 2) };
+        let s = Settings {
+            max_bounces: Some(k),
+            ..settings(16, 64, 2)
+        };
         let img = render(&scene, &s);
         let expected: f64 = (0..=k).map(|i| (rho as f64).powi(i as i32)).sum();
         let rel = (img.mean() - expected).abs() / expected;
-        assert!(rel < 0.005, "{k} bounces: mean {} against {expected}", img.mean());
+        assert!(
+            rel < 0.005,
+            "{k} bounces: mean {} against {expected}",
+            img.mean()
+        );
     }
 }
 
@@ -57,7 +75,10 @@ fn furnace_far_from_the_origin() {
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
     let shift = [1.0e4f32, -2.0e4, 3.0e4];
     for node in v["nodes"].as_array_mut().unwrap() {
-        let t = node.get("translation").and_then(|t| serde_json::from_value::<[f32; 3]>(t.clone()).ok()).unwrap_or([0.0; 3]);
+        let t = node
+            .get("translation")
+            .and_then(|t| serde_json::from_value::<[f32; 3]>(t.clone()).ok())
+            .unwrap_or([0.0; 3]);
         node["translation"] = json!([t[0] + shift[0], t[1] + shift[1], t[2] + shift[2]]);
     }
     let scene = scene_from(&v.to_string());
@@ -71,7 +92,15 @@ fn plane_scene(rho: f32, light: serde_json::Value, light_node: serde_json::Value
     let mut b = Builder::default();
     let m = b.material("plane", Vec3::splat(rho), Vec3::ZERO);
     let s = 10.0;
-    b.quad([Vec3::new(-s, 0.0, -s), Vec3::new(s, 0.0, -s), Vec3::new(s, 0.0, s), Vec3::new(-s, 0.0, s)], Vec3::Y);
+    b.quad(
+        [
+            Vec3::new(-s, 0.0, -s),
+            Vec3::new(s, 0.0, -s),
+            Vec3::new(s, 0.0, s),
+            Vec3::new(-s, 0.0, s),
+        ],
+        Vec3::Y,
+    );
     let mesh = b.finish_mesh(m);
     let plane = b.node(json!({ "mesh": mesh }));
     let l = b.light(light);
@@ -126,19 +155,34 @@ fn assert_matches(img: &Frame, expected: &[(f32, f32)], channel_scale: Vec3, wha
             worst = worst.max(((*p - e3).abs() / e3).max_element());
             checked += 1;
         } else if e == 0.0 {
-            assert!(p.max_element() < 1e-3 * peak, "{what}: light where none should be");
+            assert!(
+                p.max_element() < 1e-3 * peak,
+                "{what}: light where none should be"
+            );
         }
     }
     let mean_rel = ((sum_img - sum_exp) / sum_exp).abs();
-    assert!(mean_rel < 0.005, "{what}: image mean is {:.3}% off", mean_rel * 100.0);
+    assert!(
+        mean_rel < 0.005,
+        "{what}: image mean is {:.3}% off",
+        mean_rel * 100.0
+    );
     assert!(checked >= 200, "{what}: too few smooth pixels ({checked})");
-    assert!(worst < 0.03, "{what}: worst pixel is {:.2}% off", worst * 100.0);
+    assert!(
+        worst < 0.03,
+        "{what}: worst pixel is {:.2}% off",
+        worst * 100.0
+    );
 }
 
 #[test]
 fn point_light_over_a_plane() {
     let (rho, i, h) = (0.5f32, Vec3::new(4.0, 2.0, 1.0), 1.0f32);
-    let scene = plane_scene(rho, json!({ "type": "point", "color": [1.0, 0.5, 0.25], "intensity": 4.0 }), json!({ "translation": [0.3, h, -0.2] }));
+    let scene = plane_scene(
+        rho,
+        json!({ "type": "point", "color": [1.0, 0.5, 0.25], "intensity": 4.0 }),
+        json!({ "translation": [0.3, h, -0.2] }),
+    );
     let img = render(&scene, &settings(64, 256, 4));
     let lp = Vec3::new(0.3, h, -0.2);
     // L = ρ/π · I cos θ / d², cos θ = h / d.
@@ -178,7 +222,11 @@ fn grazing_directional_light() {
     let theta = 85f32.to_radians();
     // The light points along its node's −Z; tilt it to hit the plane at θ.
     let rot = Quat::from_rotation_x(-(PI / 2.0 - theta));
-    let scene = plane_scene(rho, json!({ "type": "directional", "intensity": 2.0 }), json!({ "rotation": rot.to_array() }));
+    let scene = plane_scene(
+        rho,
+        json!({ "type": "directional", "intensity": 2.0 }),
+        json!({ "rotation": rot.to_array() }),
+    );
     let w = scene.world(0.0);
     assert!((w.lights[0].direction.dot(Vec3::NEG_Y) - theta.cos()).abs() < 1e-5);
     let img = render(&scene, &settings(16, 16, 6));
@@ -194,14 +242,34 @@ fn tiny_bright_emitter() {
     let mut b = Builder::default();
     let m = b.material("plane", Vec3::splat(rho), Vec3::ZERO);
     let s = 10.0;
-    b.quad([Vec3::new(-s, 0.0, -s), Vec3::new(s, 0.0, -s), Vec3::new(s, 0.0, s), Vec3::new(-s, 0.0, s)], Vec3::Y);
+    b.quad(
+        [
+            Vec3::new(-s, 0.0, -s),
+            Vec3::new(s, 0.0, -s),
+            Vec3::new(s, 0.0, s),
+            Vec3::new(-s, 0.0, s),
+        ],
+        Vec3::Y,
+    );
     let plane_mesh = b.finish_mesh(m);
     let lm = b.material("lamp", Vec3::ZERO, Vec3::splat(le));
-    b.quad([Vec3::new(-half, h, -half), Vec3::new(half, h, -half), Vec3::new(half, h, half), Vec3::new(-half, h, half)], Vec3::ZERO);
+    b.quad(
+        [
+            Vec3::new(-half, h, -half),
+            Vec3::new(half, h, -half),
+            Vec3::new(half, h, half),
+            Vec3::new(-half, h, half),
+        ],
+        Vec3::ZERO,
+    );
     let lamp_mesh = b.finish_mesh(lm);
     let plane = b.node(json!({ "mesh": plane_mesh }));
     let lamp = b.node(json!({ "mesh": lamp_mesh }));
-    let cam = b.camera(60f32.to_radians(), Vec3::new(0.0, 3.0, 0.0), Quat::from_rotation_x(-PI / 2.0));
+    let cam = b.camera(
+        60f32.to_radians(),
+        Vec3::new(0.0, 3.0, 0.0),
+        Quat::from_rotation_x(-PI / 2.0),
+    );
     let scene = scene_from(&b.finish(&[plane, lamp, cam]));
     let img = render(&scene, &settings(64, 256, 7));
     let area = (2.0 * half) * (2.0 * half);
@@ -225,10 +293,17 @@ fn tiny_bright_emitter() {
 /// A single-sided wall between a light and the camera lets no light through.
 #[test]
 fn thin_walls_do_not_leak() {
-    let scene = plane_scene(0.5, json!({ "type": "point", "intensity": 10.0 }), json!({ "translation": [0.0, -1.0, 0.0] }));
+    let scene = plane_scene(
+        0.5,
+        json!({ "type": "point", "intensity": 10.0 }),
+        json!({ "translation": [0.0, -1.0, 0.0] }),
+    );
     // The light is below the plane, the camera above it.
     let img = render(&scene, &settings(16, 8, 8));
-    assert!(img.pixels.iter().all(|p| *p == Vec3::ZERO), "light leaked through the plane");
+    assert!(
+        img.pixels.iter().all(|p| *p == Vec3::ZERO),
+        "light leaked through the plane"
+    );
 }
 
 #[test]
@@ -255,17 +330,51 @@ fn rendering_is_deterministic_per_seed() {
 fn mis_agrees_with_bsdf_sampling_on_the_cornell_box() {
     let scene = open("cornell_box").unwrap();
     let mis = render(&scene, &settings(32, 256, 12));
-    let bsdf = render(&scene, &Settings { estimator: Estimator::BsdfOnly, ..settings(32, 1024, 13) });
+    let bsdf = render(
+        &scene,
+        &Settings {
+            estimator: Estimator::BsdfOnly,
+            ..settings(32, 1024, 13)
+        },
+    );
     let rel = (mis.mean() - bsdf.mean()).abs() / bsdf.mean();
-    assert!(rel < 0.02, "MIS mean {} against BSDF-only mean {}", mis.mean(), bsdf.mean());
+    assert!(
+        rel < 0.02,
+        "MIS mean {} against BSDF-only mean {}",
+        mis.mean(),
+        bsdf.mean()
+    );
     // Direct light alone too (one bounce), where a wrong NEE weight shows most.
-    let d_mis = render(&scene, &Settings { max_bounces: Some(1), ..settings(32, 64, 14) });
-    let d_bsdf = render(&scene, &Settings { max_bounces: Some(1), estimator: Estimator::BsdfOnly, ..settings(32, 1024, 15) });
+    let d_mis = render(
+        &scene,
+        &Settings {
+            max_bounces: Some(1),
+            ..settings(32, 64, 14)
+        },
+    );
+    let d_bsdf = render(
+        &scene,
+        &Settings {
+            max_bounces: Some(1),
+            estimator: Estimator::BsdfOnly,
+            ..settings(32, 1024, 15)
+        },
+    );
     let rel = (d_mis.mean() - d_bsdf.mean()).abs() / d_bsdf.mean();
-    assert!(rel < 0.02, "direct: MIS mean {} against BSDF-only mean {}", d_mis.mean(), d_bsdf.mean());
+    assert!(
+        rel < 0.02,
+        "direct: MIS mean {} against BSDF-only mean {}",
+        d_mis.mean(),
+        d_bsdf.mean()
+    );
     // Indirect light is a real share of the image: 27 % on top of direct light
     // as measured here, so a tracer that drops every bounce after the first fails.
-    assert!(mis.mean() > 1.15 * d_mis.mean(), "{} vs {}", mis.mean(), d_mis.mean());
+    assert!(
+        mis.mean() > 1.15 * d_mis.mean(),
+        "{} vs {}",
+        mis.mean(),
+        d_mis.mean()
+    );
 }
 
 /// The error against a long run falls as 1/√spp: ×4 samples halve it.
@@ -280,13 +389,26 @@ fn cornell_box_error_falls_at_the_monte_carlo_rate() {
     let errs: Vec<f64> = [32u32, 128, 512]
         .iter()
         .enumerate()
-        .map(|(i, &spp)| bounce::metrics::relmse(&render(&scene, &settings(size, spp, 200 + i as u64)), &truth).unwrap().sqrt())
+        .map(|(i, &spp)| {
+            bounce::metrics::relmse(
+                &render(&scene, &settings(size, spp, 200 + i as u64)),
+                &truth,
+            )
+            .unwrap()
+            .sqrt()
+        })
         .collect();
     for w in errs.windows(2) {
         let ratio = w[0] / w[1];
         // Expected 1.98 and 1.92 once the reference's own noise is counted.
-        assert!((1.6..2.4).contains(&ratio), "errors {errs:?}: ratio {ratio:.3}");
+        assert!(
+            (1.6..2.4).contains(&ratio),
+            "errors {errs:?}: ratio {ratio:.3}"
+        );
     }
     let ratio = errs[0] / errs[2];
-    assert!((3.3..4.6).contains(&ratio), "errors {errs:?}: 16× the samples gave ratio {ratio:.3}, expected 3.8");
+    assert!(
+        (3.3..4.6).contains(&ratio),
+        "errors {errs:?}: 16× the samples gave ratio {ratio:.3}, expected 3.8"
+    );
 }

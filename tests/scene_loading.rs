@@ -33,9 +33,21 @@ fn every_khronos_sample_loads() {
 #[test]
 fn sample_contents() {
     assert_eq!(sample("Box.gltf").world(0.0).triangles.len(), 12);
-    assert_eq!(sample("TriangleWithoutIndices.gltf").world(0.0).triangles.len(), 1);
+    assert_eq!(
+        sample("TriangleWithoutIndices.gltf")
+            .world(0.0)
+            .triangles
+            .len(),
+        1
+    );
     // UNSIGNED_BYTE indices, five meshes of two triangles.
-    assert_eq!(sample("TextureCoordinateTest.gltf").world(0.0).triangles.len(), 10);
+    assert_eq!(
+        sample("TextureCoordinateTest.gltf")
+            .world(0.0)
+            .triangles
+            .len(),
+        10
+    );
     // 12,636 indices, with the root matrix's 0.01 scale applied.
     let duck = sample("Duck.gltf");
     let w = duck.world(0.0);
@@ -43,7 +55,10 @@ fn sample_contents() {
     assert_eq!(w.cameras.len(), 1);
     assert_eq!(duck.textures.len(), 1);
     let extent = w.bounds.1 - w.bounds.0;
-    assert!(extent.max_element() > 1.0 && extent.max_element() < 3.0, "{extent}");
+    assert!(
+        extent.max_element() > 1.0 && extent.max_element() < 3.0,
+        "{extent}"
+    );
     // Default scene 1 is the square (two triangles), not the triangle.
     let ms = sample("MultipleScenes.gltf");
     assert_eq!(ms.world(0.0).triangles.len(), 2);
@@ -57,7 +72,13 @@ fn unsupported_features_are_reported_once_each() {
     let morph = sample("SimpleMorph.gltf");
     assert!(morph.report.ignored.contains_key("morph targets"));
     assert!(morph.report.ignored.contains_key("morph-target animation"));
-    assert!(morph.report.notes.iter().any(|n| n.contains("no default scene")));
+    assert!(
+        morph
+            .report
+            .notes
+            .iter()
+            .any(|n| n.contains("no default scene"))
+    );
     let line = morph.report.ignored_line().unwrap();
     assert_eq!(line.lines().count(), 1);
     let cams = sample("Cameras.gltf");
@@ -75,7 +96,11 @@ fn base_colour_texture_is_decoded_to_linear() {
     let m = w.material(0);
     assert!(m.albedo_texture.is_some());
     // Linear values: the texture's mean is below its sRGB-encoded mean.
-    let enc = tex.texels.iter().map(|t| bounce::frame::linear_to_srgb(t.x)).sum::<f32>();
+    let enc = tex
+        .texels
+        .iter()
+        .map(|t| bounce::frame::linear_to_srgb(t.x))
+        .sum::<f32>();
     let lin = tex.texels.iter().map(|t| t.x).sum::<f32>();
     assert!(lin < enc);
 }
@@ -103,15 +128,22 @@ fn node_animation_is_sampled_on_one_clock() {
 #[test]
 fn built_in_scenes_match_the_committed_files() {
     for name in generate::BUILTIN {
-        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(format!("{name}.gltf"));
-        let committed = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenes")
+            .join(format!("{name}.gltf"));
+        let committed =
+            std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         assert_eq!(
             committed,
             generate::builtin(name).unwrap(),
             "{name}: scenes/ is stale; run `cargo run --example make_scenes`"
         );
         let s = open(name).unwrap();
-        assert!(s.report.ignored.is_empty(), "{name}: {:?}", s.report.ignored);
+        assert!(
+            s.report.ignored.is_empty(),
+            "{name}: {:?}",
+            s.report.ignored
+        );
     }
 }
 
@@ -123,7 +155,9 @@ fn cornell_box_model() {
     assert_eq!(w.cameras.len(), 1);
     let cam = w.cameras[0];
     assert!((cam.forward - Vec3::Z).length() < 1e-5, "{}", cam.forward);
-    let emissive: Vec<usize> = (0..w.triangles.len()).filter(|&t| w.material(t).is_emissive()).collect();
+    let emissive: Vec<usize> = (0..w.triangles.len())
+        .filter(|&t| w.material(t).is_emissive())
+        .collect();
     assert_eq!(emissive.len(), 2);
     for t in emissive {
         // The light faces down.
@@ -134,15 +168,32 @@ fn cornell_box_model() {
     let anim = open("cornell_box_animated").unwrap();
     assert!(anim.duration() > 2.0);
     let (a, b) = (anim.world(0.0), anim.world(1.5));
-    let moved = a.triangles.iter().zip(&b.triangles).filter(|(x, y)| x != y).count();
-    assert_eq!(moved, 2 + 10, "the light (2 triangles) and the short block (10) move");
+    let moved = a
+        .triangles
+        .iter()
+        .zip(&b.triangles)
+        .filter(|(x, y)| x != y)
+        .count();
+    assert_eq!(
+        moved,
+        2 + 10,
+        "the light (2 triangles) and the short block (10) move"
+    );
 }
 
 #[test]
 fn negative_scale_keeps_the_front_face() {
     let mut b = Builder::default();
     let m = b.material("m", Vec3::splat(0.5), Vec3::ONE);
-    b.quad([Vec3::new(0.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 0.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 1.0)], Vec3::Y);
+    b.quad(
+        [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(0.0, 0.0, 1.0),
+        ],
+        Vec3::Y,
+    );
     let mesh = b.finish_mesh(m);
     let n = b.node(json!({ "mesh": mesh, "scale": [-1.0, 1.0, 1.0] }));
     let s = scene_from(&b.finish(&[n]));
@@ -183,10 +234,17 @@ fn truncated_and_malformed_files_are_errors() {
     let path = dir.join("truncated.gltf");
     std::fs::write(&path, &text[..text.len() / 2]).unwrap();
     let e = err_text(load_file(&path));
-    assert!(e.contains("truncated.gltf") && e.contains("not a valid glTF"), "{e}");
+    assert!(
+        e.contains("truncated.gltf") && e.contains("not a valid glTF"),
+        "{e}"
+    );
     std::fs::write(&path, "").unwrap();
     assert!(err_text(load_file(&path)).contains("empty"));
-    std::fs::write(&path, "{\"asset\": {\"version\": \"2.0\"}, \"meshes\": [{}]}").unwrap();
+    std::fs::write(
+        &path,
+        "{\"asset\": {\"version\": \"2.0\"}, \"meshes\": [{}]}",
+    )
+    .unwrap();
     err_text(load_file(&path));
     std::fs::write(&path, [0xffu8, 0xfe, 0x00, 0x42]).unwrap();
     err_text(load_file(&path));
@@ -207,13 +265,19 @@ fn missing_buffer_and_texture_are_errors() {
     assert!(e.contains("bad.gltf") && e.contains("gone.bin"), "{e}");
 
     // A buffer shorter than its byteLength.
-    let t = with_json(&furnace, |v| v["buffers"][0]["uri"] = json!("data:application/octet-stream;base64,AAAA"));
+    let t = with_json(&furnace, |v| {
+        v["buffers"][0]["uri"] = json!("data:application/octet-stream;base64,AAAA")
+    });
     assert!(err_text(load_text(&t, &dir)).contains("truncated"));
     // Not base64.
-    let t = with_json(&furnace, |v| v["buffers"][0]["uri"] = json!("data:application/octet-stream;base64,@@@"));
+    let t = with_json(&furnace, |v| {
+        v["buffers"][0]["uri"] = json!("data:application/octet-stream;base64,@@@")
+    });
     assert!(err_text(load_text(&t, &dir)).contains("base64"));
     // A malformed %-escape must not panic.
-    let t = with_json(&furnace, |v| v["buffers"][0]["uri"] = json!("bad%zzname.bin"));
+    let t = with_json(&furnace, |v| {
+        v["buffers"][0]["uri"] = json!("bad%zzname.bin")
+    });
     err_text(load_text(&t, &dir));
 
     let boxtex = std::fs::read_to_string(samples_dir().join("BoxTextured.gltf")).unwrap();
@@ -232,9 +296,14 @@ fn furnace_with_first_coordinate(x: f32) -> String {
     let v: Value = serde_json::from_str(&text).unwrap();
     let uri = v["buffers"][0]["uri"].as_str().unwrap();
     let b64 = uri.split_once(";base64,").unwrap().1;
-    let mut bin = base64::engine::general_purpose::STANDARD.decode(b64).unwrap();
+    let mut bin = base64::engine::general_purpose::STANDARD
+        .decode(b64)
+        .unwrap();
     bin[..4].copy_from_slice(&x.to_le_bytes());
-    let uri = format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(&bin));
+    let uri = format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&bin)
+    );
     with_json(&text, |v| v["buffers"][0]["uri"] = json!(uri))
 }
 
@@ -242,7 +311,10 @@ fn furnace_with_first_coordinate(x: f32) -> String {
 fn non_finite_vertices_are_errors() {
     for x in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
         let e = err_text(load_text(&furnace_with_first_coordinate(x), Path::new(".")));
-        assert!(e.contains("bad.gltf") && e.contains("non-finite position"), "{e}");
+        assert!(
+            e.contains("bad.gltf") && e.contains("non-finite position"),
+            "{e}"
+        );
     }
     // The unmodified file loads, so the error above is the vertex.
     load_text(&furnace_with_first_coordinate(-1.0), Path::new(".")).unwrap();
@@ -252,7 +324,9 @@ fn non_finite_vertices_are_errors() {
 fn out_of_range_indices_and_accessors_are_errors() {
     let boxt = std::fs::read_to_string(samples_dir().join("Box.gltf")).unwrap();
     // Point the index accessor past the end of its buffer view.
-    let t = with_json(&boxt, |v| v["accessors"][0]["byteOffset"] = json!(1_000_000));
+    let t = with_json(&boxt, |v| {
+        v["accessors"][0]["byteOffset"] = json!(1_000_000)
+    });
     err_text(load_text(&t, Path::new(".")));
     let t = with_json(&boxt, |v| v["accessors"][0]["count"] = json!(0));
     err_text(load_text(&t, Path::new(".")));
@@ -266,7 +340,10 @@ fn degenerate_triangles_are_skipped_and_counted() {
     let mut b = Builder::default();
     let m = b.material("m", Vec3::splat(0.5), Vec3::ZERO);
     // A proper quad, then a quad whose first triangle has three collinear corners.
-    b.quad([Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y], Vec3::Z);
+    b.quad(
+        [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y],
+        Vec3::Z,
+    );
     b.quad([Vec3::ZERO, Vec3::X, Vec3::X * 2.0, Vec3::Y], Vec3::Z);
     let mesh = b.finish_mesh(m);
     let n = b.node(json!({ "mesh": mesh }));
@@ -287,7 +364,9 @@ fn glb_files_load() {
     let text = generate::furnace(0.9, 1.0);
     let v: Value = serde_json::from_str(&text).unwrap();
     let uri = v["buffers"][0]["uri"].as_str().unwrap();
-    let bin = base64::engine::general_purpose::STANDARD.decode(uri.split_once(";base64,").unwrap().1).unwrap();
+    let bin = base64::engine::general_purpose::STANDARD
+        .decode(uri.split_once(";base64,").unwrap().1)
+        .unwrap();
     let json_text = with_json(&text, |v| {
         v["buffers"][0].as_object_mut().unwrap().remove("uri");
     });
@@ -296,7 +375,7 @@ fn glb_files_load() {
         j.push(b' ');
     }
     let mut b = bin.clone();
-    while b.len() % 4 != 0 {
+    while !b.len().is_multiple_of(4) {
         b.push(0);
     }
     let total = 12 + 8 + j.len() + 8 + b.len();
@@ -324,14 +403,26 @@ fn glb_files_load() {
 fn punctual_lights_and_units() {
     let mut b = Builder::default();
     let m = b.material("m", Vec3::splat(0.5), Vec3::ZERO);
-    b.quad([Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, 1.0), Vec3::new(-1.0, 0.0, 1.0)], Vec3::Y);
+    b.quad(
+        [
+            Vec3::new(-1.0, 0.0, -1.0),
+            Vec3::new(1.0, 0.0, -1.0),
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(-1.0, 0.0, 1.0),
+        ],
+        Vec3::Y,
+    );
     let mesh = b.finish_mesh(m);
     let plane = b.node(json!({ "mesh": mesh }));
-    let l = b.light(json!({ "type": "spot", "color": [1.0, 0.5, 0.25], "intensity": 8.0,
-                            "spot": { "innerConeAngle": 0.2, "outerConeAngle": 0.5 } }));
+    let l = b.light(
+        json!({ "type": "spot", "color": [1.0, 0.5, 0.25], "intensity": 8.0,
+                            "spot": { "innerConeAngle": 0.2, "outerConeAngle": 0.5 } }),
+    );
     let down = Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2);
-    let ln = b.node(json!({ "extensions": { "KHR_lights_punctual": { "light": l } },
-                            "translation": [0.0, 2.0, 0.0], "rotation": down.to_array() }));
+    let ln = b.node(
+        json!({ "extensions": { "KHR_lights_punctual": { "light": l } },
+                            "translation": [0.0, 2.0, 0.0], "rotation": down.to_array() }),
+    );
     let s = scene_from(&b.finish(&[plane, ln]));
     let w = s.world(0.0);
     assert_eq!(w.lights.len(), 1);

@@ -4,7 +4,9 @@ mod common;
 
 use bounce::sampling::{self, uniform, uniform2};
 use bounce::scene::{generate, open};
-use bounce::trace::{Bvh, Ray, brute_force, geometric_normal, offset_origin, point_on, surface_origin};
+use bounce::trace::{
+    Bvh, Ray, brute_force, geometric_normal, offset_origin, point_on, surface_origin,
+};
 use common::*;
 use glam::{Vec2, Vec3};
 
@@ -55,10 +57,16 @@ fn bvh_matches_brute_force_on_random_rays() {
             assert_eq!(bvh.occluded(&ray, f32::INFINITY), b.is_some());
             if let Some(b) = b {
                 // A shorter segment stops before the hit.
-                assert!(!bvh.occluded(&ray, b.t * 0.999) || brute_force(&tris, &ray, b.t * 0.999).is_some());
+                assert!(
+                    !bvh.occluded(&ray, b.t * 0.999)
+                        || brute_force(&tris, &ray, b.t * 0.999).is_some()
+                );
             }
         }
-        assert!(n < 100 || hits > 200, "the test rays should mostly hit ({hits})");
+        assert!(
+            n < 100 || hits > 200,
+            "the test rays should mostly hit ({hits})"
+        );
     }
 }
 
@@ -83,9 +91,13 @@ fn no_ray_escapes_the_closed_cornell_box() {
     let inside = Vec3::new(0.278, 0.2744, 0.2796);
     // Random rays from random interior points.
     for _ in 0..100_000 {
-        let o = inside + (Vec3::new(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng)) - 0.5) * 0.5;
+        let o = inside
+            + (Vec3::new(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng)) - 0.5) * 0.5;
         let ray = Ray::new(o, random_dir(&mut rng));
-        assert!(bvh.intersect(&ray, f32::INFINITY).is_some(), "escaped: {ray:?}");
+        assert!(
+            bvh.intersect(&ray, f32::INFINITY).is_some(),
+            "escaped: {ray:?}"
+        );
     }
     // Rays aimed exactly at shared edges and corners, where a non-watertight
     // test lets rays slip between two triangles.
@@ -96,9 +108,15 @@ fn no_ray_escapes_the_closed_cornell_box() {
             for k in 0..=16 {
                 let target = a.lerp(b, k as f32 / 16.0);
                 for _ in 0..8 {
-                    let o = inside + (Vec3::new(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng)) - 0.5) * 0.3;
+                    let o = inside
+                        + (Vec3::new(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng))
+                            - 0.5)
+                            * 0.3;
                     let ray = Ray::new(o, target - o);
-                    assert!(bvh.intersect(&ray, f32::INFINITY).is_some(), "escaped through an edge: {ray:?}");
+                    assert!(
+                        bvh.intersect(&ray, f32::INFINITY).is_some(),
+                        "escaped through an edge: {ray:?}"
+                    );
                     aimed += 1;
                 }
             }
@@ -133,8 +151,14 @@ fn refit_matches_rebuild_after_animation() {
 /// (where an f32 ulp is 0.008 and the furnace's 2-unit cube is 256 ulps wide).
 #[test]
 fn offset_origins_avoid_self_intersection_far_from_the_origin() {
-    let cube = scene_from(&generate::furnace(0.5, 1.0)).world(0.0).triangles;
-    for shift in [Vec3::ZERO, Vec3::new(1e3, -3e2, 2e3), Vec3::new(1e5, -3e4, 2e5)] {
+    let cube = scene_from(&generate::furnace(0.5, 1.0))
+        .world(0.0)
+        .triangles;
+    for shift in [
+        Vec3::ZERO,
+        Vec3::new(1e3, -3e2, 2e3),
+        Vec3::new(1e5, -3e4, 2e5),
+    ] {
         let tris: Vec<[Vec3; 3]> = cube.iter().map(|t| t.map(|v| v + shift)).collect();
         let bvh = Bvh::build(&tris);
         let mut rng = sampling::seeded(11);
@@ -150,7 +174,9 @@ fn offset_origins_avoid_self_intersection_far_from_the_origin() {
             let o = surface_origin(&tris[ti], p, n);
             match bvh.intersect(&Ray::new(o, wi), f32::INFINITY) {
                 // A hit on the same face (either of its triangles) is a self-hit.
-                Some(h) if geometric_normal(&tris[h.tri as usize]).dot(n) > 0.9999 => self_hits += 1,
+                Some(h) if geometric_normal(&tris[h.tri as usize]).dot(n) > 0.9999 => {
+                    self_hits += 1
+                }
                 Some(_) => {}
                 None => escaped += 1,
             }
@@ -167,11 +193,25 @@ fn offset_origins_avoid_self_intersection_far_from_the_origin() {
 fn hits_report_barycentrics_of_the_hit_point() {
     let tri = [Vec3::ZERO, Vec3::X, Vec3::Y];
     let bvh = Bvh::build(&[tri]);
-    let h = bvh.intersect(&Ray::new(Vec3::new(0.25, 0.5, 1.0), Vec3::NEG_Z), f32::INFINITY).unwrap();
+    let h = bvh
+        .intersect(
+            &Ray::new(Vec3::new(0.25, 0.5, 1.0), Vec3::NEG_Z),
+            f32::INFINITY,
+        )
+        .unwrap();
     assert!((h.t - 1.0).abs() < 1e-6);
     assert!((h.b - Vec2::new(0.25, 0.5)).length() < 1e-6);
     // Back faces are hit too.
-    assert!(bvh.intersect(&Ray::new(Vec3::new(0.25, 0.25, -1.0), Vec3::Z), f32::INFINITY).is_some());
+    assert!(
+        bvh.intersect(
+            &Ray::new(Vec3::new(0.25, 0.25, -1.0), Vec3::Z),
+            f32::INFINITY
+        )
+        .is_some()
+    );
     // Grazing: a ray in the triangle's plane does not hit it.
-    assert!(bvh.intersect(&Ray::new(Vec3::new(-1.0, 0.2, 0.0), Vec3::X), f32::INFINITY).is_none());
+    assert!(
+        bvh.intersect(&Ray::new(Vec3::new(-1.0, 0.2, 0.0), Vec3::X), f32::INFINITY)
+            .is_none()
+    );
 }

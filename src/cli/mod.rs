@@ -134,16 +134,21 @@ pub fn load_scene(spec: &str) -> Result<Scene> {
 
 fn warn_if_dark(scene: &Scene, world: &World) {
     if !world.has_light() {
-        eprintln!("warning: {}: the scene has no light (no emissive surface, no punctual light); it renders black", scene.name);
+        eprintln!(
+            "warning: {}: the scene has no light (no emissive surface, no punctual light); it renders black",
+            scene.name
+        );
     }
 }
 
 fn progress_bar(len: u64, what: &str) -> ProgressBar {
     let pb = ProgressBar::new(len);
     pb.set_style(
-        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} rows, {elapsed} elapsed, ETA {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{msg} [{bar:40}] {pos}/{len} rows, {elapsed} elapsed, ETA {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     pb.set_message(what.to_string());
     pb
@@ -155,11 +160,19 @@ fn png_beside(exr: &Path) -> PathBuf {
 
 fn reference_cmd(a: ReferenceArgs) -> Result<()> {
     let out = a.out.clone().unwrap_or_else(|| {
-        let stem = Path::new(&a.scene).file_stem().map_or("scene".into(), |s| s.to_string_lossy().into_owned());
+        let stem = Path::new(&a.scene)
+            .file_stem()
+            .map_or("scene".into(), |s| s.to_string_lossy().into_owned());
         PathBuf::from("out").join(format!("{stem}-reference.exr"))
     });
-    if out.extension().is_none_or(|e| !e.eq_ignore_ascii_case("exr")) {
-        bail!("--out '{}' must name an .exr file (linear HDR); the PNG is written beside it", out.display());
+    if out
+        .extension()
+        .is_none_or(|e| !e.eq_ignore_ascii_case("exr"))
+    {
+        bail!(
+            "--out '{}' must name an .exr file (linear HDR); the PNG is written beside it",
+            out.display()
+        );
     }
     let png = png_beside(&out);
     // Refuse before spending minutes on the render.
@@ -175,7 +188,10 @@ fn reference_cmd(a: ReferenceArgs) -> Result<()> {
     if let Some(c) = a.camera
         && c >= world.cameras.len()
     {
-        bail!("--camera {c}: the scene has {} perspective camera(s)", world.cameras.len());
+        bail!(
+            "--camera {c}: the scene has {} perspective camera(s)",
+            world.cameras.len()
+        );
     }
     let bvh = Bvh::build(&world.triangles);
     let (width, height) = a.size;
@@ -188,7 +204,13 @@ fn reference_cmd(a: ReferenceArgs) -> Result<()> {
         camera: a.camera,
         ..Settings::default()
     };
-    let pb = progress_bar(height as u64, &format!("reference {} {}x{} {} spp", scene.name, width, height, a.spp));
+    let pb = progress_bar(
+        height as u64,
+        &format!(
+            "reference {} {}x{} {} spp",
+            scene.name, width, height, a.spp
+        ),
+    );
     let start = std::time::Instant::now();
     let img = reference::render(&world, &bvh, &settings, &|| pb.inc(1))?;
     pb.finish_and_clear();
@@ -207,8 +229,13 @@ fn reference_cmd(a: ReferenceArgs) -> Result<()> {
 fn compare_cmd(test: &Path, reference: &Path) -> Result<()> {
     let t = Frame::read_exr(test)?;
     let r = Frame::read_exr(reference)?;
-    let e = crate::metrics::all(&t, &r)
-        .with_context(|| format!("cannot compare '{}' with '{}'", test.display(), reference.display()))?;
+    let e = crate::metrics::all(&t, &r).with_context(|| {
+        format!(
+            "cannot compare '{}' with '{}'",
+            test.display(),
+            reference.display()
+        )
+    })?;
     println!("rmse   {:.6e}", e.rmse);
     println!("relmse {:.6e}", e.relmse);
     println!("smape  {:.6e}", e.smape);
@@ -224,7 +251,11 @@ fn info_cmd(spec: &str) -> Result<()> {
     println!("triangles  {}", world.triangles.len());
     println!("materials  {}", scene.materials.len());
     println!("textures   {}", scene.textures.len());
-    println!("emissive   {} triangles, {:.4} W emitted", emitters.count(), emitters.power());
+    println!(
+        "emissive   {} triangles, {:.4} W emitted",
+        emitters.count(),
+        emitters.power()
+    );
     println!("lights     {} punctual", world.lights.len());
     println!("cameras    {} perspective", world.cameras.len());
     println!("animation  {:.3} s", scene.duration());

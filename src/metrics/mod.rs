@@ -26,7 +26,12 @@ pub struct SizeMismatch(pub u32, pub u32, pub u32, pub u32);
 
 fn check(test: &Frame, reference: &Frame) -> Result<(), SizeMismatch> {
     if (test.width, test.height) != (reference.width, reference.height) {
-        return Err(SizeMismatch(test.width, test.height, reference.width, reference.height));
+        return Err(SizeMismatch(
+            test.width,
+            test.height,
+            reference.width,
+            reference.height,
+        ));
     }
     Ok(())
 }
@@ -48,12 +53,16 @@ pub fn rmse(test: &Frame, reference: &Frame) -> Result<f64, SizeMismatch> {
 
 pub fn relmse(test: &Frame, reference: &Frame) -> Result<f64, SizeMismatch> {
     check(test, reference)?;
-    Ok(mean_over(test, reference, |t, r| (t - r) * (t - r) / (r * r + REL_EPSILON)))
+    Ok(mean_over(test, reference, |t, r| {
+        (t - r) * (t - r) / (r * r + REL_EPSILON)
+    }))
 }
 
 pub fn smape(test: &Frame, reference: &Frame) -> Result<f64, SizeMismatch> {
     check(test, reference)?;
-    Ok(mean_over(test, reference, |t, r| (t - r).abs() / (t.abs() + r.abs() + REL_EPSILON)))
+    Ok(mean_over(test, reference, |t, r| {
+        (t - r).abs() / (t.abs() + r.abs() + REL_EPSILON)
+    }))
 }
 
 /// The ꟻLIP error map (values in [0, 1], row-major).
@@ -85,7 +94,11 @@ mod tests {
     use glam::Vec3;
 
     fn img(v: &[f32]) -> Frame {
-        Frame::from_pixels(v.len() as u32, 1, v.iter().map(|&x| Vec3::splat(x)).collect())
+        Frame::from_pixels(
+            v.len() as u32,
+            1,
+            v.iter().map(|&x| Vec3::splat(x)).collect(),
+        )
     }
 
     #[test]

@@ -41,7 +41,15 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Self { width: 256, height: 256, spp: 64, max_bounces: None, seed: 0, camera: None, estimator: Estimator::Mis }
+        Self {
+            width: 256,
+            height: 256,
+            spp: 64,
+            max_bounces: None,
+            seed: 0,
+            camera: None,
+            estimator: Estimator::Mis,
+        }
     }
 }
 
@@ -54,7 +62,11 @@ pub struct Context<'a> {
 
 impl<'a> Context<'a> {
     pub fn new(world: &'a World, bvh: &'a Bvh) -> Self {
-        Self { world, bvh, emitters: Emitters::new(world) }
+        Self {
+            world,
+            bvh,
+            emitters: Emitters::new(world),
+        }
     }
 
     /// Radiance arriving at `ray.origin` from direction `ray.dir` (unit length).
@@ -68,7 +80,9 @@ impl<'a> Context<'a> {
         let mut prev_pdf: Option<f32> = None;
         let mut depth = 0u32;
         loop {
-            let Some(hit) = self.bvh.intersect(&ray, f32::INFINITY) else { break };
+            let Some(hit) = self.bvh.intersect(&ray, f32::INFINITY) else {
+                break;
+            };
             let tri = hit.tri as usize;
             let t = &world.triangles[tri];
             let ng = geometric_normal(t);
@@ -105,20 +119,21 @@ impl<'a> Context<'a> {
             let origin = surface_origin(t, p, ng_f);
             let brdf = albedo * FRAC_1_PI;
 
-            if nee {
-                if let Some(s) = self.emitters.sample(world, uniform(rng), uniform2(rng)) {
-                    let target = surface_origin(&world.triangles[s.tri as usize], s.point, s.normal);
-                    let d = target - origin;
-                    let dist2 = d.length_squared();
-                    let wi = d / dist2.sqrt();
-                    let cos_l = -wi.dot(s.normal);
-                    let cos_s = wi.dot(ns);
-                    if cos_l > 0.0 && cos_s > 0.0 && wi.dot(ng_f) > 0.0 && !self.bvh.occluded(&Ray::new(origin, d), 1.0)
-                    {
-                        let pl = s.pdf_area * dist2 / cos_l;
-                        let w = power_heuristic(pl, cos_s * FRAC_1_PI);
-                        l += thr * brdf * s.radiance * (cos_s * w / pl);
-                    }
+            if nee && let Some(s) = self.emitters.sample(world, uniform(rng), uniform2(rng)) {
+                let target = surface_origin(&world.triangles[s.tri as usize], s.point, s.normal);
+                let d = target - origin;
+                let dist2 = d.length_squared();
+                let wi = d / dist2.sqrt();
+                let cos_l = -wi.dot(s.normal);
+                let cos_s = wi.dot(ns);
+                if cos_l > 0.0
+                    && cos_s > 0.0
+                    && wi.dot(ng_f) > 0.0
+                    && !self.bvh.occluded(&Ray::new(origin, d), 1.0)
+                {
+                    let pl = s.pdf_area * dist2 / cos_l;
+                    let w = power_heuristic(pl, cos_s * FRAC_1_PI);
+                    l += thr * brdf * s.radiance * (cos_s * w / pl);
                 }
             }
             for light in &world.lights {
@@ -128,7 +143,8 @@ impl<'a> Context<'a> {
                     continue;
                 }
                 let occluded = if dist.is_finite() {
-                    self.bvh.occluded(&Ray::new(origin, light.position - origin), 1.0)
+                    self.bvh
+                        .occluded(&Ray::new(origin, light.position - origin), 1.0)
                 } else {
                     self.bvh.occluded(&Ray::new(origin, wi), f32::INFINITY)
                 };
@@ -160,31 +176,46 @@ impl<'a> Context<'a> {
 
 fn power_heuristic(a: f32, b: f32) -> f32 {
     let (a2, b2) = (a * a, b * b);
-    if a2.is_infinite() { 1.0 } else { a2 / (a2 + b2) }
+    if a2.is_infinite() {
+        1.0
+    } else {
+        a2 / (a2 + b2)
+    }
 }
 
 /// Renders the linear radiance image. `progress` is called once per finished row.
-pub fn render(world: &World, bvh: &Bvh, s: &Settings, progress: &(dyn Fn() + Sync)) -> Result<Frame, FrameError> {
+pub fn render(
+    world: &World,
+    bvh: &Bvh,
+    s: &Settings,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Frame, FrameError> {
     let mut frame = Frame::new(s.width, s.height)?;
     let ctx = Context::new(world, bvh);
     let cam = world.camera(s.camera);
     let (w, h) = (s.width, s.height);
     let spp = s.spp.max(1);
-    frame.pixels.par_chunks_mut(w as usize).enumerate().for_each(|(y, row)| {
-        for (x, px) in row.iter_mut().enumerate() {
-            let mut rng = sampling::stream(s.seed, (y * w as usize + x) as u64);
-            let mut sum = Vec3::ZERO;
-            for _ in 0..spp {
-                let j = uniform2(&mut rng);
-                let dir = cam.direction(x as f32 + j.x, y as f32 + j.y, w, h).normalize();
-                let l = ctx.radiance(Ray::new(cam.position, dir), &mut rng, s);
-                if l.is_finite() {
-                    sum += l;
+    frame
+        .pixels
+        .par_chunks_mut(w as usize)
+        .enumerate()
+        .for_each(|(y, row)| {
+            for (x, px) in row.iter_mut().enumerate() {
+                let mut rng = sampling::stream(s.seed, (y * w as usize + x) as u64);
+                let mut sum = Vec3::ZERO;
+                for _ in 0..spp {
+                    let j = uniform2(&mut rng);
+                    let dir = cam
+                        .direction(x as f32 + j.x, y as f32 + j.y, w, h)
+                        .normalize();
+                    let l = ctx.radiance(Ray::new(cam.position, dir), &mut rng, s);
+                    if l.is_finite() {
+                        sum += l;
+                    }
                 }
+                *px = sum / spp as f32;
             }
-            *px = sum / spp as f32;
-        }
-        progress();
-    });
+            progress();
+        });
     Ok(frame)
 }

@@ -41,7 +41,10 @@ pub struct Animation {
 impl Animation {
     /// The time of the last key of any channel.
     pub fn duration(&self) -> f32 {
-        self.channels.iter().filter_map(|c| c.times.last().copied()).fold(0.0, f32::max)
+        self.channels
+            .iter()
+            .filter_map(|c| c.times.last().copied())
+            .fold(0.0, f32::max)
     }
 }
 
@@ -57,7 +60,11 @@ impl Channel {
         if self.times.windows(2).any(|w| w[1] <= w[0]) {
             return Err("key times are not strictly increasing".into());
         }
-        let per_key = if self.interpolation == Interpolation::CubicSpline { 3 } else { 1 };
+        let per_key = if self.interpolation == Interpolation::CubicSpline {
+            3
+        } else {
+            1
+        };
         if self.values.len() != self.times.len() * per_key {
             return Err(format!(
                 "has {} keys but {} output values (expected {})",
@@ -94,7 +101,11 @@ impl Channel {
             Interpolation::Linear => {
                 let (a, b) = (self.value(k), self.value(k + 1));
                 if self.property == Property::Rotation {
-                    Vec4::from(Quat::from_vec4(a).normalize().slerp(Quat::from_vec4(b).normalize(), s))
+                    Vec4::from(
+                        Quat::from_vec4(a)
+                            .normalize()
+                            .slerp(Quat::from_vec4(b).normalize(), s),
+                    )
                 } else {
                     a.lerp(b, s)
                 }
@@ -117,7 +128,11 @@ impl Channel {
     fn fix(&self, v: Vec4) -> Vec4 {
         if self.property == Property::Rotation {
             let q = Quat::from_vec4(v);
-            if q.length_squared() > 0.0 { Vec4::from(q.normalize()) } else { Vec4::W }
+            if q.length_squared() > 0.0 {
+                Vec4::from(q.normalize())
+            } else {
+                Vec4::W
+            }
         } else {
             v
         }
@@ -169,7 +184,12 @@ mod tests {
         let s = chan(Interpolation::Step, Property::Translation, &[0.0, 1.0], &v);
         assert_eq!(s.sample(0.99), Vec4::ZERO);
         assert_eq!(s.sample(1.0), Vec4::splat(2.0));
-        let l = chan(Interpolation::Linear, Property::Translation, &[0.0, 1.0], &v);
+        let l = chan(
+            Interpolation::Linear,
+            Property::Translation,
+            &[0.0, 1.0],
+            &v,
+        );
         assert_eq!(l.sample(0.25), Vec4::splat(0.5));
         assert_eq!(l.sample(-5.0), Vec4::ZERO);
         assert_eq!(l.sample(7.0), Vec4::splat(2.0));
@@ -179,7 +199,12 @@ mod tests {
     fn rotation_slerps_at_constant_speed() {
         let a = Vec4::from(Quat::IDENTITY);
         let b = Vec4::from(Quat::from_rotation_y(std::f32::consts::FRAC_PI_2));
-        let c = chan(Interpolation::Linear, Property::Rotation, &[0.0, 1.0], &[a, b]);
+        let c = chan(
+            Interpolation::Linear,
+            Property::Rotation,
+            &[0.0, 1.0],
+            &[a, b],
+        );
         let q = Quat::from_vec4(c.sample(0.5));
         assert!(q.angle_between(Quat::from_rotation_y(std::f32::consts::FRAC_PI_4)) < 1e-5);
     }
@@ -187,8 +212,20 @@ mod tests {
     #[test]
     fn cubic_spline_hits_keys_and_uses_tangents() {
         // p(t) = t² on [0, 1] as a Hermite segment: p0=0, p1=1, m0=0, m1=2.
-        let vals = [Vec4::ZERO, Vec4::ZERO, Vec4::ZERO, Vec4::splat(2.0), Vec4::ONE, Vec4::ZERO];
-        let c = chan(Interpolation::CubicSpline, Property::Translation, &[0.0, 1.0], &vals);
+        let vals = [
+            Vec4::ZERO,
+            Vec4::ZERO,
+            Vec4::ZERO,
+            Vec4::splat(2.0),
+            Vec4::ONE,
+            Vec4::ZERO,
+        ];
+        let c = chan(
+            Interpolation::CubicSpline,
+            Property::Translation,
+            &[0.0, 1.0],
+            &vals,
+        );
         for t in [0.0f32, 0.3, 0.5, 0.8, 1.0] {
             assert!((c.sample(t).x - t * t).abs() < 1e-6, "t = {t}");
         }

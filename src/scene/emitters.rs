@@ -53,7 +53,12 @@ impl Emitters {
             pdf_area[i as usize] = (dist.pmf(k) / area as f64) as f32;
         }
         let power = std::f64::consts::PI * dist.total();
-        Self { tris, dist, pdf_area, power }
+        Self {
+            tris,
+            dist,
+            pdf_area,
+            power,
+        }
     }
 
     pub fn is_empty(&self) -> bool {

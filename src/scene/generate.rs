@@ -42,10 +42,11 @@ pub struct Builder {
 
 impl Builder {
     fn push_data(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
-        let mut view = json!({ "buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len() });
+        let mut view =
+            json!({ "buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len() });
         if let Some(t) = target {
             view["target"] = json!(t);
         }
@@ -88,7 +89,8 @@ impl Builder {
         if strength > 0.0 {
             m["emissiveFactor"] = json!((emission / strength).to_array());
             if strength != 1.0 {
-                m["extensions"] = json!({ "KHR_materials_emissive_strength": { "emissiveStrength": strength } });
+                m["extensions"] =
+                    json!({ "KHR_materials_emissive_strength": { "emissiveStrength": strength } });
             }
         }
         self.materials.push(m);
@@ -101,7 +103,11 @@ impl Builder {
         // Newell's normal: robust when one of the two triangles is degenerate.
         let newell = |q: &[Vec3; 4]| (0..4).map(|i| q[i].cross(q[(i + 1) % 4])).sum::<Vec3>();
         let c = q.iter().sum::<Vec3>() / 4.0;
-        let q = if newell(&q).dot(towards - c) < 0.0 { [q[3], q[2], q[1], q[0]] } else { q };
+        let q = if newell(&q).dot(towards - c) < 0.0 {
+            [q[3], q[2], q[1], q[0]]
+        } else {
+            q
+        };
         let n = newell(&q).normalize();
         for t in [[0, 1, 2], [0, 2, 3]] {
             for i in t {
@@ -139,7 +145,8 @@ impl Builder {
     }
 
     pub fn camera(&mut self, yfov: f32, position: Vec3, rotation: Quat) -> usize {
-        self.cameras.push(json!({ "type": "perspective", "perspective": { "yfov": yfov, "znear": 0.01 } }));
+        self.cameras
+            .push(json!({ "type": "perspective", "perspective": { "yfov": yfov, "znear": 0.01 } }));
         let c = self.cameras.len() - 1;
         self.node(json!({ "camera": c, "translation": position.to_array(), "rotation": rotation.to_array() }))
     }
@@ -154,7 +161,8 @@ impl Builder {
     pub fn translate(&mut self, node: usize, times: &[f32], values: &[Vec3]) {
         let input = self.accessor_scalar(times);
         let output = self.accessor_vec3(values, None);
-        self.samplers.push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
+        self.samplers
+            .push(json!({ "input": input, "output": output, "interpolation": "LINEAR" }));
         self.channels.push(json!({ "sampler": self.samplers.len() - 1, "target": { "node": node, "path": "translation" } }));
     }
 
@@ -186,7 +194,8 @@ impl Builder {
             used.push("KHR_lights_punctual");
         }
         if !self.channels.is_empty() {
-            doc["animations"] = json!([{ "name": "motion", "channels": self.channels, "samplers": self.samplers }]);
+            doc["animations"] =
+                json!([{ "name": "motion", "channels": self.channels, "samplers": self.samplers }]);
         }
         if !used.is_empty() {
             doc["extensionsUsed"] = json!(used);
@@ -214,31 +223,104 @@ pub fn cornell_box(animated: bool, closed: bool) -> String {
     let inside = mm(278.0, 274.4, 279.6);
 
     // floor, ceiling, back wall (white)
-    b.quad([mm(552.8, 0.0, 0.0), mm(0.0, 0.0, 0.0), mm(0.0, 0.0, 559.2), mm(549.6, 0.0, 559.2)], inside);
-    b.quad([mm(556.0, 548.8, 0.0), mm(556.0, 548.8, 559.2), mm(0.0, 548.8, 559.2), mm(0.0, 548.8, 0.0)], inside);
-    b.quad([mm(549.6, 0.0, 559.2), mm(0.0, 0.0, 559.2), mm(0.0, 548.8, 559.2), mm(556.0, 548.8, 559.2)], inside);
+    b.quad(
+        [
+            mm(552.8, 0.0, 0.0),
+            mm(0.0, 0.0, 0.0),
+            mm(0.0, 0.0, 559.2),
+            mm(549.6, 0.0, 559.2),
+        ],
+        inside,
+    );
+    b.quad(
+        [
+            mm(556.0, 548.8, 0.0),
+            mm(556.0, 548.8, 559.2),
+            mm(0.0, 548.8, 559.2),
+            mm(0.0, 548.8, 0.0),
+        ],
+        inside,
+    );
+    b.quad(
+        [
+            mm(549.6, 0.0, 559.2),
+            mm(0.0, 0.0, 559.2),
+            mm(0.0, 548.8, 559.2),
+            mm(556.0, 548.8, 559.2),
+        ],
+        inside,
+    );
     if closed {
-        b.quad([mm(552.8, 0.0, 0.0), mm(0.0, 0.0, 0.0), mm(0.0, 548.8, 0.0), mm(556.0, 548.8, 0.0)], inside);
+        b.quad(
+            [
+                mm(552.8, 0.0, 0.0),
+                mm(0.0, 0.0, 0.0),
+                mm(0.0, 548.8, 0.0),
+                mm(556.0, 548.8, 0.0),
+            ],
+            inside,
+        );
     }
     let walls = b.finish_mesh(white);
-    b.quad([mm(552.8, 0.0, 0.0), mm(549.6, 0.0, 559.2), mm(556.0, 548.8, 559.2), mm(556.0, 548.8, 0.0)], inside);
+    b.quad(
+        [
+            mm(552.8, 0.0, 0.0),
+            mm(549.6, 0.0, 559.2),
+            mm(556.0, 548.8, 559.2),
+            mm(556.0, 548.8, 0.0),
+        ],
+        inside,
+    );
     let red_wall = b.finish_mesh(red);
-    b.quad([mm(0.0, 0.0, 559.2), mm(0.0, 0.0, 0.0), mm(0.0, 548.8, 0.0), mm(0.0, 548.8, 559.2)], inside);
+    b.quad(
+        [
+            mm(0.0, 0.0, 559.2),
+            mm(0.0, 0.0, 0.0),
+            mm(0.0, 548.8, 0.0),
+            mm(0.0, 548.8, 559.2),
+        ],
+        inside,
+    );
     let green_wall = b.finish_mesh(green);
     let y = 548.7;
-    b.quad([mm(343.0, y, 227.0), mm(343.0, y, 332.0), mm(213.0, y, 332.0), mm(213.0, y, 227.0)], mm(278.0, 0.0, 279.5));
+    b.quad(
+        [
+            mm(343.0, y, 227.0),
+            mm(343.0, y, 332.0),
+            mm(213.0, y, 332.0),
+            mm(213.0, y, 227.0),
+        ],
+        mm(278.0, 0.0, 279.5),
+    );
     let lamp = b.finish_mesh(light);
-    let short = |y: f32| [mm(130.0, y, 65.0), mm(82.0, y, 225.0), mm(240.0, y, 272.0), mm(290.0, y, 114.0)];
+    let short = |y: f32| {
+        [
+            mm(130.0, y, 65.0),
+            mm(82.0, y, 225.0),
+            mm(240.0, y, 272.0),
+            mm(290.0, y, 114.0),
+        ]
+    };
     b.block(short(0.0), short(165.0));
     let short_block = b.finish_mesh(white);
-    let tall = |y: f32| [mm(423.0, y, 247.0), mm(265.0, y, 296.0), mm(314.0, y, 456.0), mm(472.0, y, 406.0)];
+    let tall = |y: f32| {
+        [
+            mm(423.0, y, 247.0),
+            mm(265.0, y, 296.0),
+            mm(314.0, y, 456.0),
+            mm(472.0, y, 406.0),
+        ]
+    };
     b.block(tall(0.0), tall(330.0));
     let tall_block = b.finish_mesh(white);
 
     let mut roots = vec![];
-    for (name, mesh) in
-        [("walls", walls), ("red wall", red_wall), ("green wall", green_wall), ("tall block", tall_block)]
-    {
+    for (name, mesh) in [
+        ("walls", walls),
+        ("red wall", red_wall),
+        ("green wall", green_wall),
+        ("tall block", tall_block),
+    ] {
         roots.push(b.node(json!({ "name": name, "mesh": mesh })));
     }
     let lamp_node = b.node(json!({ "name": "light", "mesh": lamp }));
@@ -246,12 +328,28 @@ pub fn cornell_box(animated: bool, closed: bool) -> String {
     roots.extend([lamp_node, short_node]);
     // Camera: film 25 mm × 25 mm at focal length 35 mm, looking down +z.
     let yfov = 2.0 * (12.5f32 / 35.0).atan();
-    roots.push(b.camera(yfov, mm(278.0, 273.0, -800.0), Quat::from_rotation_y(std::f32::consts::PI)));
+    roots.push(b.camera(
+        yfov,
+        mm(278.0, 273.0, -800.0),
+        Quat::from_rotation_y(std::f32::consts::PI),
+    ));
     if animated {
         let times = [0.0, 1.0, 2.0, 3.0, 4.0];
-        let light_path = [(0.0, 0.0), (110.0, 0.0), (0.0, -90.0), (-110.0, 0.0), (0.0, 0.0)];
+        let light_path = [
+            (0.0, 0.0),
+            (110.0, 0.0),
+            (0.0, -90.0),
+            (-110.0, 0.0),
+            (0.0, 0.0),
+        ];
         b.translate(lamp_node, &times, &light_path.map(|(x, z)| mm(x, 0.0, z)));
-        let block_path = [(0.0, 0.0), (-60.0, -40.0), (0.0, -50.0), (40.0, -50.0), (0.0, 0.0)];
+        let block_path = [
+            (0.0, 0.0),
+            (-60.0, -40.0),
+            (0.0, -50.0),
+            (40.0, -50.0),
+            (0.0, 0.0),
+        ];
         b.translate(short_node, &times, &block_path.map(|(x, z)| mm(x, 0.0, z)));
     }
     b.finish(&roots)
@@ -272,7 +370,10 @@ pub fn furnace(rho: f32, emission: f32) -> String {
                 p[(axis + 2) % 3] = v;
                 c(p[0], p[1], p[2])
             };
-            b.quad([f(-1.0, -1.0), f(1.0, -1.0), f(1.0, 1.0), f(-1.0, 1.0)], Vec3::ZERO);
+            b.quad(
+                [f(-1.0, -1.0), f(1.0, -1.0), f(1.0, 1.0), f(-1.0, 1.0)],
+                Vec3::ZERO,
+            );
         }
     }
     let mesh = b.finish_mesh(m);

@@ -6,7 +6,9 @@
 
 use super::animation::{Animation, Channel, Interpolation, Property, Trs};
 use super::texture::{Texture, Wrap};
-use super::{LightKind, LoadReport, Local, Material, Node, Perspective, Primitive, PunctualLight, Scene};
+use super::{
+    LightKind, LoadReport, Local, Material, Node, Perspective, Primitive, PunctualLight, Scene,
+};
 use base64::Engine;
 use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
@@ -20,11 +22,19 @@ const SUPPORTED_EXTENSIONS: &[&str] = &["KHR_lights_punctual", "KHR_materials_em
 #[derive(Debug, thiserror::Error)]
 pub enum LoadError {
     #[error("cannot read '{path}': {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("'{path}' is not a valid glTF file: {message}")]
     Malformed { path: PathBuf, message: String },
     #[error("'{path}': {what} '{uri}' cannot be loaded: {message}")]
-    Reference { path: PathBuf, what: &'static str, uri: String, message: String },
+    Reference {
+        path: PathBuf,
+        what: &'static str,
+        uri: String,
+        message: String,
+    },
     #[error("'{path}': {message}")]
     Invalid { path: PathBuf, message: String },
     #[error("no scene file '{0}', and no built-in scene of that name (built-ins: {built_ins})", built_ins = super::generate::BUILTIN.join(", "))]
@@ -38,26 +48,46 @@ pub fn open(spec: &str) -> Result<Scene, LoadError> {
         return load_file(path);
     }
     match super::generate::builtin(spec) {
-        Some(text) => load_bytes(text.as_bytes(), Path::new(&format!("<built-in {spec}>")), Path::new("."), spec.into()),
-        None if spec.ends_with(".gltf") || spec.ends_with(".glb") => {
-            Err(LoadError::Io { path: path.to_owned(), source: std::io::ErrorKind::NotFound.into() })
-        }
+        Some(text) => load_bytes(
+            text.as_bytes(),
+            Path::new(&format!("<built-in {spec}>")),
+            Path::new("."),
+            spec.into(),
+        ),
+        None if spec.ends_with(".gltf") || spec.ends_with(".glb") => Err(LoadError::Io {
+            path: path.to_owned(),
+            source: std::io::ErrorKind::NotFound.into(),
+        }),
         None => Err(LoadError::NotFound(spec.into())),
     }
 }
 
 /// Loads a .gltf or .glb file.
 pub fn load_file(path: &Path) -> Result<Scene, LoadError> {
-    let bytes = std::fs::read(path).map_err(|source| LoadError::Io { path: path.to_owned(), source })?;
+    let bytes = std::fs::read(path).map_err(|source| LoadError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
     let base = path.parent().map(Path::to_owned).unwrap_or_default();
-    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
     load_bytes(&bytes, path, &base, name)
 }
 
 /// Loads glTF from memory. `path` names the source in messages; relative
 /// URIs resolve against `base`.
-pub fn load_bytes(bytes: &[u8], path: &Path, base: &Path, name: String) -> Result<Scene, LoadError> {
-    let malformed = |message: String| LoadError::Malformed { path: path.to_owned(), message };
+pub fn load_bytes(
+    bytes: &[u8],
+    path: &Path,
+    base: &Path,
+    name: String,
+) -> Result<Scene, LoadError> {
+    let malformed = |message: String| LoadError::Malformed {
+        path: path.to_owned(),
+        message,
+    };
     if bytes.is_empty() {
         return Err(malformed("the file is empty".into()));
     }
@@ -87,12 +117,24 @@ struct Loader<'a> {
 
 impl Loader<'_> {
     fn invalid(&self, message: impl Into<String>) -> LoadError {
-        LoadError::Invalid { path: self.path.to_owned(), message: message.into() }
+        LoadError::Invalid {
+            path: self.path.to_owned(),
+            message: message.into(),
+        }
     }
 
     fn reference(&self, what: &'static str, uri: &str, message: impl Into<String>) -> LoadError {
-        let uri = if uri.len() > 80 { format!("{}…", &uri[..uri.floor_char_boundary(60)]) } else { uri.into() };
-        LoadError::Reference { path: self.path.to_owned(), what, uri, message: message.into() }
+        let uri = if uri.len() > 80 {
+            format!("{}…", &uri[..uri.floor_char_boundary(60)])
+        } else {
+            uri.into()
+        };
+        LoadError::Reference {
+            path: self.path.to_owned(),
+            what,
+            uri,
+            message: message.into(),
+        }
     }
 
     /// Reads a URI: a base64 `data:` URI or a path relative to the file.
@@ -106,19 +148,27 @@ impl Loader<'_> {
                 .map_err(|e| self.reference(what, uri, format!("bad base64: {e}")));
         }
         if uri.contains("://") && !uri.starts_with("file://") {
-            return Err(self.reference(what, uri, "only relative paths and data URIs are supported"));
+            return Err(self.reference(
+                what,
+                uri,
+                "only relative paths and data URIs are supported",
+            ));
         }
         let rel = uri.strip_prefix("file://").unwrap_or(uri);
-        let decoded = percent_decode(rel).ok_or_else(|| self.reference(what, uri, "bad %-escape in the URI"))?;
+        let decoded = percent_decode(rel)
+            .ok_or_else(|| self.reference(what, uri, "bad %-escape in the URI"))?;
         let file = self.base.join(decoded);
-        std::fs::read(&file).map_err(|e| self.reference(what, uri, format!("{} ({})", e, file.display())))
+        std::fs::read(&file)
+            .map_err(|e| self.reference(what, uri, format!("{} ({})", e, file.display())))
     }
 
     fn load_buffers(&mut self, mut blob: Option<Vec<u8>>) -> Result<(), LoadError> {
         for buffer in self.doc.buffers() {
             let (data, uri) = match buffer.source() {
                 gltf::buffer::Source::Bin => {
-                    let d = blob.take().ok_or_else(|| self.invalid("the GLB file has no binary chunk"))?;
+                    let d = blob
+                        .take()
+                        .ok_or_else(|| self.invalid("the GLB file has no binary chunk"))?;
                     (d, "GLB binary chunk".to_string())
                 }
                 gltf::buffer::Source::Uri(uri) => (self.read_uri("buffer", uri)?, uri.to_string()),
@@ -127,7 +177,11 @@ impl Loader<'_> {
                 return Err(self.reference(
                     "buffer",
                     &uri,
-                    format!("it has {} bytes but byteLength is {} (truncated?)", data.len(), buffer.length()),
+                    format!(
+                        "it has {} bytes but byteLength is {} (truncated?)",
+                        data.len(),
+                        buffer.length()
+                    ),
                 ));
             }
             self.buffers.push(data);
@@ -146,18 +200,28 @@ impl Loader<'_> {
         let scene = match doc.default_scene() {
             Some(s) => s,
             None => {
-                let s = doc.scenes().next().ok_or_else(|| self.invalid("the file contains no scene"))?;
+                let s = doc
+                    .scenes()
+                    .next()
+                    .ok_or_else(|| self.invalid("the file contains no scene"))?;
                 if scene_count > 0 {
-                    self.report.notes.push("no default scene is set; using scene 0".into());
+                    self.report
+                        .notes
+                        .push("no default scene is set; using scene 0".into());
                 }
                 s
             }
         };
         if scene_count > 1 {
-            self.report.notes.push(format!("the file has {scene_count} scenes; using scene {}", scene.index()));
+            self.report.notes.push(format!(
+                "the file has {scene_count} scenes; using scene {}",
+                scene.index()
+            ));
         }
         if doc.skins().len() > 0 {
-            self.report.ignored.insert("skins".into(), doc.skins().len());
+            self.report
+                .ignored
+                .insert("skins".into(), doc.skins().len());
         }
         for cam in doc.cameras() {
             if let gltf::camera::Projection::Orthographic(_) = cam.projection() {
@@ -194,9 +258,15 @@ impl Loader<'_> {
                 camera_map.insert(cam.index(), cameras.len());
                 let yfov = p.yfov();
                 if !(yfov.is_finite() && yfov > 0.0 && yfov < std::f32::consts::PI) {
-                    return Err(self.invalid(format!("camera {} has an invalid yfov {yfov}", cam.index())));
+                    return Err(
+                        self.invalid(format!("camera {} has an invalid yfov {yfov}", cam.index()))
+                    );
                 }
-                cameras.push(Perspective { yfov, znear: p.znear(), zfar: p.zfar() });
+                cameras.push(Perspective {
+                    yfov,
+                    znear: p.znear(),
+                    zfar: p.zfar(),
+                });
             }
         }
 
@@ -205,17 +275,25 @@ impl Loader<'_> {
             for l in ls {
                 let intensity = Vec3::from_array(l.color()) * l.intensity();
                 if !intensity.is_finite() || intensity.min_element() < 0.0 {
-                    return Err(self.invalid(format!("light {} has an invalid colour or intensity", l.index())));
+                    return Err(self.invalid(format!(
+                        "light {} has an invalid colour or intensity",
+                        l.index()
+                    )));
                 }
                 if l.range().is_some() {
-                    self.report.ignore("light range (inverse-square falloff is used)");
+                    self.report
+                        .ignore("light range (inverse-square falloff is used)");
                 }
                 let kind = match l.kind() {
                     gltf::khr_lights_punctual::Kind::Point => LightKind::Point,
                     gltf::khr_lights_punctual::Kind::Directional => LightKind::Directional,
-                    gltf::khr_lights_punctual::Kind::Spot { inner_cone_angle, outer_cone_angle } => {
-                        LightKind::Spot { inner: inner_cone_angle, outer: outer_cone_angle }
-                    }
+                    gltf::khr_lights_punctual::Kind::Spot {
+                        inner_cone_angle,
+                        outer_cone_angle,
+                    } => LightKind::Spot {
+                        inner: inner_cone_angle,
+                        outer: outer_cone_angle,
+                    },
                 };
                 lights.push(PunctualLight { kind, intensity });
             }
@@ -227,20 +305,35 @@ impl Loader<'_> {
                 gltf::scene::Transform::Matrix { matrix } => {
                     let m = Mat4::from_cols_array_2d(&matrix);
                     if !m.is_finite() {
-                        return Err(self.invalid(format!("node {} has a non-finite matrix", n.index())));
+                        return Err(
+                            self.invalid(format!("node {} has a non-finite matrix", n.index()))
+                        );
                     }
                     Local::Matrix(m)
                 }
-                gltf::scene::Transform::Decomposed { translation, rotation, scale } => {
+                gltf::scene::Transform::Decomposed {
+                    translation,
+                    rotation,
+                    scale,
+                } => {
                     let trs = Trs {
                         translation: Vec3::from_array(translation),
                         rotation: Quat::from_array(rotation),
                         scale: Vec3::from_array(scale),
                     };
-                    if !(trs.translation.is_finite() && trs.rotation.is_finite() && trs.scale.is_finite()) {
-                        return Err(self.invalid(format!("node {} has a non-finite transform", n.index())));
+                    if !(trs.translation.is_finite()
+                        && trs.rotation.is_finite()
+                        && trs.scale.is_finite())
+                    {
+                        return Err(
+                            self.invalid(format!("node {} has a non-finite transform", n.index()))
+                        );
                     }
-                    let rotation = if trs.rotation.length_squared() > 0.0 { trs.rotation.normalize() } else { Quat::IDENTITY };
+                    let rotation = if trs.rotation.length_squared() > 0.0 {
+                        trs.rotation.normalize()
+                    } else {
+                        Quat::IDENTITY
+                    };
                     Local::Trs(Trs { rotation, ..trs })
                 }
             };
@@ -254,7 +347,8 @@ impl Loader<'_> {
             });
         }
         let roots: Vec<usize> = scene.nodes().map(|n| n.index()).collect();
-        check_acyclic(&nodes, &roots).map_err(|n| self.invalid(format!("node {n} is its own ancestor")))?;
+        check_acyclic(&nodes, &roots)
+            .map_err(|n| self.invalid(format!("node {n} is its own ancestor")))?;
 
         let animation = self.animation()?;
 
@@ -291,11 +385,19 @@ impl Loader<'_> {
         let strength = m.emissive_strength().unwrap_or(1.0);
         let emission = Vec3::from_array(m.emissive_factor()) * strength;
         let label = m.index().map_or("default".to_string(), |i| i.to_string());
-        if !albedo.is_finite() || albedo.min_element() < 0.0 || !emission.is_finite() || emission.min_element() < 0.0 {
-            return Err(self.invalid(format!("material {label} has a negative or non-finite colour")));
+        if !albedo.is_finite()
+            || albedo.min_element() < 0.0
+            || !emission.is_finite()
+            || emission.min_element() < 0.0
+        {
+            return Err(self.invalid(format!(
+                "material {label} has a negative or non-finite colour"
+            )));
         }
         if albedo.max_element() > 1.0 {
-            return Err(self.invalid(format!("material {label} has a base colour above 1, which creates energy")));
+            return Err(self.invalid(format!(
+                "material {label} has a base colour above 1, which creates energy"
+            )));
         }
         let albedo_texture = match pbr.base_color_texture() {
             Some(info) => self.texture(&info)?,
@@ -305,7 +407,13 @@ impl Loader<'_> {
             Some(info) => self.texture(&info)?,
             None => None,
         };
-        Ok(Material { name: m.name().map(str::to_owned), albedo, albedo_texture, emission, emission_texture })
+        Ok(Material {
+            name: m.name().map(str::to_owned),
+            albedo,
+            albedo_texture,
+            emission,
+            emission_texture,
+        })
     }
 
     fn texture(&mut self, info: &gltf::texture::Info) -> Result<Option<usize>, LoadError> {
@@ -325,13 +433,20 @@ impl Loader<'_> {
                 let buf = &self.buffers[view.buffer().index()];
                 let bytes = buf
                     .get(view.offset()..view.offset().saturating_add(view.length()))
-                    .ok_or_else(|| self.reference("image", &uri, "the bufferView lies outside its buffer"))?;
+                    .ok_or_else(|| {
+                        self.reference("image", &uri, "the bufferView lies outside its buffer")
+                    })?;
                 (bytes.to_vec(), uri)
             }
         };
-        let img = image::load_from_memory(&bytes).map_err(|e| self.reference("image", &uri, e.to_string()))?;
+        let img = image::load_from_memory(&bytes)
+            .map_err(|e| self.reference("image", &uri, e.to_string()))?;
         let sampler = tex.sampler();
-        let t = Texture::from_srgb_image(&img, Wrap::from(sampler.wrap_s()), Wrap::from(sampler.wrap_t()));
+        let t = Texture::from_srgb_image(
+            &img,
+            Wrap::from(sampler.wrap_s()),
+            Wrap::from(sampler.wrap_t()),
+        );
         self.textures.push(t);
         let idx = self.textures.len() - 1;
         self.texture_map.insert(tex.index(), idx);
@@ -362,7 +477,9 @@ impl Loader<'_> {
     }
 
     fn out_of_range(&self, what: &str) -> LoadError {
-        self.invalid(format!("{what}: accessor data lies outside its buffer (truncated or bad offsets)"))
+        self.invalid(format!(
+            "{what}: accessor data lies outside its buffer (truncated or bad offsets)"
+        ))
     }
 
     fn primitive(
@@ -372,9 +489,17 @@ impl Loader<'_> {
         default_material: usize,
     ) -> Result<Option<Primitive>, LoadError> {
         use gltf::mesh::Mode;
-        let what = format!("mesh {} primitive {}", mesh.name().map_or(mesh.index().to_string(), |n| format!("'{n}'")), prim.index());
+        let what = format!(
+            "mesh {} primitive {}",
+            mesh.name()
+                .map_or(mesh.index().to_string(), |n| format!("'{n}'")),
+            prim.index()
+        );
         let mode = prim.mode();
-        if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
+        if !matches!(
+            mode,
+            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+        ) {
             self.report.ignore("point and line primitives");
             return Ok(None);
         }
@@ -388,20 +513,29 @@ impl Loader<'_> {
         self.check_accessor(&what, &pos_acc, Dimensions::Vec3, &[DataType::F32])?;
         let buffers = &self.buffers;
         let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.as_slice()));
-        let positions: Vec<Vec3> =
-            reader.read_positions().ok_or_else(|| self.out_of_range(&what))?.map(Vec3::from_array).collect();
+        let positions: Vec<Vec3> = reader
+            .read_positions()
+            .ok_or_else(|| self.out_of_range(&what))?
+            .map(Vec3::from_array)
+            .collect();
         if positions.len() != pos_acc.count() {
             return Err(self.out_of_range(&what));
         }
         if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
-            return Err(self.invalid(format!("{what}: vertex {i} has a non-finite position {}", positions[i])));
+            return Err(self.invalid(format!(
+                "{what}: vertex {i} has a non-finite position {}",
+                positions[i]
+            )));
         }
         let n = positions.len();
         let mut normals = match prim.get(&gltf::Semantic::Normals) {
             Some(acc) => {
                 self.check_accessor(&what, &acc, Dimensions::Vec3, &[DataType::F32])?;
-                let v: Vec<Vec3> =
-                    reader.read_normals().ok_or_else(|| self.out_of_range(&what))?.map(Vec3::from_array).collect();
+                let v: Vec<Vec3> = reader
+                    .read_normals()
+                    .ok_or_else(|| self.out_of_range(&what))?
+                    .map(Vec3::from_array)
+                    .collect();
                 if v.len() != n {
                     return Err(self.out_of_range(&what));
                 }
@@ -414,7 +548,12 @@ impl Loader<'_> {
         };
         let uvs: Vec<Vec2> = match prim.get(&gltf::Semantic::TexCoords(0)) {
             Some(acc) => {
-                self.check_accessor(&what, &acc, Dimensions::Vec2, &[DataType::F32, DataType::U8, DataType::U16])?;
+                self.check_accessor(
+                    &what,
+                    &acc,
+                    Dimensions::Vec2,
+                    &[DataType::F32, DataType::U8, DataType::U16],
+                )?;
                 let v: Vec<Vec2> = reader
                     .read_tex_coords(0)
                     .ok_or_else(|| self.out_of_range(&what))?
@@ -430,14 +569,24 @@ impl Loader<'_> {
         };
         let flat: Vec<u32> = match prim.indices() {
             Some(acc) => {
-                self.check_accessor(&what, &acc, Dimensions::Scalar, &[DataType::U8, DataType::U16, DataType::U32])?;
-                let v: Vec<u32> =
-                    reader.read_indices().ok_or_else(|| self.out_of_range(&what))?.into_u32().collect();
+                self.check_accessor(
+                    &what,
+                    &acc,
+                    Dimensions::Scalar,
+                    &[DataType::U8, DataType::U16, DataType::U32],
+                )?;
+                let v: Vec<u32> = reader
+                    .read_indices()
+                    .ok_or_else(|| self.out_of_range(&what))?
+                    .into_u32()
+                    .collect();
                 if v.len() != acc.count() {
                     return Err(self.out_of_range(&what));
                 }
                 if let Some(&bad) = v.iter().find(|&&i| i as usize >= n) {
-                    return Err(self.invalid(format!("{what}: index {bad} is out of range ({n} vertices)")));
+                    return Err(self.invalid(format!(
+                        "{what}: index {bad} is out of range ({n} vertices)"
+                    )));
                 }
                 v
             }
@@ -446,9 +595,17 @@ impl Loader<'_> {
         let tris: Vec<[u32; 3]> = match mode {
             Mode::Triangles => flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
             Mode::TriangleStrip => (2..flat.len())
-                .map(|i| if i % 2 == 0 { [flat[i - 2], flat[i - 1], flat[i]] } else { [flat[i - 1], flat[i - 2], flat[i]] })
+                .map(|i| {
+                    if i % 2 == 0 {
+                        [flat[i - 2], flat[i - 1], flat[i]]
+                    } else {
+                        [flat[i - 1], flat[i - 2], flat[i]]
+                    }
+                })
                 .collect(),
-            _ => (2..flat.len()).map(|i| [flat[0], flat[i - 1], flat[i]]).collect(),
+            _ => (2..flat.len())
+                .map(|i| [flat[0], flat[i - 1], flat[i]])
+                .collect(),
         };
         let mut indices = Vec::with_capacity(tris.len());
         for t in tris {
@@ -464,14 +621,24 @@ impl Loader<'_> {
             normals = Some(vertex_normals(&positions, &indices));
         }
         let material = prim.material().index().unwrap_or(default_material);
-        Ok(Some(Primitive { positions, normals: normals.unwrap_or_default(), uvs, indices, material }))
+        Ok(Some(Primitive {
+            positions,
+            normals: normals.unwrap_or_default(),
+            uvs,
+            indices,
+            material,
+        }))
     }
 
     fn animation(&mut self) -> Result<Option<Animation>, LoadError> {
         let count = self.doc.animations().len();
-        let Some(anim) = self.doc.animations().next() else { return Ok(None) };
+        let Some(anim) = self.doc.animations().next() else {
+            return Ok(None);
+        };
         if count > 1 {
-            self.report.notes.push(format!("the file has {count} animations; playing animation 0"));
+            self.report.notes.push(format!(
+                "the file has {count} animations; playing animation 0"
+            ));
         }
         let buffers = &self.buffers;
         let mut channels = Vec::new();
@@ -494,19 +661,37 @@ impl Loader<'_> {
             let input = ch.sampler().input();
             self.check_accessor(&what, &input, Dimensions::Scalar, &[DataType::F32])?;
             let reader = ch.reader(|b| buffers.get(b.index()).map(|d| d.as_slice()));
-            let times: Vec<f32> = reader.read_inputs().ok_or_else(|| self.out_of_range(&what))?.collect();
+            let times: Vec<f32> = reader
+                .read_inputs()
+                .ok_or_else(|| self.out_of_range(&what))?
+                .collect();
             use gltf::animation::util::ReadOutputs;
-            let values: Vec<Vec4> = match reader.read_outputs().ok_or_else(|| self.out_of_range(&what))? {
-                ReadOutputs::Translations(it) => it.map(|v| Vec3::from_array(v).extend(0.0)).collect(),
+            let values: Vec<Vec4> = match reader
+                .read_outputs()
+                .ok_or_else(|| self.out_of_range(&what))?
+            {
+                ReadOutputs::Translations(it) => {
+                    it.map(|v| Vec3::from_array(v).extend(0.0)).collect()
+                }
                 ReadOutputs::Scales(it) => it.map(|v| Vec3::from_array(v).extend(0.0)).collect(),
                 ReadOutputs::Rotations(r) => r.into_f32().map(Vec4::from_array).collect(),
                 ReadOutputs::MorphTargetWeights(_) => continue,
             };
-            let c = Channel { node: ch.target().node().index(), property, interpolation, times, values };
-            c.validate().map_err(|m| self.invalid(format!("{what} {m}")))?;
+            let c = Channel {
+                node: ch.target().node().index(),
+                property,
+                interpolation,
+                times,
+                values,
+            };
+            c.validate()
+                .map_err(|m| self.invalid(format!("{what} {m}")))?;
             channels.push(c);
         }
-        Ok(Some(Animation { name: anim.name().map(str::to_owned), channels }))
+        Ok(Some(Animation {
+            name: anim.name().map(str::to_owned),
+            channels,
+        }))
     }
 }
 

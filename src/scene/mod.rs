@@ -20,9 +20,9 @@ pub mod texture;
 
 use animation::{Animation, Trs};
 use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
+pub use load::{LoadError, load_bytes, load_file, open};
 use std::collections::BTreeMap;
 use std::sync::Arc;
-pub use load::{LoadError, load_bytes, load_file, open};
 use texture::Texture;
 
 /// A Lambertian material, possibly emissive.
@@ -81,7 +81,10 @@ pub struct Node {
 pub enum LightKind {
     Point,
     /// Cone angles in radians from the spot's axis.
-    Spot { inner: f32, outer: f32 },
+    Spot {
+        inner: f32,
+        outer: f32,
+    },
     Directional,
 }
 
@@ -121,8 +124,15 @@ impl LoadReport {
         if self.ignored.is_empty() {
             return None;
         }
-        let items: Vec<String> = self.ignored.iter().map(|(k, n)| format!("{k} ({n})")).collect();
-        Some(format!("ignored (not used by diffuse GI): {}", items.join(", ")))
+        let items: Vec<String> = self
+            .ignored
+            .iter()
+            .map(|(k, n)| format!("{k} ({n})"))
+            .collect();
+        Some(format!(
+            "ignored (not used by diffuse GI): {}",
+            items.join(", ")
+        ))
     }
 }
 
@@ -160,7 +170,15 @@ impl Camera {
         let forward = (target - position).normalize();
         let right = forward.cross(up).normalize();
         let up = right.cross(forward);
-        Self { position, forward, right, up, yfov, znear: 0.01, zfar: None }
+        Self {
+            position,
+            forward,
+            right,
+            up,
+            yfov,
+            znear: 0.01,
+            zfar: None,
+        }
     }
 
     /// The direction through film position `(x, y)` in pixels (continuous,
@@ -202,7 +220,11 @@ impl WorldLight {
                 let dist = dist2.sqrt();
                 let wi = d / dist;
                 let mut e = self.intensity / dist2;
-                if let WorldLightKind::Spot { cos_inner, cos_outer } = self.kind {
+                if let WorldLightKind::Spot {
+                    cos_inner,
+                    cos_outer,
+                } = self.kind
+                {
                     e *= spot_falloff(self.direction.dot(-wi), cos_inner, cos_outer);
                 }
                 (wi, dist, e)
@@ -291,7 +313,11 @@ impl World {
     pub fn camera(&self, index: Option<usize>) -> Camera {
         match index {
             Some(i) if i < self.cameras.len() => self.cameras[i],
-            _ => self.cameras.first().copied().unwrap_or_else(|| self.framing_camera()),
+            _ => self
+                .cameras
+                .first()
+                .copied()
+                .unwrap_or_else(|| self.framing_camera()),
         }
     }
 
@@ -318,7 +344,9 @@ impl Scene {
     }
 
     pub fn is_animated(&self) -> bool {
-        self.animation.as_ref().is_some_and(|a| !a.channels.is_empty())
+        self.animation
+            .as_ref()
+            .is_some_and(|a| !a.channels.is_empty())
     }
 
     /// Local transforms of every node at time `t`.
@@ -338,7 +366,11 @@ impl Scene {
                     // glTF forbids animating a matrix node; decompose it anyway.
                     if let Local::Matrix(m) = &self.nodes[ch.node].local {
                         let (s, r, tr) = m.to_scale_rotation_translation();
-                        *slot = Some(Trs { translation: tr, rotation: r, scale: s });
+                        *slot = Some(Trs {
+                            translation: tr,
+                            rotation: r,
+                            scale: s,
+                        });
                     }
                 }
                 if let Some(x) = slot.as_mut() {
@@ -361,7 +393,12 @@ impl Scene {
     pub fn world_transforms(&self, t: f32) -> Vec<Option<Mat4>> {
         let locals = self.locals_at(t);
         let mut world = vec![None; self.nodes.len()];
-        let mut stack: Vec<(usize, Mat4)> = self.roots.iter().rev().map(|&r| (r, Mat4::IDENTITY)).collect();
+        let mut stack: Vec<(usize, Mat4)> = self
+            .roots
+            .iter()
+            .rev()
+            .map(|&r| (r, Mat4::IDENTITY))
+            .collect();
         while let Some((n, parent)) = stack.pop() {
             if world[n].is_some() {
                 continue; // The loader rejects cycles; this guards shared children.
@@ -389,11 +426,19 @@ impl Scene {
                 let nm = Mat3::from_mat4(m).inverse().transpose();
                 let flip = m.determinant() < 0.0;
                 for prim in &self.meshes[mesh] {
-                    let wp: Vec<Vec3> = prim.positions.iter().map(|&p| m.transform_point3(p)).collect();
-                    let wn: Vec<Vec3> =
-                        prim.normals.iter().map(|&n| (nm * n).try_normalize().unwrap_or(Vec3::ZERO)).collect();
+                    let wp: Vec<Vec3> = prim
+                        .positions
+                        .iter()
+                        .map(|&p| m.transform_point3(p))
+                        .collect();
+                    let wn: Vec<Vec3> = prim
+                        .normals
+                        .iter()
+                        .map(|&n| (nm * n).try_normalize().unwrap_or(Vec3::ZERO))
+                        .collect();
                     for &[a, b, c] in &prim.indices {
-                        let [a, b, c] = if flip { [a, c, b] } else { [a, b, c] }.map(|i| i as usize);
+                        let [a, b, c] =
+                            if flip { [a, c, b] } else { [a, b, c] }.map(|i| i as usize);
                         let tri = [wp[a], wp[b], wp[c]];
                         for v in tri {
                             lo = lo.min(v);
@@ -410,18 +455,28 @@ impl Scene {
                 }
             }
             let (_, rot, pos) = m.to_scale_rotation_translation();
-            let rot = if rot.is_finite() { rot.normalize() } else { Quat::IDENTITY };
+            let rot = if rot.is_finite() {
+                rot.normalize()
+            } else {
+                Quat::IDENTITY
+            };
             let forward = rot * Vec3::NEG_Z;
             if let Some(li) = node.light {
                 let l = self.lights[li];
                 let kind = match l.kind {
                     LightKind::Point => WorldLightKind::Point,
                     LightKind::Directional => WorldLightKind::Directional,
-                    LightKind::Spot { inner, outer } => {
-                        WorldLightKind::Spot { cos_inner: inner.cos(), cos_outer: outer.cos() }
-                    }
+                    LightKind::Spot { inner, outer } => WorldLightKind::Spot {
+                        cos_inner: inner.cos(),
+                        cos_outer: outer.cos(),
+                    },
                 };
-                lights.push(WorldLight { kind, position: pos, direction: forward, intensity: l.intensity });
+                lights.push(WorldLight {
+                    kind,
+                    position: pos,
+                    direction: forward,
+                    intensity: l.intensity,
+                });
             }
             if let Some(ci) = node.camera {
                 let p = self.cameras[ci];

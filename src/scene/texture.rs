@@ -37,7 +37,13 @@ impl Texture {
             .pixels()
             .map(|p| Vec3::new(p.0[0], p.0[1], p.0[2]).map(crate::frame::srgb_to_linear))
             .collect();
-        Self { width: rgb.width(), height: rgb.height(), texels, wrap_s, wrap_t }
+        Self {
+            width: rgb.width(),
+            height: rgb.height(),
+            texels,
+            wrap_s,
+            wrap_t,
+        }
     }
 
     /// The mean texel, used to weigh emissive triangles.

@@ -3,7 +3,7 @@
 
 use super::triangle::{RayPrep, intersect_triangle};
 use super::{Hit, Ray};
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
 
 const BINS: usize = 16;
 const MAX_LEAF: usize = 4;
@@ -27,7 +27,10 @@ struct Aabb {
 }
 
 impl Aabb {
-    const EMPTY: Aabb = Aabb { lo: Vec3::INFINITY, hi: Vec3::NEG_INFINITY };
+    const EMPTY: Aabb = Aabb {
+        lo: Vec3::INFINITY,
+        hi: Vec3::NEG_INFINITY,
+    };
     fn grow(&mut self, p: Vec3) {
         self.lo = self.lo.min(p);
         self.hi = self.hi.max(p);
@@ -43,7 +46,10 @@ impl Aabb {
 }
 
 fn tri_bounds(t: &[Vec3; 3]) -> Aabb {
-    Aabb { lo: t[0].min(t[1]).min(t[2]), hi: t[0].max(t[1]).max(t[2]) }
+    Aabb {
+        lo: t[0].min(t[1]).min(t[2]),
+        hi: t[0].max(t[1]).max(t[2]),
+    }
 }
 
 /// Size and shape of a built BVH.
@@ -86,7 +92,11 @@ impl Bvh {
             }
             nodes[ni].lo = bb.lo;
             nodes[ni].hi = bb.hi;
-            let split = if count <= 1 { None } else { best_split(&prims[first..first + count], &bounds, &centroids, &cb, &bb) };
+            let split = if count <= 1 {
+                None
+            } else {
+                best_split(&prims[first..first + count], &bounds, &centroids, &cb, &bb)
+            };
             let mid = match split {
                 Some((axis, pos, cost)) if cost < count as f32 || count > MAX_LEAF => {
                     let slice = &mut prims[first..first + count];
@@ -121,7 +131,11 @@ impl Bvh {
     /// Updates the bounds for moved triangles (same count and order as at
     /// build time). Faster than a rebuild; quality degrades if motion is large.
     pub fn refit(&mut self, triangles: &[[Vec3; 3]]) {
-        assert_eq!(triangles.len(), self.prims.len(), "refit needs the triangles the BVH was built over");
+        assert_eq!(
+            triangles.len(),
+            self.prims.len(),
+            "refit needs the triangles the BVH was built over"
+        );
         for (dst, &p) in self.tris.iter_mut().zip(&self.prims) {
             *dst = triangles[p as usize];
         }
@@ -135,7 +149,10 @@ impl Bvh {
                 }
             } else {
                 for c in [n.first as usize, n.first as usize + 1] {
-                    bb.join(&Aabb { lo: self.nodes[c].lo, hi: self.nodes[c].hi });
+                    bb.join(&Aabb {
+                        lo: self.nodes[c].lo,
+                        hi: self.nodes[c].hi,
+                    });
                 }
             }
             self.nodes[i].lo = bb.lo;
@@ -152,9 +169,19 @@ impl Bvh {
         let mut max_depth = 0;
         let mut cost = 0.0;
         if self.nodes.is_empty() {
-            return BvhStats { nodes: 0, leaves: 0, max_depth: 0, sah_cost: 0.0 };
+            return BvhStats {
+                nodes: 0,
+                leaves: 0,
+                max_depth: 0,
+                sah_cost: 0.0,
+            };
         }
-        let root_area = Aabb { lo: self.nodes[0].lo, hi: self.nodes[0].hi }.area().max(f32::MIN_POSITIVE);
+        let root_area = Aabb {
+            lo: self.nodes[0].lo,
+            hi: self.nodes[0].hi,
+        }
+        .area()
+        .max(f32::MIN_POSITIVE);
         let mut stack = vec![(0usize, 1usize)];
         while let Some((i, d)) = stack.pop() {
             let n = self.nodes[i];
@@ -169,7 +196,12 @@ impl Bvh {
                 stack.push((n.first as usize + 1, d + 1));
             }
         }
-        BvhStats { nodes: self.nodes.len(), leaves, max_depth, sah_cost: cost }
+        BvhStats {
+            nodes: self.nodes.len(),
+            leaves,
+            max_depth,
+            sah_cost: cost,
+        }
     }
 
     /// The closest hit with t in (0, t_max).
@@ -180,7 +212,10 @@ impl Bvh {
             best = Some(Hit { t, tri: i, b });
             Some(t)
         });
-        best.map(|h: Hit| Hit { tri: self.prims[h.tri as usize], ..h })
+        best.map(|h: Hit| Hit {
+            tri: self.prims[h.tri as usize],
+            ..h
+        })
     }
 
     /// True if anything lies on the ray with t in (0, t_max).
@@ -204,16 +239,21 @@ impl Bvh {
         any: bool,
         mut test: impl FnMut(u32, &[Vec3; 3], &RayPrep, f32) -> Option<f32>,
     ) {
-        if self.nodes.is_empty() || !ray.origin.is_finite() || !ray.dir.is_finite() || ray.dir == Vec3::ZERO {
+        if self.nodes.is_empty()
+            || !ray.origin.is_finite()
+            || !ray.dir.is_finite()
+            || ray.dir == Vec3::ZERO
+        {
             return;
         }
         let prep = RayPrep::new(ray);
-        let inv = ray.dir.recip();
+        let inv = Vec3A::from(ray.dir.recip());
+        let origin = Vec3A::from(ray.origin);
         let mut limit = t_max;
         let mut stack = [0u32; STACK];
         let mut sp = 0usize;
         let mut overflow: Vec<u32> = Vec::new();
-        if slab(&self.nodes[0], ray.origin, inv, limit).is_none() {
+        if slab(&self.nodes[0], origin, inv, limit).is_none() {
             return;
         }
         let mut node = 0usize;
@@ -231,8 +271,8 @@ impl Bvh {
                 }
             } else {
                 let l = n.first as usize;
-                let tl = slab(&self.nodes[l], ray.origin, inv, limit);
-                let tr = slab(&self.nodes[l + 1], ray.origin, inv, limit);
+                let tl = slab(&self.nodes[l], origin, inv, limit);
+                let tr = slab(&self.nodes[l + 1], origin, inv, limit);
                 let next = match (tl, tr) {
                     (Some(a), Some(b)) => {
                         let (near, far) = if a <= b { (l, l + 1) } else { (l + 1, l) };
@@ -263,7 +303,7 @@ impl Bvh {
                 } else {
                     return;
                 };
-                if slab(&self.nodes[c], ray.origin, inv, limit).is_some() {
+                if slab(&self.nodes[c], origin, inv, limit).is_some() {
                     node = c;
                     break;
                 }
@@ -274,17 +314,27 @@ impl Bvh {
 
 /// Entry distance of the ray into the node's box, if it enters before `t_max`.
 #[inline]
-fn slab(n: &Node, o: Vec3, inv: Vec3, t_max: f32) -> Option<f32> {
-    let t0 = (n.lo - o) * inv;
-    let t1 = (n.hi - o) * inv;
+fn slab(n: &Node, o: Vec3A, inv: Vec3A, t_max: f32) -> Option<f32> {
+    let t0 = (Vec3A::from(n.lo) - o) * inv;
+    let t1 = (Vec3A::from(n.hi) - o) * inv;
     let tmin = t0.min(t1).max_element().max(0.0);
     // Conservative exit distance (PBRT's 1 + 2γ₃ factor) keeps the test watertight.
     let tmax = t0.max(t1).min_element() * 1.000_000_4;
-    if tmin <= tmax.min(t_max) { Some(tmin) } else { None }
+    if tmin <= tmax.min(t_max) {
+        Some(tmin)
+    } else {
+        None
+    }
 }
 
 /// Best binned-SAH split: (axis, position, cost relative to one intersection).
-fn best_split(prims: &[u32], bounds: &[Aabb], centroids: &[Vec3], cb: &Aabb, bb: &Aabb) -> Option<(usize, f32, f32)> {
+fn best_split(
+    prims: &[u32],
+    bounds: &[Aabb],
+    centroids: &[Vec3],
+    cb: &Aabb,
+    bb: &Aabb,
+) -> Option<(usize, f32, f32)> {
     let mut best: Option<(usize, f32, f32)> = None;
     let parent_area = bb.area().max(f32::MIN_POSITIVE);
     for axis in 0..3 {
@@ -317,7 +367,8 @@ fn best_split(prims: &[u32], bounds: &[Aabb], centroids: &[Vec3], cb: &Aabb, bb:
                 continue;
             }
             let cost = TRAVERSAL_COST
-                + (acc.area() * accn as f32 + right_area[i + 1] * right_n[i + 1] as f32) / parent_area;
+                + (acc.area() * accn as f32 + right_area[i + 1] * right_n[i + 1] as f32)
+                    / parent_area;
             if best.is_none_or(|b| cost < b.2) {
                 best = Some((axis, lo + (i + 1) as f32 / scale, cost));
             }

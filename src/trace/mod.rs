@@ -43,7 +43,10 @@ pub fn geometric_normal(tri: &[Vec3; 3]) -> Vec3 {
 /// through the neighbouring face.
 pub fn point_on(tri: &[Vec3; 3], b: Vec2) -> Vec3 {
     let p = tri[0] * (1.0 - b.x - b.y) + tri[1] * b.x + tri[2] * b.y;
-    p.clamp(tri[0].min(tri[1]).min(tri[2]), tri[0].max(tri[1]).max(tri[2]))
+    p.clamp(
+        tri[0].min(tri[1]).min(tri[2]),
+        tri[0].max(tri[1]).max(tri[2]),
+    )
 }
 
 /// Moves `p` off its surface along the geometric normal `n` (pointing to the
@@ -57,7 +60,11 @@ pub fn offset_origin(p: Vec3, n: Vec3) -> Vec3 {
     let f = |p: f32, n: f32| {
         let of = (INT_SCALE * n) as i32;
         let pi = f32::from_bits((p.to_bits() as i32 + if p < 0.0 { -of } else { of }) as u32);
-        if p.abs() < ORIGIN { p + FLOAT_SCALE * n } else { pi }
+        if p.abs() < ORIGIN {
+            p + FLOAT_SCALE * n
+        } else {
+            pi
+        }
     };
     Vec3::new(f(p.x, n.x), f(p.y, n.y), f(p.z, n.z))
 }
@@ -78,7 +85,11 @@ pub fn brute_force(triangles: &[[Vec3; 3]], ray: &Ray, t_max: f32) -> Option<Hit
     for (i, tri) in triangles.iter().enumerate() {
         let limit = best.map_or(t_max, |h| h.t);
         if let Some((t, b)) = intersect_triangle(&prep, tri, limit) {
-            best = Some(Hit { t, tri: i as u32, b });
+            best = Some(Hit {
+                t,
+                tri: i as u32,
+                b,
+            });
         }
     }
     best

@@ -8,13 +8,23 @@ use std::path::{Path, PathBuf};
 /// The Khronos sample files beside the checkout (`../shared/gltf-samples`).
 pub fn samples_dir() -> PathBuf {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/gltf-samples");
-    assert!(dir.is_dir(), "the glTF samples are missing: expected them in {}", dir.display());
+    assert!(
+        dir.is_dir(),
+        "the glTF samples are missing: expected them in {}",
+        dir.display()
+    );
     dir
 }
 
 /// Loads glTF text made in a test.
 pub fn scene_from(text: &str) -> Scene {
-    load_bytes(text.as_bytes(), Path::new("<test>"), Path::new("."), "test".into()).expect("test scene loads")
+    load_bytes(
+        text.as_bytes(),
+        Path::new("<test>"),
+        Path::new("."),
+        "test".into(),
+    )
+    .expect("test scene loads")
 }
 
 pub fn world_and_bvh(scene: &Scene, t: f32) -> (World, Bvh) {
