@@ -1,0 +1,105 @@
+//! The `bounce` binary end to end: outputs, refusals and error messages.
+
+mod common;
+
+use common::*;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn bounce(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_bounce")).args(args).current_dir(dir).output().expect("runs the binary")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn reference_writes_exr_and_png_and_refuses_to_overwrite() {
+    let dir = temp_dir("cli-ref");
+    let args = ["reference", "cornell_box", "--size", "16x12", "--spp", "2", "--out", "r/ref.exr"];
+    let o = bounce(&args, &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = bounce::frame::Frame::read_exr(&dir.join("r/ref.exr")).unwrap();
+    assert_eq!((img.width, img.height), (16, 12));
+    assert!(img.mean() > 0.0);
+    assert!(dir.join("r/ref.png").exists());
+    let before = std::fs::read(dir.join("r/ref.exr")).unwrap();
+
+    let o = bounce(&args, &dir);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("already exists") && stderr(&o).contains("--force"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(dir.join("r/ref.exr")).unwrap(), before, "the refused run must not touch the file");
+
+    let mut forced = args.to_vec();
+    forced.extend(["--force", "--seed", "9"]);
+    let o = bounce(&forced, &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_ne!(std::fs::read(dir.join("r/ref.exr")).unwrap(), before);
+
+    // compare: identical images have zero error.
+    let o = bounce(&["compare", "r/ref.exr", "r/ref.exr"], &dir);
+    assert!(o.status.success());
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("rmse   0.000000e0") && out.contains("flip   0.000000e0"), "{out}");
+}
+
+#[test]
+fn bad_sizes_are_clear_errors() {
+    let dir = temp_dir("cli-size");
+    for (size, needle) in [("0x16", "at least 1"), ("20000x20000", "too large"), ("16", "WIDTHxHEIGHT"), ("axb", "width")] {
+        let o = bounce(&["reference", "--size", size, "--out", "x.exr"], &dir);
+        assert_eq!(o.status.code(), Some(2), "{size}");
+        assert!(stderr(&o).contains(needle), "{size}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"));
+    }
+    assert!(!dir.join("x.exr").exists());
+}
+
+#[test]
+fn bad_scenes_are_clear_errors() {
+    let dir = temp_dir("cli-scene");
+    std::fs::write(dir.join("broken.gltf"), "{ \"asset\": ").unwrap();
+    for (scene, needle) in [
+        ("missing.gltf", "missing.gltf"),
+        ("broken.gltf", "broken.gltf"),
+        ("not_a_scene", "built-ins"),
+    ] {
+        let o = bounce(&["reference", scene, "--size", "8x8", "--spp", "1", "--out", "x.exr"], &dir);
+        assert_eq!(o.status.code(), Some(1), "{scene}");
+        let e = stderr(&o);
+        assert!(e.starts_with("error:") && e.contains(needle), "{scene}: {e}");
+        assert!(!e.contains("panicked"));
+    }
+    let o = bounce(&["reference", "--out", "x.png"], &dir);
+    assert!(stderr(&o).contains(".exr"));
+    let o = bounce(&["compare", "nope.exr", "nope2.exr"], &dir);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("nope.exr"));
+}
+
+#[test]
+fn unsupported_features_are_reported_in_one_line() {
+    let dir = temp_dir("cli-info");
+    let skin = samples_dir().join("SimpleSkin.gltf");
+    let o = bounce(&["info", skin.to_str().unwrap()], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    let lines: Vec<&str> = e.lines().filter(|l| l.contains("ignored")).collect();
+    assert_eq!(lines.len(), 1, "{e}");
+    assert!(lines[0].contains("skins"));
+    // No light: a warning, and the render is black but succeeds.
+    assert!(e.contains("no light"));
+    let o = bounce(&["reference", skin.to_str().unwrap(), "--size", "8x8", "--spp", "1", "--out", "s.exr"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(bounce::frame::Frame::read_exr(&dir.join("s.exr")).unwrap().mean(), 0.0);
+}
+
+#[test]
+fn help_describes_the_commands() {
+    let o = bounce(&["--help"], Path::new("."));
+    let out = String::from_utf8_lossy(&o.stdout);
+    for word in ["reference", "compare", "info", "cornell_box"] {
+        assert!(out.contains(word), "--help lacks {word}: {out}");
+    }
+}
