@@ -8,8 +8,11 @@
 
 pub mod cli;
 pub mod frame;
+pub mod gpu;
 pub mod metrics;
 pub mod reference;
+pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod trace;
+pub mod vpl;

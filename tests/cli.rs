@@ -7,7 +7,11 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn bounce(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bounce")).args(args).current_dir(dir).output().expect("runs the binary")
+    Command::new(env!("CARGO_BIN_EXE_bounce"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("runs the binary")
 }
 
 fn stderr(o: &Output) -> String {
@@ -17,7 +21,16 @@ fn stderr(o: &Output) -> String {
 #[test]
 fn reference_writes_exr_and_png_and_refuses_to_overwrite() {
     let dir = temp_dir("cli-ref");
-    let args = ["reference", "cornell_box", "--size", "16x12", "--spp", "2", "--out", "r/ref.exr"];
+    let args = [
+        "reference",
+        "cornell_box",
+        "--size",
+        "16x12",
+        "--spp",
+        "2",
+        "--out",
+        "r/ref.exr",
+    ];
     let o = bounce(&args, &dir);
     assert!(o.status.success(), "{}", stderr(&o));
     let img = bounce::frame::Frame::read_exr(&dir.join("r/ref.exr")).unwrap();
@@ -28,8 +41,16 @@ fn reference_writes_exr_and_png_and_refuses_to_overwrite() {
 
     let o = bounce(&args, &dir);
     assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("already exists") && stderr(&o).contains("--force"), "{}", stderr(&o));
-    assert_eq!(std::fs::read(dir.join("r/ref.exr")).unwrap(), before, "the refused run must not touch the file");
+    assert!(
+        stderr(&o).contains("already exists") && stderr(&o).contains("--force"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read(dir.join("r/ref.exr")).unwrap(),
+        before,
+        "the refused run must not touch the file"
+    );
 
     let mut forced = args.to_vec();
     forced.extend(["--force", "--seed", "9"]);
@@ -41,13 +62,21 @@ fn reference_writes_exr_and_png_and_refuses_to_overwrite() {
     let o = bounce(&["compare", "r/ref.exr", "r/ref.exr"], &dir);
     assert!(o.status.success());
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("rmse   0.000000e0") && out.contains("flip   0.000000e0"), "{out}");
+    assert!(
+        out.contains("rmse   0.000000e0") && out.contains("flip   0.000000e0"),
+        "{out}"
+    );
 }
 
 #[test]
 fn bad_sizes_are_clear_errors() {
     let dir = temp_dir("cli-size");
-    for (size, needle) in [("0x16", "at least 1"), ("20000x20000", "too large"), ("16", "WIDTHxHEIGHT"), ("axb", "width")] {
+    for (size, needle) in [
+        ("0x16", "at least 1"),
+        ("20000x20000", "too large"),
+        ("16", "WIDTHxHEIGHT"),
+        ("axb", "width"),
+    ] {
         let o = bounce(&["reference", "--size", size, "--out", "x.exr"], &dir);
         assert_eq!(o.status.code(), Some(2), "{size}");
         assert!(stderr(&o).contains(needle), "{size}: {}", stderr(&o));
@@ -65,10 +94,25 @@ fn bad_scenes_are_clear_errors() {
         ("broken.gltf", "broken.gltf"),
         ("not_a_scene", "built-ins"),
     ] {
-        let o = bounce(&["reference", scene, "--size", "8x8", "--spp", "1", "--out", "x.exr"], &dir);
+        let o = bounce(
+            &[
+                "reference",
+                scene,
+                "--size",
+                "8x8",
+                "--spp",
+                "1",
+                "--out",
+                "x.exr",
+            ],
+            &dir,
+        );
         assert_eq!(o.status.code(), Some(1), "{scene}");
         let e = stderr(&o);
-        assert!(e.starts_with("error:") && e.contains(needle), "{scene}: {e}");
+        assert!(
+            e.starts_with("error:") && e.contains(needle),
+            "{scene}: {e}"
+        );
         assert!(!e.contains("panicked"));
     }
     let o = bounce(&["reference", "--out", "x.png"], &dir);
@@ -90,9 +134,26 @@ fn unsupported_features_are_reported_in_one_line() {
     assert!(lines[0].contains("skins"));
     // No light: a warning, and the render is black but succeeds.
     assert!(e.contains("no light"));
-    let o = bounce(&["reference", skin.to_str().unwrap(), "--size", "8x8", "--spp", "1", "--out", "s.exr"], &dir);
+    let o = bounce(
+        &[
+            "reference",
+            skin.to_str().unwrap(),
+            "--size",
+            "8x8",
+            "--spp",
+            "1",
+            "--out",
+            "s.exr",
+        ],
+        &dir,
+    );
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(bounce::frame::Frame::read_exr(&dir.join("s.exr")).unwrap().mean(), 0.0);
+    assert_eq!(
+        bounce::frame::Frame::read_exr(&dir.join("s.exr"))
+            .unwrap()
+            .mean(),
+        0.0
+    );
 }
 
 #[test]

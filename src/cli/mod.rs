@@ -20,8 +20,8 @@ const DEFAULT_SCENE: &str = "cornell_box";
     long_about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.\n\n\
         SCENE is a .gltf/.glb file or the name of a built-in scene: cornell_box, \
         cornell_box_animated, furnace.\n\n\
-        With no command, bounce renders the reference image of the built-in Cornell box \
-        (the same as `bounce reference`)."
+        With no command, bounce renders the built-in Cornell box with the GPU renderer \
+        (the same as `bounce render`)."
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -30,6 +30,8 @@ pub struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Render frames headless with the GPU instant-radiosity renderer (EXR + PNG).
+    Render(RenderArgs),
     /// Render the unbiased reference image with the CPU path tracer.
     Reference(ReferenceArgs),
     /// Print error metrics (RMSE, relMSE, SMAPE, FLIP) of TEST against REFERENCE.
@@ -83,7 +85,67 @@ struct ReferenceArgs {
     force: bool,
 }
 
+#[derive(Args, Debug)]
+struct RenderArgs {
+    /// A .gltf/.glb file or a built-in scene name.
+    #[arg(default_value = DEFAULT_SCENE)]
+    scene: String,
+    /// Number of frames.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    frames: u32,
+    /// Frames per second of scene time (frame i shows time START + i/FPS).
+    #[arg(long, default_value_t = 30.0)]
+    fps: f32,
+    /// Scene time of the first frame, in seconds.
+    #[arg(long, default_value_t = 0.0)]
+    start: f32,
+    /// Image size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "256x256", value_parser = frame::parse_size)]
+    size: (u32, u32),
+    /// VPLs per frame (N).
+    #[arg(long, default_value_t = 256)]
+    vpls: usize,
+    /// Light paths shot per frame (M). Default: 4 × VPLS.
+    #[arg(long)]
+    paths: Option<usize>,
+    /// How VPLs are chosen each frame.
+    #[arg(long, value_enum, default_value_t = crate::vpl::SamplerKind::Cdf)]
+    sampler: crate::vpl::SamplerKind,
+    /// Geometry-term clamp, in units of 1/diagonal² of the scene bounds; 0 = off (unbiased).
+    #[arg(long, default_value_t = 100.0)]
+    clamp: f32,
+    /// Hemicube face size of each VPL's shadow map, in texels.
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(4..=4096))]
+    shadow_res: u32,
+    /// Receiver offset along the normal before each shadow lookup, in shadow-map texels.
+    #[arg(long, default_value_t = 1.0)]
+    normal_offset: f32,
+    /// Average the frames (Keller's accumulation buffer): new photons, VPLs and
+    /// sub-pixel jitter every frame. Frame i is the mean of frames 0..=i.
+    #[arg(long)]
+    accumulate: bool,
+    /// Index of the scene camera (default: the first; a framing camera if the file has none).
+    #[arg(long)]
+    camera: Option<usize>,
+    /// Seed of every random choice; the same seed gives the same frames on the same device.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Exposure in stops for the PNGs only; the EXRs are never scaled.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    exposure: f32,
+    /// Output folder for frame_NNNN.exr and frame_NNNN.png. Default: out/<scene>/.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print per-pass GPU timings (where timestamp queries exist) and CPU timings.
+    #[arg(long)]
+    stats: bool,
+    /// Overwrite an existing frame set.
+    #[arg(long)]
+    force: bool,
+}
+
 pub fn main() -> ExitCode {
+    ensure_runtime_dir();
     let cli = Cli::parse();
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -94,24 +156,53 @@ pub fn main() -> ExitCode {
     }
 }
 
+/// Vulkan and windowing libraries expect `XDG_RUNTIME_DIR`; without it they
+/// print errors. If it is unset, point it at a private folder (0700).
+fn ensure_runtime_dir() {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some() {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("bounce-runtime-{}", process_uid()));
+    if std::fs::create_dir_all(&dir).is_ok() {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+        // SAFETY: called first thing in main, before any other thread exists.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+    }
+}
+
+fn process_uid() -> u32 {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::metadata("/proc/self")
+        .map(|m| m.uid())
+        .unwrap_or(0)
+}
+
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        None => reference_cmd(ReferenceArgs::parse_default()),
+        None => render_cmd(RenderArgs::parse_default()),
+        Some(Command::Render(a)) => render_cmd(a),
         Some(Command::Reference(a)) => reference_cmd(a),
         Some(Command::Compare { test, reference }) => compare_cmd(&test, &reference),
         Some(Command::Info { scene }) => info_cmd(&scene),
     }
 }
 
-impl ReferenceArgs {
+impl RenderArgs {
     fn parse_default() -> Self {
         #[derive(Parser)]
         struct Wrap {
             #[command(flatten)]
-            a: ReferenceArgs,
+            a: RenderArgs,
         }
         Wrap::parse_from(["bounce"]).a
     }
+}
+
+fn scene_stem(spec: &str) -> String {
+    Path::new(spec)
+        .file_stem()
+        .map_or("scene".into(), |s| s.to_string_lossy().into_owned())
 }
 
 /// Loads a scene and prints what the loader reported, once.
@@ -226,6 +317,154 @@ fn reference_cmd(a: ReferenceArgs) -> Result<()> {
     Ok(())
 }
 
+/// Frame file names in a frame-set folder.
+pub fn frame_paths(dir: &Path, i: u32) -> (PathBuf, PathBuf) {
+    (
+        dir.join(format!("frame_{i:04}.exr")),
+        dir.join(format!("frame_{i:04}.png")),
+    )
+}
+
+fn render_cmd(a: RenderArgs) -> Result<()> {
+    use crate::render::{Renderer, Settings};
+    let dir = a
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(scene_stem(&a.scene)));
+    if dir.exists() && !dir.is_dir() {
+        bail!("--out '{}' exists and is not a folder", dir.display());
+    }
+    // Refuse before any work if a frame set is already there.
+    if !a.force && dir.is_dir() {
+        let existing = std::fs::read_dir(&dir)
+            .with_context(|| format!("cannot read '{}'", dir.display()))?
+            .filter_map(|e| e.ok())
+            .any(|e| e.file_name().to_string_lossy().starts_with("frame_"));
+        if existing {
+            bail!(
+                "'{}' already holds a frame set; pass --force to overwrite it",
+                dir.display()
+            );
+        }
+    }
+    if !(a.fps.is_finite() && a.fps > 0.0) || !a.start.is_finite() {
+        bail!("--fps must be a positive number and --start a finite time");
+    }
+    if !(a.clamp.is_finite() && a.clamp >= 0.0) {
+        bail!("--clamp must be 0 (off) or positive");
+    }
+    let scene = load_scene(&a.scene)?;
+    let world0 = scene.world(a.start);
+    warn_if_dark(&scene, &world0);
+    if let Some(c) = a.camera
+        && c >= world0.cameras.len()
+    {
+        bail!(
+            "--camera {c}: the scene has {} perspective camera(s)",
+            world0.cameras.len()
+        );
+    }
+    if a.accumulate && scene.is_animated() && a.frames > 1 {
+        eprintln!(
+            "warning: --accumulate averages frames; the scene's animation is held at --start"
+        );
+    }
+    let gpu = crate::gpu::Gpu::new()?;
+    eprintln!("device: {}", gpu.describe());
+    let (width, height) = a.size;
+    let settings = Settings {
+        width,
+        height,
+        vpls: a.vpls,
+        paths: a.paths,
+        clamp: a.clamp,
+        vpl_shadow_res: a.shadow_res,
+        normal_offset: a.normal_offset,
+        sampler: a.sampler,
+        seed: a.seed,
+        accumulate: a.accumulate,
+        ..Settings::default()
+    };
+    let mut renderer = Renderer::new(gpu, &scene, &world0, settings)?;
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create '{}'", dir.display()))?;
+    let pb = ProgressBar::new(a.frames as u64);
+    pb.set_style(
+        ProgressStyle::with_template(
+            "render [{bar:40}] {pos}/{len} frames, {elapsed} elapsed, ETA {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let mut totals: Vec<(&'static str, f64)> = Vec::new();
+    let start = std::time::Instant::now();
+    for i in 0..a.frames {
+        let t = if a.accumulate {
+            a.start
+        } else {
+            a.start + i as f32 / a.fps
+        };
+        let world = if scene.is_animated() && t != a.start {
+            scene.world(t)
+        } else {
+            world0.clone()
+        };
+        let camera = world.camera(a.camera);
+        let out = renderer.render(&world, &camera)?;
+        let (exr, png) = frame_paths(&dir, i);
+        out.image.write_exr(&exr, true)?;
+        out.image.write_png(&png, a.exposure, true)?;
+        if a.stats {
+            let s = &out.stats;
+            let cpu: Vec<String> = s
+                .cpu_ms
+                .iter()
+                .map(|(k, v)| format!("{k} {v:.2}"))
+                .collect();
+            let gpu: Vec<String> = s
+                .gpu_ms
+                .iter()
+                .map(|(k, v)| format!("{k} {v:.2}"))
+                .collect();
+            pb.println(format!(
+                "frame {i}: {:.1} ms | cpu ms: {} | gpu ms: {} | {} candidates, {} vpls, kept {:.2}",
+                s.total_ms,
+                cpu.join(", "),
+                if gpu.is_empty() { "n/a (no timestamp queries)".into() } else { gpu.join(", ") },
+                s.candidates,
+                s.vpls,
+                s.kept
+            ));
+            for (k, v) in s
+                .cpu_ms
+                .iter()
+                .chain(&s.gpu_ms)
+                .chain(std::iter::once(&("total", s.total_ms)))
+            {
+                match totals.iter_mut().find(|(n, _)| n == k) {
+                    Some(e) => e.1 += v,
+                    None => totals.push((k, *v)),
+                }
+            }
+        }
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    if a.stats {
+        let mean: Vec<String> = totals
+            .iter()
+            .map(|(k, v)| format!("{k} {:.2}", v / a.frames as f64))
+            .collect();
+        eprintln!("mean ms/frame: {}", mean.join(", "));
+    }
+    eprintln!(
+        "wrote {} frame(s) to {} ({:.2} s)",
+        a.frames,
+        dir.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 fn compare_cmd(test: &Path, reference: &Path) -> Result<()> {
     let t = Frame::read_exr(test)?;
     let r = Frame::read_exr(reference)?;
@@ -240,6 +479,12 @@ fn compare_cmd(test: &Path, reference: &Path) -> Result<()> {
     println!("relmse {:.6e}", e.relmse);
     println!("smape  {:.6e}", e.smape);
     println!("flip   {:.6e}", e.flip);
+    println!(
+        "mean   {:.6e} (reference {:.6e}, ratio {:.4})",
+        t.mean(),
+        r.mean(),
+        t.mean() / r.mean()
+    );
     Ok(())
 }
 

@@ -51,16 +51,22 @@ impl Texture {
         self.texels.iter().copied().sum::<Vec3>() / self.texels.len().max(1) as f32
     }
 
-    fn texel(&self, x: i64, y: i64) -> Vec3 {
-        let x = wrap(x, self.width as i64, self.wrap_s);
-        let y = wrap(y, self.height as i64, self.wrap_t);
+    fn texel(&self, x: i64, y: i64, ws: Wrap, wt: Wrap) -> Vec3 {
+        let x = wrap(x, self.width as i64, ws);
+        let y = wrap(y, self.height as i64, wt);
         self.texels[(y * self.width as i64 + x) as usize]
     }
 
-    /// Bilinear lookup. glTF's uv origin is the top-left texel.
+    /// Bilinear lookup with the texture's wrap modes. glTF's uv origin is
+    /// the top-left texel.
     pub fn sample(&self, uv: Vec2) -> Vec3 {
+        self.sample_wrapped(uv, self.wrap_s, self.wrap_t)
+    }
+
+    /// Bilinear lookup with the given wrap modes.
+    pub fn sample_wrapped(&self, uv: Vec2, ws: Wrap, wt: Wrap) -> Vec3 {
         if !uv.is_finite() {
-            return self.texel(0, 0);
+            return self.texel(0, 0, ws, wt);
         }
         let x = uv.x * self.width as f32 - 0.5;
         let y = uv.y * self.height as f32 - 0.5;
@@ -68,8 +74,12 @@ impl Texture {
         let (fx, fy) = (x - x0, y - y0);
         // Clamp far-away coordinates to keep the integer maths in range.
         let (x0, y0) = (x0.clamp(-1e9, 1e9) as i64, y0.clamp(-1e9, 1e9) as i64);
-        let a = self.texel(x0, y0).lerp(self.texel(x0 + 1, y0), fx);
-        let b = self.texel(x0, y0 + 1).lerp(self.texel(x0 + 1, y0 + 1), fx);
+        let a = self
+            .texel(x0, y0, ws, wt)
+            .lerp(self.texel(x0 + 1, y0, ws, wt), fx);
+        let b = self
+            .texel(x0, y0 + 1, ws, wt)
+            .lerp(self.texel(x0 + 1, y0 + 1, ws, wt), fx);
         a.lerp(b, fy)
     }
 }

@@ -1,0 +1,48 @@
+// Types shared by the passes. Composed in front of a pass's own source at
+// build time (see src/render/).
+
+struct Camera {
+    view_proj: mat4x4<f32>,
+    // xyz: position
+    position: vec4<f32>,
+    // x, y: image size in pixels
+    size: vec4<f32>,
+}
+
+// One shadow view (a cube face, a hemicube half-face or an orthographic map).
+// 256 bytes, so that the shadow pass can bind one with a dynamic offset.
+struct View {
+    view_proj: mat4x4<f32>,
+    // atlas rectangle, normalised: x, y, width, height
+    tile: vec4<f32>,
+    // x: angle of one texel (perspective views), y: width of one texel (orthographic)
+    texel: vec4<f32>,
+    pad: array<vec4<f32>, 10>,
+}
+
+// A resolved G-buffer pixel. position.w = 1 where a surface was hit.
+struct GPixel {
+    position: vec4<f32>,
+    normal: vec4<f32>,
+    albedo: vec4<f32>,
+    emission: vec4<f32>,
+}
+
+struct Shading {
+    width: u32,
+    height: u32,
+    vpl_count: u32,
+    light_count: u32,
+    // maximum geometry term; 0 = no clamp
+    g_max: f32,
+    // weight of this frame in the running mean (1 / frames)
+    blend: f32,
+    // receiver offset along its normal, in shadow texels at the receiver
+    normal_offset: f32,
+    pad0: f32,
+    // size of one atlas texel in uv units
+    texel: vec2<f32>,
+    pad1: vec2<f32>,
+}
+
+const PI: f32 = 3.14159265358979;

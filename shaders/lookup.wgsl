@@ -1,0 +1,29 @@
+// Shadow-atlas lookups, for the passes that bind `sh`, `views`, `atlas`
+// and `atlas_sampler`.
+
+// How far to push a receiver at distance `dist` along its normal before the
+// lookup in view `vi`: `normal_offset` texels of that view at that distance.
+fn receiver_offset(vi: u32, dist: f32) -> f32 {
+    let t = views[vi].texel;
+    return sh.normal_offset * (t.x * dist + t.y);
+}
+
+// Visibility of world point `x` in shadow view `vi`: 1 lit, 0 shadowed.
+fn shadow(vi: u32, x: vec3<f32>) -> f32 {
+    // Load only the fields used: a whole View is 256 bytes.
+    let c = views[vi].view_proj * vec4<f32>(x, 1.0);
+    if (c.w <= 0.0) {
+        return 1.0;
+    }
+    let ndc = c.xyz / c.w;
+    // Beyond the far plane nothing can occlude. Points just outside the
+    // tile (moved there by the receiver offset) clamp to its edge.
+    if (ndc.z > 1.0) {
+        return 1.0;
+    }
+    let tile = views[vi].tile;
+    let local = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
+    let half_texel = 0.5 * sh.texel;
+    let uv = clamp(tile.xy + local * tile.zw, tile.xy + half_texel, tile.xy + tile.zw - half_texel);
+    return textureSampleCompareLevel(atlas, atlas_sampler, uv, ndc.z);
+}

@@ -1,0 +1,210 @@
+//! G-buffer pass: rasterise a visibility buffer (triangle id + barycentrics),
+//! then resolve it into position, shading normal, albedo and emission.
+//! Resolving from barycentrics keeps positions as exact as the CPU tracer's,
+//! also far from the origin.
+
+use super::Targets;
+use crate::gpu::layout::*;
+use crate::gpu::scene::GpuScene;
+use crate::gpu::timer::Timer;
+use crate::gpu::{Gpu, GpuError, Res, bind_group, compute_pipeline};
+use wgpu::ShaderStages as S;
+
+pub const RASTER_SOURCE: &str = concat!(
+    include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/gbuffer.wgsl")
+);
+pub const RESOLVE_SOURCE: &str = concat!(
+    include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/resolve.wgsl")
+);
+
+const VIS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+pub struct GBufferPass {
+    raster: wgpu::RenderPipeline,
+    raster_bg: wgpu::BindGroup,
+    resolve: wgpu::ComputePipeline,
+    resolve_bg: wgpu::BindGroup,
+    vis_view: wgpu::TextureView,
+    depth_view: wgpu::TextureView,
+    size: (u32, u32),
+}
+
+impl GBufferPass {
+    pub fn new(gpu: &Gpu, scene: &GpuScene, targets: &Targets) -> Result<Self, GpuError> {
+        let (w, h) = targets.size;
+        let tex = |label, format, usage| {
+            gpu.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size: wgpu::Extent3d {
+                    width: w,
+                    height: h,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let vis = tex(
+            "visibility",
+            VIS_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
+        let depth = tex(
+            "depth",
+            DEPTH_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
+        let vis_view = vis.create_view(&Default::default());
+        let depth_view = depth.create_view(&Default::default());
+
+        let module = gpu.shader("gbuffer raster", RASTER_SOURCE)?;
+        let bgl = gpu
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("gbuffer raster"),
+                entries: &[uniform(0, false, S::VERTEX)],
+            });
+        let layout = gpu
+            .device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("gbuffer raster"),
+                bind_group_layouts: &[Some(&bgl)],
+                immediate_size: 0,
+            });
+        let raster = gpu
+            .device
+            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("gbuffer raster"),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: 12,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &wgpu::vertex_attr_array![0 => Float32x3],
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: VIS_FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            });
+        let raster_bg = bind_group(gpu, "gbuffer raster", &bgl, &[Res::Buf(&targets.camera)]);
+
+        let (resolve, rbgl) = compute_pipeline(
+            gpu,
+            "gbuffer resolve",
+            RESOLVE_SOURCE,
+            &[
+                texture(
+                    0,
+                    wgpu::TextureSampleType::Uint,
+                    wgpu::TextureViewDimension::D2,
+                    S::COMPUTE,
+                ),
+                storage(1, true, S::COMPUTE),
+                storage(2, true, S::COMPUTE),
+                texture(
+                    3,
+                    wgpu::TextureSampleType::Float { filterable: true },
+                    wgpu::TextureViewDimension::D2Array,
+                    S::COMPUTE,
+                ),
+                sampler(4, wgpu::SamplerBindingType::Filtering, S::COMPUTE),
+                storage(5, false, S::COMPUTE),
+                uniform(6, false, S::COMPUTE),
+            ],
+        )?;
+        let resolve_bg = bind_group(
+            gpu,
+            "gbuffer resolve",
+            &rbgl,
+            &[
+                Res::View(&vis_view),
+                Res::Buf(&scene.triangles),
+                Res::Buf(&scene.materials),
+                Res::View(&scene.texture_view),
+                Res::Sampler(&scene.sampler),
+                Res::Buf(&targets.gbuf),
+                Res::Buf(&targets.camera),
+            ],
+        );
+        Ok(Self {
+            raster,
+            raster_bg,
+            resolve,
+            resolve_bg,
+            vis_view,
+            depth_view,
+            size: (w, h),
+        })
+    }
+
+    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, scene: &GpuScene, timer: &mut Timer) {
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("gbuffer raster"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &self.vis_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &self.depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: timer.render("gbuffer"),
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.raster);
+            pass.set_bind_group(0, &self.raster_bg, &[]);
+            pass.set_vertex_buffer(0, scene.vertices.slice(..));
+            pass.draw(0..scene.triangle_count * 3, 0..1);
+        }
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("gbuffer resolve"),
+            timestamp_writes: timer.compute("resolve"),
+        });
+        pass.set_pipeline(&self.resolve);
+        pass.set_bind_group(0, &self.resolve_bg, &[]);
+        pass.dispatch_workgroups(self.size.0.div_ceil(8), self.size.1.div_ceil(8), 1);
+    }
+}

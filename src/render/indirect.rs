@@ -1,0 +1,218 @@
+//! Indirect pass: the sum over VPLs with a clamped geometry term and
+//! hemicube shadows, added to the direct pass, then blended into the
+//! running mean (Keller's accumulation buffer).
+//!
+//! VPLs are uploaded in chunks of one uniform-buffer binding each (as many
+//! as the adapter's `max_uniform_buffer_binding_size` allows, 511 at 64 KiB)
+//! and summed by one dispatch per chunk. On lavapipe this is about 5× faster
+//! than reading them from a storage buffer.
+
+use super::Targets;
+use super::shadow::{Layout, ShadowPass, VplFrame};
+use crate::gpu::layout::*;
+use crate::gpu::timer::Timer;
+use crate::gpu::{Gpu, GpuError, Res, bind_group, compute_pipeline};
+use glam::Vec3;
+use wgpu::ShaderStages as S;
+
+pub const SOURCE: &str = concat!(
+    include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/lookup.wgsl"),
+    include_str!("../../shaders/indirect.wgsl")
+);
+const CHUNK_DECL: &str = "const VPL_CHUNK: u32 = 511u;";
+
+/// GPU layout of one VPL (see `shaders/indirect.wgsl`), 128 bytes.
+#[repr(C)]
+#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuVpl {
+    pub position: [f32; 4],
+    pub normal: [f32; 4],
+    pub tangent: [f32; 4],
+    pub bitangent: [f32; 4],
+    pub power: [f32; 4],
+    pub tiles: [[f32; 4]; 3],
+}
+
+impl GpuVpl {
+    pub fn new(f: &VplFrame, power: Vec3, tiles: &[[f32; 2]; 5]) -> Self {
+        let p = if power.is_finite() { power } else { Vec3::ZERO };
+        Self {
+            position: f.eye.extend(0.0).to_array(),
+            normal: f.n.extend(0.0).to_array(),
+            tangent: f.t.extend(0.0).to_array(),
+            bitangent: f.b.extend(0.0).to_array(),
+            power: p.extend(0.0).to_array(),
+            tiles: [
+                [tiles[0][0], tiles[0][1], tiles[1][0], tiles[1][1]],
+                [tiles[2][0], tiles[2][1], tiles[3][0], tiles[3][1]],
+                [tiles[4][0], tiles[4][1], 0.0, 0.0],
+            ],
+        }
+    }
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct ChunkHeader {
+    header: [u32; 4],
+    face_uv: [f32; 4],
+    view: [f32; 4],
+    pad: [[f32; 4]; 5],
+}
+
+pub struct IndirectPass {
+    pipeline: wgpu::ComputePipeline,
+    bgl: wgpu::BindGroupLayout,
+    bind_group: Option<(u64, wgpu::BindGroup)>,
+    /// VPLs per chunk.
+    chunk: usize,
+    chunks: wgpu::Buffer,
+    chunk_capacity: usize,
+    chunk_count: usize,
+    generation: u64,
+}
+
+impl IndirectPass {
+    pub fn new(gpu: &Gpu) -> Result<Self, GpuError> {
+        let limit = gpu.limits().max_uniform_buffer_binding_size.min(65536) as usize;
+        // One 128-byte header slot plus the VPLs; an even slot count keeps the
+        // chunk stride a multiple of 256 bytes (the dynamic-offset alignment).
+        let slots = (limit / 128) & !1;
+        if slots < 2 {
+            return Err(GpuError::Unsupported(format!(
+                "uniform buffers of {limit} bytes are too small"
+            )));
+        }
+        let chunk = slots - 1;
+        let source = SOURCE.replace(CHUNK_DECL, &format!("const VPL_CHUNK: u32 = {chunk}u;"));
+        let (pipeline, bgl) = compute_pipeline(
+            gpu,
+            "indirect",
+            &source,
+            &[
+                uniform(0, false, S::COMPUTE),
+                storage(1, true, S::COMPUTE),
+                storage(2, true, S::COMPUTE),
+                texture(
+                    3,
+                    wgpu::TextureSampleType::Depth,
+                    wgpu::TextureViewDimension::D2,
+                    S::COMPUTE,
+                ),
+                sampler(4, wgpu::SamplerBindingType::Comparison, S::COMPUTE),
+                uniform(5, true, S::COMPUTE),
+                storage(6, true, S::COMPUTE),
+                storage(7, false, S::COMPUTE),
+                storage(8, false, S::COMPUTE),
+            ],
+        )?;
+        let chunks = Self::chunk_buffer(gpu, chunk, 1);
+        Ok(Self {
+            pipeline,
+            bgl,
+            bind_group: None,
+            chunk,
+            chunks,
+            chunk_capacity: 1,
+            chunk_count: 1,
+            generation: 0,
+        })
+    }
+
+    fn stride(&self) -> u64 {
+        ((self.chunk + 1) * 128) as u64
+    }
+
+    fn chunk_buffer(gpu: &Gpu, chunk: usize, n: usize) -> wgpu::Buffer {
+        gpu.buffer(
+            "vpl chunks",
+            (n * (chunk + 1) * 128) as u64,
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        )
+    }
+
+    /// Uploads this frame's VPLs.
+    pub fn prepare(&mut self, gpu: &Gpu, vpls: &[GpuVpl], layout: &Layout) {
+        let n_chunks = vpls.len().div_ceil(self.chunk).max(1);
+        if n_chunks > self.chunk_capacity {
+            self.chunk_capacity = n_chunks.next_power_of_two();
+            self.chunks = Self::chunk_buffer(gpu, self.chunk, self.chunk_capacity);
+            self.generation += 1;
+        }
+        let mut data: Vec<u8> = Vec::with_capacity(n_chunks * self.stride() as usize);
+        for c in 0..n_chunks {
+            let part =
+                &vpls[(c * self.chunk).min(vpls.len())..((c + 1) * self.chunk).min(vpls.len())];
+            let header = ChunkHeader {
+                header: [
+                    part.len() as u32,
+                    (c == 0) as u32,
+                    (c + 1 == n_chunks) as u32,
+                    0,
+                ],
+                face_uv: [
+                    layout.full_uv[0],
+                    layout.full_uv[1],
+                    layout.half_uv[0],
+                    layout.half_uv[1],
+                ],
+                view: [
+                    layout.near,
+                    layout.far,
+                    2.0 / layout.vpl_res.max(1) as f32,
+                    0.0,
+                ],
+                pad: [[0.0; 4]; 5],
+            };
+            data.extend_from_slice(bytemuck::bytes_of(&header));
+            data.extend_from_slice(bytemuck::cast_slice(part));
+            data.resize((c + 1) * self.stride() as usize, 0);
+        }
+        gpu.queue.write_buffer(&self.chunks, 0, &data);
+        self.chunk_count = n_chunks;
+    }
+
+    pub fn encode(
+        &mut self,
+        gpu: &Gpu,
+        encoder: &mut wgpu::CommandEncoder,
+        t: &Targets,
+        shadow: &ShadowPass,
+        timer: &mut Timer,
+    ) {
+        let key = shadow.generation ^ (t.generation << 20) ^ (self.generation << 40);
+        if self.bind_group.as_ref().is_none_or(|(k, _)| *k != key) {
+            let bg = bind_group(
+                gpu,
+                "indirect",
+                &self.bgl,
+                &[
+                    Res::Buf(&t.shading),
+                    Res::Buf(&t.gbuf),
+                    Res::Buf(&shadow.views),
+                    Res::View(&shadow.atlas_view),
+                    Res::Sampler(&shadow.sampler),
+                    Res::BufSized(&self.chunks, self.stride()),
+                    Res::Buf(&t.direct),
+                    Res::Buf(&t.frame),
+                    Res::Buf(&t.accum),
+                ],
+            );
+            self.bind_group = Some((key, bg));
+        }
+        let stride = self.stride();
+        let Some((_, bg)) = &self.bind_group else {
+            return;
+        };
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("indirect"),
+            timestamp_writes: timer.compute("indirect"),
+        });
+        pass.set_pipeline(&self.pipeline);
+        for c in 0..self.chunk_count {
+            pass.set_bind_group(0, bg, &[(c as u64 * stride) as u32]);
+            pass.dispatch_workgroups(t.size.0.div_ceil(8), t.size.1.div_ceil(8), 1);
+        }
+    }
+}

@@ -1,0 +1,451 @@
+//! Shadow pass: a depth map for every VPL and punctual light, packed into
+//! one depth atlas and re-rendered every frame from the full geometry.
+//!
+//! A VPL emits into a hemisphere, covered by a hemicube: the full face along
+//! its normal plus the upper halves of the four side faces (3 R² texels).
+//! Perspective faces project straight edges to straight edges, so no
+//! tessellation is needed (paraboloid maps would need it), and contact
+//! shadows stay tight. Point and spot lights get a full cube, directional
+//! lights one orthographic map over the scene's bounding sphere.
+//!
+//! Each view is one draw with its own viewport and scissor (its tile) and its
+//! matrices bound by a dynamic uniform offset, so it runs on every backend.
+//! Acne is fought with the rasteriser's slope-scaled depth bias and a
+//! receiver offset along the normal of about one texel; both are small so
+//! that light does not leak where objects touch.
+
+use super::projection::{frustum, look_to, orthographic};
+use crate::gpu::layout::*;
+use crate::gpu::scene::GpuScene;
+use crate::gpu::timer::Timer;
+use crate::gpu::{Gpu, GpuError, Res, bind_group};
+use crate::scene::{WorldLight, WorldLightKind};
+use glam::{Mat4, Vec3};
+use wgpu::ShaderStages as S;
+
+pub const SOURCE: &str = concat!(
+    include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/shadow.wgsl")
+);
+
+pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Bytes per view in the view buffer (one dynamic-offset step).
+pub const VIEW_STRIDE: u64 = 256;
+/// Views per VPL: the hemicube's full face and four half faces.
+pub const VPL_VIEWS: usize = 5;
+
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct GpuView {
+    view_proj: [f32; 16],
+    tile: [f32; 4],
+    texel: [f32; 4],
+    pad: [[f32; 4]; 10],
+}
+
+/// A VPL's frame: eye position (off its surface) and orthonormal basis.
+#[derive(Clone, Copy, Debug)]
+pub struct VplFrame {
+    pub eye: Vec3,
+    pub n: Vec3,
+    pub t: Vec3,
+    pub b: Vec3,
+}
+
+struct Tile {
+    w: u32,
+    h: u32,
+}
+
+/// Where this frame's views landed, for the passes that look them up.
+#[derive(Clone, Debug, Default)]
+pub struct Layout {
+    /// First view of each punctual light.
+    pub light_views: Vec<u32>,
+    /// Atlas uv origin of each VPL's five faces.
+    pub vpl_tiles: Vec<[[f32; 2]; 5]>,
+    /// uv size of a full face and of a half face.
+    pub full_uv: [f32; 2],
+    pub half_uv: [f32; 2],
+    /// Near and far plane of the VPL views.
+    pub near: f32,
+    pub far: f32,
+    /// Hemicube face size actually used (reduced if the atlas would not fit).
+    pub vpl_res: u32,
+}
+
+/// Shelf packing: tiles in order, left to right, a new shelf when a row is
+/// full. Returns positions and the atlas height.
+fn pack(tiles: &[Tile], width: u32) -> (Vec<(u32, u32)>, u32) {
+    let mut order: Vec<usize> = (0..tiles.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(tiles[i].h));
+    let mut pos = vec![(0, 0); tiles.len()];
+    let (mut x, mut y, mut shelf) = (0u32, 0u32, 0u32);
+    for i in order {
+        let t = &tiles[i];
+        if x + t.w > width {
+            x = 0;
+            y += shelf;
+            shelf = 0;
+        }
+        pos[i] = (x, y);
+        x += t.w;
+        shelf = shelf.max(t.h);
+    }
+    (pos, y + shelf)
+}
+
+pub struct ShadowPass {
+    pipeline: wgpu::RenderPipeline,
+    bgl: wgpu::BindGroupLayout,
+    bind_group: wgpu::BindGroup,
+    pub views: wgpu::Buffer,
+    view_capacity: usize,
+    pub atlas: wgpu::Texture,
+    pub atlas_view: wgpu::TextureView,
+    pub sampler: wgpu::Sampler,
+    /// Pixel rectangles of this frame's views.
+    rects: Vec<[u32; 4]>,
+    /// Bumped whenever `views` or `atlas` are replaced (bind groups must follow).
+    pub generation: u64,
+    max_dim: u32,
+    warned: bool,
+}
+
+impl ShadowPass {
+    pub fn new(gpu: &Gpu) -> Result<Self, GpuError> {
+        let module = gpu.shader("shadow", SOURCE)?;
+        let bgl = gpu
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("shadow"),
+                entries: &[uniform(0, true, S::VERTEX)],
+            });
+        let layout = gpu
+            .device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("shadow"),
+                bind_group_layouts: &[Some(&bgl)],
+                immediate_size: 0,
+            });
+        let pipeline = gpu
+            .device
+            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("shadow"),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: 12,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &wgpu::vertex_attr_array![0 => Float32x3],
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: wgpu::DepthBiasState {
+                        constant: 4,
+                        slope_scale: 1.5,
+                        clamp: 0.0,
+                    },
+                }),
+                multisample: Default::default(),
+                fragment: None,
+                multiview_mask: None,
+                cache: None,
+            });
+        let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("shadow compare"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            compare: Some(wgpu::CompareFunction::LessEqual),
+            ..Default::default()
+        });
+        let views = Self::view_buffer(gpu, 64);
+        let atlas = Self::atlas_texture(gpu, 64, 64);
+        let atlas_view = atlas.create_view(&Default::default());
+        let bind_group = Self::bind(gpu, &bgl, &views);
+        Ok(Self {
+            pipeline,
+            bgl,
+            bind_group,
+            views,
+            view_capacity: 64,
+            atlas,
+            atlas_view,
+            sampler,
+            rects: Vec::new(),
+            generation: 0,
+            max_dim: gpu.limits().max_texture_dimension_2d,
+            warned: false,
+        })
+    }
+
+    fn view_buffer(gpu: &Gpu, n: usize) -> wgpu::Buffer {
+        gpu.buffer(
+            "shadow views",
+            n as u64 * VIEW_STRIDE,
+            wgpu::BufferUsages::UNIFORM
+                | wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_DST,
+        )
+    }
+
+    fn atlas_texture(gpu: &Gpu, w: u32, h: u32) -> wgpu::Texture {
+        gpu.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("shadow atlas"),
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        })
+    }
+
+    fn bind(gpu: &Gpu, bgl: &wgpu::BindGroupLayout, views: &wgpu::Buffer) -> wgpu::BindGroup {
+        bind_group(gpu, "shadow", bgl, &[Res::BufSized(views, VIEW_STRIDE)])
+    }
+
+    pub fn atlas_size(&self) -> (u32, u32) {
+        (self.atlas.width(), self.atlas.height())
+    }
+
+    /// Lays out and uploads this frame's views: 5 per VPL (in VPL order,
+    /// starting at view 0), then each light's. `vpl_res` is the hemicube
+    /// face size in texels, `light_res` a light's cube face size.
+    pub fn prepare(
+        &mut self,
+        gpu: &Gpu,
+        vpls: &[VplFrame],
+        lights: &[WorldLight],
+        bounds: (Vec3, Vec3),
+        mut vpl_res: u32,
+        light_res: u32,
+    ) -> Result<Layout, GpuError> {
+        let (lo, hi) = bounds;
+        let (centre, radius) = if lo.cmple(hi).all() {
+            (0.5 * (lo + hi), (0.5 * (hi - lo).length()).max(1e-6))
+        } else {
+            (Vec3::ZERO, 1.0)
+        };
+        let near = 2e-4 * radius;
+        let far = 4.0 * radius;
+        let width = self.max_dim.min(4096);
+        let light_res = light_res.min(width / 2).max(4);
+        // Shrink the VPL faces until the atlas fits the adapter.
+        let (tiles, pos, height) = loop {
+            let mut tiles = Vec::new();
+            for _ in vpls {
+                tiles.push(Tile {
+                    w: vpl_res,
+                    h: vpl_res,
+                });
+                for _ in 0..4 {
+                    tiles.push(Tile {
+                        w: vpl_res,
+                        h: vpl_res.div_ceil(2),
+                    });
+                }
+            }
+            for l in lights {
+                let (n, r) = if l.kind == WorldLightKind::Directional {
+                    (1, 2 * light_res)
+                } else {
+                    (6, light_res)
+                };
+                for _ in 0..n {
+                    tiles.push(Tile {
+                        w: r.min(width),
+                        h: r.min(width),
+                    });
+                }
+            }
+            let (pos, height) = pack(&tiles, width);
+            if height <= self.max_dim || vpl_res <= 4 {
+                if height > self.max_dim {
+                    return Err(GpuError::Unsupported(format!(
+                        "{} VPLs do not fit a {}-texel shadow atlas even at 4×4 texels a face",
+                        vpls.len(),
+                        self.max_dim
+                    )));
+                }
+                break (tiles, pos, height.max(1));
+            }
+            vpl_res /= 2;
+            if !self.warned {
+                eprintln!(
+                    "warning: shadow atlas too large for the adapter; VPL shadow maps reduced to {vpl_res} texels"
+                );
+                self.warned = true;
+            }
+        };
+        if self.atlas.width() < width || self.atlas.height() < height {
+            let h = height.next_power_of_two().min(self.max_dim).max(height);
+            self.atlas = Self::atlas_texture(gpu, width, h);
+            self.atlas_view = self.atlas.create_view(&Default::default());
+            self.generation += 1;
+        }
+        if tiles.len() > self.view_capacity {
+            self.view_capacity = tiles.len().next_power_of_two();
+            self.views = Self::view_buffer(gpu, self.view_capacity);
+            self.bind_group = Self::bind(gpu, &self.bgl, &self.views);
+            self.generation += 1;
+        }
+        let (aw, ah) = (self.atlas.width() as f32, self.atlas.height() as f32);
+        let mut out = Vec::with_capacity(tiles.len());
+        let push = |vp: Mat4, texel: [f32; 4], out: &mut Vec<GpuView>| {
+            let k = out.len();
+            let (x, y) = pos[k];
+            let t = &tiles[k];
+            out.push(GpuView {
+                view_proj: vp.to_cols_array(),
+                tile: [
+                    x as f32 / aw,
+                    y as f32 / ah,
+                    t.w as f32 / aw,
+                    t.h as f32 / ah,
+                ],
+                texel,
+                pad: [[0.0; 4]; 10],
+            });
+        };
+        let full = frustum(-near, near, -near, near, near, far);
+        let half = frustum(-near, near, 0.0, near, near, far);
+        let vpl_texel = [2.0 / vpl_res as f32, 0.0, 0.0, 0.0];
+        for v in vpls {
+            push(full * look_to(v.eye, v.n, v.b), vpl_texel, &mut out);
+            for dir in [v.t, -v.t, v.b, -v.b] {
+                push(half * look_to(v.eye, dir, v.n), vpl_texel, &mut out);
+            }
+        }
+        let mut firsts = Vec::with_capacity(lights.len());
+        for l in lights {
+            firsts.push(out.len() as u32);
+            if l.kind == WorldLightKind::Directional {
+                let d = l.direction.normalize();
+                let up = if d.y.abs() < 0.9 { Vec3::Y } else { Vec3::X };
+                let view = look_to(centre - d * (2.0 * radius), d, up);
+                let proj = orthographic(-radius, radius, -radius, radius, 0.0, 4.0 * radius);
+                push(
+                    proj * view,
+                    [0.0, 2.0 * radius / (2 * light_res) as f32, 0.0, 0.0],
+                    &mut out,
+                );
+            } else {
+                let texel = [2.0 / light_res as f32, 0.0, 0.0, 0.0];
+                for (dir, up) in [
+                    (Vec3::X, Vec3::Y),
+                    (Vec3::NEG_X, Vec3::Y),
+                    (Vec3::Y, Vec3::Z),
+                    (Vec3::NEG_Y, Vec3::Z),
+                    (Vec3::Z, Vec3::Y),
+                    (Vec3::NEG_Z, Vec3::Y),
+                ] {
+                    push(full * look_to(l.position, dir, up), texel, &mut out);
+                }
+            }
+        }
+        if !out.is_empty() {
+            gpu.queue
+                .write_buffer(&self.views, 0, bytemuck::cast_slice(&out));
+        }
+        self.rects = pos
+            .iter()
+            .zip(&tiles)
+            .map(|(&(x, y), t)| [x, y, t.w, t.h])
+            .collect();
+        let uv = |k: usize| [pos[k].0 as f32 / aw, pos[k].1 as f32 / ah];
+        let vpl_tiles = (0..vpls.len())
+            .map(|i| {
+                [
+                    uv(5 * i),
+                    uv(5 * i + 1),
+                    uv(5 * i + 2),
+                    uv(5 * i + 3),
+                    uv(5 * i + 4),
+                ]
+            })
+            .collect();
+        Ok(Layout {
+            light_views: firsts,
+            vpl_tiles,
+            full_uv: [vpl_res as f32 / aw, vpl_res as f32 / ah],
+            half_uv: [vpl_res as f32 / aw, vpl_res.div_ceil(2) as f32 / ah],
+            near,
+            far,
+            vpl_res,
+        })
+    }
+
+    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, scene: &GpuScene, timer: &mut Timer) {
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("shadow"),
+            color_attachments: &[],
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: &self.atlas_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: timer.render("shadow"),
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        if scene.triangle_count == 0 {
+            return;
+        }
+        pass.set_pipeline(&self.pipeline);
+        pass.set_vertex_buffer(0, scene.vertices.slice(..));
+        for (i, r) in self.rects.iter().enumerate() {
+            pass.set_bind_group(0, &self.bind_group, &[(i as u64 * VIEW_STRIDE) as u32]);
+            pass.set_viewport(r[0] as f32, r[1] as f32, r[2] as f32, r[3] as f32, 0.0, 1.0);
+            pass.set_scissor_rect(r[0], r[1], r[2], r[3]);
+            pass.draw(0..scene.triangle_count * 3, 0..1);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shelf_packing_has_no_overlaps() {
+        let tiles: Vec<Tile> = (0..50)
+            .map(|i| Tile {
+                w: 16 + (i % 3) * 8,
+                h: 8 + (i % 5) * 8,
+            })
+            .collect();
+        let (pos, h) = pack(&tiles, 100);
+        for i in 0..tiles.len() {
+            let (x, y) = pos[i];
+            assert!(x + tiles[i].w <= 100 && y + tiles[i].h <= h);
+            for j in 0..i {
+                let (x2, y2) = pos[j];
+                let apart = x + tiles[i].w <= x2
+                    || x2 + tiles[j].w <= x
+                    || y + tiles[i].h <= y2
+                    || y2 + tiles[j].h <= y;
+                assert!(apart, "tiles {i} and {j} overlap");
+            }
+        }
+    }
+}

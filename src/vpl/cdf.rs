@@ -1,0 +1,57 @@
+//! The baseline: N VPLs drawn afresh each frame by inverse-CDF sampling of
+//! the selection distribution, with stratified (jittered) uniforms.
+
+use super::{Chosen, Pool, SamplerStats, VplSampler, selection_pmf};
+use crate::sampling::{self, Distribution, uniform};
+
+pub struct CdfSampler {
+    seed: u64,
+}
+
+impl CdfSampler {
+    pub fn new(seed: u64) -> Self {
+        Self { seed }
+    }
+}
+
+impl VplSampler for CdfSampler {
+    fn select(
+        &mut self,
+        pool: &Pool,
+        importance: &[f64],
+        n: usize,
+        frame: u64,
+    ) -> (Vec<Chosen>, SamplerStats) {
+        let q = selection_pmf(pool, importance);
+        let dist = Distribution::new(q.iter().copied());
+        let mut out = Vec::with_capacity(n);
+        if dist.is_empty() || n == 0 || pool.paths == 0 {
+            return (
+                out,
+                SamplerStats {
+                    acceptance: 1.0,
+                    kept: 0.0,
+                },
+            );
+        }
+        let mut rng = sampling::stream(self.seed ^ 0x6364_665f_7361_6d70, frame);
+        for i in 0..n {
+            let u = (i as f32 + uniform(&mut rng)) / n as f32;
+            if let Some((c, qc)) = dist.sample(u.min(1.0 - f32::EPSILON)) {
+                out.push(Chosen {
+                    candidate: c,
+                    weight: 1.0 / (pool.paths as f64 * n as f64 * qc),
+                });
+            }
+        }
+        (
+            out,
+            SamplerStats {
+                acceptance: 1.0,
+                kept: 0.0,
+            },
+        )
+    }
+
+    fn reset(&mut self) {}
+}

@@ -1,0 +1,136 @@
+//! Virtual point lights: photons shot from the lights become candidates, and
+//! a sampler picks N of them by their importance to the current view.
+//!
+//! A candidate's `power` P is defined so that its contribution to a surface
+//! point x with albedo ρ(x) is
+//!
+//! ```text
+//! L(x) = ρ(x)/π · P · cosθ_y · cosθ_x / d²   (times visibility)
+//! ```
+//!
+//! for every bounce: emitter vertices (bounce 0) carry radiance × area, and
+//! reflected vertices carry incident flux × ρ(y)/π. The instant-radiosity
+//! estimate over the whole pool is Σ_c P_c(·) / M for M light paths; a
+//! sampler that picks candidate c with probability q_c gives it the weight
+//! 1 / (M · N · q_c), which keeps the estimate unbiased.
+
+pub mod cdf;
+pub mod importance;
+pub mod photons;
+
+use glam::Vec3;
+
+/// One diffuse vertex of a light path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Candidate {
+    pub pos: Vec3,
+    /// Unit normal on the side the VPL emits into.
+    pub normal: Vec3,
+    /// RGB power, see the module docs.
+    pub power: Vec3,
+    /// Light-path index k.
+    pub path: u32,
+    /// Vertex index along the path: 0 = on an emitter.
+    pub bounce: u32,
+}
+
+/// Everything shot for one frame.
+#[derive(Clone, Debug, Default)]
+pub struct Pool {
+    pub candidates: Vec<Candidate>,
+    /// Number of light paths shot (the estimator's M).
+    pub paths: usize,
+}
+
+/// A chosen VPL: the candidate and its estimator weight.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Chosen {
+    pub candidate: usize,
+    pub weight: f64,
+}
+
+/// Per-frame sampler statistics.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SamplerStats {
+    /// Share of proposals accepted (MH); 1 for samplers that redraw.
+    pub acceptance: f64,
+    /// Share of VPL slots that kept last frame's candidate.
+    pub kept: f64,
+}
+
+/// Which sampler picks the VPLs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum SamplerKind {
+    /// Fresh inverse-CDF sampling every frame (the baseline).
+    #[default]
+    Cdf,
+}
+
+impl SamplerKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            SamplerKind::Cdf => "cdf",
+        }
+    }
+}
+
+/// Picks N VPLs from a pool, given each candidate's importance.
+pub trait VplSampler: Send {
+    /// `frame` numbers the frames of a sequence; samplers draw their random
+    /// numbers from streams keyed by it.
+    fn select(
+        &mut self,
+        pool: &Pool,
+        importance: &[f64],
+        n: usize,
+        frame: u64,
+    ) -> (Vec<Chosen>, SamplerStats);
+    /// Forget temporal history (camera cut, scene reload).
+    fn reset(&mut self);
+}
+
+pub fn make_sampler(kind: SamplerKind, seed: u64) -> Box<dyn VplSampler> {
+    match kind {
+        SamplerKind::Cdf => Box::new(cdf::CdfSampler::new(seed)),
+    }
+}
+
+/// Channel mean, the scalar used for all power comparisons.
+pub fn luminance(c: Vec3) -> f64 {
+    ((c.x + c.y + c.z) / 3.0) as f64
+}
+
+/// The selection distribution: importance mixed with a defensive share of
+/// power, so every candidate that carries light has a non-zero probability
+/// even if the view points missed its contribution.
+pub const DEFENSIVE: f64 = 0.1;
+
+/// q_c for every candidate (sums to 1), or all zeros for an empty or dark pool.
+pub fn selection_pmf(pool: &Pool, importance: &[f64]) -> Vec<f64> {
+    let f_total: f64 = importance
+        .iter()
+        .filter(|v| v.is_finite() && **v > 0.0)
+        .sum();
+    let p: Vec<f64> = pool
+        .candidates
+        .iter()
+        .map(|c| luminance(c.power).max(0.0))
+        .collect();
+    let p_total: f64 = p.iter().sum();
+    if p_total <= 0.0 || !p_total.is_finite() {
+        return vec![0.0; pool.candidates.len()];
+    }
+    let (wf, wp) = if f_total > 0.0 && f_total.is_finite() {
+        (1.0 - DEFENSIVE, DEFENSIVE)
+    } else {
+        (0.0, 1.0)
+    };
+    importance
+        .iter()
+        .zip(&p)
+        .map(|(&f, &pc)| {
+            let f = if f.is_finite() && f > 0.0 { f } else { 0.0 };
+            wf * f / f_total.max(f64::MIN_POSITIVE) + wp * pc / p_total
+        })
+        .collect()
+}
