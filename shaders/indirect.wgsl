@@ -24,6 +24,9 @@ struct Vpl {
 // Replaced at pipeline creation by the adapter's uniform-buffer limit.
 const VPL_CHUNK: u32 = 511u;
 
+// False only for benchmarks of the unshadowed roof.
+override SHADOWS: bool = true;
+
 struct Chunk {
     // x: VPLs in this chunk, y: 1 for the first chunk, z: 1 for the last
     header: vec4<u32>,
@@ -136,7 +139,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             }
             // Push the receiver off its surface by `normal_offset` texels.
             let offset = sh.normal_offset * chunk.view.z * d2 * inv;
-            let vis = vpl_shadow(v, x + n * offset);
+            var vis = 1.0;
+            if (SHADOWS) {
+                vis = vpl_shadow(v, x + n * offset);
+            }
             sum += v.power.rgb * (g * vis);
         }
         sum = sum * px.albedo.rgb / PI;

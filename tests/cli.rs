@@ -164,3 +164,78 @@ fn help_describes_the_commands() {
         assert!(out.contains(word), "--help lacks {word}: {out}");
     }
 }
+
+#[test]
+fn render_writes_a_frame_set_and_refuses_to_overwrite_it() {
+    let dir = temp_dir("cli-render");
+    let args = ["render", "cornell_box_animated", "--size", "16x12", "--vpls", "8", "--frames", "2", "--out", "f", "--stats"];
+    let o = bounce(&args, &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for i in 0..2 {
+        let img = bounce::frame::Frame::read_exr(&dir.join(format!("f/frame_{i:04}.exr"))).unwrap();
+        assert_eq!((img.width, img.height), (16, 12));
+        assert!(img.is_finite() && img.mean() > 0.0);
+        assert!(dir.join(format!("f/frame_{i:04}.png")).exists());
+    }
+    assert!(stderr(&o).contains("mean ms/frame"), "--stats prints timings: {}", stderr(&o));
+    let before = std::fs::read(dir.join("f/frame_0000.exr")).unwrap();
+    let o = bounce(&args, &dir);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(dir.join("f/frame_0000.exr")).unwrap(), before);
+    let mut forced = args.to_vec();
+    forced.push("--force");
+    assert!(bounce(&forced, &dir).status.success());
+}
+
+#[test]
+fn the_main_job_renders_the_cornell_box() {
+    let dir = temp_dir("cli-main");
+    let o = bounce(&[], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = bounce::frame::Frame::read_exr(&dir.join("out/cornell_box/frame_0000.exr")).unwrap();
+    assert_eq!((img.width, img.height), (256, 256));
+    assert!(img.mean() > 0.05);
+}
+
+fn bounce_env(args: &[&str], dir: &Path, env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_bounce"));
+    c.args(args).current_dir(dir);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().expect("runs the binary")
+}
+
+/// The GL fallback draws the same frame as Vulkan (measured mean FLIP 6e-5
+/// between the two on llvmpipe).
+#[test]
+fn gl_fallback_matches_vulkan() {
+    let dir = temp_dir("cli-gl");
+    let mut frames = Vec::new();
+    for backend in ["vulkan", "gl"] {
+        let args = ["render", "--size", "32x32", "--vpls", "32", "--out", backend];
+        let o = bounce_env(&args, &dir, &[("WGPU_BACKEND", backend)]);
+        assert!(o.status.success(), "{backend}: {}", stderr(&o));
+        assert!(stderr(&o).to_lowercase().contains(if backend == "gl" { "gl" } else { "vulkan" }));
+        frames.push(bounce::frame::Frame::read_exr(&dir.join(backend).join("frame_0000.exr")).unwrap());
+    }
+    let flip = bounce::metrics::flip(&frames[1], &frames[0]).unwrap();
+    assert!(flip < 0.01, "GL and Vulkan frames differ: FLIP {flip}");
+}
+
+#[test]
+fn bad_adapter_choices_are_clear_errors() {
+    let dir = temp_dir("cli-adapter");
+    let args = ["render", "--size", "8x8", "--out", "x"];
+    let o = bounce_env(&args, &dir, &[("WGPU_BACKEND", "nonsense")]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("WGPU_BACKEND"), "{}", stderr(&o));
+    let o = bounce_env(&args, &dir, &[("WGPU_ADAPTER_NAME", "no-such-gpu-anywhere")]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("matches no adapter"), "{}", stderr(&o));
+    // No adapter at all (Metal does not exist here): say what to install.
+    let o = bounce_env(&args, &dir, &[("WGPU_BACKEND", "metal")]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("mesa-vulkan-drivers"), "{}", stderr(&o));
+}

@@ -213,10 +213,9 @@ fn pick_adapter(
                 )
             });
     }
-    let suffix = if backends == wgpu::Backends::all() {
-        String::new()
-    } else {
-        format!(" for WGPU_BACKEND={backends:?}")
+    let suffix = match std::env::var("WGPU_BACKEND") {
+        Ok(b) => format!(" for WGPU_BACKEND={b}"),
+        Err(_) => String::new(),
     };
     let opts = wgpu::RequestAdapterOptions {
         power_preference: wgpu::PowerPreference::from_env()
@@ -301,6 +300,17 @@ pub fn compute_pipeline(
     source: &str,
     entries: &[wgpu::BindGroupLayoutEntry],
 ) -> Result<(wgpu::ComputePipeline, wgpu::BindGroupLayout), GpuError> {
+    compute_pipeline_with(gpu, label, source, entries, &[])
+}
+
+/// Like `compute_pipeline`, with values for the shader's `override` constants.
+pub fn compute_pipeline_with(
+    gpu: &Gpu,
+    label: &str,
+    source: &str,
+    entries: &[wgpu::BindGroupLayoutEntry],
+    constants: &[(&str, f64)],
+) -> Result<(wgpu::ComputePipeline, wgpu::BindGroupLayout), GpuError> {
     let module = gpu.shader(label, source)?;
     let bgl = gpu
         .device
@@ -322,7 +332,10 @@ pub fn compute_pipeline(
             layout: Some(&layout),
             module: &module,
             entry_point: Some("main"),
-            compilation_options: Default::default(),
+            compilation_options: wgpu::PipelineCompilationOptions {
+                constants,
+                ..Default::default()
+            },
             cache: None,
         });
     Ok((pipeline, bgl))

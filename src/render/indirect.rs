@@ -11,7 +11,7 @@ use super::Targets;
 use super::shadow::{Layout, ShadowPass, VplFrame};
 use crate::gpu::layout::*;
 use crate::gpu::timer::Timer;
-use crate::gpu::{Gpu, GpuError, Res, bind_group, compute_pipeline};
+use crate::gpu::{Gpu, GpuError, Res, bind_group, compute_pipeline_with};
 use glam::Vec3;
 use wgpu::ShaderStages as S;
 
@@ -74,7 +74,8 @@ pub struct IndirectPass {
 }
 
 impl IndirectPass {
-    pub fn new(gpu: &Gpu) -> Result<Self, GpuError> {
+    /// `shadows = false` skips every shadow lookup (benchmarks of the roof only).
+    pub fn new(gpu: &Gpu, shadows: bool) -> Result<Self, GpuError> {
         let limit = gpu.limits().max_uniform_buffer_binding_size.min(65536) as usize;
         // One 128-byte header slot plus the VPLs; an even slot count keeps the
         // chunk stride a multiple of 256 bytes (the dynamic-offset alignment).
@@ -86,7 +87,7 @@ impl IndirectPass {
         }
         let chunk = slots - 1;
         let source = SOURCE.replace(CHUNK_DECL, &format!("const VPL_CHUNK: u32 = {chunk}u;"));
-        let (pipeline, bgl) = compute_pipeline(
+        let (pipeline, bgl) = compute_pipeline_with(
             gpu,
             "indirect",
             &source,
@@ -106,6 +107,7 @@ impl IndirectPass {
                 storage(7, false, S::COMPUTE),
                 storage(8, false, S::COMPUTE),
             ],
+            &[("SHADOWS", if shadows { 1.0 } else { 0.0 })],
         )?;
         let chunks = Self::chunk_buffer(gpu, chunk, 1);
         Ok(Self {

@@ -70,6 +70,8 @@ pub struct Settings {
     /// Keller's accumulation: new photons, new VPLs and a sub-pixel jitter
     /// every frame, averaged. For still views.
     pub accumulate: bool,
+    /// VPL shadows; off only to benchmark the unshadowed roof.
+    pub shadows: bool,
 }
 
 impl Default for Settings {
@@ -87,6 +89,7 @@ impl Default for Settings {
             sampler: SamplerKind::Cdf,
             seed: 0,
             accumulate: false,
+            shadows: true,
         }
     }
 }
@@ -220,10 +223,9 @@ pub struct Renderer {
     targets: Targets,
     timer: Timer,
     sampler: Box<dyn VplSampler>,
-    /// Frames since the last reset.
+    /// Frames since the last reset; keys the per-frame random streams, so a
+    /// sequence replays exactly after a reset.
     frames: u64,
-    /// Frames ever rendered (keys the per-frame random streams).
-    serial: u64,
     prev_ids: Vec<(u32, u32)>,
     diag: f32,
 }
@@ -241,7 +243,7 @@ impl Renderer {
         let gbuffer = gbuffer::GBufferPass::new(&gpu, &gscene, &targets)?;
         let shadow = ShadowPass::new(&gpu)?;
         let direct = direct::DirectPass::new(&gpu)?;
-        let indirect = indirect::IndirectPass::new(&gpu)?;
+        let indirect = indirect::IndirectPass::new(&gpu, settings.shadows)?;
         let timer = Timer::new(&gpu);
         let (lo, hi) = world.bounds;
         let diag = if lo.cmple(hi).all() {
@@ -262,7 +264,6 @@ impl Renderer {
             timer,
             settings,
             frames: 0,
-            serial: 0,
             prev_ids: Vec::new(),
             diag,
         })
@@ -338,7 +339,7 @@ impl Renderer {
         });
         let imp = importance::importance(&pool.candidates, &points, g_imp);
         lap("importance", &mut cpu_ms);
-        let (chosen, mut sstats) = self.sampler.select(&pool, &imp, s.vpls, self.serial);
+        let (chosen, mut sstats) = self.sampler.select(&pool, &imp, s.vpls, self.frames);
         let ids: Vec<(u32, u32)> = chosen
             .iter()
             .map(|c| {
@@ -500,7 +501,6 @@ impl Renderer {
         let pixels = texels.iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect();
         let image = Frame::from_pixels(w, h, pixels);
         self.frames += 1;
-        self.serial += 1;
         Ok(Output {
             image,
             stats: FrameStats {

@@ -1,0 +1,343 @@
+//! The GPU renderer, headless, on whatever adapter wgpu picks (lavapipe in CI).
+//! Tests run one at a time: the software device uses every core.
+
+mod common;
+
+use bounce::frame::Frame;
+use bounce::gpu::Gpu;
+use bounce::metrics;
+use bounce::render::{Renderer, Settings};
+use bounce::scene::generate::Builder;
+use bounce::scene::{Scene, World, open};
+use common::*;
+use glam::{Quat, Vec3};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+static DEVICE: Mutex<()> = Mutex::new(());
+
+fn gpu() -> Gpu {
+    Gpu::new().unwrap_or_else(|e| {
+        panic!("these tests need a GPU adapter (apt-get install mesa-vulkan-drivers): {e}")
+    })
+}
+
+fn renderer(scene: &Scene, world: &World, s: Settings) -> Renderer {
+    Renderer::new(gpu(), scene, world, s).expect("renderer")
+}
+
+fn reference(scene: &Scene, size: u32, spp: u32) -> Frame {
+    let (w, bvh) = world_and_bvh(scene, 0.0);
+    let s = bounce::reference::Settings {
+        width: size,
+        height: size,
+        spp,
+        seed: 4242,
+        ..Default::default()
+    };
+    bounce::reference::render(&w, &bvh, &s, &|| {}).unwrap()
+}
+
+/// Accumulates `frames` frames (clamp off) and returns the images after
+/// each frame count in `checkpoints`.
+fn accumulate(scene: &Scene, size: u32, vpls: usize, checkpoints: &[u32]) -> Vec<Frame> {
+    let world = scene.world(0.0);
+    let s = Settings {
+        width: size,
+        height: size,
+        vpls,
+        clamp: 0.0,
+        accumulate: true,
+        ..Settings::default()
+    };
+    let mut r = renderer(scene, &world, s);
+    let cam = world.camera(None);
+    let mut out = Vec::new();
+    for i in 1..=*checkpoints.last().unwrap() {
+        let img = r.render(&world, &cam).unwrap().image;
+        assert!(img.is_finite(), "NaN or Inf in frame {i}");
+        if checkpoints.contains(&i) {
+            out.push(img);
+        }
+    }
+    out
+}
+
+/// Mean over the pixels where the reference is in its darkest tenth (of the
+/// pixels that see something): the shadowed floor behind and between the
+/// blocks, and the contact lines where blocks meet the floor.
+fn dark_region_ratio(img: &Frame, truth: &Frame) -> f64 {
+    let lum = |p: Vec3| (p.x + p.y + p.z) as f64;
+    let mut v: Vec<(f64, usize)> = truth
+        .pixels
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| lum(**p) > 0.0)
+        .map(|(i, p)| (lum(*p), i))
+        .collect();
+    v.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let dark = &v[..v.len() / 10];
+    let s_img: f64 = dark.iter().map(|&(_, i)| lum(img.pixels[i])).sum();
+    let s_ref: f64 = dark.iter().map(|&(l, _)| l).sum();
+    s_img / s_ref
+}
+
+/// Keller's accumulation with clamping off converges to the reference path
+/// tracer. Measured on lavapipe at 32×32, 256 VPLs per frame (see README):
+/// SMAPE 0.086, 0.049, 0.030 and relMSE 0.036, 0.016, 0.008 after 4, 16 and
+/// 64 frames, image mean within 1 % of the reference, dark-region mean within
+/// 10 %. Unclamped VPLs have heavy-tailed noise (corner singularities), so
+/// the thresholds leave a margin of about 2× over the measured values; they
+/// stay far tighter than the errors a physics bug makes: a 5 % flux error
+/// moves the mean ratio past 3 %, the missing third and later bounces cost
+/// 11 %, and shadows that leak brighten the dark region several times.
+#[test]
+fn accumulated_vpls_converge_to_the_reference() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = open("cornell_box").unwrap();
+    let truth = reference(&scene, 32, 2048);
+    let imgs = accumulate(&scene, 32, 256, &[4, 16, 64]);
+    let smape: Vec<f64> = imgs
+        .iter()
+        .map(|i| metrics::smape(i, &truth).unwrap())
+        .collect();
+    let relmse: Vec<f64> = imgs
+        .iter()
+        .map(|i| metrics::relmse(i, &truth).unwrap())
+        .collect();
+    eprintln!("SMAPE {smape:?} relMSE {relmse:?}");
+    assert!(
+        smape[0] > smape[1] && smape[1] > smape[2],
+        "SMAPE must keep falling: {smape:?}"
+    );
+    assert!(relmse[0] > relmse[2], "relMSE must fall: {relmse:?}");
+    assert!(smape[2] < 0.06, "SMAPE after 64 frames {}", smape[2]);
+    assert!(relmse[2] < 0.02, "relMSE after 64 frames {}", relmse[2]);
+    let last = &imgs[2];
+    let ratio = last.mean() / truth.mean();
+    assert!(
+        (ratio - 1.0).abs() < 0.03,
+        "image mean ratio {ratio:.4} (flux or a bounce is off)"
+    );
+    let dark = dark_region_ratio(last, &truth);
+    eprintln!("mean ratio {ratio:.4}, dark-region ratio {dark:.3}");
+    assert!(
+        (0.8..1.25).contains(&dark),
+        "dark-region ratio {dark:.3} (shadows leak or are too dark)"
+    );
+}
+
+/// A scene lit only by a spot light and a directional light, with a block
+/// casting shadows: the punctual lights' cube and orthographic shadow maps,
+/// and their indirect light through VPLs, match the reference.
+#[test]
+fn punctual_lights_match_the_reference() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let mut b = Builder::default();
+    let grey = b.material("grey", Vec3::splat(0.6), Vec3::ZERO);
+    let s = 2.0;
+    b.quad(
+        [
+            Vec3::new(-s, 0.0, -s),
+            Vec3::new(s, 0.0, -s),
+            Vec3::new(s, 0.0, s),
+            Vec3::new(-s, 0.0, s),
+        ],
+        Vec3::Y,
+    );
+    b.quad(
+        [
+            Vec3::new(-s, 0.0, -s),
+            Vec3::new(s, 0.0, -s),
+            Vec3::new(s, 2.0, -s),
+            Vec3::new(-s, 2.0, -s),
+        ],
+        Vec3::ZERO,
+    );
+    let c = |x: f32, z: f32, y: f32| Vec3::new(x, y, z);
+    b.block(
+        [
+            c(-0.4, -0.4, 0.0),
+            c(0.4, -0.4, 0.0),
+            c(0.4, 0.4, 0.0),
+            c(-0.4, 0.4, 0.0),
+        ],
+        [
+            c(-0.4, -0.4, 0.8),
+            c(0.4, -0.4, 0.8),
+            c(0.4, 0.4, 0.8),
+            c(-0.4, 0.4, 0.8),
+        ],
+    );
+    let mesh = b.finish_mesh(grey);
+    let geo = b.node(json!({ "mesh": mesh }));
+    let spot = b.light(json!({ "type": "spot", "intensity": 6.0, "spot": { "innerConeAngle": 0.5, "outerConeAngle": 0.9 } }));
+    let down = Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2);
+    let sn = b.node(
+        json!({ "extensions": { "KHR_lights_punctual": { "light": spot } },
+                            "translation": [0.6, 2.0, 0.5], "rotation": down.to_array() }),
+    );
+    let sun = b.light(json!({ "type": "directional", "intensity": 0.8, "color": [1.0, 0.9, 0.7] }));
+    let tilt = Quat::from_rotation_x(-1.0) * Quat::from_rotation_y(0.5);
+    let dn = b.node(json!({ "extensions": { "KHR_lights_punctual": { "light": sun } }, "rotation": tilt.to_array() }));
+    let cam = b.camera(0.9, Vec3::new(0.0, 2.2, 3.2), Quat::from_rotation_x(-0.55));
+    let scene = scene_from(&b.finish(&[geo, sn, dn, cam]));
+
+    let truth = reference(&scene, 32, 1024);
+    let imgs = accumulate(&scene, 32, 128, &[32]);
+    let img = &imgs[0];
+    let ratio = img.mean() / truth.mean();
+    assert!((ratio - 1.0).abs() < 0.03, "mean ratio {ratio:.4}");
+    let dark = dark_region_ratio(img, &truth);
+    assert!((0.75..1.33).contains(&dark), "dark-region ratio {dark:.3}");
+    let sm = metrics::smape(img, &truth).unwrap();
+    eprintln!("punctual: mean ratio {ratio:.4}, dark-region ratio {dark:.3}, SMAPE {sm:.4}");
+    assert!(sm < 0.06, "SMAPE {sm}");
+}
+
+#[test]
+fn frames_are_deterministic_per_seed() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = open("cornell_box").unwrap();
+    let world = scene.world(0.0);
+    let cam = world.camera(None);
+    let s = Settings {
+        width: 24,
+        height: 24,
+        vpls: 32,
+        ..Settings::default()
+    };
+    let a = renderer(&scene, &world, s.clone())
+        .render(&world, &cam)
+        .unwrap()
+        .image;
+    let b = renderer(&scene, &world, s.clone())
+        .render(&world, &cam)
+        .unwrap()
+        .image;
+    let c = renderer(&scene, &world, Settings { seed: 5, ..s })
+        .render(&world, &cam)
+        .unwrap()
+        .image;
+    assert_eq!(a, b, "same seed, same device: bit-identical frames");
+    assert_ne!(a, c);
+}
+
+#[test]
+fn a_scene_without_light_renders_black() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = bounce::scene::load_file(&samples_dir().join("Duck.gltf")).unwrap();
+    let world = scene.world(0.0);
+    let mut r = renderer(
+        &scene,
+        &world,
+        Settings {
+            width: 16,
+            height: 16,
+            vpls: 8,
+            ..Settings::default()
+        },
+    );
+    let out = r.render(&world, &world.camera(None)).unwrap();
+    assert!(out.image.pixels.iter().all(|p| *p == Vec3::ZERO));
+    assert_eq!(out.stats.vpls, 0);
+}
+
+#[test]
+fn animated_scene_follows_its_animation() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = open("cornell_box_animated").unwrap();
+    let w0 = scene.world(0.0);
+    let mut r = renderer(
+        &scene,
+        &w0,
+        Settings {
+            width: 24,
+            height: 24,
+            vpls: 32,
+            ..Settings::default()
+        },
+    );
+    let mut frames = Vec::new();
+    for t in [0.0f32, 1.0, 2.0] {
+        let w = scene.world(t);
+        frames.push(r.render(&w, &w.camera(None)).unwrap().image);
+    }
+    assert_ne!(frames[0], frames[1]);
+    assert_ne!(frames[1], frames[2]);
+    // Back at t = 0 the frame is the first one again.
+    let w = scene.world(0.0);
+    r.reset();
+    assert_eq!(r.render(&w, &w.camera(None)).unwrap().image, frames[0]);
+}
+
+// ---- golden image ------------------------------------------------------------
+
+fn golden_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
+}
+
+/// Compares with a committed golden PNG by mean FLIP. On failure writes
+/// NAME-actual.png and NAME-difference.png (the FLIP map) to
+/// target/golden/. `BOUNCE_UPDATE_GOLDEN=1` rewrites the golden file.
+fn check_golden(name: &str, img: &Frame, tolerance: f64) {
+    let path = golden_dir().join(format!("{name}.png"));
+    let actual = img.to_srgb8(0.0);
+    if std::env::var_os("BOUNCE_UPDATE_GOLDEN").is_some() {
+        img.write_png(&path, 0.0, true).unwrap();
+        return;
+    }
+    let golden = image::open(&path)
+        .unwrap_or_else(|e| {
+            panic!(
+                "{}: {e} (BOUNCE_UPDATE_GOLDEN=1 creates it)",
+                path.display()
+            )
+        })
+        .to_rgb8();
+    assert_eq!(golden.dimensions(), (img.width, img.height), "golden size");
+    let g = nv_flip::FlipImageRgb8::with_data(img.width, img.height, golden.as_raw());
+    let a = nv_flip::FlipImageRgb8::with_data(img.width, img.height, &actual);
+    let map = nv_flip::flip(g, a, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
+    let mean = nv_flip::FlipPool::from_image(&map).mean() as f64;
+    if mean > tolerance {
+        let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/golden");
+        std::fs::create_dir_all(&out).unwrap();
+        img.write_png(&out.join(format!("{name}-actual.png")), 0.0, true)
+            .unwrap();
+        let diff = map.apply_color_lut(&nv_flip::magma_lut());
+        image::RgbImage::from_raw(img.width, img.height, diff.to_vec())
+            .unwrap()
+            .save(out.join(format!("{name}-difference.png")))
+            .unwrap();
+        panic!(
+            "{name}: mean FLIP {mean:.4} > {tolerance}; see {}",
+            out.display()
+        );
+    }
+}
+
+/// The default renderer settings on the Cornell box (seeded, so the frame is
+/// deterministic) against the committed golden image. Tolerance: mean FLIP
+/// 0.02. Re-rendering with another seed (a different VPL set, same
+/// settings) measured 0.17, and 255 instead of 256 VPLs 0.16, so the test
+/// catches any change to what the renderer draws, while leaving room for
+/// other devices' rounding.
+#[test]
+fn golden_cornell_box() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = open("cornell_box").unwrap();
+    let world = scene.world(0.0);
+    let mut r = renderer(
+        &scene,
+        &world,
+        Settings {
+            width: 64,
+            height: 64,
+            ..Settings::default()
+        },
+    );
+    let img = r.render(&world, &world.camera(None)).unwrap().image;
+    check_golden("cornell_box_64", &img, 0.02);
+}
