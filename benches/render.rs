@@ -44,7 +44,9 @@ fn main() -> anyhow::Result<()> {
         for y in 0..h {
             for x in 0..w {
                 let d = cam.direction(x as f32 + 0.5, y as f32 + 0.5, w, h);
-                n += bvh.intersect(&bounce::trace::Ray::new(cam.position, d), f32::INFINITY).is_some() as u64;
+                n += bvh
+                    .intersect(&bounce::trace::Ray::new(cam.position, d), f32::INFINITY)
+                    .is_some() as u64;
             }
         }
         n as f64

@@ -40,6 +40,8 @@ pub enum FrameError {
         path: PathBuf,
         source: image::ImageError,
     },
+    #[error("'{0}' holds no frame_NNNN.exr files")]
+    NoFrames(PathBuf),
     #[error("'{0}' has size {1}x{2}, but {3}x{4} was expected")]
     SizeMismatch(PathBuf, u32, u32, u32, u32),
 }
@@ -166,6 +168,39 @@ impl Frame {
     }
 }
 
+/// Reads a frame set: every `frame_NNNN.exr` in `dir`, in order.
+pub fn read_sequence(dir: &Path) -> Result<Vec<Frame>, FrameError> {
+    let entries = std::fs::read_dir(dir).map_err(|source| FrameError::Write {
+        path: dir.to_owned(),
+        source,
+    })?;
+    let mut paths: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let n = p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            n.starts_with("frame_") && n.ends_with(".exr")
+        })
+        .collect();
+    paths.sort();
+    if paths.is_empty() {
+        return Err(FrameError::NoFrames(dir.to_owned()));
+    }
+    let frames: Vec<Frame> = paths
+        .iter()
+        .map(|p| Frame::read_exr(p))
+        .collect::<Result<_, _>>()?;
+    let (w, h) = (frames[0].width, frames[0].height);
+    for (p, f) in paths.iter().zip(&frames) {
+        if (f.width, f.height) != (w, h) {
+            return Err(FrameError::SizeMismatch(p.clone(), f.width, f.height, w, h));
+        }
+    }
+    Ok(frames)
+}
+
 /// Refuses to replace an existing file unless `force`.
 pub fn check_overwrite(path: &Path, force: bool) -> Result<(), FrameError> {
     if !force && path.exists() {
@@ -270,6 +305,7 @@ mod tests {
     #[test]
     fn exr_round_trip_and_no_overwrite() {
         let dir = std::env::temp_dir().join(format!("bounce-frame-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
         let path = dir.join("a.exr");
         let _ = std::fs::remove_file(&path);
         let mut f = Frame::new(3, 2).unwrap();

@@ -168,7 +168,19 @@ fn help_describes_the_commands() {
 #[test]
 fn render_writes_a_frame_set_and_refuses_to_overwrite_it() {
     let dir = temp_dir("cli-render");
-    let args = ["render", "cornell_box_animated", "--size", "16x12", "--vpls", "8", "--frames", "2", "--out", "f", "--stats"];
+    let args = [
+        "render",
+        "cornell_box_animated",
+        "--size",
+        "16x12",
+        "--vpls",
+        "8",
+        "--frames",
+        "2",
+        "--out",
+        "f",
+        "--stats",
+    ];
     let o = bounce(&args, &dir);
     assert!(o.status.success(), "{}", stderr(&o));
     for i in 0..2 {
@@ -177,7 +189,11 @@ fn render_writes_a_frame_set_and_refuses_to_overwrite_it() {
         assert!(img.is_finite() && img.mean() > 0.0);
         assert!(dir.join(format!("f/frame_{i:04}.png")).exists());
     }
-    assert!(stderr(&o).contains("mean ms/frame"), "--stats prints timings: {}", stderr(&o));
+    assert!(
+        stderr(&o).contains("mean ms/frame"),
+        "--stats prints timings: {}",
+        stderr(&o)
+    );
     let before = std::fs::read(dir.join("f/frame_0000.exr")).unwrap();
     let o = bounce(&args, &dir);
     assert_eq!(o.status.code(), Some(1));
@@ -214,11 +230,19 @@ fn gl_fallback_matches_vulkan() {
     let dir = temp_dir("cli-gl");
     let mut frames = Vec::new();
     for backend in ["vulkan", "gl"] {
-        let args = ["render", "--size", "32x32", "--vpls", "32", "--out", backend];
+        let args = [
+            "render", "--size", "32x32", "--vpls", "32", "--out", backend,
+        ];
         let o = bounce_env(&args, &dir, &[("WGPU_BACKEND", backend)]);
         assert!(o.status.success(), "{backend}: {}", stderr(&o));
-        assert!(stderr(&o).to_lowercase().contains(if backend == "gl" { "gl" } else { "vulkan" }));
-        frames.push(bounce::frame::Frame::read_exr(&dir.join(backend).join("frame_0000.exr")).unwrap());
+        assert!(
+            stderr(&o)
+                .to_lowercase()
+                .contains(if backend == "gl" { "gl" } else { "vulkan" })
+        );
+        frames.push(
+            bounce::frame::Frame::read_exr(&dir.join(backend).join("frame_0000.exr")).unwrap(),
+        );
     }
     let flip = bounce::metrics::flip(&frames[1], &frames[0]).unwrap();
     assert!(flip < 0.01, "GL and Vulkan frames differ: FLIP {flip}");
@@ -231,7 +255,11 @@ fn bad_adapter_choices_are_clear_errors() {
     let o = bounce_env(&args, &dir, &[("WGPU_BACKEND", "nonsense")]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("WGPU_BACKEND"), "{}", stderr(&o));
-    let o = bounce_env(&args, &dir, &[("WGPU_ADAPTER_NAME", "no-such-gpu-anywhere")]);
+    let o = bounce_env(
+        &args,
+        &dir,
+        &[("WGPU_ADAPTER_NAME", "no-such-gpu-anywhere")],
+    );
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("matches no adapter"), "{}", stderr(&o));
     // No adapter at all (Metal does not exist here): say what to install.

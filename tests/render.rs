@@ -49,6 +49,9 @@ fn accumulate(scene: &Scene, size: u32, vpls: usize, checkpoints: &[u32]) -> Vec
         vpls,
         clamp: 0.0,
         accumulate: true,
+        // Keller accumulation with the baseline sampler: the test is about the
+        // renderer's physics, and the thresholds were measured with it.
+        sampler: bounce::vpl::SamplerKind::Cdf,
         ..Settings::default()
     };
     let mut r = renderer(scene, &world, s);
@@ -340,4 +343,72 @@ fn golden_cornell_box() {
     );
     let img = r.render(&world, &world.camera(None)).unwrap().image;
     check_golden("cornell_box_64", &img, 0.02);
+}
+
+/// Hard cases for both samplers: the only emitter out of view (everything
+/// seen is indirect) and a tiny, very bright emitter. No NaN or Inf, and
+/// light arrives.
+#[test]
+fn hard_cases_render_finite_images() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    // Cornell box seen from below the light, looking down at the floor.
+    let text = bounce::scene::generate::cornell_box(false, false);
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for node in v["nodes"].as_array_mut().unwrap() {
+        if node.get("camera").is_some() {
+            node["translation"] = json!([0.278, 0.45, 0.28]);
+            node["rotation"] =
+                json!(Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2).to_array());
+        }
+    }
+    let hidden = scene_from(&v.to_string());
+    // A 1 mm² emitter of radiance 10⁶ over a plane.
+    let mut b = Builder::default();
+    let m = b.material("plane", Vec3::splat(0.5), Vec3::ZERO);
+    let s = 1.0;
+    b.quad(
+        [
+            Vec3::new(-s, 0.0, -s),
+            Vec3::new(s, 0.0, -s),
+            Vec3::new(s, 0.0, s),
+            Vec3::new(-s, 0.0, s),
+        ],
+        Vec3::Y,
+    );
+    let pm = b.finish_mesh(m);
+    let lm = b.material("lamp", Vec3::ZERO, Vec3::splat(1.0e6));
+    let h = 0.0005;
+    b.quad(
+        [
+            Vec3::new(-h, 0.5, -h),
+            Vec3::new(h, 0.5, -h),
+            Vec3::new(h, 0.5, h),
+            Vec3::new(-h, 0.5, h),
+        ],
+        Vec3::ZERO,
+    );
+    let lmesh = b.finish_mesh(lm);
+    let n1 = b.node(json!({ "mesh": pm }));
+    let n2 = b.node(json!({ "mesh": lmesh }));
+    let cam = b.camera(1.0, Vec3::new(0.0, 1.0, 1.5), Quat::from_rotation_x(-0.6));
+    let tiny = scene_from(&b.finish(&[n1, n2, cam]));
+    for scene in [&hidden, &tiny] {
+        let world = scene.world(0.0);
+        assert!(!world.camera(None).forward.is_nan());
+        for kind in [bounce::vpl::SamplerKind::Mh, bounce::vpl::SamplerKind::Cdf] {
+            let s = Settings {
+                width: 24,
+                height: 24,
+                vpls: 32,
+                sampler: kind,
+                ..Settings::default()
+            };
+            let mut r = renderer(scene, &world, s);
+            for _ in 0..3 {
+                let out = r.render(&world, &world.camera(None)).unwrap();
+                assert!(out.image.is_finite(), "{kind:?}: NaN or Inf");
+                assert!(out.image.mean() > 0.0, "{kind:?}: no light arrived");
+            }
+        }
+    }
 }

@@ -104,11 +104,11 @@ fn cdf_selection_is_unbiased() {
     };
     let full: f64 = p.candidates.iter().map(g).sum::<f64>() / p.paths as f64;
     assert!(full > 0.0);
-    let mut s = vpl::make_sampler(SamplerKind::Cdf, 9);
+    let mut s = vpl::make_sampler(SamplerKind::Cdf, 9, 0.1);
     let frames = 4000;
     let mut mean = 0.0;
     for f in 0..frames {
-        let (chosen, _) = s.select(&p, &imp, 64, f);
+        let (chosen, _) = s.select(&p, &imp, 64, f, &|_| true);
         assert_eq!(chosen.len(), 64);
         mean += chosen
             .iter()
@@ -140,16 +140,119 @@ fn empty_and_small_pools() {
     let (w, bvh) = world_and_bvh(&scene, 0.0);
     let p = photons::shoot(&w, &bvh, &Emitters::new(&w), 100, 1, 0);
     assert!(p.candidates.is_empty());
-    let mut s = vpl::make_sampler(SamplerKind::Cdf, 1);
-    assert!(s.select(&p, &[], 16, 0).0.is_empty());
+    let mut s = vpl::make_sampler(SamplerKind::Cdf, 1, 0.1);
+    assert!(s.select(&p, &[], 16, 0, &|_| true).0.is_empty());
     // N larger than the pool: N VPLs (with repeats), weights still unbiased.
     let (_, p) = pool("cornell_box", 2, 7);
     let imp = vec![1.0; p.candidates.len()];
-    let (chosen, _) = s.select(&p, &imp, 50, 0);
+    let (chosen, _) = s.select(&p, &imp, 50, 0, &|_| true);
     assert_eq!(chosen.len(), 50);
     assert!(
         chosen
             .iter()
             .all(|c| c.weight.is_finite() && c.weight > 0.0)
     );
+}
+
+/// The MH sampler on a static pool: chains mostly stay (that is the point),
+/// none is stuck for good, and the weighted estimate averages to the full
+/// pool's.
+#[test]
+fn mh_chains_stay_move_and_are_unbiased() {
+    let scene = open("cornell_box").unwrap();
+    let (w, bvh) = world_and_bvh(&scene, 0.0);
+    let p = photons::shoot(&w, &bvh, &Emitters::new(&w), 400, 5, 0);
+    let pts = importance::view_points(&w, &bvh, &w.camera(None), 64, 64, 64);
+    let imp = importance::importance(&p.candidates, &pts, 100.0);
+    let x = pts[pts.len() / 2];
+    let g = |c: &vpl::Candidate| {
+        luminance(c.power) * geometry(c.pos, c.normal, x.pos, x.normal, 100.0) as f64
+    };
+    let full: f64 = p.candidates.iter().map(g).sum::<f64>() / p.paths as f64;
+    let mut s = vpl::mh::MhSampler::new(9, vpl::mh::DEFAULT_RATE);
+    let n = 64;
+    let frames = 6000;
+    let (mut mean, mut acc) = (0.0, 0.0);
+    let mut first: Vec<Option<(u32, u32)>> = Vec::new();
+    let mut moved = vec![false; n];
+    let mut kept = 0usize;
+    let mut prev: Vec<usize> = Vec::new();
+    for f in 0..frames {
+        let (chosen, st) = vpl::VplSampler::select(&mut s, &p, &imp, n, f, &|_| true);
+        assert_eq!(chosen.len(), n);
+        assert!(
+            chosen
+                .iter()
+                .all(|c| c.weight.is_finite() && c.weight > 0.0)
+        );
+        mean += chosen
+            .iter()
+            .map(|c| c.weight * g(&p.candidates[c.candidate]))
+            .sum::<f64>();
+        acc += st.acceptance;
+        let ids: Vec<usize> = chosen.iter().map(|c| c.candidate).collect();
+        kept += ids.iter().zip(&prev).filter(|(a, b)| a == b).count();
+        prev = ids;
+        if f == 0 {
+            first = s.states().to_vec();
+        } else {
+            for (i, st) in s.states().iter().enumerate() {
+                moved[i] |= *st != first[i];
+            }
+        }
+    }
+    mean /= frames as f64;
+    let kept = kept as f64 / ((frames - 1) as f64 * n as f64);
+    let acc = acc / frames as f64;
+    assert!(
+        (mean - full).abs() / full < 0.03,
+        "MH estimate {mean} vs full pool {full}"
+    );
+    assert!(
+        kept > 0.85,
+        "chains should mostly stay in a static scene: kept {kept:.3}"
+    );
+    assert!(
+        acc > 0.05 && acc < 0.99,
+        "acceptance {acc:.3}: q ∝ p would accept everything"
+    );
+    assert!(
+        moved.iter().all(|&m| m),
+        "a chain never moved in {frames} frames"
+    );
+}
+
+#[test]
+fn mh_hard_cases() {
+    let mut s = vpl::make_sampler(SamplerKind::Mh, 3, vpl::mh::DEFAULT_RATE);
+    // Empty pool (no light): nothing, and no panic; the chains wait.
+    let empty = Pool {
+        candidates: Vec::new(),
+        paths: 100,
+    };
+    assert!(s.select(&empty, &[], 16, 0, &|_| true).0.is_empty());
+    // f = 0 for every candidate: the defensive power share still picks VPLs.
+    let (_, p) = pool("cornell_box", 50, 8);
+    let zeros = vec![0.0; p.candidates.len()];
+    let (chosen, _) = s.select(&p, &zeros, 32, 1, &|_| true);
+    assert_eq!(chosen.len(), 32);
+    assert!(chosen.iter().all(|c| c.weight.is_finite()));
+    // N larger than the pool.
+    let (_, small) = pool("cornell_box", 3, 9);
+    let imp = vec![1.0; small.candidates.len()];
+    let (chosen, _) = s.select(&small, &imp, 100, 2, &|_| true);
+    assert_eq!(chosen.len(), 100);
+    assert!(
+        chosen
+            .iter()
+            .all(|c| c.weight.is_finite() && c.weight > 0.0)
+    );
+    // Candidates that light no view point are left at once: every chain
+    // proposes, so most leave within a frame.
+    s.reset();
+    let imp = vec![1.0; p.candidates.len()];
+    s.select(&p, &imp, 32, 0, &|_| true);
+    let (chosen, st) = s.select(&p, &imp, 32, 1, &|i| i % 2 == 0);
+    assert!(st.acceptance > 0.3, "{}", st.acceptance);
+    assert!(chosen.iter().all(|c| c.weight.is_finite()));
 }

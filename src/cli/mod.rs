@@ -41,6 +41,15 @@ enum Command {
         /// The ground truth (linear EXR).
         reference: PathBuf,
     },
+    /// Temporal error (flicker) and per-frame error of a frame set.
+    Flicker {
+        /// Folder of frame_NNNN.exr files (from `bounce render`).
+        dir: PathBuf,
+        /// Reference frame set of the same sequence (from `bounce reference --frames`);
+        /// without it the view is taken as static (the reference constant).
+        #[arg(long)]
+        reference: Option<PathBuf>,
+    },
     /// Describe a scene: geometry, lights, cameras, animation and what the loader ignored.
     Info {
         /// A .gltf/.glb file or a built-in scene name.
@@ -109,8 +118,11 @@ struct RenderArgs {
     #[arg(long)]
     paths: Option<usize>,
     /// How VPLs are chosen each frame.
-    #[arg(long, value_enum, default_value_t = crate::vpl::SamplerKind::Cdf)]
+    #[arg(long, value_enum, default_value_t = crate::vpl::SamplerKind::Mh)]
     sampler: crate::vpl::SamplerKind,
+    /// MH only: probability that a chain proposes a move each frame (lower: steadier, slower to adapt).
+    #[arg(long, default_value_t = crate::vpl::mh::DEFAULT_RATE)]
+    mh_rate: f64,
     /// Geometry-term clamp, in units of 1/diagonal² of the scene bounds; 0 = off (unbiased).
     #[arg(long, default_value_t = 100.0)]
     clamp: f32,
@@ -199,6 +211,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Reference(a)) => reference_cmd(a),
         Some(Command::Compare { test, reference }) => compare_cmd(&test, &reference),
         Some(Command::Info { scene }) => info_cmd(&scene),
+        Some(Command::Flicker { dir, reference }) => flicker_cmd(&dir, reference.as_deref()),
     }
 }
 
@@ -364,6 +377,9 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
     if !(a.fps.is_finite() && a.fps > 0.0) || !a.start.is_finite() {
         bail!("--fps must be a positive number and --start a finite time");
     }
+    if !(0.0..=1.0).contains(&a.mh_rate) {
+        bail!("--mh-rate must be between 0 and 1");
+    }
     if !(a.clamp.is_finite() && a.clamp >= 0.0) {
         bail!("--clamp must be 0 (off) or positive");
     }
@@ -395,6 +411,7 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
         vpl_shadow_res: a.shadow_res,
         normal_offset: a.normal_offset,
         sampler: a.sampler,
+        mh_rate: a.mh_rate,
         seed: a.seed,
         accumulate: a.accumulate,
         ..Settings::default()
@@ -439,15 +456,26 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
                 .iter()
                 .map(|(k, v)| format!("{k} {v:.2}"))
                 .collect();
-            pb.println(format!(
-                "frame {i}: {:.1} ms | cpu ms: {} | gpu ms: {} | {} candidates, {} vpls, kept {:.2}",
+            let line = format!(
+                "frame {i}: {:.1} ms | cpu ms: {} | gpu ms: {} | {} candidates, {} vpls, accepted {:.2}, kept {:.2}",
                 s.total_ms,
                 cpu.join(", "),
-                if gpu.is_empty() { "n/a (no timestamp queries)".into() } else { gpu.join(", ") },
+                if gpu.is_empty() {
+                    "n/a (no timestamp queries)".into()
+                } else {
+                    gpu.join(", ")
+                },
                 s.candidates,
                 s.vpls,
+                s.acceptance,
                 s.kept
-            ));
+            );
+            // A hidden bar (no terminal) swallows println; print directly then.
+            if pb.is_hidden() {
+                eprintln!("{line}");
+            } else {
+                pb.println(line);
+            }
             for (k, v) in s
                 .cpu_ms
                 .iter()
@@ -476,6 +504,57 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
         dir.display(),
         start.elapsed().as_secs_f64()
     );
+    Ok(())
+}
+
+fn flicker_cmd(dir: &Path, reference: Option<&Path>) -> Result<()> {
+    use crate::metrics::flicker;
+    let frames = frame::read_sequence(dir)?;
+    let refs = reference.map(frame::read_sequence).transpose()?;
+    if let Some(r) = &refs {
+        if r.len() != frames.len() {
+            bail!(
+                "'{}' has {} frames but the reference has {}",
+                dir.display(),
+                frames.len(),
+                r.len()
+            );
+        }
+    }
+    if frames.len() < 2 {
+        bail!(
+            "'{}' has one frame; flicker needs at least two",
+            dir.display()
+        );
+    }
+    let te = flicker::temporal_errors(&frames, refs.as_deref())?;
+    let mean = te.iter().sum::<f64>() / te.len() as f64;
+    println!("frames {}", frames.len());
+    println!(
+        "TE     {mean:.6e}{}",
+        if refs.is_none() {
+            " (static view: no reference given)"
+        } else {
+            ""
+        }
+    );
+    if let Some([lo, med, p90, hi]) = flicker::distribution(&te) {
+        println!("TE per step: min {lo:.4e}, median {med:.4e}, p90 {p90:.4e}, max {hi:.4e}");
+    }
+    if let Some(r) = &refs {
+        let rel: Vec<f64> = frames
+            .iter()
+            .zip(r)
+            .map(|(f, r)| crate::metrics::relmse(f, r))
+            .collect::<Result<_, _>>()?;
+        let m = rel.iter().sum::<f64>() / rel.len() as f64;
+        println!("relMSE {m:.6e} (mean over frames)");
+        if let Some([lo, med, p90, hi]) = flicker::distribution(&rel) {
+            println!(
+                "relMSE per frame: min {lo:.4e}, median {med:.4e}, p90 {p90:.4e}, max {hi:.4e}"
+            );
+        }
+    }
     Ok(())
 }
 

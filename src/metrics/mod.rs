@@ -8,6 +8,8 @@
 //!   `Frame::to_srgb8` at exposure 0 (ACES filmic, then sRGB), at FLIP's
 //!   default 67 pixels per degree.
 
+pub mod flicker;
+
 use crate::frame::Frame;
 
 pub const REL_EPSILON: f64 = 1e-3;

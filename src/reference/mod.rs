@@ -37,6 +37,10 @@ pub struct Settings {
     pub seed: u64,
     pub camera: Option<usize>,
     pub estimator: Estimator,
+    /// Box-filter each pixel (uniform film positions over its area). False:
+    /// every sample through the pixel centre, to compare with renders that
+    /// point-sample (the GPU renderer without `--accumulate`).
+    pub box_filter: bool,
 }
 
 impl Default for Settings {
@@ -49,6 +53,7 @@ impl Default for Settings {
             seed: 0,
             camera: None,
             estimator: Estimator::Mis,
+            box_filter: true,
         }
     }
 }
@@ -205,6 +210,11 @@ pub fn render(
                 let mut sum = Vec3::ZERO;
                 for _ in 0..spp {
                     let j = uniform2(&mut rng);
+                    let j = if s.box_filter {
+                        j
+                    } else {
+                        glam::Vec2::splat(0.5)
+                    };
                     let dir = cam
                         .direction(x as f32 + j.x, y as f32 + j.y, w, h)
                         .normalize();

@@ -66,6 +66,8 @@ pub struct Settings {
     /// Camera rays that find the view points for importance.
     pub view_points: usize,
     pub sampler: SamplerKind,
+    /// MH only: probability that a chain proposes a move each frame.
+    pub mh_rate: f64,
     pub seed: u64,
     /// Keller's accumulation: new photons, new VPLs and a sub-pixel jitter
     /// every frame, averaged. For still views.
@@ -86,7 +88,8 @@ impl Default for Settings {
             light_shadow_res: 512,
             normal_offset: 1.0,
             view_points: 256,
-            sampler: SamplerKind::Cdf,
+            sampler: SamplerKind::Mh,
+            mh_rate: vpl::mh::DEFAULT_RATE,
             seed: 0,
             accumulate: false,
             shadows: true,
@@ -252,7 +255,7 @@ impl Renderer {
             1.0
         };
         Ok(Self {
-            sampler: vpl::make_sampler(settings.sampler, settings.seed),
+            sampler: vpl::make_sampler(settings.sampler, settings.seed, settings.mh_rate),
             bvh: Bvh::build(&world.triangles),
             gpu,
             scene: gscene,
@@ -287,7 +290,7 @@ impl Renderer {
     /// Changes the VPL count or sampler (resets history).
     pub fn set_vpls(&mut self, n: usize, kind: SamplerKind) {
         if kind != self.settings.sampler {
-            self.sampler = vpl::make_sampler(kind, self.settings.seed);
+            self.sampler = vpl::make_sampler(kind, self.settings.seed, self.settings.mh_rate);
         }
         self.settings.vpls = n;
         self.settings.sampler = kind;
@@ -339,7 +342,17 @@ impl Renderer {
         });
         let imp = importance::importance(&pool.candidates, &points, g_imp);
         lap("importance", &mut cpu_ms);
-        let (chosen, mut sstats) = self.sampler.select(&pool, &imp, s.vpls, self.frames);
+        if s.accumulate {
+            // Accumulation needs an independent VPL set per frame: the pool is
+            // new, so chains must not carry identities over.
+            self.sampler.reset();
+        }
+        let bvh = &self.bvh;
+        let visible =
+            |i: usize| importance::lights_any(world, bvh, &pool.candidates[i], &points, 32);
+        let (chosen, mut sstats) = self
+            .sampler
+            .select(&pool, &imp, s.vpls, self.frames, &visible);
         let ids: Vec<(u32, u32)> = chosen
             .iter()
             .map(|c| {
@@ -466,7 +479,12 @@ impl Renderer {
             } else {
                 0.0
             },
-            blend: 1.0 / (self.frames + 1) as f32,
+            // Without accumulation each frame stands alone.
+            blend: if s.accumulate {
+                1.0 / (self.frames + 1) as f32
+            } else {
+                1.0
+            },
             normal_offset: s.normal_offset,
             pad0: 0.0,
             texel: [1.0 / aw as f32, 1.0 / ah as f32],

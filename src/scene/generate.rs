@@ -215,6 +215,25 @@ fn mm(x: f32, y: f32, z: f32) -> Vec3 {
 /// light radiance are the common RGB fit. `closed` adds a front wall (used by
 /// the watertightness test); `animated` moves the light and the short block.
 pub fn cornell_box(animated: bool, closed: bool) -> String {
+    cornell_box_moving(
+        Motion {
+            light: animated,
+            block: animated,
+        },
+        closed,
+    )
+}
+
+/// What moves in the animated Cornell box.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Motion {
+    pub light: bool,
+    pub block: bool,
+}
+
+/// The Cornell box with the light and/or the short block moving along their
+/// paths (4 s, linear): the flicker tests move one thing at a time.
+pub fn cornell_box_moving(motion: Motion, closed: bool) -> String {
     let mut b = Builder::default();
     let white = b.material("white", Vec3::new(0.725, 0.71, 0.68), Vec3::ZERO);
     let red = b.material("red", Vec3::new(0.63, 0.065, 0.05), Vec3::ZERO);
@@ -333,8 +352,8 @@ pub fn cornell_box(animated: bool, closed: bool) -> String {
         mm(278.0, 273.0, -800.0),
         Quat::from_rotation_y(std::f32::consts::PI),
     ));
-    if animated {
-        let times = [0.0, 1.0, 2.0, 3.0, 4.0];
+    let times = [0.0, 1.0, 2.0, 3.0, 4.0];
+    if motion.light {
         let light_path = [
             (0.0, 0.0),
             (110.0, 0.0),
@@ -343,6 +362,8 @@ pub fn cornell_box(animated: bool, closed: bool) -> String {
             (0.0, 0.0),
         ];
         b.translate(lamp_node, &times, &light_path.map(|(x, z)| mm(x, 0.0, z)));
+    }
+    if motion.block {
         let block_path = [
             (0.0, 0.0),
             (-60.0, -40.0),

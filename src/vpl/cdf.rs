@@ -1,7 +1,7 @@
 //! The baseline: N VPLs drawn afresh each frame by inverse-CDF sampling of
 //! the selection distribution, with stratified (jittered) uniforms.
 
-use super::{Chosen, Pool, SamplerStats, VplSampler, selection_pmf};
+use super::{Chosen, Pool, SamplerStats, Visible, VplSampler, selection_pmf};
 use crate::sampling::{self, Distribution, uniform};
 
 pub struct CdfSampler {
@@ -21,6 +21,7 @@ impl VplSampler for CdfSampler {
         importance: &[f64],
         n: usize,
         frame: u64,
+        _visible: Visible<'_>,
     ) -> (Vec<Chosen>, SamplerStats) {
         let q = selection_pmf(pool, importance);
         let dist = Distribution::new(q.iter().copied());

@@ -104,3 +104,29 @@ pub fn importance(cands: &[Candidate], points: &[ViewPoint], g_max: f32) -> Vec<
         })
         .collect()
 }
+
+/// True if the candidate reaches at least one of (up to `tests`, evenly
+/// strided) view points it faces, through the scene.
+pub fn lights_any(
+    world: &World,
+    bvh: &Bvh,
+    c: &Candidate,
+    points: &[ViewPoint],
+    tests: usize,
+) -> bool {
+    let facing: Vec<&ViewPoint> = points
+        .iter()
+        .filter(|x| geometry(c.pos, c.normal, x.pos, x.normal, f32::INFINITY) > 0.0)
+        .collect();
+    if facing.is_empty() {
+        return false;
+    }
+    let step = facing.len().div_ceil(tests.max(1));
+    let diag = (world.bounds.1 - world.bounds.0).length().max(1e-6);
+    let eps = 1e-4 * diag;
+    let o = c.pos + c.normal * eps;
+    facing.iter().step_by(step).any(|x| {
+        let t = x.pos + x.normal * eps;
+        !bvh.occluded(&Ray::new(o, t - o), 1.0)
+    })
+}

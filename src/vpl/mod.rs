@@ -16,6 +16,7 @@
 
 pub mod cdf;
 pub mod importance;
+pub mod mh;
 pub mod photons;
 
 use glam::Vec3;
@@ -61,36 +62,47 @@ pub struct SamplerStats {
 /// Which sampler picks the VPLs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum SamplerKind {
-    /// Fresh inverse-CDF sampling every frame (the baseline).
+    /// Temporally coherent Metropolis–Hastings chains (bounce's own).
     #[default]
+    Mh,
+    /// Fresh inverse-CDF sampling every frame (the baseline).
     Cdf,
 }
 
 impl SamplerKind {
     pub fn name(self) -> &'static str {
         match self {
+            SamplerKind::Mh => "mh",
             SamplerKind::Cdf => "cdf",
         }
     }
 }
 
+/// Whether candidate `i` (a pool index) lights any view point, shadows
+/// included. Samplers ask only for the few candidates they hold.
+pub type Visible<'a> = &'a (dyn Fn(usize) -> bool + Sync);
+
 /// Picks N VPLs from a pool, given each candidate's importance.
 pub trait VplSampler: Send {
-    /// `frame` numbers the frames of a sequence; samplers draw their random
-    /// numbers from streams keyed by it.
+    /// `frame` numbers the frames since the last reset; samplers draw their
+    /// random numbers from streams keyed by it.
     fn select(
         &mut self,
         pool: &Pool,
         importance: &[f64],
         n: usize,
         frame: u64,
+        visible: Visible<'_>,
     ) -> (Vec<Chosen>, SamplerStats);
     /// Forget temporal history (camera cut, scene reload).
     fn reset(&mut self);
 }
 
-pub fn make_sampler(kind: SamplerKind, seed: u64) -> Box<dyn VplSampler> {
+/// A sampler; `mh_rate` is the MH chains' proposal rate per frame.
+pub fn make_sampler(kind: SamplerKind, seed: u64, mh_rate: f64) -> Box<dyn VplSampler> {
+    let rate = mh_rate;
     match kind {
+        SamplerKind::Mh => Box::new(mh::MhSampler::new(seed, rate)),
         SamplerKind::Cdf => Box::new(cdf::CdfSampler::new(seed)),
     }
 }

@@ -1,0 +1,139 @@
+//! Developer tool: TE and relMSE of both samplers on the four flicker cases.
+//! `cargo run --release --example flicker_probe -- [SIZE] [FRAMES] [VPLS] [REF_SPP]`
+use bounce::frame::Frame;
+use bounce::render::{Renderer, Settings};
+use bounce::scene::generate::{Motion, cornell_box_moving};
+use bounce::vpl::SamplerKind;
+use glam::Vec3;
+
+fn main() -> anyhow::Result<()> {
+    let a: Vec<u32> = std::env::args()
+        .skip(1)
+        .filter_map(|s| s.parse().ok())
+        .collect();
+    let size = *a.first().unwrap_or(&48);
+    let frames = *a.get(1).unwrap_or(&12);
+    let vpls = *a.get(2).unwrap_or(&128) as usize;
+    let spp = *a.get(3).unwrap_or(&256);
+    let fps = 30.0;
+    let cases = [
+        (
+            "static",
+            Motion {
+                light: false,
+                block: false,
+            },
+            false,
+        ),
+        (
+            "camera",
+            Motion {
+                light: false,
+                block: false,
+            },
+            true,
+        ),
+        (
+            "light",
+            Motion {
+                light: true,
+                block: false,
+            },
+            false,
+        ),
+        (
+            "block",
+            Motion {
+                light: false,
+                block: true,
+            },
+            false,
+        ),
+    ];
+    println!("| case | sampler | TE | relMSE | accepted | kept |");
+    for (name, motion, cam_moves) in cases {
+        let text = cornell_box_moving(motion, false);
+        let scene = bounce::scene::load_bytes(
+            text.as_bytes(),
+            std::path::Path::new("<probe>"),
+            std::path::Path::new("."),
+            name.into(),
+        )?;
+        let setup = |i: u32| {
+            let w = scene.world(i as f32 / fps);
+            let mut c = w.camera(None);
+            if cam_moves {
+                c.position += Vec3::new(0.004, 0.002, 0.0) * i as f32;
+            }
+            (w, c)
+        };
+        let mut refs = Vec::new();
+        for i in 0..frames {
+            let (w, c) = setup(i);
+            let mut w2 = w.clone();
+            w2.cameras = vec![c];
+            let bvh = bounce::trace::Bvh::build(&w2.triangles);
+            let rs = bounce::reference::Settings {
+                width: size,
+                height: size,
+                spp,
+                seed: 1,
+                box_filter: false,
+                ..Default::default()
+            };
+            refs.push(bounce::reference::render(&w2, &bvh, &rs, &|| {})?);
+        }
+        for kind in [SamplerKind::Cdf, SamplerKind::Mh] {
+            let (w0, _) = setup(0);
+            let vp = std::env::var("PROBE_VP")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(256);
+            let s = Settings {
+                width: size,
+                height: size,
+                vpls,
+                sampler: kind,
+                view_points: vp,
+                ..Settings::default()
+            };
+            let mut r = Renderer::new(bounce::gpu::Gpu::new()?, &scene, &w0, s)?;
+            let mut out: Vec<Frame> = Vec::new();
+            let (mut acc, mut kept) = (0.0, 0.0);
+            for i in 0..frames {
+                let (w, c) = setup(i);
+                let o = r.render(&w, &c)?;
+                if i > 0 {
+                    acc += o.stats.acceptance;
+                    kept += o.stats.kept;
+                }
+                out.push(o.image);
+            }
+            if std::env::var_os("PROBE_DUMP").is_some() {
+                out[frames as usize - 1].write_exr(
+                    std::path::Path::new(&format!("/tmp/probe_{name}_{}.exr", kind.name())),
+                    true,
+                )?;
+                refs[frames as usize - 1].write_exr(
+                    std::path::Path::new(&format!("/tmp/probe_{name}_ref.exr")),
+                    true,
+                )?;
+            }
+            let te = bounce::metrics::flicker::temporal_error(&out, Some(&refs))?;
+            let rel: f64 = out
+                .iter()
+                .zip(&refs)
+                .map(|(f, r)| bounce::metrics::relmse(f, r).unwrap())
+                .sum::<f64>()
+                / frames as f64;
+            let n = (frames - 1) as f64;
+            println!(
+                "| {name} | {} | {te:.5} | {rel:.5} | {:.2} | {:.2} |",
+                kind.name(),
+                acc / n,
+                kept / n
+            );
+        }
+    }
+    Ok(())
+}

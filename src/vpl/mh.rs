@@ -1,0 +1,191 @@
+//! Temporally coherent VPLs: Metropolis–Hastings independent-chain
+//! resampling (after Barák, Bittner & Havran, EGSR 2013), with chains whose
+//! state is a candidate's identity, one chain per stratum.
+//!
+//! - **Chains and state.** One chain per VPL slot; the state is (light path
+//!   k, bounce), not a position. The pool is re-shot every frame with each
+//!   path's fixed random numbers, so a kept state is the same light path
+//!   re-traced in the current scene: it follows a moving light or moving
+//!   geometry instead of jumping. This is what keeps VPLs steady when the
+//!   light moves, where position-based chains jump.
+//! - **Target.** p = 0.9·f/Σf + 0.1·P/ΣP (view importance f with a defensive
+//!   share of power P), normalised exactly over the enumerated pool: no noisy
+//!   normaliser.
+//! - **Proposal.** q is view-independent: an even mix of the power share and
+//!   the uniform distribution over lit candidates. q is not proportional to
+//!   p, so where p did not change most proposals are rejected and chains
+//!   stay; and p/q ≤ 0.9·(f/Σf)/(0.5/K) + 0.2 is bounded (K lit candidates,
+//!   f/P bounded by the geometry clamp), so q's tails are heavier than p's
+//!   and no chain gets stuck.
+//! - **Laziness.** Each frame a chain proposes with probability `rate`
+//!   (default 0.1) and otherwise keeps its state. The mixture of "stay" and
+//!   an MH step still leaves p invariant; it cuts frame-to-frame change where
+//!   nothing happened.
+//! - **Acceptance.** A proposing chain moves from x to y ~ q with
+//!   probability min(1, p(y) r(y) q(x) / (p(x) r(x) q(y))), r the proposal
+//!   rate of a state (below).
+//! - **Weights.** 1/(M·N·p(x)) per chain, exact because p is.
+//! - **Invalid states.** A state whose path no longer reaches that bounce,
+//!   or whose p is 0, is replaced at once by a draw from p (stratified by
+//!   chain index as the CDF baseline draws, so a reset starts from the
+//!   baseline's sample). A state that lights none of the view points
+//!   (shadows included; its importance is cut to 5 % upstream) proposes
+//!   every frame instead of lazily; the rates enter the acceptance ratio,
+//!   min(1, p(y) r(y) q(x) / (p(x) r(x) q(y))), so p stays invariant and the
+//!   estimate unbiased. (Replacing such states outright would not be an MH
+//!   move: it biases the chains towards visible candidates while their
+//!   weights still assume p.)
+//! - **Not stratified.** Chains are independent draws from p, where the CDF
+//!   baseline stratifies; per-frame error is within a few percent of the
+//!   baseline's at a given point (measured) and 5–17 % above it over whole
+//!   frames (see README). Per-chain strata in p-space were tried: they move
+//!   with the view, so chains leave them and flicker, without lowering the
+//!   error.
+//! - **Reset** (camera cut, scene reload) re-draws every chain.
+
+use super::{Chosen, Pool, SamplerStats, Visible, VplSampler, luminance, selection_pmf};
+use crate::sampling::{self, Distribution, uniform};
+
+/// Default probability that a chain proposes a move in a frame.
+pub const DEFAULT_RATE: f64 = 0.1;
+
+pub struct MhSampler {
+    seed: u64,
+    rate: f64,
+    /// (path, bounce) per chain; `None` until first drawn.
+    chains: Vec<Option<(u32, u32)>>,
+}
+
+impl MhSampler {
+    /// `rate`: the probability that a chain proposes a move in a frame.
+    pub fn new(seed: u64, rate: f64) -> Self {
+        Self {
+            seed,
+            rate: rate.clamp(0.0, 1.0),
+            chains: Vec::new(),
+        }
+    }
+
+    /// The chains' states.
+    pub fn states(&self) -> &[Option<(u32, u32)>] {
+        &self.chains
+    }
+}
+
+/// Index of candidate (path, bounce) in a pool (candidates are in path, then
+/// bounce order).
+pub fn find(pool: &Pool, id: (u32, u32)) -> Option<usize> {
+    pool.candidates
+        .binary_search_by(|c| (c.path, c.bounce).cmp(&id))
+        .ok()
+}
+
+/// The proposal: half power share, half uniform (over candidates with power).
+pub fn proposal_pmf(pool: &Pool) -> Vec<f64> {
+    let p: Vec<f64> = pool
+        .candidates
+        .iter()
+        .map(|c| luminance(c.power).max(0.0))
+        .collect();
+    let total: f64 = p.iter().sum();
+    let lit = p.iter().filter(|&&v| v > 0.0).count();
+    if total <= 0.0 || !total.is_finite() || lit == 0 {
+        return vec![0.0; p.len()];
+    }
+    p.iter()
+        .map(|&v| {
+            if v > 0.0 {
+                0.5 * v / total + 0.5 / lit as f64
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+impl VplSampler for MhSampler {
+    fn select(
+        &mut self,
+        pool: &Pool,
+        importance: &[f64],
+        n: usize,
+        frame: u64,
+        visible: Visible<'_>,
+    ) -> (Vec<Chosen>, SamplerStats) {
+        let p = selection_pmf(pool, importance);
+        let target = Distribution::new(p.iter().copied());
+        let q = proposal_pmf(pool);
+        let proposal = Distribution::new(q.iter().copied());
+        let mut out = Vec::with_capacity(n);
+        if target.is_empty() || proposal.is_empty() || n == 0 || pool.paths == 0 {
+            // Nothing to light with: keep the chains for when light returns.
+            return (
+                out,
+                SamplerStats {
+                    acceptance: 0.0,
+                    kept: 0.0,
+                },
+            );
+        }
+        if self.chains.len() != n {
+            self.chains = vec![None; n];
+        }
+        // Lazy chains propose with probability `rate`, but always from a state
+        // that lights no view point. The rate enters the acceptance ratio, so
+        // this state-dependent laziness still leaves p invariant.
+        let rate = |x: usize| if visible(x) { self.rate } else { 1.0 };
+        let (mut proposed, mut accepted) = (0usize, 0usize);
+        for (i, chain) in self.chains.iter_mut().enumerate() {
+            let mut rng = sampling::stream(
+                self.seed ^ 0x6d68_5f63_6861_696e,
+                frame.wrapping_mul(1 << 20) ^ i as u64,
+            );
+            let (u0, u1, u2) = (uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
+            let current = chain.and_then(|id| find(pool, id)).filter(|&x| p[x] > 0.0);
+            let x = match current {
+                None => target
+                    .sample(((i as f32 + u0) / n as f32).min(1.0 - f32::EPSILON))
+                    .map(|(c, _)| c),
+                Some(x) if (u2 as f64) >= rate(x) => Some(x),
+                Some(x) => {
+                    proposed += 1;
+                    let y = proposal.sample(u0).map_or(x, |(c, _)| c);
+                    let a = if p[x] * q[y] > 0.0 {
+                        (p[y] * rate(y) * q[x] / (p[x] * rate(x) * q[y])).min(1.0)
+                    } else {
+                        0.0
+                    };
+                    if y != x && (u1 as f64) < a {
+                        accepted += 1;
+                        Some(y)
+                    } else {
+                        Some(x)
+                    }
+                }
+            };
+            let Some(x) = x else { continue };
+            let c = &pool.candidates[x];
+            *chain = Some((c.path, c.bounce));
+            out.push(Chosen {
+                candidate: x,
+                weight: 1.0 / (n as f64 * pool.paths as f64 * target.pmf(x)),
+            });
+        }
+        let acceptance = if proposed > 0 {
+            accepted as f64 / proposed as f64
+        } else {
+            0.0
+        };
+        (
+            out,
+            SamplerStats {
+                acceptance,
+                kept: 0.0,
+            },
+        )
+    }
+
+    fn reset(&mut self) {
+        self.chains.clear();
+    }
+}
