@@ -40,6 +40,11 @@ pub enum FrameError {
         path: PathBuf,
         source: image::ImageError,
     },
+    #[error("cannot list '{path}': {source}")]
+    List {
+        path: PathBuf,
+        source: std::io::Error,
+    },
     #[error("'{0}' holds no frame_NNNN.exr files")]
     NoFrames(PathBuf),
     #[error("'{0}' has size {1}x{2}, but {3}x{4} was expected")]

@@ -267,3 +267,33 @@ fn bad_adapter_choices_are_clear_errors() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("mesa-vulkan-drivers"), "{}", stderr(&o));
 }
+
+#[test]
+fn flicker_reports_temporal_and_per_frame_error() {
+    let dir = temp_dir("cli-flicker");
+    let common = ["cornell_box_animated", "--frames", "3", "--size", "16x16"];
+    let mut r = vec!["render"];
+    r.extend(common);
+    r.extend(["--vpls", "16", "--out", "f"]);
+    assert!(bounce(&r, &dir).status.success());
+    let mut p = vec!["reference"];
+    p.extend(common);
+    p.extend(["--spp", "8", "--pixel-centers", "--out", "ref"]);
+    let o = bounce(&p, &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.join("ref/frame_0002.exr").exists());
+    let o = bounce(&["flicker", "f", "--reference", "ref"], &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("TE ") && out.contains("relMSE"), "{out}");
+    // Without a reference: the static-view definition.
+    let o = bounce(&["flicker", "f"], &dir);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("static view"));
+    // Bad input: an empty folder, a missing one.
+    std::fs::create_dir_all(dir.join("empty")).unwrap();
+    let o = bounce(&["flicker", "empty"], &dir);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("no frame_NNNN.exr"), "{}", stderr(&o));
+    let o = bounce(&["flicker", "missing"], &dir);
+    assert_eq!(o.status.code(), Some(1));
+}

@@ -83,9 +83,20 @@ struct ReferenceArgs {
     /// Index of the scene camera to use (default: the first; a framing camera if the file has none).
     #[arg(long)]
     camera: Option<usize>,
-    /// Animation time in seconds.
+    /// Animation time in seconds (of the first frame).
     #[arg(long, default_value_t = 0.0)]
     time: f32,
+    /// Render a frame sequence (times TIME + i/FPS) into the folder --out,
+    /// as frame_NNNN.exr/.png: the reference for `bounce flicker --reference`.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    frames: u32,
+    /// Frames per second of scene time, with --frames.
+    #[arg(long, default_value_t = 30.0)]
+    fps: f32,
+    /// Sample every pixel at its centre instead of box-filtering it, to match
+    /// renders that point-sample (`bounce render` without --accumulate).
+    #[arg(long)]
+    pixel_centers: bool,
     /// Exposure in stops for the PNG only; the EXR is never scaled.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
@@ -277,41 +288,56 @@ fn png_beside(exr: &Path) -> PathBuf {
 }
 
 fn reference_cmd(a: ReferenceArgs) -> Result<()> {
+    let sequence = a.frames > 1;
     let out = a.out.clone().unwrap_or_else(|| {
-        let stem = Path::new(&a.scene)
-            .file_stem()
-            .map_or("scene".into(), |s| s.to_string_lossy().into_owned());
-        PathBuf::from("out").join(format!("{stem}-reference.exr"))
+        let stem = scene_stem(&a.scene);
+        PathBuf::from("out").join(if sequence {
+            format!("{stem}-reference")
+        } else {
+            format!("{stem}-reference.exr")
+        })
     });
-    if out
-        .extension()
-        .is_none_or(|e| !e.eq_ignore_ascii_case("exr"))
-    {
-        bail!(
-            "--out '{}' must name an .exr file (linear HDR); the PNG is written beside it",
-            out.display()
-        );
-    }
-    let png = png_beside(&out);
+    let targets: Vec<(PathBuf, PathBuf, f32)> = if sequence {
+        if !(a.fps.is_finite() && a.fps > 0.0) {
+            bail!("--fps must be a positive number");
+        }
+        (0..a.frames)
+            .map(|i| {
+                let (e, p) = frame_paths(&out, i);
+                (e, p, a.time + i as f32 / a.fps)
+            })
+            .collect()
+    } else {
+        if out
+            .extension()
+            .is_none_or(|e| !e.eq_ignore_ascii_case("exr"))
+        {
+            bail!(
+                "--out '{}' must name an .exr file (linear HDR); the PNG is written beside it",
+                out.display()
+            );
+        }
+        vec![(out.clone(), png_beside(&out), a.time)]
+    };
     // Refuse before spending minutes on the render.
-    frame::check_overwrite(&out, a.force)?;
-    frame::check_overwrite(&png, a.force)?;
-
+    for (e, p, _) in &targets {
+        frame::check_overwrite(e, a.force)?;
+        frame::check_overwrite(p, a.force)?;
+    }
     let scene = load_scene(&a.scene)?;
     if !a.time.is_finite() {
         bail!("--time must be a finite number of seconds");
     }
-    let world = scene.world(a.time);
-    warn_if_dark(&scene, &world);
+    let world0 = scene.world(a.time);
+    warn_if_dark(&scene, &world0);
     if let Some(c) = a.camera
-        && c >= world.cameras.len()
+        && c >= world0.cameras.len()
     {
         bail!(
             "--camera {c}: the scene has {} perspective camera(s)",
-            world.cameras.len()
+            world0.cameras.len()
         );
     }
-    let bvh = Bvh::build(&world.triangles);
     let (width, height) = a.size;
     let settings = Settings {
         width,
@@ -320,26 +346,39 @@ fn reference_cmd(a: ReferenceArgs) -> Result<()> {
         max_bounces: a.max_bounces,
         seed: a.seed,
         camera: a.camera,
+        box_filter: !a.pixel_centers,
         ..Settings::default()
     };
     let pb = progress_bar(
-        height as u64,
+        height as u64 * targets.len() as u64,
         &format!(
             "reference {} {}x{} {} spp",
             scene.name, width, height, a.spp
         ),
     );
     let start = std::time::Instant::now();
-    let img = reference::render(&world, &bvh, &settings, &|| pb.inc(1))?;
+    let mut triangles = 0;
+    for (exr, png, t) in &targets {
+        let world = if *t == a.time {
+            world0.clone()
+        } else {
+            scene.world(*t)
+        };
+        triangles = world.triangles.len();
+        let bvh = Bvh::build(&world.triangles);
+        let img = reference::render(&world, &bvh, &settings, &|| pb.inc(1))?;
+        img.write_exr(exr, a.force)?;
+        img.write_png(png, a.exposure, a.force)?;
+    }
     pb.finish_and_clear();
-    img.write_exr(&out, a.force)?;
-    img.write_png(&png, a.exposure, a.force)?;
+    let what = if sequence {
+        format!("{} frames to {}", targets.len(), out.display())
+    } else {
+        format!("{} and {}", out.display(), png_beside(&out).display())
+    };
     eprintln!(
-        "wrote {} and {} ({:.2} s, {} triangles)",
-        out.display(),
-        png.display(),
-        start.elapsed().as_secs_f64(),
-        world.triangles.len()
+        "wrote {what} ({:.2} s, {triangles} triangles)",
+        start.elapsed().as_secs_f64()
     );
     Ok(())
 }
