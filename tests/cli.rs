@@ -297,3 +297,33 @@ fn flicker_reports_temporal_and_per_frame_error() {
     let o = bounce(&["flicker", "missing"], &dir);
     assert_eq!(o.status.code(), Some(1));
 }
+
+#[test]
+fn bench_writes_csv_markdown_and_plot() {
+    let dir = temp_dir("cli-bench");
+    let args = [
+        "bench", "--vpls", "16,32", "--frames", "3", "--size", "16x16", "--spp", "8", "--out", "b",
+    ];
+    let o = bounce(&args, &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(dir.join("b/bench.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 2, "{csv}");
+    assert!(
+        csv.lines()
+            .skip(1)
+            .all(|l| l.starts_with("mh,") || l.starts_with("cdf,"))
+    );
+    assert!(
+        std::fs::read_to_string(dir.join("b/bench.md"))
+            .unwrap()
+            .contains("| mh | 16 |")
+    );
+    let png = dir.join("b/bench.png");
+    if std::path::Path::new("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf").exists() {
+        assert!(image::open(&png).is_ok());
+    }
+    // A second run refuses to overwrite the report.
+    let o = bounce(&args, &dir);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--force"));
+}

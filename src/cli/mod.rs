@@ -1,5 +1,7 @@
 //! The `bounce` command line.
 
+mod bench;
+
 use crate::frame::{self, Frame};
 use crate::reference::{self, Settings};
 use crate::scene::{self, Scene, World};
@@ -50,6 +52,9 @@ enum Command {
         #[arg(long)]
         reference: Option<PathBuf>,
     },
+    /// Speed against error: sweep sampler × VPL count over an animated sequence
+    /// (ms/frame per stage, relMSE against the reference, TE); CSV, Markdown, PNG.
+    Bench(bench::BenchArgs),
     /// Describe a scene: geometry, lights, cameras, animation and what the loader ignored.
     Info {
         /// A .gltf/.glb file or a built-in scene name.
@@ -222,6 +227,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Reference(a)) => reference_cmd(a),
         Some(Command::Compare { test, reference }) => compare_cmd(&test, &reference),
         Some(Command::Info { scene }) => info_cmd(&scene),
+        Some(Command::Bench(a)) => bench::run(a),
         Some(Command::Flicker { dir, reference }) => flicker_cmd(&dir, reference.as_deref()),
     }
 }

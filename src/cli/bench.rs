@@ -1,0 +1,345 @@
+//! `bounce bench`: speed against error. Sweeps sampler × N over a frame
+//! sequence of an animated scene and records, for each point, ms/frame (in
+//! total and per stage), the mean per-frame relMSE against the path-traced
+//! reference sequence, and the temporal error TE. Writes `bench.csv`,
+//! `bench.md` and `bench.png` (relMSE and TE against ms/frame, log-log, one
+//! curve per sampler).
+
+use crate::frame::Frame;
+use crate::metrics::{self, flicker};
+use crate::reference;
+use crate::render::{Renderer, Settings};
+use crate::trace::Bvh;
+use crate::vpl::SamplerKind;
+use anyhow::{Context as _, Result, bail};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// A .gltf/.glb file or a built-in scene name.
+    #[arg(default_value = "cornell_box_animated")]
+    scene: String,
+    /// VPL counts to sweep (comma-separated).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "64,128,256,512,1024,2048"
+    )]
+    vpls: Vec<usize>,
+    /// Samplers to compare (comma-separated).
+    #[arg(long, value_delimiter = ',', value_enum, default_value = "mh,cdf")]
+    samplers: Vec<SamplerKind>,
+    /// Frames per run (scene time i/FPS).
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(2..))]
+    frames: u32,
+    #[arg(long, default_value_t = 30.0)]
+    fps: f32,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "64x64", value_parser = crate::frame::parse_size)]
+    size: (u32, u32),
+    /// Samples per pixel of the reference frames (sampled at pixel centres,
+    /// like the renderer's frames).
+    #[arg(long, default_value_t = 512)]
+    spp: u32,
+    /// Output folder. Default: out/bench/.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Overwrite an existing report.
+    #[arg(long)]
+    force: bool,
+}
+
+struct Point {
+    sampler: SamplerKind,
+    vpls: usize,
+    ms: f64,
+    stages: Vec<(&'static str, f64)>,
+    relmse: f64,
+    te: f64,
+    acceptance: f64,
+    kept: f64,
+}
+
+pub fn run(a: BenchArgs) -> Result<()> {
+    let dir = a.out.clone().unwrap_or_else(|| PathBuf::from("out/bench"));
+    let files = ["bench.csv", "bench.md", "bench.png"].map(|f| dir.join(f));
+    for f in &files {
+        crate::frame::check_overwrite(f, a.force)?;
+    }
+    if !(a.fps.is_finite() && a.fps > 0.0) {
+        bail!("--fps must be a positive number");
+    }
+    if a.vpls.is_empty() || a.samplers.is_empty() {
+        bail!("--vpls and --samplers need at least one value each");
+    }
+    let scene = super::load_scene(&a.scene)?;
+    let (w, h) = a.size;
+    let times: Vec<f32> = (0..a.frames).map(|i| i as f32 / a.fps).collect();
+    let pb = super::progress_bar((times.len() * h as usize) as u64, "reference frames");
+    let rs = reference::Settings {
+        width: w,
+        height: h,
+        spp: a.spp,
+        seed: 1,
+        box_filter: false,
+        ..Default::default()
+    };
+    let mut refs: Vec<Frame> = Vec::new();
+    for &t in &times {
+        let world = scene.world(t);
+        let bvh = Bvh::build(&world.triangles);
+        refs.push(reference::render(&world, &bvh, &rs, &|| pb.inc(1))?);
+    }
+    pb.finish_and_clear();
+    let mut device = String::new();
+    let mut points = Vec::new();
+    let runs = a.samplers.len() * a.vpls.len();
+    let pb = super::progress_bar(runs as u64, "sampler x N");
+    for &sampler in &a.samplers {
+        for &n in &a.vpls {
+            let gpu = crate::gpu::Gpu::new()?;
+            device = gpu.describe();
+            let world0 = scene.world(times[0]);
+            let s = Settings {
+                width: w,
+                height: h,
+                vpls: n,
+                sampler,
+                ..Settings::default()
+            };
+            let mut r = Renderer::new(gpu, &scene, &world0, s)?;
+            // Warm-up outside the timings (pipelines, first allocations).
+            r.render(&world0, &world0.camera(None))?;
+            r.reset();
+            let mut frames = Vec::new();
+            let mut stages: Vec<(&'static str, f64)> = Vec::new();
+            let (mut total, mut acc, mut kept) = (0.0, 0.0, 0.0);
+            for (i, &t) in times.iter().enumerate() {
+                let world = scene.world(t);
+                let out = r.render(&world, &world.camera(None))?;
+                total += out.stats.total_ms;
+                for (k, v) in out.stats.cpu_ms.iter().chain(&out.stats.gpu_ms) {
+                    match stages.iter_mut().find(|(n, _)| n == k) {
+                        Some(e) => e.1 += v,
+                        None => stages.push((k, *v)),
+                    }
+                }
+                if i > 0 {
+                    acc += out.stats.acceptance;
+                    kept += out.stats.kept;
+                }
+                frames.push(out.image);
+            }
+            let nf = frames.len() as f64;
+            let relmse = frames
+                .iter()
+                .zip(&refs)
+                .map(|(f, r)| metrics::relmse(f, r))
+                .sum::<Result<f64, _>>()?
+                / nf;
+            let te = flicker::temporal_error(&frames, Some(&refs))?;
+            points.push(Point {
+                sampler,
+                vpls: n,
+                ms: total / nf,
+                stages: stages.into_iter().map(|(k, v)| (k, v / nf)).collect(),
+                relmse,
+                te,
+                acceptance: acc / (nf - 1.0),
+                kept: kept / (nf - 1.0),
+            });
+            pb.inc(1);
+        }
+    }
+    pb.finish_and_clear();
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create '{}'", dir.display()))?;
+    let header = format!(
+        "{} on {device}: {} frames at {}x{} (scene time 0..{:.2} s), reference {} spp at pixel centres",
+        scene.name,
+        a.frames,
+        w,
+        h,
+        times.last().copied().unwrap_or(0.0),
+        a.spp
+    );
+    write_text(&files[0], &csv(&points), a.force)?;
+    write_text(&files[1], &markdown(&points, &header), a.force)?;
+    plot(&files[2], &points, a.force)?;
+    print!("{}", markdown(&points, &header));
+    eprintln!(
+        "wrote {}, {} and {}",
+        files[0].display(),
+        files[1].display(),
+        files[2].display()
+    );
+    Ok(())
+}
+
+fn stage(p: &Point, k: &str) -> f64 {
+    p.stages.iter().find(|(n, _)| *n == k).map_or(0.0, |e| e.1)
+}
+
+fn csv(points: &[Point]) -> String {
+    let mut s = String::from(
+        "sampler,vpls,ms_per_frame,photons_ms,importance_ms,selection_ms,gbuffer_ms,shadow_ms,direct_ms,indirect_ms,relmse,te,acceptance,kept\n",
+    );
+    for p in points {
+        let _ = writeln!(
+            s,
+            "{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.6e},{:.6e},{:.4},{:.4}",
+            p.sampler.name(),
+            p.vpls,
+            p.ms,
+            stage(p, "photons"),
+            stage(p, "importance"),
+            stage(p, "selection"),
+            stage(p, "gbuffer") + stage(p, "resolve"),
+            stage(p, "shadow"),
+            stage(p, "direct"),
+            stage(p, "indirect"),
+            p.relmse,
+            p.te,
+            p.acceptance,
+            p.kept
+        );
+    }
+    s
+}
+
+fn markdown(points: &[Point], header: &str) -> String {
+    let mut s = format!("{header}\n\n");
+    s.push_str("| sampler | VPLs | ms/frame | photons | importance | selection (share) | G-buffer | shadow | indirect | relMSE | TE | accepted | kept |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for p in points {
+        let sel = stage(p, "selection");
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} ({:.1} %) | {:.1} | {:.1} | {:.1} | {:.4} | {:.4} | {:.2} | {:.2} |",
+            p.sampler.name(),
+            p.vpls,
+            p.ms,
+            stage(p, "photons"),
+            stage(p, "importance"),
+            sel,
+            100.0 * sel / p.ms,
+            stage(p, "gbuffer") + stage(p, "resolve"),
+            stage(p, "shadow"),
+            stage(p, "indirect"),
+            p.relmse,
+            p.te,
+            p.acceptance,
+            p.kept
+        );
+    }
+    s
+}
+
+fn write_text(path: &Path, text: &str, force: bool) -> Result<()> {
+    crate::frame::check_overwrite(path, force)?;
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("cannot write '{}'", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write '{}'", path.display()))?;
+    Ok(())
+}
+
+/// Fonts for the plot's labels: DejaVu Sans from Debian's fonts-dejavu-core.
+const FONT_PATHS: &[&str] = &[
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+];
+
+fn plot(path: &Path, points: &[Point], force: bool) -> Result<()> {
+    use plotters::prelude::*;
+    let Some(font) = FONT_PATHS.iter().find_map(|p| std::fs::read(p).ok()) else {
+        eprintln!(
+            "warning: no DejaVu Sans font found (apt-get install fonts-dejavu-core); bench.png not written"
+        );
+        return Ok(());
+    };
+    let font: &'static [u8] = Box::leak(font.into_boxed_slice());
+    plotters::style::register_font("sans-serif", FontStyle::Normal, font)
+        .map_err(|_| anyhow::anyhow!("the DejaVu Sans font could not be read"))?;
+    let (w, h) = (1200u32, 500u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        let panels = root.split_evenly((1, 2));
+        let xs: Vec<f64> = points.iter().map(|p| p.ms).collect();
+        let (x0, x1) = (
+            xs.iter().copied().fold(f64::INFINITY, f64::min),
+            xs.iter().copied().fold(0.0, f64::max),
+        );
+        for (panel, (title, get)) in panels.iter().zip([
+            (
+                "relMSE against ms/frame",
+                (|p: &Point| p.relmse) as fn(&Point) -> f64,
+            ),
+            ("temporal error (TE) against ms/frame", |p: &Point| p.te),
+        ]) {
+            let ys: Vec<f64> = points.iter().map(get).filter(|v| *v > 0.0).collect();
+            let (y0, y1) = (
+                ys.iter().copied().fold(f64::INFINITY, f64::min),
+                ys.iter().copied().fold(0.0, f64::max),
+            );
+            let mut chart = ChartBuilder::on(panel)
+                .caption(title, ("sans-serif", 20))
+                .margin(12)
+                .x_label_area_size(40)
+                .y_label_area_size(70)
+                .build_cartesian_2d(
+                    (x0 * 0.8..x1 * 1.25).log_scale(),
+                    (y0 * 0.8..y1 * 1.25).log_scale(),
+                )
+                .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+            chart
+                .configure_mesh()
+                .x_desc("ms/frame")
+                .y_desc(if title.starts_with("rel") {
+                    "relMSE"
+                } else {
+                    "TE"
+                })
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+            for (k, color) in [(SamplerKind::Mh, RED), (SamplerKind::Cdf, BLUE)] {
+                let series: Vec<(f64, f64)> = points
+                    .iter()
+                    .filter(|p| p.sampler == k && get(p) > 0.0)
+                    .map(|p| (p.ms, get(p)))
+                    .collect();
+                if series.is_empty() {
+                    continue;
+                }
+                chart
+                    .draw_series(LineSeries::new(series.clone(), color.stroke_width(2)))
+                    .map_err(|e| anyhow::anyhow!("plot: {e}"))?
+                    .label(k.name())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    });
+                chart
+                    .draw_series(
+                        series
+                            .iter()
+                            .map(|&(x, y)| Circle::new((x, y), 4, color.filled())),
+                    )
+                    .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+            }
+            chart
+                .configure_series_labels()
+                .label_font(("sans-serif", 14))
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+        }
+        root.present().map_err(|e| anyhow::anyhow!("plot: {e}"))?;
+    }
+    let img = image::RgbImage::from_raw(w, h, buf).context("plot buffer")?;
+    crate::frame::write_atomic(path, force, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+    })?;
+    Ok(())
+}
