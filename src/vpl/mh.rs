@@ -17,10 +17,11 @@
 //!   stay; and p/q ≤ 0.9·(f/Σf)/(0.5/K) + 0.2 is bounded (K lit candidates,
 //!   f/P bounded by the geometry clamp), so q's tails are heavier than p's
 //!   and no chain gets stuck.
-//! - **Laziness.** Each frame a chain proposes with probability `rate`
-//!   (default 0.1) and otherwise keeps its state. The mixture of "stay" and
-//!   an MH step still leaves p invariant; it cuts frame-to-frame change where
-//!   nothing happened.
+//! - **Laziness.** Each frame a chain proposes with probability
+//!   r(x) = rate + ADAPT·|ln(p_t(x)/p_{t−1}(x))| (capped at 1; `rate`
+//!   defaults to 0.1) and otherwise keeps its state: chains stay where the
+//!   target did not change and adapt where it did. The mixture of "stay" and
+//!   an MH step still leaves p invariant when r enters the acceptance ratio.
 //! - **Acceptance.** A proposing chain moves from x to y ~ q with
 //!   probability min(1, p(y) r(y) q(x) / (p(x) r(x) q(y))), r the proposal
 //!   rate of a state (below).
@@ -54,7 +55,13 @@ pub struct MhSampler {
     rate: f64,
     /// (path, bounce) per chain; `None` until first drawn.
     chains: Vec<Option<(u32, u32)>>,
+    /// Last frame's target p by candidate identity (sorted).
+    prev: Vec<((u32, u32), f64)>,
 }
+
+/// How much faster a chain proposes when the target at its state changed:
+/// r = rate + ADAPT · |ln(p_t / p_{t−1})|.
+pub const ADAPT: f64 = 2.0;
 
 impl MhSampler {
     /// `rate`: the probability that a chain proposes a move in a frame.
@@ -63,6 +70,7 @@ impl MhSampler {
             seed,
             rate: rate.clamp(0.0, 1.0),
             chains: Vec::new(),
+            prev: Vec::new(),
         }
     }
 
@@ -133,7 +141,20 @@ impl VplSampler for MhSampler {
         // Lazy chains propose with probability `rate`, but always from a state
         // that lights no view point. The rate enters the acceptance ratio, so
         // this state-dependent laziness still leaves p invariant.
-        let rate = |x: usize| if visible(x) { self.rate } else { 1.0 };
+        let prev = &self.prev;
+        let base = self.rate;
+        let rate = |x: usize| {
+            if !visible(x) {
+                return 1.0;
+            }
+            let c = &pool.candidates[x];
+            match prev.binary_search_by(|e| e.0.cmp(&(c.path, c.bounce))) {
+                Ok(k) if prev[k].1 > 0.0 && p[x] > 0.0 => {
+                    (base + ADAPT * (p[x] / prev[k].1).ln().abs()).min(1.0)
+                }
+                _ => 1.0,
+            }
+        };
         let (mut proposed, mut accepted) = (0usize, 0usize);
         for (i, chain) in self.chains.iter_mut().enumerate() {
             let mut rng = sampling::stream(
@@ -171,6 +192,12 @@ impl VplSampler for MhSampler {
                 weight: 1.0 / (n as f64 * pool.paths as f64 * target.pmf(x)),
             });
         }
+        self.prev = pool
+            .candidates
+            .iter()
+            .zip(&p)
+            .map(|(c, &v)| ((c.path, c.bounce), v))
+            .collect();
         let acceptance = if proposed > 0 {
             accepted as f64 / proposed as f64
         } else {
@@ -187,5 +214,6 @@ impl VplSampler for MhSampler {
 
     fn reset(&mut self) {
         self.chains.clear();
+        self.prev.clear();
     }
 }
