@@ -127,13 +127,13 @@ fn compare(name: &str, case: &Case, refs: &[Frame], static_view: bool) -> (f64, 
 }
 
 /// TE: MH's at most half of CDF's (the issue's bound). Measured on lavapipe
-/// over 24 seeds: ratios 0.22 (static), 0.39 (camera), 0.32 (light), 0.26
+/// over 24 seeds: ratios 0.22 (static), 0.38 (camera), 0.30 (light), 0.25
 /// (block). A sampler that loses coherence fails: with every proposal
 /// accepted and no laziness the static ratio is 1.07; re-seeding the light
 /// paths every frame makes every VPL jump.
 ///
 /// relMSE: the issue asks for at most 10 % above CDF's. Measured over 24
-/// seeds: 1.05, 1.04, 1.13 (light), 1.09; over 12 seeds the estimate itself
+/// seeds: 1.03, 0.98, 1.12 (light), 1.06; over 12 seeds the estimate itself
 /// still moves by about ±10 %. The bound here is 1.3 — it catches a biased
 /// or broken MH weight (which costs far more) but does not certify the 10 %
 /// target, which the moving-light case misses (see README).

@@ -36,12 +36,13 @@
 //!   estimate unbiased. (Replacing such states outright would not be an MH
 //!   move: it biases the chains towards visible candidates while their
 //!   weights still assume p.)
-//! - **Not stratified.** Chains are independent draws from p, where the CDF
-//!   baseline stratifies; per-frame error is within a few percent of the
-//!   baseline's at a given point (measured) and 5–17 % above it over whole
-//!   frames (see README). Per-chain strata in p-space were tried: they move
-//!   with the view, so chains leave them and flicker, without lowering the
-//!   error.
+//! - **Jointly stratified proposals.** Chain i proposes from stratum π(i)
+//!   of q, π a fresh random permutation each frame: each chain's proposal
+//!   is still q, but the accepted moves stay spread out. The chains are not
+//!   stratified themselves (the CDF baseline's draws are), so the per-frame
+//!   error is 0–12 % above the baseline's (README). Fixed per-chain strata
+//!   in p-space were tried: they move with the view, so chains leave them
+//!   and flicker, without lowering the error.
 //! - **Reset** (camera cut, scene reload) re-draws every chain.
 
 use super::{Chosen, Pool, SamplerStats, Visible, VplSampler, luminance, selection_pmf};
@@ -155,6 +156,17 @@ impl VplSampler for MhSampler {
                 _ => 1.0,
             }
         };
+        // Proposals are jointly stratified: chain i draws its proposal from
+        // stratum π(i) of q, for a fresh random permutation π each frame. Each
+        // chain's proposal is still q (π(i) is uniform and independent of the
+        // states), so every chain keeps p invariant; together the accepted
+        // moves stay spread out like a stratified sample.
+        let mut frame_rng = sampling::stream(self.seed ^ 0x7065_726d_7574_6521, frame);
+        let mut perm: Vec<usize> = (0..n).collect();
+        for k in (1..n).rev() {
+            let j = ((uniform(&mut frame_rng) * (k + 1) as f32) as usize).min(k);
+            perm.swap(k, j);
+        }
         let (mut proposed, mut accepted) = (0usize, 0usize);
         for (i, chain) in self.chains.iter_mut().enumerate() {
             let mut rng = sampling::stream(
@@ -170,7 +182,8 @@ impl VplSampler for MhSampler {
                 Some(x) if (u2 as f64) >= rate(x) => Some(x),
                 Some(x) => {
                     proposed += 1;
-                    let y = proposal.sample(u0).map_or(x, |(c, _)| c);
+                    let u = ((perm[i] as f32 + u0) / n as f32).min(1.0 - f32::EPSILON);
+                    let y = proposal.sample(u).map_or(x, |(c, _)| c);
                     let a = if p[x] * q[y] > 0.0 {
                         (p[y] * rate(y) * q[x] / (p[x] * rate(x) * q[y])).min(1.0)
                     } else {
