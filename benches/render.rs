@@ -68,33 +68,13 @@ fn main() -> anyhow::Result<()> {
                 };
                 let mut r = Renderer::new(gpu, &scene, &world, s)?;
                 r.render(&world, &cam)?; // warm-up: pipelines, allocations
-                let mut sum: Vec<(&'static str, f64)> = Vec::new();
+                let mut sum = bounce::render::StageTimes::default();
                 for _ in 0..frames {
-                    let st = r.render(&world, &cam)?.stats;
-                    for (k, v) in st
-                        .cpu_ms
-                        .iter()
-                        .chain(&st.gpu_ms)
-                        .chain(std::iter::once(&("total", st.total_ms)))
-                    {
-                        match sum.iter_mut().find(|(n, _)| n == k) {
-                            Some(e) => e.1 += v,
-                            None => sum.push((k, *v)),
-                        }
-                    }
+                    sum.add(&r.render(&world, &cam)?.stats);
                 }
-                per.push(
-                    sum.into_iter()
-                        .map(|(k, v)| (k, v / frames as f64))
-                        .collect::<Vec<_>>(),
-                );
+                per.push(sum);
             }
-            let get = |i: usize, k: &str| {
-                per[i]
-                    .iter()
-                    .find(|(n, _)| *n == k)
-                    .map_or(f64::NAN, |e| e.1)
-            };
+            let get = |i: usize, k: &str| per[i].mean(k);
             let evals = covered(w, h) * n as f64;
             rows.push(format!(
                 "| {w}x{h} | {n} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2e} | {:.2e} |",

@@ -54,7 +54,7 @@ struct Point {
     sampler: SamplerKind,
     vpls: usize,
     ms: f64,
-    stages: Vec<(&'static str, f64)>,
+    stages: crate::render::StageTimes,
     relmse: f64,
     te: f64,
     acceptance: f64,
@@ -113,18 +113,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
             r.render(&world0, &world0.camera(None))?;
             r.reset();
             let mut frames = Vec::new();
-            let mut stages: Vec<(&'static str, f64)> = Vec::new();
-            let (mut total, mut acc, mut kept) = (0.0, 0.0, 0.0);
+            let mut stages = crate::render::StageTimes::default();
+            let (mut acc, mut kept) = (0.0, 0.0);
             for (i, &t) in times.iter().enumerate() {
                 let world = scene.world(t);
                 let out = r.render(&world, &world.camera(None))?;
-                total += out.stats.total_ms;
-                for (k, v) in out.stats.cpu_ms.iter().chain(&out.stats.gpu_ms) {
-                    match stages.iter_mut().find(|(n, _)| n == k) {
-                        Some(e) => e.1 += v,
-                        None => stages.push((k, *v)),
-                    }
-                }
+                stages.add(&out.stats);
                 if i > 0 {
                     acc += out.stats.acceptance;
                     kept += out.stats.kept;
@@ -142,8 +136,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
             points.push(Point {
                 sampler,
                 vpls: n,
-                ms: total / nf,
-                stages: stages.into_iter().map(|(k, v)| (k, v / nf)).collect(),
+                ms: stages.mean("total"),
+                stages,
                 relmse,
                 te,
                 acceptance: acc / (nf - 1.0),
@@ -177,7 +171,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
 }
 
 fn stage(p: &Point, k: &str) -> f64 {
-    p.stages.iter().find(|(n, _)| *n == k).map_or(0.0, |e| e.1)
+    p.stages.mean(k)
 }
 
 fn csv(points: &[Point]) -> String {

@@ -267,6 +267,25 @@ pub fn load_scene(spec: &str) -> Result<Scene> {
     Ok(scene)
 }
 
+/// Loads a scene, instances it at time `t` and checks `--camera`.
+fn open_at(spec: &str, t: f32, camera: Option<usize>) -> Result<(Scene, World)> {
+    if !t.is_finite() {
+        bail!("the scene time must be a finite number of seconds");
+    }
+    let scene = load_scene(spec)?;
+    let world = scene.world(t);
+    warn_if_dark(&scene, &world);
+    if let Some(c) = camera
+        && c >= world.cameras.len()
+    {
+        bail!(
+            "--camera {c}: the scene has {} perspective camera(s)",
+            world.cameras.len()
+        );
+    }
+    Ok((scene, world))
+}
+
 fn warn_if_dark(scene: &Scene, world: &World) {
     if !world.has_light() {
         eprintln!(
@@ -330,20 +349,7 @@ fn reference_cmd(a: ReferenceArgs) -> Result<()> {
         frame::check_overwrite(e, a.force)?;
         frame::check_overwrite(p, a.force)?;
     }
-    let scene = load_scene(&a.scene)?;
-    if !a.time.is_finite() {
-        bail!("--time must be a finite number of seconds");
-    }
-    let world0 = scene.world(a.time);
-    warn_if_dark(&scene, &world0);
-    if let Some(c) = a.camera
-        && c >= world0.cameras.len()
-    {
-        bail!(
-            "--camera {c}: the scene has {} perspective camera(s)",
-            world0.cameras.len()
-        );
-    }
+    let (scene, world0) = open_at(&a.scene, a.time, a.camera)?;
     let (width, height) = a.size;
     let settings = Settings {
         width,
@@ -428,17 +434,7 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
     if !(a.clamp.is_finite() && a.clamp >= 0.0) {
         bail!("--clamp must be 0 (off) or positive");
     }
-    let scene = load_scene(&a.scene)?;
-    let world0 = scene.world(a.start);
-    warn_if_dark(&scene, &world0);
-    if let Some(c) = a.camera
-        && c >= world0.cameras.len()
-    {
-        bail!(
-            "--camera {c}: the scene has {} perspective camera(s)",
-            world0.cameras.len()
-        );
-    }
+    let (scene, world0) = open_at(&a.scene, a.start, a.camera)?;
     if a.accumulate && scene.is_animated() && a.frames > 1 {
         eprintln!(
             "warning: --accumulate averages frames; the scene's animation is held at --start"
@@ -471,7 +467,7 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
         .unwrap_or_else(|_| ProgressStyle::default_bar())
         .progress_chars("=> "),
     );
-    let mut totals: Vec<(&'static str, f64)> = Vec::new();
+    let mut totals = crate::render::StageTimes::default();
     let start = std::time::Instant::now();
     for i in 0..a.frames {
         let t = if a.accumulate {
@@ -521,25 +517,16 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
             } else {
                 pb.println(line);
             }
-            for (k, v) in s
-                .cpu_ms
-                .iter()
-                .chain(&s.gpu_ms)
-                .chain(std::iter::once(&("total", s.total_ms)))
-            {
-                match totals.iter_mut().find(|(n, _)| n == k) {
-                    Some(e) => e.1 += v,
-                    None => totals.push((k, *v)),
-                }
-            }
+            totals.add(s);
         }
         pb.inc(1);
     }
     pb.finish_and_clear();
     if a.stats {
         let mean: Vec<String> = totals
+            .means()
             .iter()
-            .map(|(k, v)| format!("{k} {:.2}", v / a.frames as f64))
+            .map(|(k, v)| format!("{k} {v:.2}"))
             .collect();
         eprintln!("mean ms/frame: {}", mean.join(", "));
     }

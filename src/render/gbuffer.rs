@@ -7,7 +7,7 @@ use super::Targets;
 use crate::gpu::layout::*;
 use crate::gpu::scene::GpuScene;
 use crate::gpu::timer::Timer;
-use crate::gpu::{Gpu, GpuError, Res, bind_group, compute_pipeline};
+use crate::gpu::{Gpu, GpuError, Res, bind_group, compute_pipeline, position_pipeline};
 use wgpu::ShaderStages as S;
 
 pub const RASTER_SOURCE: &str = concat!(
@@ -71,53 +71,15 @@ impl GBufferPass {
                 label: Some("gbuffer raster"),
                 entries: &[uniform(0, false, S::VERTEX)],
             });
-        let layout = gpu
-            .device
-            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("gbuffer raster"),
-                bind_group_layouts: &[Some(&bgl)],
-                immediate_size: 0,
-            });
-        let raster = gpu
-            .device
-            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("gbuffer raster"),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: 12,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &wgpu::vertex_attr_array![0 => Float32x3],
-                    })],
-                },
-                primitive: wgpu::PrimitiveState {
-                    cull_mode: None,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: VIS_FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            });
+        let raster = position_pipeline(
+            gpu,
+            "gbuffer raster",
+            &module,
+            &bgl,
+            DEPTH_FORMAT,
+            Default::default(),
+            Some(VIS_FORMAT),
+        );
         let raster_bg = bind_group(gpu, "gbuffer raster", &bgl, &[Res::Buf(&targets.camera)]);
 
         let (resolve, rbgl) = compute_pipeline(

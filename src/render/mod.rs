@@ -117,6 +117,52 @@ pub struct FrameStats {
     pub kept: f64,
 }
 
+impl FrameStats {
+    /// Every timed stage: CPU stages, GPU passes, then "total".
+    pub fn stages(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {
+        self.cpu_ms
+            .iter()
+            .chain(&self.gpu_ms)
+            .copied()
+            .chain(std::iter::once(("total", self.total_ms)))
+    }
+}
+
+/// Per-stage timings summed over frames, in first-seen order.
+#[derive(Clone, Debug, Default)]
+pub struct StageTimes {
+    sums: Vec<(&'static str, f64)>,
+    frames: usize,
+}
+
+impl StageTimes {
+    pub fn add(&mut self, stats: &FrameStats) {
+        for (k, v) in stats.stages() {
+            match self.sums.iter_mut().find(|(n, _)| *n == k) {
+                Some(e) => e.1 += v,
+                None => self.sums.push((k, v)),
+            }
+        }
+        self.frames += 1;
+    }
+
+    /// Mean milliseconds per frame of stage `k` (0 if never timed).
+    pub fn mean(&self, k: &str) -> f64 {
+        self.sums
+            .iter()
+            .find(|(n, _)| *n == k)
+            .map_or(0.0, |e| e.1 / self.frames.max(1) as f64)
+    }
+
+    /// (stage, mean ms) for every stage seen.
+    pub fn means(&self) -> Vec<(&'static str, f64)> {
+        self.sums
+            .iter()
+            .map(|&(k, v)| (k, v / self.frames.max(1) as f64))
+            .collect()
+    }
+}
+
 pub struct Output {
     /// Linear radiance: this frame, or the running mean with `accumulate`.
     pub image: Frame,

@@ -18,7 +18,7 @@ use super::projection::{frustum, look_to, orthographic};
 use crate::gpu::layout::*;
 use crate::gpu::scene::GpuScene;
 use crate::gpu::timer::Timer;
-use crate::gpu::{Gpu, GpuError, Res, bind_group};
+use crate::gpu::{Gpu, GpuError, Res, bind_group, position_pipeline};
 use crate::scene::{WorldLight, WorldLightKind};
 use glam::{Mat4, Vec3};
 use wgpu::ShaderStages as S;
@@ -121,48 +121,12 @@ impl ShadowPass {
                 label: Some("shadow"),
                 entries: &[uniform(0, true, S::VERTEX)],
             });
-        let layout = gpu
-            .device
-            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("shadow"),
-                bind_group_layouts: &[Some(&bgl)],
-                immediate_size: 0,
-            });
-        let pipeline = gpu
-            .device
-            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("shadow"),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: 12,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &wgpu::vertex_attr_array![0 => Float32x3],
-                    })],
-                },
-                primitive: wgpu::PrimitiveState {
-                    cull_mode: None,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: FORMAT,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: wgpu::DepthBiasState {
-                        constant: 4,
-                        slope_scale: 1.5,
-                        clamp: 0.0,
-                    },
-                }),
-                multisample: Default::default(),
-                fragment: None,
-                multiview_mask: None,
-                cache: None,
-            });
+        let bias = wgpu::DepthBiasState {
+            constant: 4,
+            slope_scale: 1.5,
+            clamp: 0.0,
+        };
+        let pipeline = position_pipeline(gpu, "shadow", &module, &bgl, FORMAT, bias, None);
         let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("shadow compare"),
             mag_filter: wgpu::FilterMode::Linear,
