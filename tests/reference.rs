@@ -92,15 +92,7 @@ fn plane_scene(rho: f32, light: serde_json::Value, light_node: serde_json::Value
     let mut b = Builder::default();
     let m = b.material("plane", Vec3::splat(rho), Vec3::ZERO);
     let s = 10.0;
-    b.quad(
-        [
-            Vec3::new(-s, 0.0, -s),
-            Vec3::new(s, 0.0, -s),
-            Vec3::new(s, 0.0, s),
-            Vec3::new(-s, 0.0, s),
-        ],
-        Vec3::Y,
-    );
+    b.square(s, 0.0, Vec3::Y);
     let mesh = b.finish_mesh(m);
     let plane = b.node(json!({ "mesh": mesh }));
     let l = b.light(light);
@@ -242,26 +234,10 @@ fn tiny_bright_emitter() {
     let mut b = Builder::default();
     let m = b.material("plane", Vec3::splat(rho), Vec3::ZERO);
     let s = 10.0;
-    b.quad(
-        [
-            Vec3::new(-s, 0.0, -s),
-            Vec3::new(s, 0.0, -s),
-            Vec3::new(s, 0.0, s),
-            Vec3::new(-s, 0.0, s),
-        ],
-        Vec3::Y,
-    );
+    b.square(s, 0.0, Vec3::Y);
     let plane_mesh = b.finish_mesh(m);
     let lm = b.material("lamp", Vec3::ZERO, Vec3::splat(le));
-    b.quad(
-        [
-            Vec3::new(-half, h, -half),
-            Vec3::new(half, h, -half),
-            Vec3::new(half, h, half),
-            Vec3::new(-half, h, half),
-        ],
-        Vec3::ZERO,
-    );
+    b.square(half, h, Vec3::ZERO);
     let lamp_mesh = b.finish_mesh(lm);
     let plane = b.node(json!({ "mesh": plane_mesh }));
     let lamp = b.node(json!({ "mesh": lamp_mesh }));

@@ -140,15 +140,7 @@ fn punctual_lights_match_the_reference() {
     let mut b = Builder::default();
     let grey = b.material("grey", Vec3::splat(0.6), Vec3::ZERO);
     let s = 2.0;
-    b.quad(
-        [
-            Vec3::new(-s, 0.0, -s),
-            Vec3::new(s, 0.0, -s),
-            Vec3::new(s, 0.0, s),
-            Vec3::new(-s, 0.0, s),
-        ],
-        Vec3::Y,
-    );
+    b.square(s, 0.0, Vec3::Y);
     b.quad(
         [
             Vec3::new(-s, 0.0, -s),
@@ -366,27 +358,11 @@ fn hard_cases_render_finite_images() {
     let mut b = Builder::default();
     let m = b.material("plane", Vec3::splat(0.5), Vec3::ZERO);
     let s = 1.0;
-    b.quad(
-        [
-            Vec3::new(-s, 0.0, -s),
-            Vec3::new(s, 0.0, -s),
-            Vec3::new(s, 0.0, s),
-            Vec3::new(-s, 0.0, s),
-        ],
-        Vec3::Y,
-    );
+    b.square(s, 0.0, Vec3::Y);
     let pm = b.finish_mesh(m);
     let lm = b.material("lamp", Vec3::ZERO, Vec3::splat(1.0e6));
     let h = 0.0005;
-    b.quad(
-        [
-            Vec3::new(-h, 0.5, -h),
-            Vec3::new(h, 0.5, -h),
-            Vec3::new(h, 0.5, h),
-            Vec3::new(-h, 0.5, h),
-        ],
-        Vec3::ZERO,
-    );
+    b.square(h, 0.5, Vec3::ZERO);
     let lmesh = b.finish_mesh(lm);
     let n1 = b.node(json!({ "mesh": pm }));
     let n2 = b.node(json!({ "mesh": lmesh }));

@@ -117,6 +117,21 @@ impl Builder {
         }
     }
 
+    /// A horizontal square of half-size `half` centred on the y axis at
+    /// height `y`, facing `towards`.
+    pub fn square(&mut self, half: f32, y: f32, towards: Vec3) {
+        let (h, y) = (half, y);
+        self.quad(
+            [
+                Vec3::new(-h, y, -h),
+                Vec3::new(h, y, -h),
+                Vec3::new(h, y, h),
+                Vec3::new(-h, y, h),
+            ],
+            towards,
+        );
+    }
+
     /// An axis-free box given by its 8 corners: bottom face a..d, top e..h,
     /// each counter-clockwise; faces point away from the centre.
     pub fn block(&mut self, bottom: [Vec3; 4], top: [Vec3; 4]) {
