@@ -425,7 +425,7 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
             );
         }
     }
-    if !(a.fps.is_finite() && a.fps > 0.0) || !a.start.is_finite() {
+    if !(a.fps.is_finite() && a.fps > 0.0 && a.start.is_finite()) {
         bail!("--fps must be a positive number and --start a finite time");
     }
     if !(0.0..=1.0).contains(&a.mh_rate) {
@@ -543,15 +543,15 @@ fn flicker_cmd(dir: &Path, reference: Option<&Path>) -> Result<()> {
     use crate::metrics::flicker;
     let frames = frame::read_sequence(dir)?;
     let refs = reference.map(frame::read_sequence).transpose()?;
-    if let Some(r) = &refs {
-        if r.len() != frames.len() {
-            bail!(
-                "'{}' has {} frames but the reference has {}",
-                dir.display(),
-                frames.len(),
-                r.len()
-            );
-        }
+    if let Some(r) = &refs
+        && r.len() != frames.len()
+    {
+        bail!(
+            "'{}' has {} frames but the reference has {}",
+            dir.display(),
+            frames.len(),
+            r.len()
+        );
     }
     if frames.len() < 2 {
         bail!(

@@ -45,8 +45,7 @@ impl GpuScene {
         let vsize = (n * 36) as u64;
         let tsize = (n * 7 * 16) as u64;
         let largest = vsize.max(tsize);
-        if largest > limits.max_buffer_size || tsize > limits.max_storage_buffer_binding_size as u64
-        {
+        if largest > limits.max_buffer_size || tsize > limits.max_storage_buffer_binding_size {
             return Err(GpuError::Unsupported(format!(
                 "the scene's {n} triangles need a {tsize}-byte buffer; this adapter allows {} bytes",
                 limits

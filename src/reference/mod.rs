@@ -84,10 +84,7 @@ impl<'a> Context<'a> {
         // Solid-angle pdf of the direction sampled at the previous vertex (None: camera).
         let mut prev_pdf: Option<f32> = None;
         let mut depth = 0u32;
-        loop {
-            let Some(hit) = self.bvh.intersect(&ray, f32::INFINITY) else {
-                break;
-            };
+        while let Some(hit) = self.bvh.intersect(&ray, f32::INFINITY) {
             let tri = hit.tri as usize;
             let t = &world.triangles[tri];
             let ng = geometric_normal(t);

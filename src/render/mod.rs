@@ -221,7 +221,7 @@ const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE.union(wgpu::Buff
 impl Targets {
     fn new(gpu: &Gpu, w: u32, h: u32, lights: usize) -> Result<Self, GpuError> {
         let px = w as u64 * h as u64;
-        let limit = gpu.limits().max_storage_buffer_binding_size as u64;
+        let limit = gpu.limits().max_storage_buffer_binding_size;
         if px * 64 > limit {
             return Err(GpuError::Unsupported(format!(
                 "{w}x{h} needs {} bytes of G-buffer; this adapter binds at most {limit}",

@@ -337,6 +337,7 @@ fn best_split(
 ) -> Option<(usize, f32, f32)> {
     let mut best: Option<(usize, f32, f32)> = None;
     let parent_area = bb.area().max(f32::MIN_POSITIVE);
+    #[allow(clippy::needless_range_loop)] // axis indexes vectors, not a slice
     for axis in 0..3 {
         let (lo, hi) = (cb.lo[axis], cb.hi[axis]);
         if hi - lo <= 0.0 || !(hi - lo).is_finite() {
