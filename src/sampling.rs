@@ -107,14 +107,6 @@ impl Distribution {
         self.total
     }
 
-    /// Probability mass of the items before `i` (the CDF just below `i`).
-    pub fn mass_before(&self, i: usize) -> f64 {
-        if self.total <= 0.0 || i == 0 {
-            return 0.0;
-        }
-        self.cdf[(i - 1).min(self.cdf.len() - 1)] / self.total
-    }
-
     /// Probability of item `i`.
     pub fn pmf(&self, i: usize) -> f64 {
         if self.total <= 0.0 || i >= self.cdf.len() {
