@@ -88,27 +88,51 @@ fn the_full_pool_solves_the_furnace() {
     }
 }
 
+/// The Cornell box's pool (400 paths), the importance of its candidates,
+/// and a test function — the light one candidate sends to one view point —
+/// with its exact full-pool estimate.
+struct Setup {
+    pool: Pool,
+    imp: Vec<f64>,
+    x: importance::ViewPoint,
+    full: f64,
+}
+
+impl Setup {
+    fn new() -> Self {
+        let scene = open("cornell_box").unwrap();
+        let (w, bvh) = world_and_bvh(&scene, 0.0);
+        let pool = photons::shoot(&w, &bvh, &Emitters::new(&w), 400, 5, 0);
+        let pts = importance::view_points(&w, &bvh, &w.camera(None), 64, 64, 64);
+        let imp = importance::importance(&pool.candidates, &pts, 100.0);
+        let x = pts[pts.len() / 2];
+        let mut s = Self {
+            pool,
+            imp,
+            x,
+            full: 0.0,
+        };
+        s.full = s.pool.candidates.iter().map(|c| s.g(c)).sum::<f64>() / s.pool.paths as f64;
+        s
+    }
+
+    fn g(&self, c: &vpl::Candidate) -> f64 {
+        luminance(c.power) * geometry(c.pos, c.normal, self.x.pos, self.x.normal, 100.0) as f64
+    }
+}
+
 /// The CDF sampler's weighted N-VPL estimate averages to the full pool's.
 #[test]
 fn cdf_selection_is_unbiased() {
-    let scene = open("cornell_box").unwrap();
-    let (w, bvh) = world_and_bvh(&scene, 0.0);
-    let e = Emitters::new(&w);
-    let p = photons::shoot(&w, &bvh, &e, 400, 5, 0);
-    let pts = importance::view_points(&w, &bvh, &w.camera(None), 64, 64, 64);
-    let imp = importance::importance(&p.candidates, &pts, 100.0);
-    // Test function: light reaching one view point.
-    let x = pts[pts.len() / 2];
-    let g = |c: &vpl::Candidate| {
-        luminance(c.power) * geometry(c.pos, c.normal, x.pos, x.normal, 100.0) as f64
-    };
-    let full: f64 = p.candidates.iter().map(g).sum::<f64>() / p.paths as f64;
+    let t = Setup::new();
+    let (p, imp, full) = (&t.pool, &t.imp, t.full);
+    let g = |c: &vpl::Candidate| t.g(c);
     assert!(full > 0.0);
     let mut s = vpl::make_sampler(SamplerKind::Cdf, 9, 0.1);
     let frames = 4000;
     let mut mean = 0.0;
     for f in 0..frames {
-        let (chosen, _) = s.select(&p, &imp, 64, f, &|_| true);
+        let (chosen, _) = s.select(p, imp, 64, f, &|_| true);
         assert_eq!(chosen.len(), 64);
         mean += chosen
             .iter()
@@ -159,16 +183,9 @@ fn empty_and_small_pools() {
 /// pool's.
 #[test]
 fn mh_chains_stay_move_and_are_unbiased() {
-    let scene = open("cornell_box").unwrap();
-    let (w, bvh) = world_and_bvh(&scene, 0.0);
-    let p = photons::shoot(&w, &bvh, &Emitters::new(&w), 400, 5, 0);
-    let pts = importance::view_points(&w, &bvh, &w.camera(None), 64, 64, 64);
-    let imp = importance::importance(&p.candidates, &pts, 100.0);
-    let x = pts[pts.len() / 2];
-    let g = |c: &vpl::Candidate| {
-        luminance(c.power) * geometry(c.pos, c.normal, x.pos, x.normal, 100.0) as f64
-    };
-    let full: f64 = p.candidates.iter().map(g).sum::<f64>() / p.paths as f64;
+    let t = Setup::new();
+    let (p, imp, full) = (&t.pool, &t.imp, t.full);
+    let g = |c: &vpl::Candidate| t.g(c);
     let mut s = vpl::mh::MhSampler::new(9, vpl::mh::DEFAULT_RATE);
     let n = 64;
     let frames = 6000;
@@ -178,7 +195,7 @@ fn mh_chains_stay_move_and_are_unbiased() {
     let mut kept = 0usize;
     let mut prev: Vec<usize> = Vec::new();
     for f in 0..frames {
-        let (chosen, st) = vpl::VplSampler::select(&mut s, &p, &imp, n, f, &|_| true);
+        let (chosen, st) = vpl::VplSampler::select(&mut s, p, imp, n, f, &|_| true);
         assert_eq!(chosen.len(), n);
         assert!(
             chosen

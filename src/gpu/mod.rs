@@ -439,3 +439,41 @@ pub fn position_pipeline(
             cache: None,
         })
 }
+
+/// A single-level, single-sample 2D texture.
+pub fn texture_2d(
+    gpu: &Gpu,
+    label: &str,
+    (width, height): (u32, u32),
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}
+
+/// A bind group rebuilt only when the resources behind it change, as told
+/// by a caller-chosen key (buffer and texture generations).
+#[derive(Default)]
+pub struct CachedBindGroup(Option<(u64, wgpu::BindGroup)>);
+
+impl CachedBindGroup {
+    pub fn get(&mut self, key: u64, make: impl FnOnce() -> wgpu::BindGroup) -> &wgpu::BindGroup {
+        if self.0.as_ref().is_none_or(|(k, _)| *k != key) {
+            self.0 = Some((key, make()));
+        }
+        &self.0.as_ref().expect("just set").1
+    }
+}

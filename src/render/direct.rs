@@ -2,10 +2,10 @@
 //! through its own shadow views.
 
 use super::Targets;
-use super::shadow::ShadowPass;
+use super::shadow::{ShadowPass, lookup_layout, lookup_resources};
 use crate::gpu::layout::*;
 use crate::gpu::timer::Timer;
-use crate::gpu::{Gpu, GpuError, Res, bind_group, compute_pipeline};
+use crate::gpu::{CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline};
 use wgpu::ShaderStages as S;
 
 pub const SOURCE: &str = concat!(
@@ -17,7 +17,7 @@ pub const SOURCE: &str = concat!(
 pub struct DirectPass {
     pipeline: wgpu::ComputePipeline,
     bgl: wgpu::BindGroupLayout,
-    bind_group: Option<(u64, wgpu::BindGroup)>,
+    bind_group: CachedBindGroup,
 }
 
 impl DirectPass {
@@ -27,24 +27,15 @@ impl DirectPass {
             "direct",
             SOURCE,
             &[
-                uniform(0, false, S::COMPUTE),
-                storage(1, true, S::COMPUTE),
-                storage(2, true, S::COMPUTE),
-                texture(
-                    3,
-                    wgpu::TextureSampleType::Depth,
-                    wgpu::TextureViewDimension::D2,
-                    S::COMPUTE,
-                ),
-                sampler(4, wgpu::SamplerBindingType::Comparison, S::COMPUTE),
-                storage(5, true, S::COMPUTE),
-                storage(6, false, S::COMPUTE),
-            ],
+                lookup_layout(),
+                vec![storage(5, true, S::COMPUTE), storage(6, false, S::COMPUTE)],
+            ]
+            .concat(),
         )?;
         Ok(Self {
             pipeline,
             bgl,
-            bind_group: None,
+            bind_group: CachedBindGroup::default(),
         })
     }
 
@@ -57,26 +48,12 @@ impl DirectPass {
         timer: &mut Timer,
     ) {
         let key = shadow.generation ^ (t.generation << 32);
-        if self.bind_group.as_ref().is_none_or(|(k, _)| *k != key) {
-            let bg = bind_group(
-                gpu,
-                "direct",
-                &self.bgl,
-                &[
-                    Res::Buf(&t.shading),
-                    Res::Buf(&t.gbuf),
-                    Res::Buf(&shadow.views),
-                    Res::View(&shadow.atlas_view),
-                    Res::Sampler(&shadow.sampler),
-                    Res::Buf(&t.lights),
-                    Res::Buf(&t.direct),
-                ],
-            );
-            self.bind_group = Some((key, bg));
-        }
-        let Some((_, bg)) = &self.bind_group else {
-            return;
-        };
+        let bgl = &self.bgl;
+        let bg = self.bind_group.get(key, || {
+            let mut res = lookup_resources(t, shadow);
+            res.extend([Res::Buf(&t.lights), Res::Buf(&t.direct)]);
+            bind_group(gpu, "direct", bgl, &res)
+        });
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("direct"),
             timestamp_writes: timer.compute("direct"),

@@ -7,7 +7,7 @@ use super::Targets;
 use crate::gpu::layout::*;
 use crate::gpu::scene::GpuScene;
 use crate::gpu::timer::Timer;
-use crate::gpu::{Gpu, GpuError, Res, bind_group, compute_pipeline, position_pipeline};
+use crate::gpu::{Gpu, GpuError, Res, bind_group, compute_pipeline, position_pipeline, texture_2d};
 use wgpu::ShaderStages as S;
 
 pub const RASTER_SOURCE: &str = concat!(
@@ -35,22 +35,7 @@ pub struct GBufferPass {
 impl GBufferPass {
     pub fn new(gpu: &Gpu, scene: &GpuScene, targets: &Targets) -> Result<Self, GpuError> {
         let (w, h) = targets.size;
-        let tex = |label, format, usage| {
-            gpu.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some(label),
-                size: wgpu::Extent3d {
-                    width: w,
-                    height: h,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format,
-                usage,
-                view_formats: &[],
-            })
-        };
+        let tex = |label, format, usage| texture_2d(gpu, label, (w, h), format, usage);
         let vis = tex(
             "visibility",
             VIS_FORMAT,

@@ -8,10 +8,10 @@
 //! than reading them from a storage buffer.
 
 use super::Targets;
-use super::shadow::{Layout, ShadowPass, VplFrame};
+use super::shadow::{Layout, ShadowPass, VplFrame, lookup_layout, lookup_resources};
 use crate::gpu::layout::*;
 use crate::gpu::timer::Timer;
-use crate::gpu::{Gpu, GpuError, Res, bind_group, compute_pipeline_with};
+use crate::gpu::{CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline_with};
 use glam::Vec3;
 use wgpu::ShaderStages as S;
 
@@ -64,7 +64,7 @@ struct ChunkHeader {
 pub struct IndirectPass {
     pipeline: wgpu::ComputePipeline,
     bgl: wgpu::BindGroupLayout,
-    bind_group: Option<(u64, wgpu::BindGroup)>,
+    bind_group: CachedBindGroup,
     /// VPLs per chunk.
     chunk: usize,
     chunks: wgpu::Buffer,
@@ -92,28 +92,22 @@ impl IndirectPass {
             "indirect",
             &source,
             &[
-                uniform(0, false, S::COMPUTE),
-                storage(1, true, S::COMPUTE),
-                storage(2, true, S::COMPUTE),
-                texture(
-                    3,
-                    wgpu::TextureSampleType::Depth,
-                    wgpu::TextureViewDimension::D2,
-                    S::COMPUTE,
-                ),
-                sampler(4, wgpu::SamplerBindingType::Comparison, S::COMPUTE),
-                uniform(5, true, S::COMPUTE),
-                storage(6, true, S::COMPUTE),
-                storage(7, false, S::COMPUTE),
-                storage(8, false, S::COMPUTE),
-            ],
+                lookup_layout(),
+                vec![
+                    uniform(5, true, S::COMPUTE),
+                    storage(6, true, S::COMPUTE),
+                    storage(7, false, S::COMPUTE),
+                    storage(8, false, S::COMPUTE),
+                ],
+            ]
+            .concat(),
             &[("SHADOWS", if shadows { 1.0 } else { 0.0 })],
         )?;
         let chunks = Self::chunk_buffer(gpu, chunk, 1);
         Ok(Self {
             pipeline,
             bgl,
-            bind_group: None,
+            bind_group: CachedBindGroup::default(),
             chunk,
             chunks,
             chunk_capacity: 1,
@@ -184,29 +178,18 @@ impl IndirectPass {
         timer: &mut Timer,
     ) {
         let key = shadow.generation ^ (t.generation << 20) ^ (self.generation << 40);
-        if self.bind_group.as_ref().is_none_or(|(k, _)| *k != key) {
-            let bg = bind_group(
-                gpu,
-                "indirect",
-                &self.bgl,
-                &[
-                    Res::Buf(&t.shading),
-                    Res::Buf(&t.gbuf),
-                    Res::Buf(&shadow.views),
-                    Res::View(&shadow.atlas_view),
-                    Res::Sampler(&shadow.sampler),
-                    Res::BufSized(&self.chunks, self.stride()),
-                    Res::Buf(&t.direct),
-                    Res::Buf(&t.frame),
-                    Res::Buf(&t.accum),
-                ],
-            );
-            self.bind_group = Some((key, bg));
-        }
         let stride = self.stride();
-        let Some((_, bg)) = &self.bind_group else {
-            return;
-        };
+        let (bgl, chunks) = (&self.bgl, &self.chunks);
+        let bg = self.bind_group.get(key, || {
+            let mut res = lookup_resources(t, shadow);
+            res.extend([
+                Res::BufSized(chunks, stride),
+                Res::Buf(&t.direct),
+                Res::Buf(&t.frame),
+                Res::Buf(&t.accum),
+            ]);
+            bind_group(gpu, "indirect", bgl, &res)
+        });
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("indirect"),
             timestamp_writes: timer.compute("indirect"),

@@ -18,7 +18,7 @@ use super::projection::{frustum, look_to, orthographic};
 use crate::gpu::layout::*;
 use crate::gpu::scene::GpuScene;
 use crate::gpu::timer::Timer;
-use crate::gpu::{Gpu, GpuError, Res, bind_group, position_pipeline};
+use crate::gpu::{Gpu, GpuError, Res, bind_group, position_pipeline, texture_2d};
 use crate::scene::{WorldLight, WorldLightKind};
 use glam::{Mat4, Vec3};
 use wgpu::ShaderStages as S;
@@ -95,6 +95,34 @@ fn pack(tiles: &[Tile], width: u32) -> (Vec<(u32, u32)>, u32) {
     (pos, y + shelf)
 }
 
+/// Bindings 0–4 of every pass that looks shadows up (`shaders/lookup.wgsl`):
+/// shading uniform, G-buffer, shadow views, atlas, comparison sampler.
+pub fn lookup_layout() -> Vec<wgpu::BindGroupLayoutEntry> {
+    vec![
+        uniform(0, false, S::COMPUTE),
+        storage(1, true, S::COMPUTE),
+        storage(2, true, S::COMPUTE),
+        texture(
+            3,
+            wgpu::TextureSampleType::Depth,
+            wgpu::TextureViewDimension::D2,
+            S::COMPUTE,
+        ),
+        sampler(4, wgpu::SamplerBindingType::Comparison, S::COMPUTE),
+    ]
+}
+
+/// The resources for `lookup_layout`'s bindings.
+pub fn lookup_resources<'a>(t: &'a super::Targets, shadow: &'a ShadowPass) -> Vec<Res<'a>> {
+    vec![
+        Res::Buf(&t.shading),
+        Res::Buf(&t.gbuf),
+        Res::Buf(&shadow.views),
+        Res::View(&shadow.atlas_view),
+        Res::Sampler(&shadow.sampler),
+    ]
+}
+
 pub struct ShadowPass {
     pipeline: wgpu::RenderPipeline,
     bgl: wgpu::BindGroupLayout,
@@ -165,20 +193,8 @@ impl ShadowPass {
     }
 
     fn atlas_texture(gpu: &Gpu, w: u32, h: u32) -> wgpu::Texture {
-        gpu.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("shadow atlas"),
-            size: wgpu::Extent3d {
-                width: w,
-                height: h,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        })
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
+        texture_2d(gpu, "shadow atlas", (w, h), FORMAT, usage)
     }
 
     fn bind(gpu: &Gpu, bgl: &wgpu::BindGroupLayout, views: &wgpu::Buffer) -> wgpu::BindGroup {
