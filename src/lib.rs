@@ -6,6 +6,7 @@
 //! `frame` holds the linear HDR image type and its EXR/PNG files; `sampling`
 //! the small Monte Carlo helpers shared by the tracer and the photon shooter.
 
+pub mod app;
 pub mod cli;
 pub mod frame;
 pub mod gpu;

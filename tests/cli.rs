@@ -6,10 +6,14 @@ use common::*;
 use std::path::Path;
 use std::process::{Command, Output};
 
+/// Runs the binary headless: without a display, plain `bounce` renders
+/// instead of opening a window.
 fn bounce(args: &[&str], dir: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bounce"))
         .args(args)
         .current_dir(dir)
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
         .output()
         .expect("runs the binary")
 }
@@ -206,17 +210,24 @@ fn render_writes_a_frame_set_and_refuses_to_overwrite_it() {
 
 #[test]
 fn the_main_job_renders_the_cornell_box() {
-    let dir = temp_dir("cli-main");
-    let o = bounce(&[], &dir);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let img = bounce::frame::Frame::read_exr(&dir.join("out/cornell_box/frame_0000.exr")).unwrap();
-    assert_eq!((img.width, img.height), (256, 256));
-    assert!(img.mean() > 0.05);
+    // The README's main job, and plain `bounce` without a display.
+    for (name, args) in [("cli-main", &["render"][..]), ("cli-plain", &[][..])] {
+        let dir = temp_dir(name);
+        let o = bounce(args, &dir);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let img =
+            bounce::frame::Frame::read_exr(&dir.join("out/cornell_box/frame_0000.exr")).unwrap();
+        assert_eq!((img.width, img.height), (256, 256));
+        assert!(img.mean() > 0.05);
+    }
 }
 
 fn bounce_env(args: &[&str], dir: &Path, env: &[(&str, &str)]) -> Output {
     let mut c = Command::new(env!("CARGO_BIN_EXE_bounce"));
-    c.args(args).current_dir(dir);
+    c.args(args)
+        .current_dir(dir)
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY");
     for (k, v) in env {
         c.env(k, v);
     }

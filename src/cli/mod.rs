@@ -22,8 +22,9 @@ const DEFAULT_SCENE: &str = "cornell_box";
     long_about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.\n\n\
         SCENE is a .gltf/.glb file or the name of a built-in scene: cornell_box, \
         cornell_box_animated, furnace.\n\n\
-        With no command, bounce renders the built-in Cornell box with the GPU renderer \
-        (the same as `bounce render`)."
+        With no command, bounce opens the window on the built-in Cornell box when a display \
+        is present (DISPLAY or WAYLAND_DISPLAY set; the same as `bounce view`), and otherwise \
+        renders it headless (the same as `bounce render`)."
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -34,6 +35,8 @@ pub struct Cli {
 enum Command {
     /// Render frames headless with the GPU instant-radiosity renderer (EXR + PNG).
     Render(RenderArgs),
+    /// Open a window: fly through the scene with live VPL controls and statistics.
+    View(ViewArgs),
     /// Render the unbiased reference image with the CPU path tracer.
     Reference(ReferenceArgs),
     /// Print error metrics (RMSE, relMSE, SMAPE, FLIP) of TEST against REFERENCE.
@@ -111,6 +114,53 @@ struct ReferenceArgs {
 }
 
 #[derive(Args, Debug)]
+#[command(after_help = concat!("Keys: ", crate::keys_help!(), ".\n\n\
+The window accumulates while nothing moves (any change of camera, time or setting restarts it); \
+exposure and the VPL overlay are display-only."))]
+struct ViewArgs {
+    /// A .gltf/.glb file or a built-in scene name.
+    #[arg(default_value = DEFAULT_SCENE)]
+    scene: String,
+    /// Window size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "960x540", value_parser = frame::parse_size)]
+    size: (u32, u32),
+    /// Render size as a fraction of the window (nearest-neighbour upscaled).
+    /// Default: 0.5 on a software (CPU) device, 1 on a GPU.
+    #[arg(long)]
+    scale: Option<f32>,
+    #[command(flatten)]
+    r: RendererArgs,
+    /// Index of the scene camera to start from (default: the first; a framing camera if the file has none).
+    #[arg(long)]
+    camera: Option<usize>,
+    /// Scene time to start at, in seconds.
+    #[arg(long, default_value_t = 0.0)]
+    time: f32,
+    /// Start with the animation playing (default: paused, so the image converges).
+    #[arg(long)]
+    play: bool,
+    /// Exposure in stops (display and screenshot PNGs; the EXR is never scaled).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    exposure: f32,
+    /// Close after this many rendered frames (for scripts and tests).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    frames: Option<u64>,
+    /// With --frames: save the last frame to this PNG, and its linear EXR beside it.
+    #[arg(long, requires = "frames")]
+    screenshot: Option<PathBuf>,
+    /// Folder for screenshots taken with P/F12 or the panel's button
+    /// (numbered, never overwritten).
+    #[arg(long, default_value = "out/screenshots")]
+    screenshot_dir: PathBuf,
+    /// Still frames averaged before the renderer idles.
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u64).range(1..))]
+    accumulate_limit: u64,
+    /// Overwrite an existing --screenshot.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Args, Debug)]
 struct RenderArgs {
     /// A .gltf/.glb file or a built-in scene name.
     #[arg(default_value = DEFAULT_SCENE)]
@@ -127,6 +177,32 @@ struct RenderArgs {
     /// Image size in pixels, WIDTHxHEIGHT.
     #[arg(long, default_value = "256x256", value_parser = frame::parse_size)]
     size: (u32, u32),
+    #[command(flatten)]
+    r: RendererArgs,
+    /// Average the frames (Keller's accumulation buffer): new photons, VPLs and
+    /// sub-pixel jitter every frame. Frame i is the mean of frames 0..=i.
+    #[arg(long)]
+    accumulate: bool,
+    /// Index of the scene camera (default: the first; a framing camera if the file has none).
+    #[arg(long)]
+    camera: Option<usize>,
+    /// Exposure in stops for the PNGs only; the EXRs are never scaled.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    exposure: f32,
+    /// Output folder for frame_NNNN.exr and frame_NNNN.png. Default: out/<scene>/.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print per-pass GPU timings (where timestamp queries exist) and CPU timings.
+    #[arg(long)]
+    stats: bool,
+    /// Overwrite an existing frame set.
+    #[arg(long)]
+    force: bool,
+}
+
+/// Renderer flags shared by `render` and `view`.
+#[derive(Args, Debug, Clone)]
+struct RendererArgs {
     /// VPLs per frame (N).
     #[arg(long, default_value_t = 256)]
     vpls: usize,
@@ -148,28 +224,37 @@ struct RenderArgs {
     /// Receiver offset along the normal before each shadow lookup, in shadow-map texels.
     #[arg(long, default_value_t = 1.0)]
     normal_offset: f32,
-    /// Average the frames (Keller's accumulation buffer): new photons, VPLs and
-    /// sub-pixel jitter every frame. Frame i is the mean of frames 0..=i.
-    #[arg(long)]
-    accumulate: bool,
-    /// Index of the scene camera (default: the first; a framing camera if the file has none).
-    #[arg(long)]
-    camera: Option<usize>,
     /// Seed of every random choice; the same seed gives the same frames on the same device.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Exposure in stops for the PNGs only; the EXRs are never scaled.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    exposure: f32,
-    /// Output folder for frame_NNNN.exr and frame_NNNN.png. Default: out/<scene>/.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Print per-pass GPU timings (where timestamp queries exist) and CPU timings.
-    #[arg(long)]
-    stats: bool,
-    /// Overwrite an existing frame set.
-    #[arg(long)]
-    force: bool,
+}
+
+impl RendererArgs {
+    /// Checks the values and makes the renderer's settings.
+    fn settings(&self, (width, height): (u32, u32)) -> Result<crate::render::Settings> {
+        if !(0.0..=1.0).contains(&self.mh_rate) {
+            bail!("--mh-rate must be between 0 and 1");
+        }
+        if !(self.clamp.is_finite() && self.clamp >= 0.0) {
+            bail!("--clamp must be 0 (off) or positive");
+        }
+        if self.vpls == 0 {
+            bail!("--vpls must be at least 1");
+        }
+        Ok(crate::render::Settings {
+            width,
+            height,
+            vpls: self.vpls,
+            paths: self.paths,
+            clamp: self.clamp,
+            vpl_shadow_res: self.shadow_res,
+            normal_offset: self.normal_offset,
+            sampler: self.sampler,
+            mh_rate: self.mh_rate,
+            seed: self.seed,
+            ..crate::render::Settings::default()
+        })
+    }
 }
 
 pub fn main() -> ExitCode {
@@ -222,7 +307,9 @@ fn process_uid() -> u32 {
 
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        None => render_cmd(RenderArgs::parse_default()),
+        None if display_present() => view_cmd(default_args::<ViewArgs>()),
+        None => render_cmd(default_args::<RenderArgs>()),
+        Some(Command::View(a)) => view_cmd(a),
         Some(Command::Render(a)) => render_cmd(a),
         Some(Command::Reference(a)) => reference_cmd(a),
         Some(Command::Compare { test, reference }) => compare_cmd(&test, &reference),
@@ -232,15 +319,59 @@ fn run(cli: Cli) -> Result<()> {
     }
 }
 
-impl RenderArgs {
-    fn parse_default() -> Self {
-        #[derive(Parser)]
-        struct Wrap {
-            #[command(flatten)]
-            a: RenderArgs,
-        }
-        Wrap::parse_from(["bounce"]).a
+/// A command's arguments with every default, as if given alone.
+fn default_args<A: Args + clap::FromArgMatches>() -> A {
+    #[derive(Parser)]
+    struct Wrap<A: Args> {
+        #[command(flatten)]
+        a: A,
     }
+    Wrap::<A>::parse_from(["bounce"]).a
+}
+
+/// A window system to open a window on.
+fn display_present() -> bool {
+    ["DISPLAY", "WAYLAND_DISPLAY"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
+}
+
+fn view_cmd(a: ViewArgs) -> Result<()> {
+    if let Some(s) = a.scale
+        && !(s.is_finite() && s > 0.0 && s <= 4.0)
+    {
+        bail!("--scale must be in (0, 4]");
+    }
+    if !a.time.is_finite() {
+        bail!("--time must be a finite number of seconds");
+    }
+    if let Some(p) = &a.screenshot
+        && p.extension().is_none_or(|e| !e.eq_ignore_ascii_case("png"))
+    {
+        bail!(
+            "--screenshot '{}' must name a .png file; the linear EXR is written beside it",
+            p.display()
+        );
+    }
+    let settings = a.r.settings(a.size)?;
+    let (scene, world) = open_at(&a.scene, a.time, a.camera)?;
+    drop(world);
+    let opts = crate::app::Options {
+        size: a.size,
+        scale: a.scale,
+        settings,
+        camera: a.camera,
+        time: a.time,
+        play: a.play,
+        exposure: a.exposure,
+        frames: a.frames,
+        screenshot: a.screenshot,
+        screenshot_dir: a.screenshot_dir,
+        force: a.force,
+        accumulate_limit: a.accumulate_limit,
+    };
+    crate::app::run(scene, opts)?;
+    Ok(())
 }
 
 fn scene_stem(spec: &str) -> String {
@@ -428,12 +559,10 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
     if !(a.fps.is_finite() && a.fps > 0.0 && a.start.is_finite()) {
         bail!("--fps must be a positive number and --start a finite time");
     }
-    if !(0.0..=1.0).contains(&a.mh_rate) {
-        bail!("--mh-rate must be between 0 and 1");
-    }
-    if !(a.clamp.is_finite() && a.clamp >= 0.0) {
-        bail!("--clamp must be 0 (off) or positive");
-    }
+    let settings = Settings {
+        accumulate: a.accumulate,
+        ..a.r.settings(a.size)?
+    };
     let (scene, world0) = open_at(&a.scene, a.start, a.camera)?;
     if a.accumulate && scene.is_animated() && a.frames > 1 {
         eprintln!(
@@ -442,21 +571,6 @@ fn render_cmd(a: RenderArgs) -> Result<()> {
     }
     let gpu = crate::gpu::Gpu::new()?;
     eprintln!("device: {}", gpu.describe());
-    let (width, height) = a.size;
-    let settings = Settings {
-        width,
-        height,
-        vpls: a.vpls,
-        paths: a.paths,
-        clamp: a.clamp,
-        vpl_shadow_res: a.shadow_res,
-        normal_offset: a.normal_offset,
-        sampler: a.sampler,
-        mh_rate: a.mh_rate,
-        seed: a.seed,
-        accumulate: a.accumulate,
-        ..Settings::default()
-    };
     let mut renderer = Renderer::new(gpu, &scene, &world0, settings)?;
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create '{}'", dir.display()))?;
     let pb = ProgressBar::new(a.frames as u64);

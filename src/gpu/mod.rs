@@ -442,13 +442,13 @@ pub fn position_pipeline(
 
 /// A single-level, single-sample 2D texture.
 pub fn texture_2d(
-    gpu: &Gpu,
+    device: &wgpu::Device,
     label: &str,
     (width, height): (u32, u32),
     format: wgpu::TextureFormat,
     usage: wgpu::TextureUsages,
 ) -> wgpu::Texture {
-    gpu.device.create_texture(&wgpu::TextureDescriptor {
+    device.create_texture(&wgpu::TextureDescriptor {
         label: Some(label),
         size: wgpu::Extent3d {
             width,

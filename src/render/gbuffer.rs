@@ -35,7 +35,7 @@ pub struct GBufferPass {
 impl GBufferPass {
     pub fn new(gpu: &Gpu, scene: &GpuScene, targets: &Targets) -> Result<Self, GpuError> {
         let (w, h) = targets.size;
-        let tex = |label, format, usage| texture_2d(gpu, label, (w, h), format, usage);
+        let tex = |label, format, usage| texture_2d(&gpu.device, label, (w, h), format, usage);
         let vis = tex(
             "visibility",
             VIS_FORMAT,

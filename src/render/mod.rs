@@ -11,6 +11,7 @@
 pub mod direct;
 pub mod gbuffer;
 pub mod indirect;
+pub mod present;
 pub mod projection;
 pub mod shadow;
 
@@ -35,6 +36,7 @@ pub const SHADERS: &[(&str, &str)] = &[
     ("shadow", shadow::SOURCE),
     ("direct", direct::SOURCE),
     ("indirect", indirect::SOURCE),
+    ("present", present::SOURCE),
 ];
 
 #[derive(Debug, thiserror::Error)]
@@ -103,6 +105,9 @@ impl Settings {
     }
 }
 
+/// The CPU-side stage that waits for the GPU passes and the read-back.
+pub const GPU_STAGE: &str = "gpu + readback";
+
 /// What one frame cost and chose.
 #[derive(Clone, Debug, Default)]
 pub struct FrameStats {
@@ -167,6 +172,10 @@ pub struct Output {
     /// Linear radiance: this frame, or the running mean with `accumulate`.
     pub image: Frame,
     pub stats: FrameStats,
+    /// World-space positions of this frame's VPLs (for the window's overlay).
+    pub vpls: Vec<Vec3>,
+    /// Frames averaged into `image` (1 without accumulation).
+    pub accumulated: u64,
 }
 
 /// GPU buffers shared by the passes.
@@ -331,6 +340,39 @@ impl Renderer {
         self.sampler.reset();
         self.frames = 0;
         self.prev_ids.clear();
+    }
+
+    /// Changes the image size: new G-buffer and frame buffers (resets history).
+    pub fn resize(&mut self, width: u32, height: u32) -> Result<(), RenderError> {
+        if (width, height) == (self.settings.width, self.settings.height) {
+            return Ok(());
+        }
+        crate::frame::check_size(width, height)?;
+        let lights = self.targets.lights.size() as usize / std::mem::size_of::<GpuLight>();
+        let mut targets = Targets::new(&self.gpu, width, height, lights)?;
+        // Passes cache bind groups by generation: a new set must not match.
+        targets.generation = self.targets.generation + 1;
+        self.gbuffer = gbuffer::GBufferPass::new(&self.gpu, &self.scene, &targets)?;
+        self.targets = targets;
+        self.settings.width = width;
+        self.settings.height = height;
+        self.reset();
+        Ok(())
+    }
+
+    /// Sets the geometry-term clamp (see [`Settings::clamp`]). Temporal
+    /// history stays: the next frame simply shades with the new clamp.
+    pub fn set_clamp(&mut self, clamp: f32) {
+        self.settings.clamp = clamp.max(0.0);
+    }
+
+    /// Turns accumulation on or off (resets history when it changes: an
+    /// accumulated frame set and a coherent sequence use different paths).
+    pub fn set_accumulate(&mut self, on: bool) {
+        if on != self.settings.accumulate {
+            self.settings.accumulate = on;
+            self.reset();
+        }
     }
 
     /// Changes the VPL count or sampler (resets history).
@@ -558,7 +600,7 @@ impl Renderer {
         enc.copy_buffer_to_buffer(&self.targets.accum, 0, &self.targets.readback, 0, bytes);
         gpu.queue.submit([enc.finish()]);
         let data = gpu.read_buffer(&self.targets.readback)?;
-        lap("gpu + readback", &mut cpu_ms);
+        lap(GPU_STAGE, &mut cpu_ms);
         let gpu_ms = self.timer.read(gpu);
 
         let texels: &[[f32; 4]] = bytemuck::cast_slice(&data);
@@ -567,6 +609,8 @@ impl Renderer {
         self.frames += 1;
         Ok(Output {
             image,
+            vpls: frames.iter().map(|f| f.eye).collect(),
+            accumulated: if s.accumulate { self.frames } else { 1 },
             stats: FrameStats {
                 cpu_ms,
                 gpu_ms,

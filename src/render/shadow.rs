@@ -194,7 +194,7 @@ impl ShadowPass {
 
     fn atlas_texture(gpu: &Gpu, w: u32, h: u32) -> wgpu::Texture {
         let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
-        texture_2d(gpu, "shadow atlas", (w, h), FORMAT, usage)
+        texture_2d(&gpu.device, "shadow atlas", (w, h), FORMAT, usage)
     }
 
     fn bind(gpu: &Gpu, bgl: &wgpu::BindGroupLayout, views: &wgpu::Buffer) -> wgpu::BindGroup {

@@ -1,0 +1,177 @@
+//! The egui panel: live switches and frame statistics, and the VPL overlay.
+
+use super::Controls;
+use super::worker::Done;
+use crate::render::projection;
+use crate::vpl::SamplerKind;
+use glam::Vec4Swizzles;
+
+/// What the panel shows besides the controls.
+pub struct Readout<'a> {
+    pub device: &'a str,
+    pub scene: &'a str,
+    pub duration: f32,
+    pub display_fps: f64,
+    pub render_fps: f64,
+    pub frame: Option<&'a Done>,
+    pub status: &'a str,
+    pub max_vpls: usize,
+}
+
+/// Draws the panel; edits `c` in place. Returns true if "screenshot" was clicked.
+pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
+    let mut shot = false;
+    if !c.panel {
+        return false;
+    }
+    egui::Window::new("bounce")
+        .default_pos([8.0, 8.0])
+        .default_width(270.0)
+        .resizable(false)
+        .show(ctx, |ui| {
+            ui.label(format!("{} on {}", r.scene, r.device));
+            ui.label(format!(
+                "{:.1} fps display, {:.2} fps render",
+                r.display_fps, r.render_fps
+            ));
+            ui.separator();
+            ui.horizontal(|ui| {
+                ui.label("sampler");
+                ui.radio_value(&mut c.sampler, SamplerKind::Mh, "MH");
+                ui.radio_value(&mut c.sampler, SamplerKind::Cdf, "CDF");
+            });
+            ui.add(
+                egui::Slider::new(&mut c.vpls, 1..=r.max_vpls)
+                    .logarithmic(true)
+                    .text("VPLs"),
+            );
+            ui.horizontal(|ui| {
+                ui.checkbox(&mut c.clamp_on, "clamp");
+                ui.add_enabled(
+                    c.clamp_on,
+                    egui::Slider::new(&mut c.clamp, 1.0..=10000.0).logarithmic(true),
+                );
+            });
+            ui.add(egui::Slider::new(&mut c.exposure, -8.0..=8.0).text("exposure (EV)"));
+            if r.duration > 0.0 {
+                ui.horizontal(|ui| {
+                    let label = if c.playing { "pause" } else { "play" };
+                    if ui.button(label).clicked() {
+                        c.playing = !c.playing;
+                    }
+                    ui.add(egui::Slider::new(&mut c.time, 0.0..=r.duration).text("s"));
+                });
+            } else {
+                ui.label("no animation");
+            }
+            ui.horizontal(|ui| {
+                ui.checkbox(&mut c.overlay, "show VPLs");
+                if ui.button("screenshot").clicked() {
+                    shot = true;
+                }
+            });
+            ui.separator();
+            if let Some(f) = r.frame {
+                let s = &f.stats;
+                ui.label(format!(
+                    "{} VPLs of {} candidates, {} frame(s) averaged",
+                    s.vpls, s.candidates, f.accumulated
+                ));
+                if f.accumulated > 1 {
+                    ui.label("still: averaging frames, fresh VPLs each frame");
+                } else if c.sampler == SamplerKind::Mh {
+                    ui.label(format!(
+                        "MH acceptance {:.1} %, kept {:.1} %",
+                        100.0 * s.acceptance,
+                        100.0 * s.kept
+                    ));
+                } else {
+                    ui.label(format!("kept {:.1} %", 100.0 * s.kept));
+                }
+                ui.label(format!("frame {:.1} ms on the render thread", f.wall_ms));
+                egui::Grid::new("stages").striped(true).show(ui, |ui| {
+                    for (k, v) in &s.cpu_ms {
+                        ui.label(format!("cpu {k}"));
+                        ui.label(format!("{v:.2} ms"));
+                        ui.end_row();
+                    }
+                    for (k, v) in &s.gpu_ms {
+                        ui.label(format!("gpu {k}"));
+                        ui.label(format!("{v:.2} ms"));
+                        ui.end_row();
+                    }
+                });
+                if s.gpu_ms.is_empty() {
+                    ui.label("no GPU timestamp queries on this device");
+                }
+                let cpu = cpu_share(&s.cpu_ms, s.total_ms);
+                ui.label(format!("CPU stages {:.0} % of the frame", 100.0 * cpu));
+            } else {
+                ui.label("rendering the first frame…");
+            }
+            if !r.status.is_empty() {
+                ui.separator();
+                ui.label(r.status);
+            }
+            ui.separator();
+            ui.small(super::input::KEYS_HELP);
+        });
+    shot
+}
+
+/// Share of the frame spent in CPU stages (all but waiting on the GPU).
+pub fn cpu_share(cpu_ms: &[(&str, f64)], total_ms: f64) -> f64 {
+    if total_ms.is_nan() || total_ms <= 0.0 {
+        return 0.0;
+    }
+    let cpu: f64 = cpu_ms
+        .iter()
+        .filter(|(k, _)| *k != crate::render::GPU_STAGE)
+        .map(|(_, v)| v)
+        .sum();
+    (cpu / total_ms).clamp(0.0, 1.0)
+}
+
+/// Draws the frame's VPLs as points over the image (`size`: the window in
+/// egui points).
+pub fn overlay(ctx: &egui::Context, f: &Done, size: egui::Vec2) {
+    let (w, h) = (f.image.width as f32, f.image.height as f32);
+    let cam = &f.camera;
+    let znear = cam.znear.max(1e-6);
+    let proj = projection::perspective(cam.yfov, w / h, znear, cam.zfar.filter(|&z| z > znear));
+    let m = proj * projection::look_to(cam.position, cam.forward, cam.up);
+    let painter = ctx.layer_painter(egui::LayerId::background());
+    for p in &f.vpls {
+        let clip = m * p.extend(1.0);
+        if clip.w.is_nan() || clip.w <= 0.0 {
+            continue;
+        }
+        let ndc = clip.xyz() / clip.w;
+        if ndc.x.abs() > 1.0 || ndc.y.abs() > 1.0 {
+            continue;
+        }
+        let at = egui::pos2((ndc.x + 1.0) * 0.5 * size.x, (1.0 - ndc.y) * 0.5 * size.y);
+        painter.circle(
+            at,
+            2.5,
+            egui::Color32::from_rgb(255, 210, 40),
+            egui::Stroke::new(1.0, egui::Color32::BLACK),
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cpu_share_leaves_out_the_gpu_wait() {
+        let s = [
+            ("photons", 10.0),
+            ("selection", 5.0),
+            (crate::render::GPU_STAGE, 85.0),
+        ];
+        assert!((cpu_share(&s, 100.0) - 0.15).abs() < 1e-12);
+        assert_eq!(cpu_share(&s, 0.0), 0.0);
+    }
+}

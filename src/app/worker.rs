@@ -1,0 +1,238 @@
+//! The render thread. It owns the [`Renderer`] (the same one `bounce render`
+//! uses), so photon shooting, selection and the GPU frame never block the
+//! window: the window thread posts the latest [`Request`] and keeps drawing
+//! the last finished frame; the worker always renders the newest request.
+//!
+//! Accumulation: a frame whose request equals the previous one is "still",
+//! and still frames average (fresh photons and VPLs each frame) up to
+//! `accumulate_limit`; any change — camera, scene time or a setting — shades
+//! one plain frame, which restarts the average. While things move, the MH
+//! chains carry over from frame to frame; that is what keeps them steady.
+
+use crate::frame::Frame;
+use crate::gpu::Gpu;
+use crate::render::{FrameStats, Renderer, Settings};
+use crate::scene::{Camera, Scene, World};
+use crate::vpl::SamplerKind;
+use glam::Vec3;
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::thread::JoinHandle;
+use std::time::Instant;
+
+/// What the window wants rendered.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Request {
+    pub camera: Camera,
+    pub time: f32,
+    pub size: (u32, u32),
+    pub vpls: usize,
+    pub sampler: SamplerKind,
+    pub clamp: f32,
+}
+
+/// A finished frame.
+pub struct Done {
+    pub image: Frame,
+    pub stats: FrameStats,
+    pub vpls: Vec<Vec3>,
+    /// The camera and size the frame was rendered with (for the overlay).
+    pub camera: Camera,
+    /// Frames averaged into `image`.
+    pub accumulated: u64,
+    /// Frames rendered since start, this one included.
+    pub index: u64,
+    /// Wall time of the frame on the worker, milliseconds.
+    pub wall_ms: f64,
+}
+
+#[derive(Default)]
+struct State {
+    request: Option<Request>,
+    done: Option<Done>,
+    error: Option<String>,
+    quit: bool,
+    /// Frames rendered.
+    rendered: u64,
+}
+
+struct Shared {
+    state: Mutex<State>,
+    wake: Condvar,
+}
+
+impl Shared {
+    fn lock(&self) -> MutexGuard<'_, State> {
+        // A panic on the worker poisons the lock; the state is still usable.
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+pub struct Worker {
+    shared: Arc<Shared>,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// Worker limits.
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    /// Still frames averaged before the worker idles.
+    pub accumulate_limit: u64,
+    /// Stop after this many frames (for `--frames`).
+    pub stop_after: Option<u64>,
+}
+
+impl Worker {
+    /// Starts the thread. `notify` is called after each frame (and on error)
+    /// from the worker; it wakes the window's event loop.
+    pub fn spawn(
+        gpu: Gpu,
+        scene: Arc<Scene>,
+        settings: Settings,
+        limits: Limits,
+        notify: impl Fn() + Send + 'static,
+    ) -> Self {
+        let shared = Arc::new(Shared {
+            state: Mutex::new(State::default()),
+            wake: Condvar::new(),
+        });
+        let s = shared.clone();
+        let thread = std::thread::Builder::new()
+            .name("bounce-render".into())
+            .spawn(move || {
+                if let Err(e) = run(gpu, &scene, settings, limits, &s, &notify) {
+                    s.lock().error = Some(e);
+                    notify();
+                }
+            })
+            .ok();
+        if thread.is_none() {
+            shared.lock().error = Some("cannot start the render thread".into());
+        }
+        Self { shared, thread }
+    }
+
+    /// Posts the newest request (replacing one not yet started).
+    pub fn request(&self, r: Request) {
+        let mut st = self.shared.lock();
+        if st.request.as_ref() != Some(&r) {
+            st.request = Some(r);
+            self.shared.wake.notify_all();
+        }
+    }
+
+    /// The newest finished frame, if one came since the last call.
+    pub fn take(&self) -> Option<Done> {
+        self.shared.lock().done.take()
+    }
+
+    /// The error that stopped the worker, if any.
+    pub fn error(&self) -> Option<String> {
+        self.shared.lock().error.clone()
+    }
+
+    pub fn rendered(&self) -> u64 {
+        self.shared.lock().rendered
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        self.shared.lock().quit = true;
+        self.shared.wake.notify_all();
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn run(
+    gpu: Gpu,
+    scene: &Scene,
+    settings: Settings,
+    limits: Limits,
+    shared: &Shared,
+    notify: &dyn Fn(),
+) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("{}: {e}", scene.name);
+    // The first request fixes the start-up size, time and settings.
+    let first = {
+        let mut st = shared.lock();
+        loop {
+            if st.quit {
+                return Ok(());
+            }
+            if let Some(r) = &st.request {
+                break r.clone();
+            }
+            st = shared.wake.wait(st).unwrap_or_else(|e| e.into_inner());
+        }
+    };
+    let mut world_time = first.time;
+    let mut world: World = scene.world(world_time);
+    let mut renderer = Renderer::new(
+        gpu,
+        scene,
+        &world,
+        Settings {
+            width: first.size.0,
+            height: first.size.1,
+            vpls: first.vpls,
+            sampler: first.sampler,
+            clamp: first.clamp,
+            ..settings
+        },
+    )
+    .map_err(|e| err(&e))?;
+    let mut prev: Option<Request> = None;
+    let mut accumulated = 0u64;
+    loop {
+        let req = {
+            let mut st = shared.lock();
+            loop {
+                if st.quit || limits.stop_after.is_some_and(|n| st.rendered >= n) {
+                    return Ok(());
+                }
+                if let Some(r) = &st.request {
+                    let idle = prev.as_ref() == Some(r) && accumulated >= limits.accumulate_limit;
+                    if !idle {
+                        break r.clone();
+                    }
+                }
+                st = shared.wake.wait(st).unwrap_or_else(|e| e.into_inner());
+            }
+        };
+        let start = Instant::now();
+        // The first frame counts as still: a window that opens and does
+        // nothing renders the same sequence as `bounce render --accumulate`.
+        let still = prev.as_ref().is_none_or(|p| *p == req);
+        renderer
+            .resize(req.size.0, req.size.1)
+            .map_err(|e| err(&e))?;
+        let s = renderer.settings();
+        if s.vpls != req.vpls || s.sampler != req.sampler {
+            renderer.set_vpls(req.vpls, req.sampler);
+        }
+        renderer.set_clamp(req.clamp);
+        renderer.set_accumulate(still);
+        if req.time != world_time && scene.is_animated() {
+            world = scene.world(req.time);
+            world_time = req.time;
+        }
+        let out = renderer.render(&world, &req.camera).map_err(|e| err(&e))?;
+        accumulated = out.accumulated;
+        let mut st = shared.lock();
+        st.rendered += 1;
+        st.done = Some(Done {
+            image: out.image,
+            stats: out.stats,
+            vpls: out.vpls,
+            camera: req.camera,
+            accumulated: out.accumulated,
+            index: st.rendered,
+            wall_ms: start.elapsed().as_secs_f64() * 1e3,
+        });
+        drop(st);
+        prev = Some(req);
+        notify();
+    }
+}

@@ -1,0 +1,171 @@
+//! Present pass: draws a finished linear frame to a window's surface with
+//! the exposure, tonemap and sRGB encoding of the PNG files.
+
+use crate::frame::Frame;
+use crate::gpu::layout::*;
+use crate::gpu::texture_2d;
+use wgpu::ShaderStages as S;
+
+pub const SOURCE: &str = include_str!("../../shaders/present.wgsl");
+
+const IMAGE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+
+pub struct PresentPass {
+    pipeline: wgpu::RenderPipeline,
+    layout: wgpu::BindGroupLayout,
+    params: wgpu::Buffer,
+    /// The uploaded frame, its size and bind group.
+    image: Option<((u32, u32), wgpu::Texture, wgpu::BindGroup)>,
+    /// The target format does the sRGB encoding itself.
+    target_srgb: bool,
+}
+
+impl PresentPass {
+    /// A pass that draws into `format` targets. The device is passed bare
+    /// (not [`crate::gpu::Gpu`]) because the window thread holds only a
+    /// handle to the device the render thread owns.
+    pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("present"),
+            source: wgpu::ShaderSource::Wgsl(SOURCE.into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("present"),
+            entries: &[
+                texture(
+                    0,
+                    wgpu::TextureSampleType::Float { filterable: false },
+                    wgpu::TextureViewDimension::D2,
+                    S::FRAGMENT,
+                ),
+                uniform(1, false, S::FRAGMENT),
+            ],
+        });
+        let pl = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("present"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("present"),
+            layout: Some(&pl),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(format.into())],
+            }),
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            multiview_mask: None,
+            cache: None,
+        });
+        let params = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("present params"),
+            size: 16,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        Self {
+            pipeline,
+            layout,
+            params,
+            image: None,
+            target_srgb: format.is_srgb(),
+        }
+    }
+
+    /// Uploads a frame to draw.
+    pub fn upload(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, frame: &Frame) {
+        let size = (frame.width, frame.height);
+        if self.image.as_ref().is_none_or(|(s, _, _)| *s != size) {
+            let tex = texture_2d(
+                device,
+                "present image",
+                size,
+                IMAGE_FORMAT,
+                wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            );
+            let view = tex.create_view(&Default::default());
+            let bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("present"),
+                layout: &self.layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(&view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: self.params.as_entire_binding(),
+                    },
+                ],
+            });
+            self.image = Some((size, tex, bg));
+        }
+        let Some((_, tex, _)) = &self.image else {
+            return;
+        };
+        let texels: Vec<[f32; 4]> = frame.pixels.iter().map(|p| [p.x, p.y, p.z, 1.0]).collect();
+        queue.write_texture(
+            tex.as_image_copy(),
+            bytemuck::cast_slice(&texels),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(frame.width * 16),
+                rows_per_image: Some(frame.height),
+            },
+            wgpu::Extent3d {
+                width: frame.width,
+                height: frame.height,
+                depth_or_array_layers: 1,
+            },
+        );
+    }
+
+    /// Draws the uploaded frame (black before the first) over `target`.
+    pub fn encode(
+        &self,
+        queue: &wgpu::Queue,
+        enc: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        target_size: (u32, u32),
+        exposure_ev: f32,
+    ) {
+        let params = [
+            exposure_ev.exp2(),
+            if self.target_srgb { 0.0 } else { 1.0 },
+            target_size.0 as f32,
+            target_size.1 as f32,
+        ];
+        queue.write_buffer(&self.params, 0, bytemuck::cast_slice(&params));
+        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("present"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        if let Some((_, _, bg)) = &self.image {
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, bg, &[]);
+            pass.draw(0..3, 0..1);
+        }
+    }
+}

@@ -1,0 +1,260 @@
+//! The window (`bounce view`) end to end under Xvfb with the Vulkan software
+//! device: it runs a fixed number of frames, exits on its own, and its
+//! screenshot is the frame `bounce render` makes of the same view.
+//!
+//! Needs `Xvfb` on PATH (`.ci/run` installs it). Keyboard handling is tested
+//! on the input-to-action layer (`src/app/input.rs`), not through a window.
+
+mod common;
+
+use bounce::frame::Frame;
+use common::*;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+/// A private X server for one test, stopped on drop.
+struct Xvfb {
+    child: Child,
+    display: String,
+}
+
+impl Xvfb {
+    fn start() -> Self {
+        static NEXT: AtomicU32 = AtomicU32::new(0);
+        for _ in 0..20 {
+            let n = 200 + (std::process::id() % 500) * 8 + NEXT.fetch_add(1, Ordering::Relaxed) % 8;
+            let socket = PathBuf::from(format!("/tmp/.X11-unix/X{n}"));
+            if socket.exists() || Path::new(&format!("/tmp/.X{n}-lock")).exists() {
+                continue;
+            }
+            let child = Command::new("Xvfb")
+                .args([
+                    format!(":{n}").as_str(),
+                    "-screen",
+                    "0",
+                    "800x600x24",
+                    "-nolisten",
+                    "tcp",
+                ])
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("Xvfb runs (apt-get install xvfb; .ci/run installs it)");
+            let mut x = Self {
+                child,
+                display: format!(":{n}"),
+            };
+            let start = Instant::now();
+            while start.elapsed() < Duration::from_secs(10) {
+                if socket.exists() {
+                    return x;
+                }
+                if let Ok(Some(_)) = x.child.try_wait() {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            let _ = x.child.kill();
+        }
+        panic!("could not start Xvfb on a free display");
+    }
+
+    /// Runs `bounce` on this display, killing it after `limit`.
+    fn bounce(&self, args: &[&str], dir: &Path, limit: Duration) -> Output {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_bounce"))
+            .args(args)
+            .current_dir(dir)
+            .env("DISPLAY", &self.display)
+            .env_remove("WAYLAND_DISPLAY")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("runs the binary");
+        let start = Instant::now();
+        loop {
+            if child.try_wait().expect("waits").is_some() {
+                return child.wait_with_output().expect("collects output");
+            }
+            if start.elapsed() > limit {
+                let _ = child.kill();
+                let out = child.wait_with_output().expect("collects output");
+                panic!(
+                    "bounce {args:?} did not exit within {limit:?}: {}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+impl Drop for Xvfb {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+const LIMIT: Duration = Duration::from_secs(180);
+
+/// The window's still frames accumulate exactly as `bounce render
+/// --accumulate` does, so after 30 frames its screenshot is that command's
+/// frame 29. Measured on llvmpipe: identical (FLIP 0, relMSE 0); the
+/// tolerance (mean FLIP ≤ 0.01, relMSE ≤ 1e-4) allows for a driver that
+/// reorders float sums, and still fails for an image that is off by one
+/// accumulated frame (FLIP ≈ 0.03 at this size) or a different sampler seed.
+#[test]
+fn view_runs_30_frames_and_its_screenshot_matches_the_headless_render() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-shot");
+    let o = x.bounce(
+        &[
+            "view",
+            "cornell_box",
+            "--size",
+            "40x40",
+            "--scale",
+            "1",
+            "--frames",
+            "30",
+            "--screenshot",
+            "shot.png",
+        ],
+        &dir,
+        LIMIT,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    let shot = Frame::read_exr(&dir.join("shot.exr")).expect("the screenshot's EXR");
+    assert_eq!((shot.width, shot.height), (40, 40));
+    assert!(shot.is_finite());
+    // Not black: bright on average, and lit nearly everywhere (the Cornell
+    // box fills the view; only the emitter's back and deep shadow are dark).
+    assert!(shot.mean() > 0.05, "mean {}", shot.mean());
+    let lit = shot
+        .pixels
+        .iter()
+        .filter(|p| p.max_element() > 1e-3)
+        .count();
+    assert!(
+        lit as f64 > 0.9 * shot.pixels.len() as f64,
+        "{lit} lit pixels"
+    );
+    // The PNG is the tonemapped EXR.
+    let png = image::open(dir.join("shot.png"))
+        .expect("the screenshot's PNG")
+        .to_rgb8();
+    assert_eq!(png.as_raw(), &shot.to_srgb8(0.0));
+    // The summary names the frame count and the CPU share.
+    assert!(stderr(&o).contains("30 frames at 40x40"), "{}", stderr(&o));
+
+    let h = std::process::Command::new(env!("CARGO_BIN_EXE_bounce"))
+        .args([
+            "render",
+            "cornell_box",
+            "--size",
+            "40x40",
+            "--frames",
+            "30",
+            "--accumulate",
+            "--out",
+            "h",
+        ])
+        .current_dir(&dir)
+        .env_remove("DISPLAY")
+        .output()
+        .expect("runs the binary");
+    assert!(h.status.success(), "{}", stderr(&h));
+    let head = Frame::read_exr(&dir.join("h/frame_0029.exr")).unwrap();
+    let flip = bounce::metrics::flip(&shot, &head).unwrap();
+    let rel = bounce::metrics::relmse(&shot, &head).unwrap();
+    assert!(flip <= 0.01 && rel <= 1e-4, "FLIP {flip}, relMSE {rel}");
+    // The tolerance can fail: one accumulated frame fewer is visibly different.
+    let fewer = Frame::read_exr(&dir.join("h/frame_0003.exr")).unwrap();
+    let flip_fewer = bounce::metrics::flip(&shot, &fewer).unwrap();
+    assert!(flip_fewer > 0.01, "FLIP against 4 frames {flip_fewer}");
+}
+
+/// `--scale` sets the render size from the window size.
+#[test]
+fn view_renders_at_a_fraction_of_the_window() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-scale");
+    let o = x.bounce(
+        &[
+            "view",
+            "--size",
+            "64x48",
+            "--scale",
+            "0.5",
+            "--frames",
+            "2",
+            "--sampler",
+            "cdf",
+            "--screenshot",
+            "s.png",
+        ],
+        &dir,
+        LIMIT,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let shot = Frame::read_exr(&dir.join("s.exr")).unwrap();
+    assert_eq!((shot.width, shot.height), (32, 24));
+    assert!(shot.mean() > 0.05);
+}
+
+#[test]
+fn view_of_a_bad_scene_is_a_clear_error() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-bad");
+    std::fs::write(dir.join("broken.gltf"), "{ not json").unwrap();
+    for (scene, what) in [
+        ("missing.gltf", "missing.gltf"),
+        ("broken.gltf", "broken.gltf"),
+    ] {
+        let o = x.bounce(&["view", scene, "--frames", "1"], &dir, LIMIT);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains(what) && e.starts_with("error:"), "{e}");
+        assert!(!e.contains("panicked"), "{e}");
+    }
+}
+
+#[test]
+fn view_refuses_to_overwrite_a_screenshot() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-force");
+    std::fs::write(dir.join("s.png"), b"keep me").unwrap();
+    let args = [
+        "view",
+        "--size",
+        "16x16",
+        "--frames",
+        "1",
+        "--screenshot",
+        "s.png",
+    ];
+    let o = x.bounce(&args, &dir, LIMIT);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(dir.join("s.png")).unwrap(), b"keep me");
+    // Not a PNG name: refused before any window opens.
+    let o = x.bounce(
+        &["view", "--frames", "1", "--screenshot", "s.jpg"],
+        &dir,
+        LIMIT,
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains(".png"), "{}", stderr(&o));
+    let mut forced = args.to_vec();
+    forced.push("--force");
+    let o = x.bounce(&forced, &dir, LIMIT);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_ne!(std::fs::read(dir.join("s.png")).unwrap(), b"keep me");
+}
