@@ -83,7 +83,7 @@ fn main() -> anyhow::Result<()> {
             };
             refs.push(bounce::reference::render(&w2, &bvh, &rs, &|| {})?);
         }
-        for kind in [SamplerKind::Cdf, SamplerKind::Mh] {
+        for kind in [SamplerKind::Cdf, SamplerKind::Stratified, SamplerKind::Mh] {
             let (w0, _) = setup(0);
             let vp = std::env::var("PROBE_VP")
                 .ok()

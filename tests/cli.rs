@@ -313,17 +313,16 @@ fn flicker_reports_temporal_and_per_frame_error() {
 fn bench_writes_csv_markdown_and_plot() {
     let dir = temp_dir("cli-bench");
     let args = [
-        "bench", "--vpls", "16,32", "--frames", "3", "--size", "16x16", "--spp", "8", "--out", "b",
+        "bench", "--vpls", "16,32", "--frames", "3", "--size", "16x16", "--spp", "8", "--seeds",
+        "2", "--out", "b",
     ];
     let o = bounce(&args, &dir);
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(dir.join("b/bench.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 2 * 2, "{csv}");
-    assert!(
-        csv.lines()
-            .skip(1)
-            .all(|l| l.starts_with("mh,") || l.starts_with("cdf,"))
-    );
+    assert_eq!(csv.lines().count(), 1 + 3 * 2, "{csv}");
+    for s in ["mh,", "cdf,", "stratified,"] {
+        assert_eq!(csv.lines().filter(|l| l.starts_with(s)).count(), 2, "{csv}");
+    }
     assert!(
         std::fs::read_to_string(dir.join("b/bench.md"))
             .unwrap()
@@ -337,4 +336,14 @@ fn bench_writes_csv_markdown_and_plot() {
     let o = bounce(&args, &dir);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("--force"));
+}
+
+#[test]
+fn view_without_a_display_is_a_clear_error() {
+    let dir = temp_dir("cli-view-nodisplay");
+    let o = bounce(&["view", "--frames", "1"], &dir);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.starts_with("error: cannot open a window"), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
 }

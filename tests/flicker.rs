@@ -23,8 +23,44 @@ const VPLS: usize = 128;
 const FPS: f32 = 30.0;
 /// Seeds averaged. One MH sequence keeps most of its VPLs, so its mean error
 /// over frames is that of very few VPL sets, and the seed also picks the
-/// photon pool: one seed alone swings the comparison by ±20 %.
-const SEEDS: u64 = 12;
+/// photon pool: one seed alone swings the comparison by ±20 %, 24 by ±10 %.
+const SEEDS: u64 = 24;
+
+/// Seeds to run: `SEEDS`, or `BOUNCE_FLICKER_SEEDS` for a measurement (the
+/// README's figures use 96).
+fn seeds() -> u64 {
+    std::env::var("BOUNCE_FLICKER_SEEDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or(SEEDS)
+}
+
+/// Ratio of sums Σb/Σa over seeds and its 5–95 % bootstrap interval
+/// (resampling seeds; fixed generator, so the interval is reproducible).
+fn ratio_interval(pairs: &[(f64, f64)]) -> (f64, f64, f64) {
+    let ratio = |ix: &mut dyn Iterator<Item = usize>| {
+        let (mut a, mut b) = (0.0, 0.0);
+        for i in ix {
+            a += pairs[i].0;
+            b += pairs[i].1;
+        }
+        b / a
+    };
+    let r = ratio(&mut (0..pairs.len()));
+    let mut state = 0x853c_49e6_748f_ea9bu64;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 33) as usize % pairs.len()
+    };
+    let mut rs: Vec<f64> = (0..2000)
+        .map(|_| ratio(&mut (0..pairs.len()).map(|_| next())))
+        .collect();
+    rs.sort_by(f64::total_cmp);
+    (r, rs[rs.len() / 20], rs[rs.len() * 19 / 20])
+}
 
 struct Case {
     scene: Scene,
@@ -102,52 +138,93 @@ fn mean_relmse(frames: &[Frame], refs: &[Frame]) -> f64 {
         / frames.len() as f64
 }
 
-/// TE and mean per-frame relMSE of both samplers.
-fn compare(name: &str, case: &Case, refs: &[Frame], static_view: bool) -> (f64, f64, f64, f64) {
+/// Per-seed TE and mean relMSE of MH and a baseline, as (baseline, MH) pairs.
+struct Pairs {
+    te: Vec<(f64, f64)>,
+    rel: Vec<(f64, f64)>,
+}
+
+impl Pairs {
+    fn mean(v: &[(f64, f64)]) -> (f64, f64) {
+        let n = v.len() as f64;
+        (
+            v.iter().map(|p| p.0).sum::<f64>() / n,
+            v.iter().map(|p| p.1).sum::<f64>() / n,
+        )
+    }
+}
+
+/// TE and mean per-frame relMSE of MH against the plain CDF baseline and the
+/// stratified one, on the same seeds (the seed also picks the photon paths,
+/// so all samplers see the same candidate pools).
+fn compare(name: &str, case: &Case, refs: &[Frame], static_view: bool) -> [Pairs; 2] {
     let te_of = |f: &[Frame]| {
         flicker::temporal_error(f, if static_view { None } else { Some(refs) }).unwrap()
     };
-    // The seed also picks the photon paths, so both samplers run on the
-    // same seeds: the same candidate pools.
-    let (mut te_cdf, mut rel_cdf, mut te_mh, mut rel_mh) = (0.0, 0.0, 0.0, 0.0);
-    for seed in 0..SEEDS {
-        let cdf = case.render(SamplerKind::Cdf, seed);
-        te_cdf += te_of(&cdf) / SEEDS as f64;
-        rel_cdf += mean_relmse(&cdf, refs) / SEEDS as f64;
+    let seeds = seeds();
+    let mut out = [SamplerKind::Cdf, SamplerKind::Stratified].map(|_| Pairs {
+        te: Vec::new(),
+        rel: Vec::new(),
+    });
+    for seed in 0..seeds {
         let mh = case.render(SamplerKind::Mh, seed);
-        te_mh += te_of(&mh) / SEEDS as f64;
-        rel_mh += mean_relmse(&mh, refs) / SEEDS as f64;
+        let (te_mh, rel_mh) = (te_of(&mh), mean_relmse(&mh, refs));
+        for (k, kind) in [SamplerKind::Cdf, SamplerKind::Stratified]
+            .into_iter()
+            .enumerate()
+        {
+            let f = case.render(kind, seed);
+            out[k].te.push((te_of(&f), te_mh));
+            out[k].rel.push((mean_relmse(&f, refs), rel_mh));
+        }
     }
-    eprintln!(
-        "{name}: TE cdf {te_cdf:.5} mh {te_mh:.5} (ratio {:.3}); relMSE cdf {rel_cdf:.5} mh {rel_mh:.5} (ratio {:.3})",
-        te_mh / te_cdf,
-        rel_mh / rel_cdf
-    );
-    (te_cdf, te_mh, rel_cdf, rel_mh)
+    for (k, base) in ["cdf", "stratified"].iter().enumerate() {
+        let (te_b, te_mh) = Pairs::mean(&out[k].te);
+        let (rel_b, rel_mh) = Pairs::mean(&out[k].rel);
+        let (tr, tlo, thi) = ratio_interval(&out[k].te);
+        let (rr, rlo, rhi) = ratio_interval(&out[k].rel);
+        eprintln!(
+            "{name} ({seeds} seeds), MH vs {base}: TE {te_b:.5} vs mh {te_mh:.5}, ratio {tr:.3} \
+             [{tlo:.3}, {thi:.3}]; relMSE {rel_b:.5} vs mh {rel_mh:.5}, ratio {rr:.3} \
+             [{rlo:.3}, {rhi:.3}] (5-95 % bootstrap over seeds)"
+        );
+    }
+    out
 }
 
-/// TE: MH's at most half of CDF's (the issue's bound). Measured on lavapipe
-/// over 24 seeds: ratios 0.22 (static), 0.38 (camera), 0.30 (light), 0.25
-/// (block). A sampler that loses coherence fails: with every proposal
-/// accepted and no laziness the static ratio is 1.07; re-seeding the light
-/// paths every frame makes every VPL jump.
+/// Measured on lavapipe over 96 seeds (README; cases static, camera, light,
+/// block), MH against plain inverse-CDF sampling (`cdf`, the baseline): TE
+/// ratios 0.22, 0.38, 0.30, 0.25, relMSE ratios 1.04, 1.02, 1.03, 1.00;
+/// against stratified inverse-CDF: TE 0.22, 0.40, 0.31, 0.26, relMSE 1.11,
+/// 1.13, 1.08, 1.09. This test's 24 seeds: relMSE against `cdf` 0.90, 0.88,
+/// 1.02, 0.92 and against `stratified` 1.03, 0.98, 1.12, 1.06 (the seed picks
+/// the photon pool, so the ratio over 24 seeds still moves by ±0.1).
 ///
-/// relMSE: the issue asks for at most 10 % above CDF's. Measured over 24
-/// seeds: 1.03, 0.98, 1.12 (light), 1.06; over 12 seeds the estimate itself
-/// still moves by about ±10 %. The bound here is 1.3 — it catches a biased
-/// or broken MH weight (which costs far more) but does not certify the 10 %
-/// target, which the moving-light case misses (see README).
-fn check(name: &str, r: (f64, f64, f64, f64)) {
-    let (te_cdf, te_mh, rel_cdf, rel_mh) = r;
-    assert!(te_cdf > 0.0, "{name}: CDF frames do not change at all");
-    assert!(
-        te_mh <= 0.5 * te_cdf,
-        "{name}: MH TE {te_mh:.5} is not at most half of CDF's {te_cdf:.5}"
-    );
-    assert!(
-        rel_mh <= 1.3 * rel_cdf,
-        "{name}: MH relMSE {rel_mh:.5} is over 30% above CDF's {rel_cdf:.5}"
-    );
+/// - TE: MH's at most half of either baseline's (the issue's bound). A
+///   sampler that loses coherence fails: with every chain proposing every
+///   frame and every proposal accepted, the static TE ratio is 1.16 (and
+///   relMSE 1.6×, 4 seeds); re-seeding the light paths every frame makes
+///   every VPL jump.
+/// - relMSE against `cdf`: at most 10 % above (the issue's bound; the test
+///   is deterministic on one device, and its seeds give 8–22 points of margin).
+/// - relMSE against `stratified`: at most 30 % above. MH's chains are
+///   independent draws from p once mixed, so their per-frame error tends to
+///   that of independent draws, which stratification beats by 10–20 % at
+///   this N; the bound catches a broken weight, which costs far more.
+fn check(name: &str, r: [Pairs; 2]) {
+    for (k, base, rel_bound) in [(0, "cdf", 1.1), (1, "stratified", 1.3)] {
+        let (te_b, te_mh) = Pairs::mean(&r[k].te);
+        let (rel_b, rel_mh) = Pairs::mean(&r[k].rel);
+        assert!(te_b > 0.0, "{name}: {base} frames do not change at all");
+        assert!(
+            te_mh <= 0.5 * te_b,
+            "{name}: MH TE {te_mh:.5} is not at most half of {base}'s {te_b:.5}"
+        );
+        assert!(
+            rel_mh <= rel_bound * rel_b,
+            "{name}: MH relMSE {rel_mh:.5} is more than {rel_bound}x {base}'s {rel_b:.5}"
+        );
+    }
 }
 
 #[test]

@@ -49,9 +49,9 @@ fn accumulate(scene: &Scene, size: u32, vpls: usize, checkpoints: &[u32]) -> Vec
         vpls,
         clamp: 0.0,
         accumulate: true,
-        // Keller accumulation with the baseline sampler: the test is about the
-        // renderer's physics, and the thresholds were measured with it.
-        sampler: bounce::vpl::SamplerKind::Cdf,
+        // Keller accumulation with stratified inverse-CDF draws: the test is
+        // about the renderer's physics, and the thresholds were measured with it.
+        sampler: bounce::vpl::SamplerKind::Stratified,
         ..Settings::default()
     };
     let mut r = renderer(scene, &world, s);
@@ -371,7 +371,11 @@ fn hard_cases_render_finite_images() {
     for scene in [&hidden, &tiny] {
         let world = scene.world(0.0);
         assert!(!world.camera(None).forward.is_nan());
-        for kind in [bounce::vpl::SamplerKind::Mh, bounce::vpl::SamplerKind::Cdf] {
+        for kind in [
+            bounce::vpl::SamplerKind::Mh,
+            bounce::vpl::SamplerKind::Cdf,
+            bounce::vpl::SamplerKind::Stratified,
+        ] {
             let s = Settings {
                 width: 24,
                 height: 24,

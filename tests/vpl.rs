@@ -128,19 +128,24 @@ fn cdf_selection_is_unbiased() {
     let (p, imp, full) = (&t.pool, &t.imp, t.full);
     let g = |c: &vpl::Candidate| t.g(c);
     assert!(full > 0.0);
-    let mut s = vpl::make_sampler(SamplerKind::Cdf, 9, 0.1);
-    let frames = 4000;
-    let mut mean = 0.0;
-    for f in 0..frames {
-        let (chosen, _) = s.select(p, imp, 64, f, &|_| true);
-        assert_eq!(chosen.len(), 64);
-        mean += chosen
-            .iter()
-            .map(|c| c.weight * g(&p.candidates[c.candidate]))
-            .sum::<f64>();
+    for kind in [SamplerKind::Cdf, SamplerKind::Stratified] {
+        let mut s = vpl::make_sampler(kind, 9, 0.1);
+        let frames = 4000;
+        let mut mean = 0.0;
+        for f in 0..frames {
+            let (chosen, _) = s.select(p, imp, 64, f, &|_| true);
+            assert_eq!(chosen.len(), 64);
+            mean += chosen
+                .iter()
+                .map(|c| c.weight * g(&p.candidates[c.candidate]))
+                .sum::<f64>();
+        }
+        mean /= frames as f64;
+        assert!(
+            (mean - full).abs() / full < 0.02,
+            "{kind:?}: {mean} vs {full}"
+        );
     }
-    mean /= frames as f64;
-    assert!((mean - full).abs() / full < 0.02, "{mean} vs {full}");
 }
 
 #[test]

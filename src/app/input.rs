@@ -10,7 +10,7 @@ use winit::keyboard::KeyCode;
 pub enum Action {
     /// Back to the scene's camera.
     ResetCamera,
-    /// MH ⇄ CDF.
+    /// MH → CDF → stratified CDF → MH.
     ToggleSampler,
     /// VPL count ×2.
     MoreVpls,

@@ -92,7 +92,8 @@ impl Controls {
             Action::ToggleSampler => {
                 self.sampler = match self.sampler {
                     SamplerKind::Mh => SamplerKind::Cdf,
-                    SamplerKind::Cdf => SamplerKind::Mh,
+                    SamplerKind::Cdf => SamplerKind::Stratified,
+                    SamplerKind::Stratified => SamplerKind::Mh,
                 }
             }
             Action::MoreVpls => self.vpls = input::step_vpls(self.vpls, true, MAX_VPLS),
@@ -221,6 +222,8 @@ struct Win {
     /// Window frames drawn, and since when.
     drawn: u64,
     opened: Instant,
+    /// Camera cuts (R): each one resets the sampler's chains.
+    cuts: u64,
 }
 
 impl App {
@@ -361,6 +364,7 @@ impl App {
             shown: 0,
             drawn: 0,
             opened: Instant::now(),
+            cuts: 0,
         })
     }
 }
@@ -379,6 +383,7 @@ impl Win {
             vpls: self.controls.vpls,
             sampler: self.controls.sampler,
             clamp: self.controls.clamp_value(),
+            cut: self.cuts,
         }
     }
 
@@ -673,7 +678,10 @@ impl ApplicationHandler<Wake> for App {
                 {
                     if !w.controls.apply(a, duration) {
                         match a {
-                            Action::ResetCamera => w.fly.reset(),
+                            Action::ResetCamera => {
+                                w.fly.reset();
+                                w.cuts += 1;
+                            }
                             Action::Quit => event_loop.exit(),
                             Action::Screenshot => {
                                 let scene = self.scene.clone();
@@ -769,6 +777,11 @@ mod tests {
         let mut c = controls();
         assert!(c.apply(Action::ToggleSampler, 2.0));
         assert_eq!(c.sampler, SamplerKind::Cdf);
+        c.apply(Action::ToggleSampler, 2.0);
+        assert_eq!(c.sampler, SamplerKind::Stratified);
+        c.apply(Action::ToggleSampler, 2.0);
+        assert_eq!(c.sampler, SamplerKind::Mh);
+        c.apply(Action::ToggleSampler, 2.0);
         c.apply(Action::MoreVpls, 2.0);
         assert_eq!(c.vpls, 512);
         c.apply(Action::ToggleClamp, 2.0);

@@ -39,6 +39,7 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                 ui.label("sampler");
                 ui.radio_value(&mut c.sampler, SamplerKind::Mh, "MH");
                 ui.radio_value(&mut c.sampler, SamplerKind::Cdf, "CDF");
+                ui.radio_value(&mut c.sampler, SamplerKind::Stratified, "stratified");
             });
             ui.add(
                 egui::Slider::new(&mut c.vpls, 1..=r.max_vpls)

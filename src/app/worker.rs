@@ -28,6 +28,9 @@ pub struct Request {
     pub vpls: usize,
     pub sampler: SamplerKind,
     pub clamp: f32,
+    /// Camera cuts so far: a new value resets the renderer's temporal
+    /// history (MH chains), as a jump of the view should.
+    pub cut: u64,
 }
 
 /// A finished frame.
@@ -213,6 +216,9 @@ fn run(
             renderer.set_vpls(req.vpls, req.sampler);
         }
         renderer.set_clamp(req.clamp);
+        if prev.as_ref().is_some_and(|p| p.cut != req.cut) {
+            renderer.reset();
+        }
         renderer.set_accumulate(still);
         if req.time != world_time && scene.is_animated() {
             world = scene.world(req.time);

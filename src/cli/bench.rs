@@ -28,7 +28,12 @@ pub struct BenchArgs {
     )]
     vpls: Vec<usize>,
     /// Samplers to compare (comma-separated).
-    #[arg(long, value_delimiter = ',', value_enum, default_value = "mh,cdf")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_enum,
+        default_value = "mh,cdf,stratified"
+    )]
     samplers: Vec<SamplerKind>,
     /// Frames per run (scene time i/FPS).
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(2..))]
@@ -42,6 +47,10 @@ pub struct BenchArgs {
     /// like the renderer's frames).
     #[arg(long, default_value_t = 512)]
     spp: u32,
+    /// Seeds per point: relMSE, TE and the MH statistics are averaged over
+    /// this many photon pools and VPL sequences (timings too).
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..))]
+    seeds: u64,
     /// Output folder. Default: out/bench/.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -98,41 +107,46 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let pb = super::progress_bar(runs as u64, "sampler x N");
     for &sampler in &a.samplers {
         for &n in &a.vpls {
-            let gpu = crate::gpu::Gpu::new()?;
-            device = gpu.describe();
-            let world0 = scene.world(times[0]);
-            let s = Settings {
-                width: w,
-                height: h,
-                vpls: n,
-                sampler,
-                ..Settings::default()
-            };
-            let mut r = Renderer::new(gpu, &scene, &world0, s)?;
-            // Warm-up outside the timings (pipelines, first allocations).
-            r.render(&world0, &world0.camera(None))?;
-            r.reset();
-            let mut frames = Vec::new();
             let mut stages = crate::render::StageTimes::default();
-            let (mut acc, mut kept) = (0.0, 0.0);
-            for (i, &t) in times.iter().enumerate() {
-                let world = scene.world(t);
-                let out = r.render(&world, &world.camera(None))?;
-                stages.add(&out.stats);
-                if i > 0 {
-                    acc += out.stats.acceptance;
-                    kept += out.stats.kept;
+            let (mut acc, mut kept, mut relmse, mut te) = (0.0, 0.0, 0.0, 0.0);
+            for seed in 0..a.seeds {
+                let gpu = crate::gpu::Gpu::new()?;
+                device = gpu.describe();
+                let world0 = scene.world(times[0]);
+                let s = Settings {
+                    width: w,
+                    height: h,
+                    vpls: n,
+                    sampler,
+                    seed,
+                    ..Settings::default()
+                };
+                let mut r = Renderer::new(gpu, &scene, &world0, s)?;
+                // Warm-up outside the timings (pipelines, first allocations).
+                r.render(&world0, &world0.camera(None))?;
+                r.reset();
+                let mut frames = Vec::new();
+                for (i, &t) in times.iter().enumerate() {
+                    let world = scene.world(t);
+                    let out = r.render(&world, &world.camera(None))?;
+                    stages.add(&out.stats);
+                    if i > 0 {
+                        acc += out.stats.acceptance;
+                        kept += out.stats.kept;
+                    }
+                    frames.push(out.image);
                 }
-                frames.push(out.image);
+                relmse += frames
+                    .iter()
+                    .zip(&refs)
+                    .map(|(f, r)| metrics::relmse(f, r))
+                    .sum::<Result<f64, _>>()?
+                    / frames.len() as f64;
+                te += flicker::temporal_error(&frames, Some(&refs))?;
             }
-            let nf = frames.len() as f64;
-            let relmse = frames
-                .iter()
-                .zip(&refs)
-                .map(|(f, r)| metrics::relmse(f, r))
-                .sum::<Result<f64, _>>()?
-                / nf;
-            let te = flicker::temporal_error(&frames, Some(&refs))?;
+            let seeds = a.seeds as f64;
+            let steps = seeds * (times.len() as f64 - 1.0);
+            let (relmse, te) = (relmse / seeds, te / seeds);
             points.push(Point {
                 sampler,
                 vpls: n,
@@ -140,8 +154,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 stages,
                 relmse,
                 te,
-                acceptance: acc / (nf - 1.0),
-                kept: kept / (nf - 1.0),
+                acceptance: acc / steps,
+                kept: kept / steps,
             });
             pb.inc(1);
         }
@@ -149,12 +163,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
     pb.finish_and_clear();
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create '{}'", dir.display()))?;
     let header = format!(
-        "{} on {device}: {} frames at {}x{} (scene time 0..{:.2} s), reference {} spp at pixel centres",
+        "{} on {device}: {} frames at {}x{} (scene time 0..{:.2} s), {} seed(s) per point, reference {} spp at pixel centres",
         scene.name,
         a.frames,
         w,
         h,
         times.last().copied().unwrap_or(0.0),
+        a.seeds,
         a.spp
     );
     write_text(&files[0], &csv(&points), a.force)?;
@@ -297,7 +312,11 @@ fn plot(path: &Path, points: &[Point], force: bool) -> Result<()> {
                 .label_style(("sans-serif", 14))
                 .draw()
                 .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
-            for (k, color) in [(SamplerKind::Mh, RED), (SamplerKind::Cdf, BLUE)] {
+            for (k, color) in [
+                (SamplerKind::Mh, RED),
+                (SamplerKind::Cdf, BLUE),
+                (SamplerKind::Stratified, GREEN),
+            ] {
                 let series: Vec<(f64, f64)> = points
                     .iter()
                     .filter(|p| p.sampler == k && get(p) > 0.0)

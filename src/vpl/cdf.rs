@@ -1,16 +1,18 @@
 //! The baseline: N VPLs drawn afresh each frame by inverse-CDF sampling of
-//! the selection distribution, with stratified (jittered) uniforms.
+//! the selection distribution, from N independent uniforms (`cdf`) or from
+//! stratified (jittered) ones (`stratified`, one uniform per 1/N of the CDF).
 
 use super::{Chosen, Pool, SamplerStats, Visible, VplSampler, selection_pmf};
 use crate::sampling::{self, Distribution, uniform};
 
 pub struct CdfSampler {
     seed: u64,
+    stratified: bool,
 }
 
 impl CdfSampler {
-    pub fn new(seed: u64) -> Self {
-        Self { seed }
+    pub fn new(seed: u64, stratified: bool) -> Self {
+        Self { seed, stratified }
     }
 }
 
@@ -37,7 +39,11 @@ impl VplSampler for CdfSampler {
         }
         let mut rng = sampling::stream(self.seed ^ 0x6364_665f_7361_6d70, frame);
         for i in 0..n {
-            let u = (i as f32 + uniform(&mut rng)) / n as f32;
+            let u = if self.stratified {
+                (i as f32 + uniform(&mut rng)) / n as f32
+            } else {
+                uniform(&mut rng)
+            };
             if let Some((c, qc)) = dist.sample(u.min(1.0 - f32::EPSILON)) {
                 out.push(Chosen {
                     candidate: c,

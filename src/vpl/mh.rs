@@ -38,11 +38,19 @@
 //!   weights still assume p.)
 //! - **Jointly stratified proposals.** Chain i proposes from stratum π(i)
 //!   of q, π a fresh random permutation each frame: each chain's proposal
-//!   is still q, but the accepted moves stay spread out. The chains are not
-//!   stratified themselves (the CDF baseline's draws are), so the per-frame
-//!   error is 0–12 % above the baseline's (README). Fixed per-chain strata
-//!   in p-space were tried: they move with the view, so chains leave them
-//!   and flicker, without lowering the error.
+//!   is still q, but the accepted moves stay spread out.
+//! - **Per-frame error.** Once mixed, chains whose marginals are all p and
+//!   that move independently are independent draws from p, so the error of
+//!   one frame tends to that of plain inverse-CDF sampling (`cdf`), and MH
+//!   matches it (README). Stratified inverse-CDF draws (`stratified`) avoid
+//!   repeats and clusters and beat independent draws by 10–20 % at N = 128;
+//!   no sampler of independent chains with exact 1/(N·p) weights can match
+//!   that in the steady state. Chains that stay stratified would need strata
+//!   in p-space, and those move with the view (the CDF of p shifts by up to
+//!   0.15 of a stratum per frame with the test's moving camera, measured by
+//!   `examples/sampler_proxy.rs`), so chains that a boundary crosses must
+//!   jump; a version with per-chain p-space strata was tried and was not
+//!   more accurate.
 //! - **Reset** (camera cut, scene reload) re-draws every chain.
 
 use super::{Chosen, Pool, SamplerStats, Visible, VplSampler, luminance, selection_pmf};

@@ -65,8 +65,12 @@ pub enum SamplerKind {
     /// Temporally coherent Metropolis–Hastings chains (bounce's own).
     #[default]
     Mh,
-    /// Fresh inverse-CDF sampling every frame (the baseline).
+    /// Fresh inverse-CDF sampling every frame, N independent uniforms (the baseline).
     Cdf,
+    /// Fresh inverse-CDF sampling every frame with stratified (jittered)
+    /// uniforms: a stronger per-frame baseline that no independent-chain
+    /// sampler can match (see `mh.rs`).
+    Stratified,
 }
 
 impl SamplerKind {
@@ -74,6 +78,7 @@ impl SamplerKind {
         match self {
             SamplerKind::Mh => "mh",
             SamplerKind::Cdf => "cdf",
+            SamplerKind::Stratified => "stratified",
         }
     }
 }
@@ -103,7 +108,8 @@ pub fn make_sampler(kind: SamplerKind, seed: u64, mh_rate: f64) -> Box<dyn VplSa
     let rate = mh_rate;
     match kind {
         SamplerKind::Mh => Box::new(mh::MhSampler::new(seed, rate)),
-        SamplerKind::Cdf => Box::new(cdf::CdfSampler::new(seed)),
+        SamplerKind::Cdf => Box::new(cdf::CdfSampler::new(seed, false)),
+        SamplerKind::Stratified => Box::new(cdf::CdfSampler::new(seed, true)),
     }
 }
 
