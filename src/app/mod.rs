@@ -733,10 +733,13 @@ impl ApplicationHandler<Wake> for App {
     }
 
     fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
-        let Some(w) = &self.win else { return };
+        let duration = self.scene.duration();
+        let Some(w) = &mut self.win else { return };
         if w.held.moving() || w.controls.playing {
-            // Keep ticking the camera and the clock at about 60 Hz.
-            w.window.request_redraw();
+            // Keep moving the camera and the clock at about 60 Hz. Only the
+            // request is updated here; the window redraws when a frame is
+            // done or egui asks, so drawing never takes time from rendering.
+            w.tick(duration);
             event_loop.set_control_flow(ControlFlow::WaitUntil(
                 Instant::now() + Duration::from_millis(16),
             ));
