@@ -102,7 +102,20 @@ impl Worker {
         let thread = std::thread::Builder::new()
             .name("bounce-render".into())
             .spawn(move || {
-                if let Err(e) = run(gpu, &scene, settings, limits, &s, &notify) {
+                // A panic must reach the window as an error, not leave it
+                // waiting for frames that never come.
+                let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    run(gpu, &scene, settings, limits, &s, &notify)
+                }))
+                .unwrap_or_else(|p| {
+                    let msg = p
+                        .downcast_ref::<&str>()
+                        .map(|m| m.to_string())
+                        .or_else(|| p.downcast_ref::<String>().cloned())
+                        .unwrap_or_else(|| "unknown panic".into());
+                    Err(format!("the render thread stopped: {msg}"))
+                });
+                if let Err(e) = result {
                     s.lock().error = Some(e);
                     notify();
                 }
