@@ -356,7 +356,12 @@ impl App {
             last_tick: Instant::now(),
             display: Rate::default(),
             render: Rate::default(),
-            status: String::new(),
+            status: if world.has_light() {
+                String::new()
+            } else {
+                "the scene has no light (no emissive surface, no punctual light): it renders black"
+                    .into()
+            },
             minimized: false,
             shots: o.screenshot_dir.clone(),
             times: Default::default(),
