@@ -224,6 +224,8 @@ struct Win {
     opened: Instant,
     /// Camera cuts (R): each one resets the sampler's chains.
     cuts: u64,
+    /// When egui wants the next repaint (animations, tooltips).
+    repaint_at: Option<Instant>,
 }
 
 impl App {
@@ -370,6 +372,7 @@ impl App {
             drawn: 0,
             opened: Instant::now(),
             cuts: 0,
+            repaint_at: None,
         })
     }
 }
@@ -538,6 +541,12 @@ impl Win {
         });
         self.egui_state
             .handle_platform_output(&self.window, out.platform_output);
+        self.repaint_at = out
+            .viewport_output
+            .get(&egui::ViewportId::ROOT)
+            .map(|v| v.repaint_delay)
+            .filter(|d| *d < Duration::from_secs(10))
+            .map(|d| Instant::now() + d);
         let ppp = out.pixels_per_point;
         let prims = self.egui_ctx.tessellate(out.shapes, ppp);
         let sd = egui_wgpu::ScreenDescriptor {
@@ -650,7 +659,9 @@ impl ApplicationHandler<Wake> for App {
         let duration = self.scene.duration();
         let Some(w) = &mut self.win else { return };
         let response = w.egui_state.on_window_event(&w.window, &event);
-        if response.repaint {
+        // egui asks to repaint on RedrawRequested itself; following that
+        // would redraw in a loop.
+        if response.repaint && !matches!(event, WindowEvent::RedrawRequested) {
             w.window.request_redraw();
         }
         let egui_keys = w.egui_ctx.egui_wants_keyboard_input();
@@ -740,17 +751,24 @@ impl ApplicationHandler<Wake> for App {
     fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
         let duration = self.scene.duration();
         let Some(w) = &mut self.win else { return };
+        let now = Instant::now();
+        if w.repaint_at.is_some_and(|t| t <= now) {
+            w.repaint_at = None;
+            w.window.request_redraw();
+        }
+        let mut wake = w.repaint_at;
         if w.held.moving() || w.controls.playing {
             // Keep moving the camera and the clock at about 60 Hz. Only the
             // request is updated here; the window redraws when a frame is
             // done or egui asks, so drawing never takes time from rendering.
             w.tick(duration);
-            event_loop.set_control_flow(ControlFlow::WaitUntil(
-                Instant::now() + Duration::from_millis(16),
-            ));
-        } else {
-            event_loop.set_control_flow(ControlFlow::Wait);
+            let tick = now + Duration::from_millis(16);
+            wake = Some(wake.map_or(tick, |t| t.min(tick)));
         }
+        event_loop.set_control_flow(match wake {
+            Some(t) => ControlFlow::WaitUntil(t),
+            None => ControlFlow::Wait,
+        });
     }
 
     fn exiting(&mut self, _: &ActiveEventLoop) {

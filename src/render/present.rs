@@ -18,6 +18,8 @@ pub struct PresentPass {
     image: Option<((u32, u32), wgpu::Texture, wgpu::BindGroup)>,
     /// The target format does the sRGB encoding itself.
     target_srgb: bool,
+    /// RGBA texels of the last upload, reused from frame to frame.
+    staging: Vec<[f32; 4]>,
 }
 
 impl PresentPass {
@@ -79,6 +81,7 @@ impl PresentPass {
             params,
             image: None,
             target_srgb: format.is_srgb(),
+            staging: Vec::new(),
         }
     }
 
@@ -110,13 +113,15 @@ impl PresentPass {
             });
             self.image = Some((size, tex, bg));
         }
+        self.staging.clear();
+        self.staging
+            .extend(frame.pixels.iter().map(|p| [p.x, p.y, p.z, 1.0]));
         let Some((_, tex, _)) = &self.image else {
             return;
         };
-        let texels: Vec<[f32; 4]> = frame.pixels.iter().map(|p| [p.x, p.y, p.z, 1.0]).collect();
         queue.write_texture(
             tex.as_image_copy(),
-            bytemuck::cast_slice(&texels),
+            bytemuck::cast_slice(&self.staging),
             wgpu::TexelCopyBufferLayout {
                 offset: 0,
                 bytes_per_row: Some(frame.width * 16),
