@@ -152,7 +152,27 @@ fn view_runs_30_frames_and_its_screenshot_matches_the_headless_render() {
         .to_rgb8();
     assert_eq!(png.as_raw(), &shot.to_srgb8(0.0));
     // The summary names the frame count and the CPU share.
-    assert!(stderr(&o).contains("30 frames at 40x40"), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("30 frames at 40x40"), "{e}");
+    assert!(e.contains("CPU stages"), "{e}");
+    // The window draws when a frame is done or egui asks, not in a loop.
+    // Measured here: 1.3 draws per rendered frame; with the redraw loop this
+    // guards against, 2.6 (each draw waits behind the frame on lavapipe's
+    // one queue; on a real GPU a loop draws far faster).
+    let number_before = |key: &str| -> f64 {
+        let i = e.find(key).unwrap_or_else(|| panic!("no '{key}' in: {e}"));
+        let head = e[..i].trim_end();
+        let start = head.rfind(['(', ' ']).map_or(0, |k| k + 1);
+        head[start..]
+            .parse()
+            .unwrap_or_else(|_| panic!("no number before '{key}': {e}"))
+    };
+    let rendered = number_before(" fps) on the render thread");
+    let drawn = number_before(" fps\n");
+    assert!(
+        drawn <= 2.0 * rendered,
+        "window drew {drawn} fps, rendered {rendered}"
+    );
 
     let h = std::process::Command::new(env!("CARGO_BIN_EXE_bounce"))
         .args([
