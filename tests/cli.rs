@@ -346,4 +346,10 @@ fn view_without_a_display_is_a_clear_error() {
     let e = stderr(&o);
     assert!(e.starts_with("error: cannot open a window"), "{e}");
     assert!(!e.contains("panicked"), "{e}");
+    // Bad values are refused before any window is tried.
+    for (flag, value) in [("--vpls", "100000"), ("--scale", "0"), ("--vpls", "0")] {
+        let o = bounce(&["view", flag, value], &dir);
+        assert_eq!(o.status.code(), Some(1), "{flag} {value}: {}", stderr(&o));
+        assert!(stderr(&o).contains(flag), "{flag} {value}: {}", stderr(&o));
+    }
 }

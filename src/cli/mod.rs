@@ -354,6 +354,13 @@ fn view_cmd(a: ViewArgs) -> Result<()> {
         );
     }
     let settings = a.r.settings(a.size)?;
+    if settings.vpls > crate::app::MAX_VPLS {
+        bail!(
+            "--vpls {}: the window offers at most {} VPLs (bounce render takes more)",
+            settings.vpls,
+            crate::app::MAX_VPLS
+        );
+    }
     let (scene, world) = open_at(&a.scene, a.time, a.camera)?;
     drop(world);
     let opts = crate::app::Options {
