@@ -12,7 +12,7 @@ use crate::frame::{self, FrameError};
 use crate::gpu::Gpu;
 use crate::render::Settings;
 use crate::render::present::PresentPass;
-use crate::scene::Scene;
+use crate::scene::{Scene, World};
 use crate::vpl::SamplerKind;
 use input::{Action, FlyCamera, Held};
 use std::path::{Path, PathBuf};
@@ -132,7 +132,8 @@ impl Controls {
 }
 
 /// Opens the window and runs until it is closed (or `--frames` are done).
-pub fn run(scene: Scene, opts: Options) -> Result<(), AppError> {
+/// `world` is `scene` instanced at `opts.time` (the caller has it already).
+pub fn run(scene: Scene, world: World, opts: Options) -> Result<(), AppError> {
     if let Some(p) = &opts.screenshot {
         frame::check_overwrite(p, opts.force)?;
         frame::check_overwrite(&p.with_extension("exr"), opts.force)?;
@@ -143,6 +144,7 @@ pub fn run(scene: Scene, opts: Options) -> Result<(), AppError> {
     let mut app = App {
         proxy: event_loop.create_proxy(),
         scene: Arc::new(scene),
+        world: Some(world),
         opts,
         win: None,
         result: Ok(()),
@@ -160,6 +162,8 @@ struct Wake;
 struct App {
     proxy: EventLoopProxy<Wake>,
     scene: Arc<Scene>,
+    /// The scene at the start time, until the render thread takes it.
+    world: Option<World>,
     opts: Options,
     win: Option<Win>,
     result: Result<(), AppError>,
@@ -300,8 +304,12 @@ impl App {
             } else {
                 1.0
             });
-        let world = self.scene.world(o.time);
+        let world = self
+            .world
+            .take()
+            .unwrap_or_else(|| self.scene.world(o.time));
         let home = world.camera(o.camera);
+        let lit = world.has_light();
         let (lo, hi) = world.bounds;
         let fly = FlyCamera::new(home, (hi - lo).length());
         let s = &o.settings;
@@ -325,6 +333,7 @@ impl App {
         let worker = Worker::spawn(
             gpu,
             self.scene.clone(),
+            (world, o.time),
             o.settings.clone(),
             Limits {
                 accumulate_limit: o.accumulate_limit.max(1),
@@ -358,7 +367,7 @@ impl App {
             last_tick: Instant::now(),
             display: Rate::default(),
             render: Rate::default(),
-            status: if world.has_light() {
+            status: if lit {
                 String::new()
             } else {
                 "the scene has no light (no emissive surface, no punctual light): it renders black"

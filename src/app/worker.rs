@@ -42,8 +42,6 @@ pub struct Done {
     pub camera: Camera,
     /// Frames averaged into `image`.
     pub accumulated: u64,
-    /// Frames rendered since start, this one included.
-    pub index: u64,
     /// Wall time of the frame on the worker, milliseconds.
     pub wall_ms: f64,
 }
@@ -87,9 +85,11 @@ pub struct Limits {
 impl Worker {
     /// Starts the thread. `notify` is called after each frame (and on error)
     /// from the worker; it wakes the window's event loop.
+    /// `start` is the scene instanced at a time, to begin with.
     pub fn spawn(
         gpu: Gpu,
         scene: Arc<Scene>,
+        start: (World, f32),
         settings: Settings,
         limits: Limits,
         notify: impl Fn() + Send + 'static,
@@ -105,7 +105,7 @@ impl Worker {
                 // A panic must reach the window as an error, not leave it
                 // waiting for frames that never come.
                 let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    run(gpu, &scene, settings, limits, &s, &notify)
+                    run(gpu, &scene, start, settings, limits, &s, &notify)
                 }))
                 .unwrap_or_else(|p| {
                     let msg = p
@@ -164,6 +164,7 @@ impl Drop for Worker {
 fn run(
     gpu: Gpu,
     scene: &Scene,
+    (mut world, mut world_time): (World, f32),
     settings: Settings,
     limits: Limits,
     shared: &Shared,
@@ -183,8 +184,10 @@ fn run(
             st = shared.wake.wait(st).unwrap_or_else(|e| e.into_inner());
         }
     };
-    let mut world_time = first.time;
-    let mut world: World = scene.world(world_time);
+    if first.time != world_time && scene.is_animated() {
+        world = scene.world(first.time);
+        world_time = first.time;
+    }
     let mut renderer = Renderer::new(
         gpu,
         scene,
@@ -247,7 +250,6 @@ fn run(
             vpls: out.vpls,
             camera: req.camera,
             accumulated: out.accumulated,
-            index: st.rendered,
             wall_ms: start.elapsed().as_secs_f64() * 1e3,
         });
         drop(st);

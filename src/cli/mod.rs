@@ -362,7 +362,6 @@ fn view_cmd(a: ViewArgs) -> Result<()> {
         );
     }
     let (scene, world) = open_at(&a.scene, a.time, a.camera)?;
-    drop(world);
     let opts = crate::app::Options {
         size: a.size,
         scale: a.scale,
@@ -377,7 +376,7 @@ fn view_cmd(a: ViewArgs) -> Result<()> {
         force: a.force,
         accumulate_limit: a.accumulate_limit,
     };
-    crate::app::run(scene, opts)?;
+    crate::app::run(scene, world, opts)?;
     Ok(())
 }
 
