@@ -1,6 +1,7 @@
 // Types shared by the passes. Composed in front of a pass's own source at
 // build time (see src/render/).
 
+// Must match `CameraU` in src/render/prepare.rs.
 struct Camera {
     view_proj: mat4x4<f32>,
     // xyz: position
@@ -10,6 +11,7 @@ struct Camera {
 }
 
 // One shadow view (a cube face, a hemicube half-face or an orthographic map).
+// Must match `GpuView` in src/render/shadow.rs.
 // 256 bytes, so that the shadow pass can bind one with a dynamic offset.
 struct View {
     view_proj: mat4x4<f32>,
@@ -20,7 +22,7 @@ struct View {
     pad: array<vec4<f32>, 10>,
 }
 
-// A resolved G-buffer pixel. position.w = 1 where a surface was hit.
+// A resolved G-buffer pixel (`GPIXEL_SIZE` bytes in src/render/prepare.rs). position.w = 1 where a surface was hit.
 struct GPixel {
     position: vec4<f32>,
     normal: vec4<f32>,
@@ -28,21 +30,22 @@ struct GPixel {
     emission: vec4<f32>,
 }
 
+// Must match `ShadingU` in src/render/prepare.rs.
 struct Shading {
     width: u32,
     height: u32,
-    vpl_count: u32,
     light_count: u32,
+    pad0: u32,
     // maximum geometry term; 0 = no clamp
     g_max: f32,
     // weight of this frame in the running mean (1 / frames)
     blend: f32,
     // receiver offset along its normal, in shadow texels at the receiver
     normal_offset: f32,
-    pad0: f32,
+    pad1: f32,
     // size of one atlas texel in uv units
     texel: vec2<f32>,
-    pad1: vec2<f32>,
+    pad2: vec2<f32>,
 }
 
 const PI: f32 = 3.14159265358979;

@@ -2,6 +2,7 @@
 // the emission the camera sees. Area lights reach the image through the
 // bounce-0 VPLs instead.
 
+// Must match `GpuLight` in src/render/prepare.rs.
 struct Light {
     // xyz position, w kind (0 point, 1 spot, 2 directional)
     position: vec4<f32>,

@@ -7,6 +7,7 @@
 // devices. The hemicube projection is computed from the VPL's frame rather
 // than loaded as five matrices, for the same reason.
 
+// Must match `GpuVpl` in src/render/indirect.rs.
 struct Vpl {
     // xyz: eye position (offset off its surface)
     position: vec4<f32>,
@@ -21,12 +22,15 @@ struct Vpl {
     tiles: array<vec4<f32>, 3>,
 }
 
-// Replaced at pipeline creation by the adapter's uniform-buffer limit.
+// Set at pipeline creation from the adapter's uniform-buffer limit by
+// `indirect::source` in src/render/indirect.rs, which fails if this line
+// changes. (An override constant cannot size an array in a uniform buffer.)
 const VPL_CHUNK: u32 = 511u;
 
 // False only for benchmarks of the unshadowed roof.
 override SHADOWS: bool = true;
 
+// Must match `ChunkHeader` + VPL_CHUNK × `GpuVpl` in src/render/indirect.rs.
 struct Chunk {
     // x: VPLs in this chunk, y: 1 for the first chunk, z: 1 for the last
     header: vec4<u32>,

@@ -2,6 +2,7 @@
 // filmic, Narkowicz fit) and sRGB-encoded exactly as the PNG files are, drawn
 // over the whole window with nearest-texel upscaling.
 
+// Must match `PresentU` in src/render/present.rs.
 struct Present {
     // x: exposure scale 2^EV, y: 1 to sRGB-encode here (unorm target),
     // 0 when the target format encodes; zw: target size in pixels

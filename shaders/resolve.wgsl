@@ -1,6 +1,7 @@
 // G-buffer, resolve half: position, shading normal, albedo and emission per
 // pixel from the visibility buffer and the scene's triangles and materials.
 
+// Must match `GpuMaterial` in src/render/scene.rs.
 struct Material {
     albedo: vec4<f32>,
     emission: vec4<f32>,

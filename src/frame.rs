@@ -175,7 +175,7 @@ impl Frame {
 
 /// Reads a frame set: every `frame_NNNN.exr` in `dir`, in order.
 pub fn read_sequence(dir: &Path) -> Result<Vec<Frame>, FrameError> {
-    let entries = std::fs::read_dir(dir).map_err(|source| FrameError::Write {
+    let entries = std::fs::read_dir(dir).map_err(|source| FrameError::List {
         path: dir.to_owned(),
         source,
     })?;

@@ -1,10 +1,16 @@
 //! bounce: real-time instant radiosity (virtual point lights) on wgpu.
 //!
-//! The modules follow the data flow of a frame:
-//! `scene` (glTF, animation) → `trace` (BVH, rays) → `reference` (the CPU path
-//! tracer every accuracy claim is measured against) → `metrics` (image error).
-//! `frame` holds the linear HDR image type and its EXR/PNG files; `sampling`
-//! the small Monte Carlo helpers shared by the tracer and the photon shooter.
+//! The modules follow the data flow of a frame, lowest floor first:
+//! - `sampling`: seeded random streams and Monte Carlo helpers;
+//! - `trace`: triangles, the BVH and rays;
+//! - `scene`: glTF loading, the scene model, animation and emitters;
+//! - `frame`: the linear HDR image and its EXR/PNG files;
+//! - `reference`: the CPU path tracer every accuracy claim is measured against;
+//! - `vpl`: photons, importance and the VPL samplers (the CPU half of a frame);
+//! - `gpu`: the device, shared GPU helpers and timestamp timers;
+//! - `render`: settings, the per-frame upload and one file per GPU pass;
+//! - `metrics`: image error and flicker;
+//! - `app`: the real-time window; `cli`: the command line.
 
 pub mod app;
 pub mod cli;

@@ -18,6 +18,21 @@ pub fn stream(seed: u64, key: u64) -> Rng {
     )
 }
 
+/// Salts that keep the streams of different stages apart: a stage draws from
+/// `stream(seed ^ SALT, key)`. Each is its name in ASCII.
+pub mod salt {
+    /// "photons!": light path k of the photon stage.
+    pub const PHOTONS: u64 = 0x7068_6f74_6f6e_7321;
+    /// "jitter": the sub-pixel jitter of an accumulated frame.
+    pub const JITTER: u64 = 0x6a69_7474_6572;
+    /// "permute!": MH's per-frame permutation of proposal strata.
+    pub const MH_PERMUTE: u64 = 0x7065_726d_7574_6521;
+    /// "mh_chain": one MH chain's stream.
+    pub const MH_CHAIN: u64 = 0x6d68_5f63_6861_696e;
+    /// "cdf_samp": the inverse-CDF samplers' per-frame stream.
+    pub const CDF: u64 = 0x6364_665f_7361_6d70;
+}
+
 /// A seeded stream for one-off uses (tests, generators).
 pub fn seeded(seed: u64) -> Rng {
     Rng::seed_from_u64(seed)

@@ -1,32 +1,70 @@
-//! Every WGSL module, as the passes compose it, parses and validates with
-//! naga (CPU only, no device needed).
+//! Every WGSL module, as the passes compile it (substitutions included),
+//! parses and validates with naga (CPU only, no device needed), and every
+//! Rust struct mirrored in WGSL has the size naga lays the WGSL out with.
+
+fn module(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
+    let module = naga::front::wgsl::parse_str(source)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(&module)
+    .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+    (module, info)
+}
 
 #[test]
 fn every_shader_validates() {
-    let mut names = Vec::new();
-    for (name, source) in bounce::render::SHADERS {
-        let module = naga::front::wgsl::parse_str(source)
-            .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
-        naga::valid::Validator::new(
-            naga::valid::ValidationFlags::all(),
-            naga::valid::Capabilities::default(),
-        )
-        .validate(&module)
-        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
-        names.push(*name);
+    let shaders = bounce::render::shaders();
+    for (name, source) in &shaders {
+        module(name, source);
+    }
+    // Other chunk sizes (smaller uniform-buffer limits) compile too.
+    for chunk in [1, 7, 255] {
+        let s = bounce::render::indirect::source(chunk).unwrap();
+        assert!(s.contains(&format!("const VPL_CHUNK: u32 = {chunk}u;")));
+        module("indirect", &s);
     }
     // Every file in shaders/ is part of some composed module.
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let mut files = 0;
     for entry in std::fs::read_dir(dir).unwrap() {
         let path = entry.unwrap().path();
         let text = std::fs::read_to_string(&path).unwrap();
+        files += 1;
+        // The indirect shader's chunk line is substituted: compare the rest.
+        let first = text.trim().lines().next().unwrap_or_default();
         assert!(
-            bounce::render::SHADERS
-                .iter()
-                .any(|(_, s)| s.contains(text.trim())),
+            shaders.iter().any(|(_, s)| s.contains(first)),
             "{} is not used by any pass",
             path.display()
         );
     }
-    assert!(names.len() >= 5);
+    assert!(files > 0, "no shaders found");
+}
+
+#[test]
+fn rust_mirrors_match_the_wgsl_layouts() {
+    let shaders = bounce::render::shaders();
+    for &(shader, name, rust_size) in bounce::render::LAYOUTS {
+        let source = &shaders
+            .iter()
+            .find(|(n, _)| *n == shader)
+            .unwrap_or_else(|| panic!("no shader '{shader}'"))
+            .1;
+        let (m, _) = module(shader, source);
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(m.to_ctx()).unwrap();
+        let (handle, _) = m
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some(name))
+            .unwrap_or_else(|| panic!("{shader}.wgsl has no struct {name}"));
+        let wgsl_size = layouter[handle].size as usize;
+        assert_eq!(
+            wgsl_size, rust_size,
+            "{name} in {shader}.wgsl is {wgsl_size} bytes, its Rust mirror {rust_size}"
+        );
+    }
 }

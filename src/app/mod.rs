@@ -4,20 +4,24 @@
 //! handles input, posts requests and presents finished frames
 //! (`render/present.rs`), so it never waits on photons, selection or the GPU.
 
+pub mod controls;
 pub mod input;
 pub mod panel;
+pub mod screenshot;
+pub mod surface;
+pub mod ui;
 pub mod worker;
 
 use crate::frame::{self, FrameError};
-use crate::gpu::Gpu;
 use crate::render::Settings;
 use crate::render::present::PresentPass;
 use crate::scene::{Scene, World};
-use crate::vpl::SamplerKind;
+use controls::Controls;
 use input::{Action, FlyCamera, Held};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+use surface::SurfaceWrapper;
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop, EventLoopProxy};
@@ -62,73 +66,6 @@ pub struct Options {
     pub force: bool,
     /// Still frames averaged before the renderer idles.
     pub accumulate_limit: u64,
-}
-
-/// The live switches, edited by keys and the panel.
-#[derive(Clone, Debug)]
-pub struct Controls {
-    pub sampler: SamplerKind,
-    pub vpls: usize,
-    pub clamp_on: bool,
-    /// Clamp value while on (see [`Settings::clamp`]).
-    pub clamp: f32,
-    pub exposure: f32,
-    pub time: f32,
-    pub playing: bool,
-    pub overlay: bool,
-    pub panel: bool,
-}
-
-/// Largest VPL count the switches offer.
-pub const MAX_VPLS: usize = 4096;
-/// Scene seconds per scrub step.
-const SCRUB_STEP: f32 = 1.0 / 30.0;
-
-impl Controls {
-    /// Applies a one-shot action; returns false for actions the window
-    /// handles itself (reset, screenshot, quit).
-    pub fn apply(&mut self, a: Action, duration: f32) -> bool {
-        match a {
-            Action::ToggleSampler => {
-                self.sampler = match self.sampler {
-                    SamplerKind::Mh => SamplerKind::Cdf,
-                    SamplerKind::Cdf => SamplerKind::Stratified,
-                    SamplerKind::Stratified => SamplerKind::Mh,
-                }
-            }
-            Action::MoreVpls => self.vpls = input::step_vpls(self.vpls, true, MAX_VPLS),
-            Action::FewerVpls => self.vpls = input::step_vpls(self.vpls, false, MAX_VPLS),
-            Action::ToggleClamp => self.clamp_on = !self.clamp_on,
-            Action::ExposureUp => self.exposure = (self.exposure + 0.5).min(16.0),
-            Action::ExposureDown => self.exposure = (self.exposure - 0.5).max(-16.0),
-            Action::TogglePlay => self.playing = !self.playing && duration > 0.0,
-            Action::ScrubForward | Action::ScrubBack if duration > 0.0 => {
-                let step = if a == Action::ScrubForward {
-                    SCRUB_STEP
-                } else {
-                    -SCRUB_STEP
-                };
-                self.playing = false;
-                self.time = (self.time + step).clamp(0.0, duration);
-            }
-            Action::ScrubForward | Action::ScrubBack => {}
-            Action::ToggleOverlay => self.overlay = !self.overlay,
-            Action::TogglePanel => self.panel = !self.panel,
-            Action::ResetCamera | Action::Screenshot | Action::Quit => return false,
-        }
-        true
-    }
-
-    /// Advances a playing animation by `dt` seconds, looping.
-    pub fn advance(&mut self, dt: f32, duration: f32) {
-        if self.playing && duration > 0.0 && dt > 0.0 {
-            self.time = (self.time + dt) % duration;
-        }
-    }
-
-    pub fn clamp_value(&self) -> f32 {
-        if self.clamp_on { self.clamp } else { 0.0 }
-    }
 }
 
 /// Opens the window and runs until it is closed (or `--frames` are done).
@@ -194,16 +131,11 @@ impl Rate {
 
 struct Win {
     window: Arc<Window>,
-    instance: wgpu::Instance,
-    adapter: wgpu::Adapter,
-    surface: wgpu::Surface<'static>,
-    config: wgpu::SurfaceConfiguration,
+    surface: SurfaceWrapper,
     device: wgpu::Device,
     queue: wgpu::Queue,
     present: PresentPass,
-    egui_ctx: egui::Context,
-    egui_state: egui_winit::State,
-    egui_renderer: egui_wgpu::Renderer,
+    ui: ui::Ui,
     worker: Worker,
     device_name: String,
     scale: f32,
@@ -253,50 +185,17 @@ impl App {
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_with_display_handle(
             Box::new(event_loop.owned_display_handle()),
         ));
-        let surface = instance
-            .create_surface(window.clone())
-            .map_err(|e| AppError::Surface(e.to_string()))?;
-        let gpu = Gpu::with_instance(instance.clone(), Some(&surface))?;
+        let (surface, gpu) = SurfaceWrapper::new(window.clone(), instance)?;
         let device_name = gpu.describe();
         eprintln!("device: {device_name}");
-        let caps = surface.get_capabilities(&gpu.adapter);
-        // A plain unorm format: the present pass encodes sRGB exactly as
-        // the PNG files do, and egui draws in gamma space.
-        let format = caps
-            .formats
-            .iter()
-            .copied()
-            .find(|f| !f.is_srgb())
-            .or_else(|| caps.formats.first().copied())
-            .ok_or_else(|| AppError::Surface("the surface offers no format".into()))?;
-        let inner = window.inner_size();
-        let config = wgpu::SurfaceConfiguration {
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            format,
-            color_space: wgpu::SurfaceColorSpace::Auto,
-            width: inner.width.max(1),
-            height: inner.height.max(1),
-            present_mode: wgpu::PresentMode::AutoVsync,
-            desired_maximum_frame_latency: 2,
-            alpha_mode: caps
-                .alpha_modes
-                .first()
-                .copied()
-                .unwrap_or(wgpu::CompositeAlphaMode::Auto),
-            view_formats: vec![],
-        };
-        surface.configure(&gpu.device, &config);
+        let format = surface.format();
         let present = PresentPass::new(&gpu.device, format);
-        let egui_ctx = egui::Context::default();
-        let egui_state = egui_winit::State::new(
-            egui_ctx.clone(),
-            egui::ViewportId::ROOT,
+        let ui = ui::Ui::new(
             &window,
-            Some(window.scale_factor() as f32),
-            None,
-            Some(gpu.limits().max_texture_dimension_2d as usize),
+            &gpu.device,
+            format,
+            gpu.limits().max_texture_dimension_2d as usize,
         );
-        let egui_renderer = egui_wgpu::Renderer::new(&gpu.device, format, Default::default());
         let scale = o
             .scale
             .unwrap_or(if gpu.info.device_type == wgpu::DeviceType::Cpu {
@@ -310,31 +209,19 @@ impl App {
             .unwrap_or_else(|| self.scene.world(o.time));
         let home = world.camera(o.camera);
         let lit = world.has_light();
-        let (lo, hi) = world.bounds;
-        let fly = FlyCamera::new(home, (hi - lo).length());
-        let s = &o.settings;
-        let controls = Controls {
-            sampler: s.sampler,
-            vpls: s.vpls.clamp(1, MAX_VPLS),
-            clamp_on: s.clamp > 0.0,
-            clamp: if s.clamp > 0.0 {
-                s.clamp
-            } else {
-                Settings::default().clamp
-            },
-            exposure: o.exposure,
-            time: o.time,
-            playing: o.play && self.scene.is_animated(),
-            overlay: false,
-            panel: true,
-        };
-        let (device, queue, adapter) = (gpu.device.clone(), gpu.queue.clone(), gpu.adapter.clone());
+        let fly = FlyCamera::new(home, world.diagonal());
+        let controls = Controls::new(
+            o.settings.clone(),
+            o.exposure,
+            o.time,
+            o.play && self.scene.is_animated(),
+        );
+        let (device, queue) = (gpu.device.clone(), gpu.queue.clone());
         let proxy = self.proxy.clone();
         let worker = Worker::spawn(
             gpu,
             self.scene.clone(),
             (world, o.time),
-            o.settings.clone(),
             Limits {
                 accumulate_limit: o.accumulate_limit.max(1),
                 stop_after: o.frames,
@@ -345,16 +232,11 @@ impl App {
         );
         Ok(Win {
             window,
-            instance,
-            adapter,
             surface,
-            config,
             device,
             queue,
             present,
-            egui_ctx,
-            egui_state,
-            egui_renderer,
+            ui,
             worker,
             device_name,
             scale,
@@ -389,17 +271,15 @@ impl App {
 impl Win {
     fn render_size(&self) -> (u32, u32) {
         let f = |x: u32| ((x as f32 * self.scale).round() as u32).clamp(1, frame::MAX_DIMENSION);
-        (f(self.config.width), f(self.config.height))
+        let (w, h) = self.surface.size();
+        (f(w), f(h))
     }
 
     fn request(&self) -> Request {
         Request {
             camera: self.fly.camera(),
             time: self.controls.time,
-            size: self.render_size(),
-            vpls: self.controls.vpls,
-            sampler: self.controls.sampler,
-            clamp: self.controls.clamp_value(),
+            settings: self.controls.render_settings(self.render_size()),
             cut: self.cuts,
         }
     }
@@ -419,18 +299,15 @@ impl Win {
             self.status = "no frame yet to save".into();
             return Ok(());
         };
-        let exr = png.with_extension("exr");
-        if let Some(dir) = png.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|source| FrameError::Write {
-                path: dir.to_owned(),
-                source,
-            })?;
-        }
-        f.image.write_exr(&exr, force)?;
-        f.image.write_png(png, self.controls.exposure, force)?;
-        self.status = format!("saved {} and {}", png.display(), exr.display());
+        self.status = screenshot::save(&f.image, png, self.controls.exposure, force)?;
         eprintln!("{}", self.status);
         Ok(())
+    }
+
+    /// A screenshot under the screenshot folder, never over an old one.
+    fn screenshot_next(&mut self, scene: &Scene) -> Result<(), AppError> {
+        let png = screenshot::next_free(&self.shots, &scene.name)?;
+        self.screenshot(&png, false)
     }
 
     /// Takes a finished frame as the one shown.
@@ -448,12 +325,7 @@ impl Win {
             return None;
         }
         let ms = self.wall_ms / self.shown as f64;
-        let total = self.times.mean("total");
-        let share = if total > 0.0 {
-            (1.0 - self.times.mean(crate::render::GPU_STAGE) / total).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let share = self.times.cpu_share();
         let (w, h) = self
             .frame
             .as_ref()
@@ -462,16 +334,12 @@ impl Win {
             "{} frames at {w}x{h} ({}x{} window): {ms:.1} ms/frame ({:.2} fps) on the render thread; \
              CPU stages {:.0} % of the frame; the window drew {:.1} fps",
             self.worker.rendered(),
-            self.config.width,
-            self.config.height,
+            self.surface.size().0,
+            self.surface.size().1,
             1e3 / ms.max(1e-9),
             100.0 * share,
             self.drawn as f64 / self.opened.elapsed().as_secs_f64().max(1e-9)
         ))
-    }
-
-    fn configure(&mut self) {
-        self.surface.configure(&self.device, &self.config);
     }
 
     fn draw(&mut self, scene: &Scene) -> Result<(), AppError> {
@@ -482,37 +350,8 @@ impl Win {
             self.present.upload(&self.device, &self.queue, &d.image);
             self.keep(d);
         }
-        let tex = match self.surface.get_current_texture() {
-            wgpu::CurrentSurfaceTexture::Success(t) => t,
-            wgpu::CurrentSurfaceTexture::Suboptimal(t) => {
-                // Draw this one, reconfigure before the next.
-                self.configure();
-                t
-            }
-            wgpu::CurrentSurfaceTexture::Timeout | wgpu::CurrentSurfaceTexture::Occluded => {
-                return Ok(());
-            }
-            wgpu::CurrentSurfaceTexture::Outdated => {
-                self.configure();
-                return Ok(());
-            }
-            wgpu::CurrentSurfaceTexture::Lost => {
-                self.surface = self
-                    .instance
-                    .create_surface(self.window.clone())
-                    .map_err(|e| AppError::Surface(e.to_string()))?;
-                let caps = self.surface.get_capabilities(&self.adapter);
-                if !caps.formats.contains(&self.config.format) {
-                    return Err(AppError::Surface(
-                        "the recreated surface lost its format".into(),
-                    ));
-                }
-                self.configure();
-                return Ok(());
-            }
-            wgpu::CurrentSurfaceTexture::Validation => {
-                return Err(AppError::Surface("surface validation error".into()));
-            }
+        let Some(tex) = self.surface.acquire()? else {
+            return Ok(());
         };
         self.display.tick();
         self.drawn += 1;
@@ -522,12 +361,11 @@ impl Win {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("window"),
             });
-        let size = (self.config.width, self.config.height);
+        let size = self.surface.size();
         self.present
             .encode(&self.queue, &mut enc, &view, size, self.controls.exposure);
 
         // The panel.
-        let raw = self.egui_state.take_egui_input(&self.window);
         let mut shot = false;
         let readout = panel::Readout {
             device: &self.device_name,
@@ -537,63 +375,25 @@ impl Win {
             render_fps: self.render.per_s,
             frame: self.frame.as_ref(),
             status: &self.status,
-            max_vpls: MAX_VPLS,
         };
         let controls = &mut self.controls;
         let overlay = controls.overlay;
-        let out = self.egui_ctx.run_ui(raw, |ui| {
-            let ctx = ui.ctx().clone();
-            if overlay && let Some(f) = readout.frame {
-                panel::overlay(&ctx, f, ctx.content_rect().size());
-            }
-            shot |= panel::show(&ctx, controls, &readout);
-        });
-        self.egui_state
-            .handle_platform_output(&self.window, out.platform_output);
-        self.repaint_at = out
-            .viewport_output
-            .get(&egui::ViewportId::ROOT)
-            .map(|v| v.repaint_delay)
-            .filter(|d| *d < Duration::from_secs(10))
-            .map(|d| Instant::now() + d);
-        let ppp = out.pixels_per_point;
-        let prims = self.egui_ctx.tessellate(out.shapes, ppp);
-        let sd = egui_wgpu::ScreenDescriptor {
-            size_in_pixels: [size.0, size.1],
-            pixels_per_point: ppp,
-        };
-        for (id, deltas) in &out.textures_delta.set {
-            for delta in deltas {
-                self.egui_renderer
-                    .update_texture(&self.device, &self.queue, *id, delta);
-            }
-        }
-        let extra =
-            self.egui_renderer
-                .update_buffers(&self.device, &self.queue, &mut enc, &prims, &sd);
-        {
-            let pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("egui"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Load,
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: None,
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
-            let mut pass = pass.forget_lifetime();
-            self.egui_renderer.render(&mut pass, &prims, &sd);
-        }
-        for id in &out.textures_delta.free {
-            self.egui_renderer.free_texture(id);
-        }
+        let (extra, repaint_at) = self.ui.paint(
+            &self.window,
+            &self.device,
+            &self.queue,
+            &mut enc,
+            &view,
+            size,
+            |ui| {
+                let ctx = ui.ctx().clone();
+                if overlay && let Some(f) = readout.frame {
+                    panel::overlay(&ctx, f, ctx.content_rect().size());
+                }
+                shot |= panel::show(&ctx, controls, &readout);
+            },
+        );
+        self.repaint_at = repaint_at;
         self.queue
             .submit(extra.into_iter().chain(std::iter::once(enc.finish())));
         self.window.pre_present_notify();
@@ -602,27 +402,6 @@ impl Win {
             self.status = e.to_string();
         }
         Ok(())
-    }
-
-    /// A screenshot under the screenshot folder, never over an old one.
-    fn screenshot_next(&mut self, scene: &Scene) -> Result<(), AppError> {
-        let dir = self.shots.clone();
-        let stem: String = scene
-            .name
-            .chars()
-            .map(|c| {
-                if c.is_alphanumeric() || c == '-' || c == '_' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
-        let png = (0..10_000)
-            .map(|i| dir.join(format!("{stem}-{i:04}.png")))
-            .find(|p| !p.exists() && !p.with_extension("exr").exists())
-            .ok_or_else(|| AppError::Render(format!("'{}' is full", dir.display())))?;
-        self.screenshot(&png, false)
     }
 }
 
@@ -667,23 +446,20 @@ impl ApplicationHandler<Wake> for App {
     fn window_event(&mut self, event_loop: &ActiveEventLoop, _: WindowId, event: WindowEvent) {
         let duration = self.scene.duration();
         let Some(w) = &mut self.win else { return };
-        let response = w.egui_state.on_window_event(&w.window, &event);
+        let repaint = w.ui.on_event(&w.window, &event);
         // egui asks to repaint on RedrawRequested itself; following that
         // would redraw in a loop.
-        if response.repaint && !matches!(event, WindowEvent::RedrawRequested) {
+        if repaint && !matches!(event, WindowEvent::RedrawRequested) {
             w.window.request_redraw();
         }
-        let egui_keys = w.egui_ctx.egui_wants_keyboard_input();
-        let egui_pointer =
-            w.egui_ctx.egui_wants_pointer_input() || w.egui_ctx.is_pointer_over_egui();
+        let egui_keys = w.ui.wants_keyboard();
+        let egui_pointer = w.ui.wants_pointer();
         match event {
             WindowEvent::CloseRequested => event_loop.exit(),
             WindowEvent::Resized(size) => {
                 w.minimized = size.width == 0 || size.height == 0;
                 if !w.minimized {
-                    w.config.width = size.width;
-                    w.config.height = size.height;
-                    w.configure();
+                    w.surface.resize(size.width, size.height);
                     w.worker.request(w.request());
                     w.window.request_redraw();
                 }
@@ -786,68 +562,5 @@ impl ApplicationHandler<Wake> for App {
         }
         // Stop the render thread before the window and surface go.
         self.win = None;
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn controls() -> Controls {
-        Controls {
-            sampler: SamplerKind::Mh,
-            vpls: 256,
-            clamp_on: true,
-            clamp: 100.0,
-            exposure: 0.0,
-            time: 0.0,
-            playing: false,
-            overlay: false,
-            panel: true,
-        }
-    }
-
-    #[test]
-    fn actions_change_the_switches() {
-        let mut c = controls();
-        assert!(c.apply(Action::ToggleSampler, 2.0));
-        assert_eq!(c.sampler, SamplerKind::Cdf);
-        c.apply(Action::ToggleSampler, 2.0);
-        assert_eq!(c.sampler, SamplerKind::Stratified);
-        c.apply(Action::ToggleSampler, 2.0);
-        assert_eq!(c.sampler, SamplerKind::Mh);
-        c.apply(Action::ToggleSampler, 2.0);
-        c.apply(Action::MoreVpls, 2.0);
-        assert_eq!(c.vpls, 512);
-        c.apply(Action::ToggleClamp, 2.0);
-        assert_eq!(c.clamp_value(), 0.0);
-        c.apply(Action::ToggleClamp, 2.0);
-        assert_eq!(c.clamp_value(), 100.0);
-        c.apply(Action::ExposureDown, 2.0);
-        assert_eq!(c.exposure, -0.5);
-        c.apply(Action::ToggleOverlay, 2.0);
-        assert!(c.overlay);
-        assert!(!c.apply(Action::Screenshot, 2.0));
-        assert!(!c.apply(Action::ResetCamera, 2.0));
-    }
-
-    #[test]
-    fn play_scrub_and_loop() {
-        let mut c = controls();
-        c.apply(Action::TogglePlay, 2.0);
-        assert!(c.playing);
-        c.advance(1.5, 2.0);
-        c.advance(1.0, 2.0);
-        assert!((c.time - 0.5).abs() < 1e-6, "loops at the end");
-        c.apply(Action::ScrubForward, 2.0);
-        assert!(!c.playing, "scrubbing pauses");
-        assert!((c.time - (0.5 + SCRUB_STEP)).abs() < 1e-6);
-        c.time = 0.0;
-        c.apply(Action::ScrubBack, 2.0);
-        assert_eq!(c.time, 0.0);
-        // A still scene never plays.
-        let mut s = controls();
-        s.apply(Action::TogglePlay, 0.0);
-        assert!(!s.playing);
     }
 }

@@ -1,8 +1,8 @@
 //! The egui panel: live switches and frame statistics, and the VPL overlay.
 
-use super::Controls;
+use super::controls::{Controls, EXPOSURE_EV};
 use super::worker::Done;
-use crate::render::projection;
+use crate::render::{Settings, projection};
 use crate::vpl::SamplerKind;
 use glam::Vec4Swizzles;
 
@@ -15,7 +15,6 @@ pub struct Readout<'a> {
     pub render_fps: f64,
     pub frame: Option<&'a Done>,
     pub status: &'a str,
-    pub max_vpls: usize,
 }
 
 /// Draws the panel; edits `c` in place. Returns true if "screenshot" was clicked.
@@ -37,12 +36,16 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
             ui.separator();
             ui.horizontal(|ui| {
                 ui.label("sampler");
-                ui.radio_value(&mut c.sampler, SamplerKind::Mh, "MH");
-                ui.radio_value(&mut c.sampler, SamplerKind::Cdf, "CDF");
-                ui.radio_value(&mut c.sampler, SamplerKind::Stratified, "stratified");
+                ui.radio_value(&mut c.settings.sampler, SamplerKind::Mh, "MH");
+                ui.radio_value(&mut c.settings.sampler, SamplerKind::Cdf, "CDF");
+                ui.radio_value(
+                    &mut c.settings.sampler,
+                    SamplerKind::Stratified,
+                    "stratified",
+                );
             });
             ui.add(
-                egui::Slider::new(&mut c.vpls, 1..=r.max_vpls)
+                egui::Slider::new(&mut c.settings.vpls, Settings::VPLS)
                     .logarithmic(true)
                     .text("VPLs"),
             );
@@ -50,10 +53,10 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                 ui.checkbox(&mut c.clamp_on, "clamp");
                 ui.add_enabled(
                     c.clamp_on,
-                    egui::Slider::new(&mut c.clamp, 1.0..=10000.0).logarithmic(true),
+                    egui::Slider::new(&mut c.settings.clamp, 1.0..=10000.0).logarithmic(true),
                 );
             });
-            ui.add(egui::Slider::new(&mut c.exposure, -8.0..=8.0).text("exposure (EV)"));
+            ui.add(egui::Slider::new(&mut c.exposure, EXPOSURE_EV).text("exposure (EV)"));
             if r.duration > 0.0 {
                 ui.horizontal(|ui| {
                     let label = if c.playing { "pause" } else { "play" };
@@ -80,7 +83,7 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                 ));
                 if f.accumulated > 1 {
                     ui.label("still: averaging frames, fresh VPLs each frame");
-                } else if c.sampler == SamplerKind::Mh {
+                } else if c.settings.sampler == SamplerKind::Mh {
                     ui.label(format!(
                         "MH acceptance {:.1} %, kept {:.1} %",
                         100.0 * s.acceptance,
@@ -105,8 +108,10 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                 if s.gpu_ms.is_empty() {
                     ui.label("no GPU timestamp queries on this device");
                 }
-                let cpu = cpu_share(&s.cpu_ms, s.total_ms);
-                ui.label(format!("CPU stages {:.0} % of the frame", 100.0 * cpu));
+                ui.label(format!(
+                    "CPU stages {:.0} % of the frame",
+                    100.0 * s.cpu_share()
+                ));
             } else {
                 ui.label("rendering the first frame…");
             }
@@ -118,19 +123,6 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
             ui.small(super::input::KEYS_HELP);
         });
     shot
-}
-
-/// Share of the frame spent in CPU stages (all but waiting on the GPU).
-pub fn cpu_share(cpu_ms: &[(&str, f64)], total_ms: f64) -> f64 {
-    if total_ms.is_nan() || total_ms <= 0.0 {
-        return 0.0;
-    }
-    let cpu: f64 = cpu_ms
-        .iter()
-        .filter(|(k, _)| *k != crate::render::GPU_STAGE)
-        .map(|(_, v)| v)
-        .sum();
-    (cpu / total_ms).clamp(0.0, 1.0)
 }
 
 /// Draws the frame's VPLs as points over the image (`size`: the window in
@@ -158,21 +150,5 @@ pub fn overlay(ctx: &egui::Context, f: &Done, size: egui::Vec2) {
             egui::Color32::from_rgb(255, 210, 40),
             egui::Stroke::new(1.0, egui::Color32::BLACK),
         );
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn cpu_share_leaves_out_the_gpu_wait() {
-        let s = [
-            ("photons", 10.0),
-            ("selection", 5.0),
-            (crate::render::GPU_STAGE, 85.0),
-        ];
-        assert!((cpu_share(&s, 100.0) - 0.15).abs() < 1e-12);
-        assert_eq!(cpu_share(&s, 0.0), 0.0);
     }
 }

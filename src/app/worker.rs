@@ -13,7 +13,6 @@ use crate::frame::Frame;
 use crate::gpu::Gpu;
 use crate::render::{FrameStats, Renderer, Settings};
 use crate::scene::{Camera, Scene, World};
-use crate::vpl::SamplerKind;
 use glam::Vec3;
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
@@ -24,10 +23,9 @@ use std::time::Instant;
 pub struct Request {
     pub camera: Camera,
     pub time: f32,
-    pub size: (u32, u32),
-    pub vpls: usize,
-    pub sampler: SamplerKind,
-    pub clamp: f32,
+    /// The renderer's settings, render size included. `accumulate` is the
+    /// worker's own choice (still frames average) and is ignored here.
+    pub settings: Settings,
     /// Camera cuts so far: a new value resets the renderer's temporal
     /// history (MH chains), as a jump of the view should.
     pub cut: u64,
@@ -90,7 +88,6 @@ impl Worker {
         gpu: Gpu,
         scene: Arc<Scene>,
         start: (World, f32),
-        settings: Settings,
         limits: Limits,
         notify: impl Fn() + Send + 'static,
     ) -> Self {
@@ -105,7 +102,7 @@ impl Worker {
                 // A panic must reach the window as an error, not leave it
                 // waiting for frames that never come.
                 let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    run(gpu, &scene, start, settings, limits, &s, &notify)
+                    run(gpu, &scene, start, limits, &s, &notify)
                 }))
                 .unwrap_or_else(|p| {
                     let msg = p
@@ -165,13 +162,13 @@ fn run(
     gpu: Gpu,
     scene: &Scene,
     (mut world, mut world_time): (World, f32),
-    settings: Settings,
     limits: Limits,
     shared: &Shared,
     notify: &dyn Fn(),
 ) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", scene.name);
-    // The first request fixes the start-up size, time and settings.
+    // The renderer is built from the first request, whose settings are the
+    // start-up ones; later requests apply their changes to it.
     let first = {
         let mut st = shared.lock();
         loop {
@@ -188,20 +185,8 @@ fn run(
         world = scene.world(first.time);
         world_time = first.time;
     }
-    let mut renderer = Renderer::new(
-        gpu,
-        scene,
-        &world,
-        Settings {
-            width: first.size.0,
-            height: first.size.1,
-            vpls: first.vpls,
-            sampler: first.sampler,
-            clamp: first.clamp,
-            ..settings
-        },
-    )
-    .map_err(|e| err(&e))?;
+    let mut renderer =
+        Renderer::new(gpu, scene, &world, settings_for(&first, true)).map_err(|e| err(&e))?;
     let mut prev: Option<Request> = None;
     let mut accumulated = 0u64;
     loop {
@@ -225,17 +210,11 @@ fn run(
         // nothing renders the same sequence as `bounce render --accumulate`.
         let still = prev.as_ref().is_none_or(|p| *p == req);
         renderer
-            .resize(req.size.0, req.size.1)
+            .apply(&settings_for(&req, still))
             .map_err(|e| err(&e))?;
-        let s = renderer.settings();
-        if s.vpls != req.vpls || s.sampler != req.sampler {
-            renderer.set_vpls(req.vpls, req.sampler);
-        }
-        renderer.set_clamp(req.clamp);
         if prev.as_ref().is_some_and(|p| p.cut != req.cut) {
             renderer.reset();
         }
-        renderer.set_accumulate(still);
         if req.time != world_time && scene.is_animated() {
             world = scene.world(req.time);
             world_time = req.time;
@@ -255,5 +234,13 @@ fn run(
         drop(st);
         prev = Some(req);
         notify();
+    }
+}
+
+/// The request's settings, accumulating if the frame is still.
+fn settings_for(r: &Request, still: bool) -> Settings {
+    Settings {
+        accumulate: still,
+        ..r.settings.clone()
     }
 }

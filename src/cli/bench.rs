@@ -85,7 +85,11 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let scene = super::load_scene(&a.scene)?;
     let (w, h) = a.size;
     let times: Vec<f32> = (0..a.frames).map(|i| i as f32 / a.fps).collect();
-    let pb = super::progress_bar((times.len() * h as usize) as u64, "reference frames");
+    let pb = super::progress_bar(
+        (times.len() * h as usize) as u64,
+        "reference frames",
+        "rows",
+    );
     let rs = reference::Settings {
         width: w,
         height: h,
@@ -104,7 +108,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let mut device = String::new();
     let mut points = Vec::new();
     let runs = a.samplers.len() * a.vpls.len();
-    let pb = super::progress_bar(runs as u64, "sampler x N");
+    let pb = super::progress_bar(runs as u64, "sampler x N", "runs");
     for &sampler in &a.samplers {
         for &n in &a.vpls {
             let mut stages = crate::render::StageTimes::default();

@@ -6,7 +6,6 @@
 //! bounce runs on lavapipe (Mesa's software Vulkan, "llvmpipe"), on the GL
 //! fallback and on real GPUs. Optional features are detected, never assumed.
 
-pub mod scene;
 pub mod timer;
 
 use wgpu::util::DeviceExt;
@@ -40,7 +39,6 @@ pub struct Capabilities {
 }
 
 pub struct Gpu {
-    pub instance: wgpu::Instance,
     pub adapter: wgpu::Adapter,
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
@@ -91,7 +89,6 @@ impl Gpu {
         }))
         .map_err(|e| GpuError::Device(info.name.clone(), e.to_string()))?;
         Ok(Self {
-            instance,
             adapter,
             device,
             queue,

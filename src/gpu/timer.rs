@@ -50,10 +50,6 @@ impl Timer {
         }
     }
 
-    pub fn enabled(&self) -> bool {
-        self.set.is_some()
-    }
-
     pub fn begin_frame(&mut self) {
         self.labels.clear();
     }

@@ -4,8 +4,8 @@
 //! also far from the origin.
 
 use super::Targets;
+use super::scene::GpuScene;
 use crate::gpu::layout::*;
-use crate::gpu::scene::GpuScene;
 use crate::gpu::timer::Timer;
 use crate::gpu::{Gpu, GpuError, Res, bind_group, compute_pipeline, position_pipeline, texture_2d};
 use wgpu::ShaderStages as S;

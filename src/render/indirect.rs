@@ -4,7 +4,7 @@
 //!
 //! VPLs are uploaded in chunks of one uniform-buffer binding each (as many
 //! as the adapter's `max_uniform_buffer_binding_size` allows, 511 at 64 KiB)
-//! and summed by one dispatch per chunk. On lavapipe this is about 5× faster
+//! and summed by one dispatch per chunk. On lavapipe this is about 6× faster
 //! than reading them from a storage buffer.
 
 use super::Targets;
@@ -20,9 +20,30 @@ pub const SOURCE: &str = concat!(
     include_str!("../../shaders/lookup.wgsl"),
     include_str!("../../shaders/indirect.wgsl")
 );
+/// The declaration of the chunk size in `indirect.wgsl`, replaced by
+/// [`source`].
 const CHUNK_DECL: &str = "const VPL_CHUNK: u32 = 511u;";
+/// VPLs per chunk with a 64 KiB uniform-buffer binding (the WGSL's value).
+pub const DEFAULT_CHUNK: usize = 511;
 
-/// GPU layout of one VPL (see `shaders/indirect.wgsl`), 128 bytes.
+/// The indirect shader with `VPL_CHUNK` set to `chunk`. Fails if the WGSL
+/// no longer declares it exactly as [`CHUNK_DECL`], so the substitution can
+/// never silently do nothing.
+pub fn source(chunk: usize) -> Result<String, GpuError> {
+    if SOURCE.matches(CHUNK_DECL).count() != 1 {
+        return Err(GpuError::Unsupported(format!(
+            "shaders/indirect.wgsl must declare `{CHUNK_DECL}` exactly once"
+        )));
+    }
+    Ok(SOURCE.replace(CHUNK_DECL, &format!("const VPL_CHUNK: u32 = {chunk}u;")))
+}
+
+/// Bytes of one chunk of `chunk` VPLs: the header slot and the VPLs.
+pub const fn chunk_size(chunk: usize) -> usize {
+    HEADER_SIZE + chunk * VPL_SIZE
+}
+
+/// GPU layout of one VPL. Must match `Vpl` in `shaders/indirect.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct GpuVpl {
@@ -52,6 +73,11 @@ impl GpuVpl {
     }
 }
 
+pub const VPL_SIZE: usize = 128;
+const _: () = assert!(std::mem::size_of::<GpuVpl>() == VPL_SIZE);
+
+/// Must match the fields of `Chunk` before `vpls` in `shaders/indirect.wgsl`;
+/// one VPL slot wide, so that the VPLs stay 128-byte aligned.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct ChunkHeader {
@@ -60,6 +86,8 @@ struct ChunkHeader {
     view: [f32; 4],
     pad: [[f32; 4]; 5],
 }
+const HEADER_SIZE: usize = VPL_SIZE;
+const _: () = assert!(std::mem::size_of::<ChunkHeader>() == HEADER_SIZE);
 
 pub struct IndirectPass {
     pipeline: wgpu::ComputePipeline,
@@ -77,16 +105,16 @@ impl IndirectPass {
     /// `shadows = false` skips every shadow lookup (benchmarks of the roof only).
     pub fn new(gpu: &Gpu, shadows: bool) -> Result<Self, GpuError> {
         let limit = gpu.limits().max_uniform_buffer_binding_size.min(65536) as usize;
-        // One 128-byte header slot plus the VPLs; an even slot count keeps the
-        // chunk stride a multiple of 256 bytes (the dynamic-offset alignment).
-        let slots = (limit / 128) & !1;
+        // One header slot plus the VPLs; an even slot count keeps the chunk
+        // stride a multiple of 256 bytes (the dynamic-offset alignment).
+        let slots = (limit / VPL_SIZE) & !1;
         if slots < 2 {
             return Err(GpuError::Unsupported(format!(
                 "uniform buffers of {limit} bytes are too small"
             )));
         }
         let chunk = slots - 1;
-        let source = SOURCE.replace(CHUNK_DECL, &format!("const VPL_CHUNK: u32 = {chunk}u;"));
+        let source = source(chunk)?;
         let (pipeline, bgl) = compute_pipeline_with(
             gpu,
             "indirect",
@@ -117,13 +145,13 @@ impl IndirectPass {
     }
 
     fn stride(&self) -> u64 {
-        ((self.chunk + 1) * 128) as u64
+        chunk_size(self.chunk) as u64
     }
 
     fn chunk_buffer(gpu: &Gpu, chunk: usize, n: usize) -> wgpu::Buffer {
         gpu.buffer(
             "vpl chunks",
-            (n * (chunk + 1) * 128) as u64,
+            (n * chunk_size(chunk)) as u64,
             wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         )
     }

@@ -1,42 +1,75 @@
-//! The instant-radiosity renderer. One frame:
+//! The instant-radiosity renderer. One frame, phase by phase:
 //!
-//! 1. photons (CPU, BVH, rayon) → candidate VPLs (`vpl::photons`);
-//! 2. view importance and selection of N VPLs (`vpl`);
-//! 3. G-buffer (`gbuffer.rs`), shadow atlas (`shadow.rs`), punctual direct
-//!    light (`direct.rs`) and the VPL sum with the running mean
-//!    (`indirect.rs`) on the GPU.
+//! 1. **CPU preparation** (`vpl::stage`): photons (BVH, rayon) → candidate
+//!    VPLs, view importance, selection of N VPLs and the kept share;
+//! 2. **upload** (`prepare.rs`): VPL frames, shadow views, lights and the
+//!    camera and shading uniforms;
+//! 3. **encoding**, one call per pass in its own file: G-buffer
+//!    (`gbuffer.rs`), shadow atlas (`shadow.rs`), punctual direct light
+//!    (`direct.rs`) and the VPL sum with the running mean (`indirect.rs`);
+//! 4. **readback** of the linear frame.
 //!
 //! The same `Renderer` serves the headless frame writer and the window.
+//! Its options live in [`Settings`] (`settings.rs`), validated once.
 
 pub mod direct;
 pub mod gbuffer;
 pub mod indirect;
+pub mod prepare;
 pub mod present;
 pub mod projection;
+pub mod scene;
+pub mod settings;
 pub mod shadow;
+pub mod stats;
 
 use crate::frame::{Frame, FrameError};
-use crate::gpu::scene::GpuScene;
 use crate::gpu::timer::Timer;
 use crate::gpu::{Gpu, GpuError};
 use crate::sampling::{self, uniform2};
-use crate::scene::emitters::Emitters;
-use crate::scene::{Camera, Scene, World, WorldLightKind};
+use crate::scene::{Camera, Scene, World};
 use crate::trace::Bvh;
-use crate::vpl::{self, Pool, SamplerKind, VplSampler, importance, photons};
-use glam::{Mat4, Vec3};
-use indirect::GpuVpl;
-use shadow::{ShadowPass, VplFrame};
+use crate::vpl::SamplerKind;
+use crate::vpl::stage::{self, Selection, VplStage};
+use glam::Vec3;
+use prepare::Targets;
+use scene::GpuScene;
+pub use settings::{Settings, SettingsError};
+use shadow::ShadowPass;
+pub use stats::{FrameStats, GPU_STAGE, Laps, StageTimes};
 use std::time::Instant;
 
-/// Every WGSL module as the passes compose it, for validation.
-pub const SHADERS: &[(&str, &str)] = &[
-    ("gbuffer", gbuffer::RASTER_SOURCE),
-    ("resolve", gbuffer::RESOLVE_SOURCE),
-    ("shadow", shadow::SOURCE),
-    ("direct", direct::SOURCE),
-    ("indirect", indirect::SOURCE),
-    ("present", present::SOURCE),
+/// Every WGSL module as the passes compile it, for validation.
+pub fn shaders() -> Vec<(&'static str, String)> {
+    vec![
+        ("gbuffer", gbuffer::RASTER_SOURCE.to_string()),
+        ("resolve", gbuffer::RESOLVE_SOURCE.to_string()),
+        ("shadow", shadow::SOURCE.to_string()),
+        ("direct", direct::SOURCE.to_string()),
+        (
+            "indirect",
+            indirect::source(indirect::DEFAULT_CHUNK).expect("the indirect shader composes"),
+        ),
+        ("present", present::SOURCE.to_string()),
+    ]
+}
+
+/// Every Rust struct mirrored in WGSL: (shader, WGSL struct, Rust size in
+/// bytes). `tests/shaders.rs` checks each against naga's layout of the WGSL.
+pub const LAYOUTS: &[(&str, &str, usize)] = &[
+    ("direct", "Camera", prepare::CAMERA_SIZE),
+    ("direct", "Shading", prepare::SHADING_SIZE),
+    ("direct", "Light", prepare::LIGHT_SIZE),
+    ("direct", "GPixel", prepare::GPIXEL_SIZE as usize),
+    ("direct", "View", shadow::VIEW_SIZE),
+    ("indirect", "Vpl", indirect::VPL_SIZE),
+    (
+        "indirect",
+        "Chunk",
+        indirect::chunk_size(indirect::DEFAULT_CHUNK),
+    ),
+    ("resolve", "Material", scene::MATERIAL_SIZE),
+    ("present", "Present", present::PARAMS_SIZE),
 ];
 
 #[derive(Debug, thiserror::Error)]
@@ -45,127 +78,8 @@ pub enum RenderError {
     Gpu(#[from] GpuError),
     #[error(transparent)]
     Frame(#[from] FrameError),
-}
-
-/// Renderer settings. Defaults are what `bounce render` uses.
-#[derive(Clone, Debug)]
-pub struct Settings {
-    pub width: u32,
-    pub height: u32,
-    /// N, the number of VPLs per frame.
-    pub vpls: usize,
-    /// M, light paths shot per frame; `None`: 4 N.
-    pub paths: Option<usize>,
-    /// Geometry-term clamp in units of 1/diagonal² of the scene bounds
-    /// (100: G ≤ 1/(0.1·diagonal)²). 0 turns clamping off.
-    pub clamp: f32,
-    /// Hemicube face size of a VPL's shadow map, in texels.
-    pub vpl_shadow_res: u32,
-    /// Cube face size of a punctual light's shadow map, in texels.
-    pub light_shadow_res: u32,
-    /// Receiver offset along its normal before a shadow lookup, in texels.
-    pub normal_offset: f32,
-    /// Camera rays that find the view points for importance.
-    pub view_points: usize,
-    pub sampler: SamplerKind,
-    /// MH only: probability that a chain proposes a move each frame.
-    pub mh_rate: f64,
-    pub seed: u64,
-    /// Keller's accumulation: new photons, new VPLs and a sub-pixel jitter
-    /// every frame, averaged. For still views.
-    pub accumulate: bool,
-    /// VPL shadows; off only to benchmark the unshadowed roof.
-    pub shadows: bool,
-}
-
-impl Default for Settings {
-    fn default() -> Self {
-        Self {
-            width: 256,
-            height: 256,
-            vpls: 256,
-            paths: None,
-            clamp: 100.0,
-            vpl_shadow_res: 64,
-            light_shadow_res: 512,
-            normal_offset: 1.0,
-            view_points: 256,
-            sampler: SamplerKind::Mh,
-            mh_rate: vpl::mh::DEFAULT_RATE,
-            seed: 0,
-            accumulate: false,
-            shadows: true,
-        }
-    }
-}
-
-impl Settings {
-    pub fn paths(&self) -> usize {
-        self.paths.unwrap_or(4 * self.vpls).max(1)
-    }
-}
-
-/// The CPU-side stage that waits for the GPU passes and the read-back.
-pub const GPU_STAGE: &str = "gpu + readback";
-
-/// What one frame cost and chose.
-#[derive(Clone, Debug, Default)]
-pub struct FrameStats {
-    /// CPU stages, milliseconds.
-    pub cpu_ms: Vec<(&'static str, f64)>,
-    /// GPU passes from timestamp queries (empty without the feature).
-    pub gpu_ms: Vec<(&'static str, f64)>,
-    pub total_ms: f64,
-    pub candidates: usize,
-    pub vpls: usize,
-    pub acceptance: f64,
-    pub kept: f64,
-}
-
-impl FrameStats {
-    /// Every timed stage: CPU stages, GPU passes, then "total".
-    pub fn stages(&self) -> impl Iterator<Item = (&'static str, f64)> + '_ {
-        self.cpu_ms
-            .iter()
-            .chain(&self.gpu_ms)
-            .copied()
-            .chain(std::iter::once(("total", self.total_ms)))
-    }
-}
-
-/// Per-stage timings summed over frames, in first-seen order.
-#[derive(Clone, Debug, Default)]
-pub struct StageTimes {
-    sums: Vec<(&'static str, f64)>,
-    frames: usize,
-}
-
-impl StageTimes {
-    pub fn add(&mut self, stats: &FrameStats) {
-        for (k, v) in stats.stages() {
-            match self.sums.iter_mut().find(|(n, _)| *n == k) {
-                Some(e) => e.1 += v,
-                None => self.sums.push((k, v)),
-            }
-        }
-        self.frames += 1;
-    }
-
-    /// Mean milliseconds per frame of stage `k` (0 if never timed).
-    pub fn mean(&self, k: &str) -> f64 {
-        self.sums
-            .iter()
-            .find(|(n, _)| *n == k)
-            .map_or(0.0, |e| e.1 / self.frames.max(1) as f64)
-    }
-
-    /// (stage, mean ms) for every stage seen.
-    pub fn means(&self) -> Vec<(&'static str, f64)> {
-        self.sums
-            .iter()
-            .map(|&(k, v)| (k, v / self.frames.max(1) as f64))
-            .collect()
-    }
+    #[error(transparent)]
+    Settings(#[from] SettingsError),
 }
 
 pub struct Output {
@@ -176,97 +90,6 @@ pub struct Output {
     pub vpls: Vec<Vec3>,
     /// Frames averaged into `image` (1 without accumulation).
     pub accumulated: u64,
-}
-
-/// GPU buffers shared by the passes.
-pub struct Targets {
-    pub size: (u32, u32),
-    pub camera: wgpu::Buffer,
-    pub shading: wgpu::Buffer,
-    pub gbuf: wgpu::Buffer,
-    pub direct: wgpu::Buffer,
-    pub frame: wgpu::Buffer,
-    pub accum: wgpu::Buffer,
-    pub readback: wgpu::Buffer,
-    pub lights: wgpu::Buffer,
-    /// Bumped when a buffer is replaced.
-    pub generation: u64,
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct CameraU {
-    view_proj: [f32; 16],
-    position: [f32; 4],
-    size: [f32; 4],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct ShadingU {
-    width: u32,
-    height: u32,
-    vpl_count: u32,
-    light_count: u32,
-    g_max: f32,
-    blend: f32,
-    normal_offset: f32,
-    pad0: f32,
-    texel: [f32; 2],
-    pad1: [f32; 2],
-}
-
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct GpuLight {
-    position: [f32; 4],
-    direction: [f32; 4],
-    intensity: [f32; 4],
-    view: [u32; 4],
-}
-
-const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE.union(wgpu::BufferUsages::COPY_DST);
-
-impl Targets {
-    fn new(gpu: &Gpu, w: u32, h: u32, lights: usize) -> Result<Self, GpuError> {
-        let px = w as u64 * h as u64;
-        let limit = gpu.limits().max_storage_buffer_binding_size;
-        if px * 64 > limit {
-            return Err(GpuError::Unsupported(format!(
-                "{w}x{h} needs {} bytes of G-buffer; this adapter binds at most {limit}",
-                px * 64
-            )));
-        }
-        let uni = wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST;
-        Ok(Self {
-            size: (w, h),
-            camera: gpu.buffer("camera", std::mem::size_of::<CameraU>() as u64, uni),
-            shading: gpu.buffer("shading", std::mem::size_of::<ShadingU>() as u64, uni),
-            gbuf: gpu.buffer("gbuffer", px * 64, wgpu::BufferUsages::STORAGE),
-            direct: gpu.buffer("direct", px * 16, wgpu::BufferUsages::STORAGE),
-            frame: gpu.buffer(
-                "frame",
-                px * 16,
-                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-            ),
-            accum: gpu.buffer(
-                "accumulation",
-                px * 16,
-                STORAGE | wgpu::BufferUsages::COPY_SRC,
-            ),
-            readback: gpu.buffer(
-                "readback",
-                px * 16,
-                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            ),
-            lights: gpu.buffer(
-                "lights",
-                (lights.max(1) * std::mem::size_of::<GpuLight>()) as u64,
-                STORAGE,
-            ),
-            generation: 0,
-        })
-    }
 }
 
 pub struct Renderer {
@@ -280,11 +103,10 @@ pub struct Renderer {
     indirect: indirect::IndirectPass,
     targets: Targets,
     timer: Timer,
-    sampler: Box<dyn VplSampler>,
+    vpl: VplStage,
     /// Frames since the last reset; keys the per-frame random streams, so a
     /// sequence replays exactly after a reset.
     frames: u64,
-    prev_ids: Vec<(u32, u32)>,
     diag: f32,
 }
 
@@ -295,7 +117,7 @@ impl Renderer {
         world: &World,
         settings: Settings,
     ) -> Result<Self, RenderError> {
-        crate::frame::check_size(settings.width, settings.height)?;
+        settings.validate()?;
         let gscene = GpuScene::new(&gpu, scene, world)?;
         let targets = Targets::new(&gpu, settings.width, settings.height, world.lights.len())?;
         let gbuffer = gbuffer::GBufferPass::new(&gpu, &gscene, &targets)?;
@@ -303,15 +125,10 @@ impl Renderer {
         let direct = direct::DirectPass::new(&gpu)?;
         let indirect = indirect::IndirectPass::new(&gpu, settings.shadows)?;
         let timer = Timer::new(&gpu);
-        let (lo, hi) = world.bounds;
-        let diag = if lo.cmple(hi).all() {
-            (hi - lo).length().max(1e-6)
-        } else {
-            1.0
-        };
         Ok(Self {
-            sampler: vpl::make_sampler(settings.sampler, settings.seed, settings.mh_rate),
+            vpl: VplStage::new(settings.sampler, settings.seed, settings.mh_rate),
             bvh: Bvh::build(&world.triangles),
+            diag: world.diagonal(),
             gpu,
             scene: gscene,
             gbuffer,
@@ -322,13 +139,7 @@ impl Renderer {
             timer,
             settings,
             frames: 0,
-            prev_ids: Vec::new(),
-            diag,
         })
-    }
-
-    pub fn gpu(&self) -> &Gpu {
-        &self.gpu
     }
 
     pub fn settings(&self) -> &Settings {
@@ -337,9 +148,33 @@ impl Renderer {
 
     /// Forgets temporal history: the sampler's chains and the accumulation.
     pub fn reset(&mut self) {
-        self.sampler.reset();
+        self.vpl.reset();
         self.frames = 0;
-        self.prev_ids.clear();
+    }
+
+    /// Takes new settings, doing only what the changes need: a new size
+    /// makes new frame buffers, a new sampler, count, seed or accumulation
+    /// mode resets temporal history, and the rest apply from the next frame.
+    pub fn apply(&mut self, s: &Settings) -> Result<(), RenderError> {
+        s.validate()?;
+        if s == &self.settings {
+            return Ok(());
+        }
+        self.resize(s.width, s.height)?;
+        self.set_sampler(s.sampler, s.seed, s.mh_rate);
+        self.set_vpls(s.vpls);
+        self.set_accumulate(s.accumulate);
+        if s.shadows != self.settings.shadows {
+            self.indirect = indirect::IndirectPass::new(&self.gpu, s.shadows)?;
+            self.reset();
+        }
+        if s.paths() != self.settings.paths() {
+            self.reset();
+        }
+        // Clamp, shadow resolutions, normal offset and view points need no
+        // new resources and keep the history.
+        self.settings = s.clone();
+        Ok(())
     }
 
     /// Changes the image size: new G-buffer and frame buffers (resets history).
@@ -348,7 +183,7 @@ impl Renderer {
             return Ok(());
         }
         crate::frame::check_size(width, height)?;
-        let lights = self.targets.lights.size() as usize / std::mem::size_of::<GpuLight>();
+        let lights = self.targets.light_capacity();
         let mut targets = Targets::new(&self.gpu, width, height, lights)?;
         // Passes cache bind groups by generation: a new set must not match.
         targets.generation = self.targets.generation + 1;
@@ -375,14 +210,23 @@ impl Renderer {
         }
     }
 
-    /// Changes the VPL count or sampler (resets history).
-    pub fn set_vpls(&mut self, n: usize, kind: SamplerKind) {
-        if kind != self.settings.sampler {
-            self.sampler = vpl::make_sampler(kind, self.settings.seed, self.settings.mh_rate);
+    /// Changes the VPL count (resets history when it changes).
+    pub fn set_vpls(&mut self, n: usize) {
+        if n != self.settings.vpls {
+            self.settings.vpls = n;
+            self.reset();
         }
-        self.settings.vpls = n;
-        self.settings.sampler = kind;
-        self.reset();
+    }
+
+    /// Changes the sampler or its seed or rate (a new sampler starts
+    /// without history).
+    pub fn set_sampler(&mut self, kind: SamplerKind, seed: u64, mh_rate: f64) {
+        if self.vpl.set_sampler(kind, seed, mh_rate) {
+            self.settings.sampler = kind;
+            self.settings.seed = seed;
+            self.settings.mh_rate = mh_rate;
+            self.reset();
+        }
     }
 
     fn g_max(&self, clamp: f32) -> f32 {
@@ -392,197 +236,137 @@ impl Renderer {
     /// Renders one frame of `world` seen by `camera` and reads it back.
     pub fn render(&mut self, world: &World, camera: &Camera) -> Result<Output, RenderError> {
         let start = Instant::now();
-        let mut cpu_ms = Vec::new();
-        let mut lap = {
-            let mut t = Instant::now();
-            move |label: &'static str, out: &mut Vec<(&'static str, f64)>| {
-                out.push((label, t.elapsed().as_secs_f64() * 1e3));
-                t = Instant::now();
-            }
-        };
-        let gpu = &self.gpu;
-        let s = &self.settings;
-        let (w, h) = (s.width, s.height);
-
+        let mut laps = Laps::start();
         // Geometry: upload and refit only when the scene moved.
-        if self.scene.update(gpu, world) {
+        if self.scene.update(&self.gpu, world) {
             self.bvh.refit(&world.triangles);
         }
-        lap("geometry", &mut cpu_ms);
+        laps.lap("geometry");
+        let sel = self.select(world, camera, &mut laps);
+        let eyes = self.upload(world, camera, &sel)?;
+        laps.lap("upload");
+        self.encode();
+        let image = self.readback()?;
+        laps.lap(GPU_STAGE);
+        let gpu_ms = self.timer.read(&self.gpu);
+        self.frames += 1;
+        let s = &self.settings;
+        Ok(Output {
+            image,
+            vpls: eyes,
+            accumulated: if s.accumulate { self.frames } else { 1 },
+            stats: FrameStats {
+                cpu_ms: laps.laps,
+                gpu_ms,
+                total_ms: start.elapsed().as_secs_f64() * 1e3,
+                candidates: sel.pool.candidates.len(),
+                vpls: sel.chosen.len(),
+                acceptance: sel.acceptance,
+                kept: sel.kept,
+            },
+        })
+    }
 
-        // Photons → candidates.
-        let emitters = Emitters::new(world);
+    /// CPU preparation: photons, importance and selection.
+    fn select(&mut self, world: &World, camera: &Camera, laps: &mut Laps) -> Selection {
+        let s = &self.settings;
         let m = s.paths();
         let first_path = if s.accumulate {
             self.frames * m as u64
         } else {
             0
         };
-        let pool: Pool = photons::shoot(world, &self.bvh, &emitters, m, s.seed, first_path);
-        lap("photons", &mut cpu_ms);
-
-        // Importance and selection.
-        let points = importance::view_points(world, &self.bvh, camera, w, h, s.view_points);
-        let g_imp = self.g_max(if s.clamp > 0.0 {
+        let pool = stage::shoot(world, &self.bvh, m, s.seed, first_path);
+        laps.lap("photons");
+        // With the clamp off, importance still clamps (at the default) so
+        // that selection never chases singular VPLs.
+        let clamp = if s.clamp > 0.0 {
             s.clamp
         } else {
-            Settings::default().clamp
-        });
-        let imp = importance::importance(&pool.candidates, &points, g_imp);
-        lap("importance", &mut cpu_ms);
-        if s.accumulate {
-            // Accumulation needs an independent VPL set per frame: the pool is
-            // new, so chains must not carry identities over.
-            self.sampler.reset();
-        }
-        let bvh = &self.bvh;
-        let visible =
-            |i: usize| importance::lights_any(world, bvh, &pool.candidates[i], &points, 32);
-        let (chosen, mut sstats) = self
-            .sampler
-            .select(&pool, &imp, s.vpls, self.frames, &visible);
-        let ids: Vec<(u32, u32)> = chosen
-            .iter()
-            .map(|c| {
-                (
-                    pool.candidates[c.candidate].path,
-                    pool.candidates[c.candidate].bounce,
-                )
-            })
-            .collect();
-        let same = ids
-            .iter()
-            .zip(&self.prev_ids)
-            .filter(|(a, b)| a == b)
-            .count();
-        sstats.kept = if ids.is_empty() {
-            0.0
-        } else {
-            same as f64 / ids.len() as f64
+            settings::DEFAULT_CLAMP
         };
-        self.prev_ids = ids;
-        lap("selection", &mut cpu_ms);
+        let size = (s.width, s.height);
+        let (points, imp) = stage::view_importance(
+            world,
+            &self.bvh,
+            camera,
+            size,
+            s.view_points,
+            &pool,
+            self.g_max(clamp),
+        );
+        laps.lap("importance");
+        let sel = self.vpl.select(
+            world,
+            &self.bvh,
+            pool,
+            &imp,
+            &points,
+            s.vpls,
+            self.frames,
+            s.accumulate,
+        );
+        laps.lap("selection");
+        sel
+    }
 
-        // VPLs and shadow views.
-        let eps = 1e-4 * self.diag;
-        let frames: Vec<VplFrame> = chosen
-            .iter()
-            .map(|c| {
-                let cand = &pool.candidates[c.candidate];
-                let (t, b) = sampling::basis(cand.normal);
-                VplFrame {
-                    eye: cand.pos + cand.normal * eps,
-                    n: cand.normal,
-                    t,
-                    b,
-                }
-            })
-            .collect();
+    /// Upload: VPLs, shadow views, lights and uniforms. Returns the VPLs'
+    /// eye positions.
+    fn upload(
+        &mut self,
+        world: &World,
+        camera: &Camera,
+        sel: &Selection,
+    ) -> Result<Vec<Vec3>, RenderError> {
+        let (gpu, s, t) = (&self.gpu, &self.settings, &self.targets);
+        let frames = prepare::vpl_frames(sel, world.ray_offset());
         let layout = self.shadow.prepare(
             gpu,
             &frames,
             &world.lights,
-            world.bounds,
+            world.bounding_sphere(),
             s.vpl_shadow_res,
             s.light_shadow_res,
         )?;
-        let gv: Vec<GpuVpl> = chosen
-            .iter()
-            .zip(&frames)
-            .zip(&layout.vpl_tiles)
-            .map(|((c, f), tiles)| {
-                GpuVpl::new(
-                    f,
-                    pool.candidates[c.candidate].power * c.weight as f32,
-                    tiles,
-                )
-            })
-            .collect();
-        self.indirect.prepare(gpu, &gv, &layout);
-        let firsts = &layout.light_views;
-        let lights: Vec<GpuLight> = world
-            .lights
-            .iter()
-            .zip(firsts)
-            .map(|(l, &first)| {
-                let (kind, ci, co) = match l.kind {
-                    WorldLightKind::Point => (0.0, 1.0, 1.0),
-                    WorldLightKind::Spot {
-                        cos_inner,
-                        cos_outer,
-                    } => (1.0, cos_inner, cos_outer),
-                    WorldLightKind::Directional => (2.0, 1.0, 1.0),
-                };
-                GpuLight {
-                    position: l.position.extend(kind).to_array(),
-                    direction: l.direction.normalize_or_zero().extend(ci).to_array(),
-                    intensity: l.intensity.extend(co).to_array(),
-                    view: [first, 0, 0, 0],
-                }
-            })
-            .collect();
-        if !lights.is_empty() {
-            gpu.queue
-                .write_buffer(&self.targets.lights, 0, bytemuck::cast_slice(&lights));
-        }
-
-        // Uniforms.
+        let vpls = prepare::gpu_vpls(sel, &frames, &layout);
+        self.indirect.prepare(gpu, &vpls, &layout);
+        prepare::upload_lights(gpu, t, world, &layout);
         let jitter = if s.accumulate {
             uniform2(&mut sampling::stream(
-                s.seed ^ 0x6a69_7474_6572,
+                s.seed ^ sampling::salt::JITTER,
                 self.frames,
             )) - 0.5
         } else {
             glam::Vec2::ZERO
         };
-        let aspect = w as f32 / h as f32;
-        let znear = camera.znear.max(1e-6);
-        let proj = projection::perspective(
-            camera.yfov,
-            aspect,
-            znear,
-            camera.zfar.filter(|&f| f > znear),
+        prepare::upload_camera(gpu, t, camera, jitter);
+        prepare::upload_shading(
+            gpu,
+            t,
+            &prepare::Shading {
+                lights: world.lights.len(),
+                g_max: if s.clamp > 0.0 {
+                    self.g_max(s.clamp)
+                } else {
+                    0.0
+                },
+                // Without accumulation each frame stands alone.
+                blend: if s.accumulate {
+                    1.0 / (self.frames + 1) as f32
+                } else {
+                    1.0
+                },
+                normal_offset: s.normal_offset,
+                atlas: self.shadow.atlas_size(),
+            },
         );
-        let proj = Mat4::from_translation(Vec3::new(
-            2.0 * jitter.x / w as f32,
-            -2.0 * jitter.y / h as f32,
-            0.0,
-        )) * proj;
-        let view = projection::look_to(camera.position, camera.forward, camera.up);
-        let cam = CameraU {
-            view_proj: (proj * view).to_cols_array(),
-            position: camera.position.extend(1.0).to_array(),
-            size: [w as f32, h as f32, 0.0, 0.0],
-        };
-        gpu.queue
-            .write_buffer(&self.targets.camera, 0, bytemuck::bytes_of(&cam));
-        let (aw, ah) = self.shadow.atlas_size();
-        let sh = ShadingU {
-            width: w,
-            height: h,
-            vpl_count: gv.len() as u32,
-            light_count: lights.len() as u32,
-            g_max: if s.clamp > 0.0 {
-                self.g_max(s.clamp)
-            } else {
-                0.0
-            },
-            // Without accumulation each frame stands alone.
-            blend: if s.accumulate {
-                1.0 / (self.frames + 1) as f32
-            } else {
-                1.0
-            },
-            normal_offset: s.normal_offset,
-            pad0: 0.0,
-            texel: [1.0 / aw as f32, 1.0 / ah as f32],
-            pad1: [0.0; 2],
-        };
-        gpu.queue
-            .write_buffer(&self.targets.shading, 0, bytemuck::bytes_of(&sh));
-        lap("upload", &mut cpu_ms);
+        Ok(frames.iter().map(|f| f.eye).collect())
+    }
 
-        // GPU passes.
+    /// Encodes every pass, one line each, and submits them with the copy
+    /// of the running mean to the readback buffer.
+    fn encode(&mut self) {
+        let (gpu, t) = (&self.gpu, &self.targets);
         self.timer.begin_frame();
         let mut enc = gpu
             .device
@@ -592,34 +376,20 @@ impl Renderer {
         self.gbuffer.encode(&mut enc, &self.scene, &mut self.timer);
         self.shadow.encode(&mut enc, &self.scene, &mut self.timer);
         self.direct
-            .encode(gpu, &mut enc, &self.targets, &self.shadow, &mut self.timer);
+            .encode(gpu, &mut enc, t, &self.shadow, &mut self.timer);
         self.indirect
-            .encode(gpu, &mut enc, &self.targets, &self.shadow, &mut self.timer);
+            .encode(gpu, &mut enc, t, &self.shadow, &mut self.timer);
         self.timer.resolve(&mut enc);
-        let bytes = w as u64 * h as u64 * 16;
-        enc.copy_buffer_to_buffer(&self.targets.accum, 0, &self.targets.readback, 0, bytes);
+        enc.copy_buffer_to_buffer(&t.accum, 0, &t.readback, 0, t.image_bytes());
         gpu.queue.submit([enc.finish()]);
-        let data = gpu.read_buffer(&self.targets.readback)?;
-        lap(GPU_STAGE, &mut cpu_ms);
-        let gpu_ms = self.timer.read(gpu);
+    }
 
+    /// Waits for the frame and reads the running mean back.
+    fn readback(&self) -> Result<Frame, RenderError> {
+        let data = self.gpu.read_buffer(&self.targets.readback)?;
         let texels: &[[f32; 4]] = bytemuck::cast_slice(&data);
         let pixels = texels.iter().map(|p| Vec3::new(p[0], p[1], p[2])).collect();
-        let image = Frame::from_pixels(w, h, pixels);
-        self.frames += 1;
-        Ok(Output {
-            image,
-            vpls: frames.iter().map(|f| f.eye).collect(),
-            accumulated: if s.accumulate { self.frames } else { 1 },
-            stats: FrameStats {
-                cpu_ms,
-                gpu_ms,
-                total_ms: start.elapsed().as_secs_f64() * 1e3,
-                candidates: pool.candidates.len(),
-                vpls: gv.len(),
-                acceptance: sstats.acceptance,
-                kept: sstats.kept,
-            },
-        })
+        let (w, h) = self.targets.size;
+        Ok(Frame::from_pixels(w, h, pixels))
     }
 }

@@ -8,6 +8,15 @@ use wgpu::ShaderStages as S;
 
 pub const SOURCE: &str = include_str!("../../shaders/present.wgsl");
 
+/// Must match `Present` in `shaders/present.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct PresentU {
+    params: [f32; 4],
+}
+pub const PARAMS_SIZE: usize = 16;
+const _: () = assert!(std::mem::size_of::<PresentU>() == PARAMS_SIZE);
+
 const IMAGE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 
 pub struct PresentPass {
@@ -71,7 +80,7 @@ impl PresentPass {
         });
         let params = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("present params"),
-            size: 16,
+            size: PARAMS_SIZE as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -144,13 +153,15 @@ impl PresentPass {
         target_size: (u32, u32),
         exposure_ev: f32,
     ) {
-        let params = [
-            exposure_ev.exp2(),
-            if self.target_srgb { 0.0 } else { 1.0 },
-            target_size.0 as f32,
-            target_size.1 as f32,
-        ];
-        queue.write_buffer(&self.params, 0, bytemuck::cast_slice(&params));
+        let params = PresentU {
+            params: [
+                exposure_ev.exp2(),
+                if self.target_srgb { 0.0 } else { 1.0 },
+                target_size.0 as f32,
+                target_size.1 as f32,
+            ],
+        };
+        queue.write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
         let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("present"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {

@@ -15,8 +15,8 @@
 //! that light does not leak where objects touch.
 
 use super::projection::{frustum, look_to, orthographic};
+use super::scene::GpuScene;
 use crate::gpu::layout::*;
-use crate::gpu::scene::GpuScene;
 use crate::gpu::timer::Timer;
 use crate::gpu::{Gpu, GpuError, Res, bind_group, position_pipeline, texture_2d};
 use crate::scene::{WorldLight, WorldLightKind};
@@ -34,6 +34,7 @@ pub const VIEW_STRIDE: u64 = 256;
 /// Views per VPL: the hemicube's full face and four half faces.
 pub const VPL_VIEWS: usize = 5;
 
+/// Must match `View` in `shaders/common.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct GpuView {
@@ -42,6 +43,8 @@ struct GpuView {
     texel: [f32; 4],
     pad: [[f32; 4]; 10],
 }
+pub const VIEW_SIZE: usize = VIEW_STRIDE as usize;
+const _: () = assert!(std::mem::size_of::<GpuView>() == VIEW_SIZE);
 
 /// A VPL's frame: eye position (off its surface) and orthonormal basis.
 #[derive(Clone, Copy, Debug)]
@@ -206,23 +209,18 @@ impl ShadowPass {
     }
 
     /// Lays out and uploads this frame's views: 5 per VPL (in VPL order,
-    /// starting at view 0), then each light's. `vpl_res` is the hemicube
+    /// starting at view 0), then each light's. `(centre, radius)` is the
+    /// scene's bounding sphere. `vpl_res` is the hemicube
     /// face size in texels, `light_res` a light's cube face size.
     pub fn prepare(
         &mut self,
         gpu: &Gpu,
         vpls: &[VplFrame],
         lights: &[WorldLight],
-        bounds: (Vec3, Vec3),
+        (centre, radius): (Vec3, f32),
         mut vpl_res: u32,
         light_res: u32,
     ) -> Result<Layout, GpuError> {
-        let (lo, hi) = bounds;
-        let (centre, radius) = if lo.cmple(hi).all() {
-            (0.5 * (lo + hi), (0.5 * (hi - lo).length()).max(1e-6))
-        } else {
-            (Vec3::ZERO, 1.0)
-        };
         let near = 2e-4 * radius;
         let far = 4.0 * radius;
         let width = self.max_dim.min(4096);

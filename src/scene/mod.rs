@@ -248,6 +248,10 @@ pub struct TriShading {
     pub material: u32,
 }
 
+/// Offset of secondary rays and VPLs off their surface, as a share of the
+/// scene's diagonal.
+pub const RAY_OFFSET: f32 = 1e-4;
+
 /// The scene instanced at one time: world-space triangles (counter-clockwise
 /// is the front), lights and cameras. Triangle order is the same at every
 /// time, so acceleration structures can be refitted.
@@ -321,15 +325,33 @@ impl World {
         }
     }
 
+    /// Length of the bounds' diagonal (1 for empty bounds, never 0).
+    pub fn diagonal(&self) -> f32 {
+        2.0 * self.bounding_sphere().1
+    }
+
+    /// Centre and radius of the sphere around the bounds; the unit sphere
+    /// for empty (inverted) bounds, and a radius of at least 1e-6.
+    pub fn bounding_sphere(&self) -> (Vec3, f32) {
+        let (lo, hi) = self.bounds;
+        if lo.cmple(hi).all() {
+            (0.5 * (lo + hi), (0.5 * (hi - lo).length()).max(1e-6))
+        } else {
+            (Vec3::ZERO, 1.0)
+        }
+    }
+
+    /// How far a ray starts off the surface it leaves, and how far VPLs sit
+    /// off theirs: [`RAY_OFFSET`] of the diagonal.
+    pub fn ray_offset(&self) -> f32 {
+        RAY_OFFSET * self.diagonal()
+    }
+
     /// Looks down −Z at the centre of the bounds, from far enough that the
     /// bounding sphere fits a 45° vertical field of view.
     pub fn framing_camera(&self) -> Camera {
-        let (lo, hi) = self.bounds;
-        let (c, r) = if lo.cmple(hi).all() {
-            (0.5 * (lo + hi), (0.5 * (hi - lo).length()).max(1e-3))
-        } else {
-            (Vec3::ZERO, 1.0)
-        };
+        let (c, r) = self.bounding_sphere();
+        let r = r.max(1e-3);
         let yfov = 45f32.to_radians();
         let d = r / (0.5 * yfov).sin();
         let mut cam = Camera::look_at(c + Vec3::Z * d, c, Vec3::Y, yfov);

@@ -29,15 +29,9 @@ impl VplSampler for CdfSampler {
         let dist = Distribution::new(q.iter().copied());
         let mut out = Vec::with_capacity(n);
         if dist.is_empty() || n == 0 || pool.paths == 0 {
-            return (
-                out,
-                SamplerStats {
-                    acceptance: 1.0,
-                    kept: 0.0,
-                },
-            );
+            return (out, SamplerStats { acceptance: 1.0 });
         }
-        let mut rng = sampling::stream(self.seed ^ 0x6364_665f_7361_6d70, frame);
+        let mut rng = sampling::stream(self.seed ^ sampling::salt::CDF, frame);
         for i in 0..n {
             let u = if self.stratified {
                 (i as f32 + uniform(&mut rng)) / n as f32
@@ -51,13 +45,7 @@ impl VplSampler for CdfSampler {
                 });
             }
         }
-        (
-            out,
-            SamplerStats {
-                acceptance: 1.0,
-                kept: 0.0,
-            },
-        )
+        (out, SamplerStats { acceptance: 1.0 })
     }
 
     fn reset(&mut self) {}

@@ -122,8 +122,7 @@ pub fn lights_any(
         return false;
     }
     let step = facing.len().div_ceil(tests.max(1));
-    let diag = (world.bounds.1 - world.bounds.0).length().max(1e-6);
-    let eps = 1e-4 * diag;
+    let eps = world.ray_offset();
     let o = c.pos + c.normal * eps;
     facing.iter().step_by(step).any(|x| {
         let t = x.pos + x.normal * eps;

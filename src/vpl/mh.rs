@@ -30,7 +30,7 @@
 //!   or whose p is 0, is replaced at once by a draw from p (stratified by
 //!   chain index as the CDF baseline draws, so a reset starts from the
 //!   baseline's sample). A state that lights none of the view points
-//!   (shadows included; its importance is cut to 5 % upstream) proposes
+//!   (shadows included, tested by `importance::lights_any`) proposes
 //!   every frame instead of lazily; the rates enter the acceptance ratio,
 //!   min(1, p(y) r(y) q(x) / (p(x) r(x) q(y))), so p stays invariant and the
 //!   estimate unbiased. (Replacing such states outright would not be an MH
@@ -136,13 +136,7 @@ impl VplSampler for MhSampler {
         let mut out = Vec::with_capacity(n);
         if target.is_empty() || proposal.is_empty() || n == 0 || pool.paths == 0 {
             // Nothing to light with: keep the chains for when light returns.
-            return (
-                out,
-                SamplerStats {
-                    acceptance: 0.0,
-                    kept: 0.0,
-                },
-            );
+            return (out, SamplerStats { acceptance: 0.0 });
         }
         if self.chains.len() != n {
             self.chains = vec![None; n];
@@ -169,7 +163,7 @@ impl VplSampler for MhSampler {
         // chain's proposal is still q (π(i) is uniform and independent of the
         // states), so every chain keeps p invariant; together the accepted
         // moves stay spread out like a stratified sample.
-        let mut frame_rng = sampling::stream(self.seed ^ 0x7065_726d_7574_6521, frame);
+        let mut frame_rng = sampling::stream(self.seed ^ sampling::salt::MH_PERMUTE, frame);
         let mut perm: Vec<usize> = (0..n).collect();
         for k in (1..n).rev() {
             let j = ((uniform(&mut frame_rng) * (k + 1) as f32) as usize).min(k);
@@ -178,7 +172,7 @@ impl VplSampler for MhSampler {
         let (mut proposed, mut accepted) = (0usize, 0usize);
         for (i, chain) in self.chains.iter_mut().enumerate() {
             let mut rng = sampling::stream(
-                self.seed ^ 0x6d68_5f63_6861_696e,
+                self.seed ^ sampling::salt::MH_CHAIN,
                 frame.wrapping_mul(1 << 20) ^ i as u64,
             );
             let (u0, u1, u2) = (uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
@@ -224,13 +218,7 @@ impl VplSampler for MhSampler {
         } else {
             0.0
         };
-        (
-            out,
-            SamplerStats {
-                acceptance,
-                kept: 0.0,
-            },
-        )
+        (out, SamplerStats { acceptance })
     }
 
     fn reset(&mut self) {

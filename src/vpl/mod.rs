@@ -18,6 +18,7 @@ pub mod cdf;
 pub mod importance;
 pub mod mh;
 pub mod photons;
+pub mod stage;
 
 use glam::Vec3;
 
@@ -55,8 +56,6 @@ pub struct Chosen {
 pub struct SamplerStats {
     /// Share of proposals accepted (MH); 1 for samplers that redraw.
     pub acceptance: f64,
-    /// Share of VPL slots that kept last frame's candidate.
-    pub kept: f64,
 }
 
 /// Which sampler picks the VPLs.

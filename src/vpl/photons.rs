@@ -30,12 +30,7 @@ pub struct LightTable {
 /// Power of each light group (W, channel mean): area emitters first, then
 /// each punctual light.
 pub fn light_powers(world: &World, emitters: &Emitters) -> (Vec<f64>, f32, Vec3) {
-    let (lo, hi) = world.bounds;
-    let (centre, radius) = if lo.cmple(hi).all() {
-        (0.5 * (lo + hi), (0.5 * (hi - lo).length()).max(1e-6))
-    } else {
-        (Vec3::ZERO, 1.0)
-    };
+    let (centre, radius) = world.bounding_sphere();
     let mut powers = vec![emitters.power()];
     for l in &world.lights {
         let i = luminance(l.intensity);
@@ -92,7 +87,7 @@ pub fn shoot(
         .with_min_len(64)
         .map(|k| {
             let id = first_path + k as u64;
-            let mut rng = sampling::stream(seed ^ 0x7068_6f74_6f6e_7321, id);
+            let mut rng = sampling::stream(seed ^ sampling::salt::PHOTONS, id);
             trace_path(world, bvh, emitters, &lights, &mut rng, k as u32)
         })
         .collect();

@@ -1,7 +1,7 @@
 //! The scene on the GPU: triangle soup (positions for rasterisation, full
 //! shading data for the G-buffer resolve), materials and textures.
 
-use super::{Gpu, GpuError};
+use crate::gpu::{Gpu, GpuError};
 use crate::scene::texture::Wrap;
 use crate::scene::{Scene, World};
 use glam::{Vec2, Vec4};
@@ -9,6 +9,7 @@ use glam::{Vec2, Vec4};
 /// Layer size of the texture array; larger textures are resampled down.
 pub const MAX_TEXTURE_SIZE: u32 = 1024;
 
+/// Must match `Material` in `shaders/resolve.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct GpuMaterial {
@@ -16,6 +17,8 @@ struct GpuMaterial {
     emission: [f32; 4],
     tex: [i32; 4],
 }
+pub const MATERIAL_SIZE: usize = 48;
+const _: () = assert!(std::mem::size_of::<GpuMaterial>() == MATERIAL_SIZE);
 
 pub struct GpuScene {
     /// Triangle-soup positions (3 vertices per triangle).

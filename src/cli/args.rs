@@ -1,0 +1,255 @@
+//! The command-line arguments. Renderer options are checked by
+//! [`crate::render::Settings::validate`], not here, so their ranges live in
+//! one place.
+
+use super::DEFAULT_SCENE;
+use crate::frame;
+use crate::render::Settings;
+use anyhow::Result;
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "bounce",
+    version,
+    about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.",
+    long_about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.\n\n\
+        SCENE is a .gltf/.glb file or the name of a built-in scene: cornell_box, \
+        cornell_box_animated, furnace.\n\n\
+        With no command, bounce opens the window on the built-in Cornell box when a display \
+        is present (DISPLAY or WAYLAND_DISPLAY set; the same as `bounce view`), and otherwise \
+        renders it headless (the same as `bounce render`)."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render frames headless with the GPU instant-radiosity renderer (EXR + PNG).
+    Render(RenderArgs),
+    /// Open a window: fly through the scene with live VPL controls and statistics.
+    View(ViewArgs),
+    /// Render the unbiased reference image with the CPU path tracer.
+    Reference(ReferenceArgs),
+    /// Print error metrics (RMSE, relMSE, SMAPE, FLIP) of TEST against REFERENCE.
+    Compare {
+        /// The image being judged (linear EXR).
+        test: PathBuf,
+        /// The ground truth (linear EXR).
+        reference: PathBuf,
+    },
+    /// Temporal error (flicker) and per-frame error of a frame set.
+    Flicker {
+        /// Folder of frame_NNNN.exr files (from `bounce render`).
+        dir: PathBuf,
+        /// Reference frame set of the same sequence (from `bounce reference --frames`);
+        /// without it the view is taken as static (the reference constant).
+        #[arg(long)]
+        reference: Option<PathBuf>,
+    },
+    /// Speed against error: sweep sampler × VPL count over an animated sequence
+    /// (ms/frame per stage, relMSE against the reference, TE); CSV, Markdown, PNG.
+    Bench(super::bench::BenchArgs),
+    /// Describe a scene: geometry, lights, cameras, animation and what the loader ignored.
+    Info {
+        /// A .gltf/.glb file or a built-in scene name.
+        #[arg(default_value = DEFAULT_SCENE)]
+        scene: String,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct ReferenceArgs {
+    /// A .gltf/.glb file or a built-in scene name.
+    #[arg(default_value = DEFAULT_SCENE)]
+    pub scene: String,
+    /// Samples per pixel.
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+    pub spp: u32,
+    /// Image size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "256x256", value_parser = frame::parse_size)]
+    pub size: (u32, u32),
+    /// Output EXR (linear radiance); a tonemapped PNG is written beside it.
+    /// Default: out/<scene>-reference.exr.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Largest number of diffuse bounces (0 = emitters only, 1 = direct light).
+    /// Default: unlimited, ended by Russian roulette.
+    #[arg(long)]
+    pub max_bounces: Option<u32>,
+    /// Seed of every random choice; the same seed gives the same image.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Index of the scene camera to use (default: the first; a framing camera if the file has none).
+    #[arg(long)]
+    pub camera: Option<usize>,
+    /// Animation time in seconds (of the first frame).
+    #[arg(long, default_value_t = 0.0)]
+    pub time: f32,
+    /// Render a frame sequence (times TIME + i/FPS) into the folder --out,
+    /// as frame_NNNN.exr/.png: the reference for `bounce flicker --reference`.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub frames: u32,
+    /// Frames per second of scene time, with --frames.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f32,
+    /// Sample every pixel at its centre instead of box-filtering it, to match
+    /// renders that point-sample (`bounce render` without --accumulate).
+    #[arg(long)]
+    pub pixel_centers: bool,
+    /// Exposure in stops for the PNG only; the EXR is never scaled.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    pub force: bool,
+}
+
+#[derive(Args, Debug)]
+#[command(after_help = concat!("Keys: ", crate::keys_help!(), ".\n\n\
+The window accumulates while nothing moves (any change of camera, time or setting restarts it); \
+exposure and the VPL overlay are display-only."))]
+pub struct ViewArgs {
+    /// A .gltf/.glb file or a built-in scene name.
+    #[arg(default_value = DEFAULT_SCENE)]
+    pub scene: String,
+    /// Window size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "960x540", value_parser = frame::parse_size)]
+    pub size: (u32, u32),
+    /// Render size as a fraction of the window (nearest-neighbour upscaled).
+    /// Default: 0.5 on a software (CPU) device, 1 on a GPU.
+    #[arg(long)]
+    pub scale: Option<f32>,
+    #[command(flatten)]
+    pub r: RendererArgs,
+    /// Index of the scene camera to start from (default: the first; a framing camera if the file has none).
+    #[arg(long)]
+    pub camera: Option<usize>,
+    /// Scene time to start at, in seconds.
+    #[arg(long, default_value_t = 0.0)]
+    pub time: f32,
+    /// Start with the animation playing (default: paused, so the image converges).
+    #[arg(long)]
+    pub play: bool,
+    /// Exposure in stops (display and screenshot PNGs; the EXR is never scaled).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+    /// Close after this many rendered frames (for scripts and tests).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub frames: Option<u64>,
+    /// With --frames: save the last frame to this PNG, and its linear EXR beside it.
+    #[arg(long, requires = "frames")]
+    pub screenshot: Option<PathBuf>,
+    /// Folder for screenshots taken with P/F12 or the panel's button
+    /// (numbered, never overwritten).
+    #[arg(long, default_value = "out/screenshots")]
+    pub screenshot_dir: PathBuf,
+    /// Still frames averaged before the renderer idles.
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u64).range(1..))]
+    pub accumulate_limit: u64,
+    /// Overwrite an existing --screenshot.
+    #[arg(long)]
+    pub force: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// A .gltf/.glb file or a built-in scene name.
+    #[arg(default_value = DEFAULT_SCENE)]
+    pub scene: String,
+    /// Number of frames.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub frames: u32,
+    /// Frames per second of scene time (frame i shows time START + i/FPS).
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f32,
+    /// Scene time of the first frame, in seconds.
+    #[arg(long, default_value_t = 0.0)]
+    pub start: f32,
+    /// Image size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "256x256", value_parser = frame::parse_size)]
+    pub size: (u32, u32),
+    #[command(flatten)]
+    pub r: RendererArgs,
+    /// Average the frames (Keller's accumulation buffer): new photons, VPLs and
+    /// sub-pixel jitter every frame. Frame i is the mean of frames 0..=i.
+    #[arg(long)]
+    pub accumulate: bool,
+    /// Index of the scene camera (default: the first; a framing camera if the file has none).
+    #[arg(long)]
+    pub camera: Option<usize>,
+    /// Exposure in stops for the PNGs only; the EXRs are never scaled.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub exposure: f32,
+    /// Output folder for frame_NNNN.exr and frame_NNNN.png. Default: out/<scene>/.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print per-pass GPU timings (where timestamp queries exist) and CPU timings.
+    #[arg(long)]
+    pub stats: bool,
+    /// Overwrite an existing frame set.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Renderer flags shared by `render` and `view`.
+#[derive(Args, Debug, Clone)]
+pub struct RendererArgs {
+    /// VPLs per frame (N), 1 to 16384.
+    #[arg(long, default_value_t = Settings::default().vpls)]
+    pub vpls: usize,
+    /// Light paths shot per frame (M), 1 to 16777216. Default: 4 × VPLS.
+    #[arg(long)]
+    pub paths: Option<usize>,
+    /// How VPLs are chosen each frame.
+    #[arg(long, value_enum, default_value_t = crate::vpl::SamplerKind::Mh)]
+    pub sampler: crate::vpl::SamplerKind,
+    /// MH only: probability that a chain proposes a move each frame, 0 to 1 (lower: steadier, slower to adapt).
+    #[arg(long, default_value_t = Settings::default().mh_rate)]
+    pub mh_rate: f64,
+    /// Geometry-term clamp, in units of 1/diagonal² of the scene bounds; 0 = off (unbiased).
+    #[arg(long, default_value_t = Settings::default().clamp)]
+    pub clamp: f32,
+    /// Hemicube face size of each VPL's shadow map, in texels (4 to 4096).
+    #[arg(long, default_value_t = Settings::default().vpl_shadow_res)]
+    pub shadow_res: u32,
+    /// Cube face size of each punctual light's shadow map, in texels (4 to 4096).
+    #[arg(long, default_value_t = Settings::default().light_shadow_res)]
+    pub light_shadow_res: u32,
+    /// Receiver offset along the normal before each shadow lookup, in shadow-map texels (0 to 64).
+    #[arg(long, default_value_t = Settings::default().normal_offset)]
+    pub normal_offset: f32,
+    /// Camera rays that find the view points VPL importance is measured at (1 to 65536).
+    #[arg(long, default_value_t = Settings::default().view_points)]
+    pub view_points: usize,
+    /// Seed of every random choice; the same seed gives the same frames on the same device.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+impl RendererArgs {
+    /// The renderer's settings at `size`, validated.
+    pub fn settings(&self, (width, height): (u32, u32), accumulate: bool) -> Result<Settings> {
+        let s = Settings {
+            width,
+            height,
+            vpls: self.vpls,
+            paths: self.paths,
+            clamp: self.clamp,
+            vpl_shadow_res: self.shadow_res,
+            light_shadow_res: self.light_shadow_res,
+            normal_offset: self.normal_offset,
+            view_points: self.view_points,
+            sampler: self.sampler,
+            mh_rate: self.mh_rate,
+            seed: self.seed,
+            accumulate,
+            shadows: true,
+        };
+        s.validate()?;
+        Ok(s)
+    }
+}

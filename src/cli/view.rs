@@ -1,0 +1,42 @@
+//! `bounce view`: checks the window's options, then hands over to `app`.
+
+use super::args::ViewArgs;
+use super::open_at;
+use anyhow::{Result, bail};
+
+pub fn run(a: ViewArgs) -> Result<()> {
+    if let Some(s) = a.scale
+        && !(s.is_finite() && s > 0.0 && s <= 4.0)
+    {
+        bail!("--scale must be in (0, 4]");
+    }
+    if !a.time.is_finite() {
+        bail!("--time must be a finite number of seconds");
+    }
+    if let Some(p) = &a.screenshot
+        && p.extension().is_none_or(|e| !e.eq_ignore_ascii_case("png"))
+    {
+        bail!(
+            "--screenshot '{}' must name a .png file; the linear EXR is written beside it",
+            p.display()
+        );
+    }
+    let settings = a.r.settings(a.size, false)?;
+    let (scene, world) = open_at(&a.scene, a.time, a.camera)?;
+    let opts = crate::app::Options {
+        size: a.size,
+        scale: a.scale,
+        settings,
+        camera: a.camera,
+        time: a.time,
+        play: a.play,
+        exposure: a.exposure,
+        frames: a.frames,
+        screenshot: a.screenshot,
+        screenshot_dir: a.screenshot_dir,
+        force: a.force,
+        accumulate_limit: a.accumulate_limit,
+    };
+    crate::app::run(scene, world, opts)?;
+    Ok(())
+}

@@ -1,0 +1,246 @@
+//! The upload phase of a frame: the selection from `vpl::stage` becomes VPL
+//! frames, shadow views, light records and the camera and shading uniforms
+//! in the GPU buffers every pass shares ([`Targets`]).
+
+use super::indirect::GpuVpl;
+use super::projection;
+use super::shadow::{Layout, VplFrame};
+use crate::gpu::{Gpu, GpuError};
+use crate::sampling;
+use crate::scene::{Camera, World, WorldLightKind};
+use crate::vpl::stage::Selection;
+use glam::{Mat4, Vec2, Vec3};
+
+/// GPU buffers shared by the passes.
+pub struct Targets {
+    pub size: (u32, u32),
+    pub camera: wgpu::Buffer,
+    pub shading: wgpu::Buffer,
+    pub gbuf: wgpu::Buffer,
+    pub direct: wgpu::Buffer,
+    pub frame: wgpu::Buffer,
+    pub accum: wgpu::Buffer,
+    pub readback: wgpu::Buffer,
+    pub lights: wgpu::Buffer,
+    /// Bumped when a buffer is replaced.
+    pub generation: u64,
+}
+
+/// Must match `Camera` in `shaders/common.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct CameraU {
+    view_proj: [f32; 16],
+    position: [f32; 4],
+    size: [f32; 4],
+}
+pub const CAMERA_SIZE: usize = 96;
+const _: () = assert!(std::mem::size_of::<CameraU>() == CAMERA_SIZE);
+
+/// Must match `Shading` in `shaders/common.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ShadingU {
+    width: u32,
+    height: u32,
+    light_count: u32,
+    pad0: u32,
+    g_max: f32,
+    blend: f32,
+    normal_offset: f32,
+    pad1: f32,
+    texel: [f32; 2],
+    pad2: [f32; 2],
+}
+pub const SHADING_SIZE: usize = 48;
+const _: () = {
+    assert!(std::mem::size_of::<ShadingU>() == SHADING_SIZE);
+    assert!(std::mem::offset_of!(ShadingU, g_max) == 16);
+    assert!(std::mem::offset_of!(ShadingU, texel) == 32);
+};
+
+/// Must match `Light` in `shaders/direct.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct GpuLight {
+    position: [f32; 4],
+    direction: [f32; 4],
+    intensity: [f32; 4],
+    view: [u32; 4],
+}
+pub const LIGHT_SIZE: usize = 64;
+const _: () = assert!(std::mem::size_of::<GpuLight>() == LIGHT_SIZE);
+
+/// Bytes per pixel of the G-buffer (one `GPixel` of `common.wgsl`).
+pub const GPIXEL_SIZE: u64 = 64;
+/// Bytes per pixel of an RGBA32F image buffer.
+const PIXEL_SIZE: u64 = 16;
+
+const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE.union(wgpu::BufferUsages::COPY_DST);
+
+impl Targets {
+    pub fn new(gpu: &Gpu, w: u32, h: u32, lights: usize) -> Result<Self, GpuError> {
+        let px = w as u64 * h as u64;
+        let limit = gpu.limits().max_storage_buffer_binding_size;
+        if px * GPIXEL_SIZE > limit {
+            return Err(GpuError::Unsupported(format!(
+                "{w}x{h} needs {} bytes of G-buffer; this adapter binds at most {limit}",
+                px * GPIXEL_SIZE
+            )));
+        }
+        let uni = wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST;
+        let image = px * PIXEL_SIZE;
+        Ok(Self {
+            size: (w, h),
+            camera: gpu.buffer("camera", CAMERA_SIZE as u64, uni),
+            shading: gpu.buffer("shading", SHADING_SIZE as u64, uni),
+            gbuf: gpu.buffer("gbuffer", px * GPIXEL_SIZE, wgpu::BufferUsages::STORAGE),
+            direct: gpu.buffer("direct", image, wgpu::BufferUsages::STORAGE),
+            frame: gpu.buffer(
+                "frame",
+                image,
+                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            ),
+            accum: gpu.buffer(
+                "accumulation",
+                image,
+                STORAGE | wgpu::BufferUsages::COPY_SRC,
+            ),
+            readback: gpu.buffer(
+                "readback",
+                image,
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            ),
+            lights: gpu.buffer("lights", (lights.max(1) * LIGHT_SIZE) as u64, STORAGE),
+            generation: 0,
+        })
+    }
+
+    /// Punctual lights the light buffer holds.
+    pub fn light_capacity(&self) -> usize {
+        self.lights.size() as usize / LIGHT_SIZE
+    }
+
+    /// Bytes of one RGBA32F image of this size.
+    pub fn image_bytes(&self) -> u64 {
+        self.size.0 as u64 * self.size.1 as u64 * PIXEL_SIZE
+    }
+}
+
+/// Each chosen VPL's eye (`offset` off its surface, along the normal) and
+/// hemicube basis.
+pub fn vpl_frames(sel: &Selection, offset: f32) -> Vec<VplFrame> {
+    sel.chosen
+        .iter()
+        .map(|c| {
+            let cand = &sel.pool.candidates[c.candidate];
+            let (t, b) = sampling::basis(cand.normal);
+            VplFrame {
+                eye: cand.pos + cand.normal * offset,
+                n: cand.normal,
+                t,
+                b,
+            }
+        })
+        .collect()
+}
+
+/// The VPL records of the indirect pass: frame, weighted power and tiles.
+pub fn gpu_vpls(sel: &Selection, frames: &[VplFrame], layout: &Layout) -> Vec<GpuVpl> {
+    sel.chosen
+        .iter()
+        .zip(frames)
+        .zip(&layout.vpl_tiles)
+        .map(|((c, f), tiles)| {
+            GpuVpl::new(
+                f,
+                sel.pool.candidates[c.candidate].power * c.weight as f32,
+                tiles,
+            )
+        })
+        .collect()
+}
+
+/// Uploads the punctual lights with their first shadow view.
+pub fn upload_lights(gpu: &Gpu, t: &Targets, world: &World, layout: &Layout) {
+    let lights: Vec<GpuLight> = world
+        .lights
+        .iter()
+        .zip(&layout.light_views)
+        .map(|(l, &first)| {
+            let (kind, ci, co) = match l.kind {
+                WorldLightKind::Point => (0.0, 1.0, 1.0),
+                WorldLightKind::Spot {
+                    cos_inner,
+                    cos_outer,
+                } => (1.0, cos_inner, cos_outer),
+                WorldLightKind::Directional => (2.0, 1.0, 1.0),
+            };
+            GpuLight {
+                position: l.position.extend(kind).to_array(),
+                direction: l.direction.normalize_or_zero().extend(ci).to_array(),
+                intensity: l.intensity.extend(co).to_array(),
+                view: [first, 0, 0, 0],
+            }
+        })
+        .collect();
+    if !lights.is_empty() {
+        gpu.queue
+            .write_buffer(&t.lights, 0, bytemuck::cast_slice(&lights));
+    }
+}
+
+/// Uploads the camera, its projection shifted by `jitter` pixels.
+pub fn upload_camera(gpu: &Gpu, t: &Targets, camera: &Camera, jitter: Vec2) {
+    let (w, h) = t.size;
+    let aspect = w as f32 / h as f32;
+    let znear = camera.znear.max(1e-6);
+    let proj = projection::perspective(
+        camera.yfov,
+        aspect,
+        znear,
+        camera.zfar.filter(|&f| f > znear),
+    );
+    let proj = Mat4::from_translation(Vec3::new(
+        2.0 * jitter.x / w as f32,
+        -2.0 * jitter.y / h as f32,
+        0.0,
+    )) * proj;
+    let view = projection::look_to(camera.position, camera.forward, camera.up);
+    let cam = CameraU {
+        view_proj: (proj * view).to_cols_array(),
+        position: camera.position.extend(1.0).to_array(),
+        size: [w as f32, h as f32, 0.0, 0.0],
+    };
+    gpu.queue
+        .write_buffer(&t.camera, 0, bytemuck::bytes_of(&cam));
+}
+
+/// What the shading passes need besides the buffers.
+pub struct Shading {
+    pub lights: usize,
+    /// Maximum geometry term; 0 = no clamp.
+    pub g_max: f32,
+    /// Weight of this frame in the running mean.
+    pub blend: f32,
+    pub normal_offset: f32,
+    pub atlas: (u32, u32),
+}
+
+pub fn upload_shading(gpu: &Gpu, t: &Targets, s: &Shading) {
+    let (w, h) = t.size;
+    let u = ShadingU {
+        width: w,
+        height: h,
+        light_count: s.lights as u32,
+        pad0: 0,
+        g_max: s.g_max,
+        blend: s.blend,
+        normal_offset: s.normal_offset,
+        pad1: 0.0,
+        texel: [1.0 / s.atlas.0 as f32, 1.0 / s.atlas.1 as f32],
+        pad2: [0.0; 2],
+    };
+    gpu.queue
+        .write_buffer(&t.shading, 0, bytemuck::bytes_of(&u));
+}

@@ -1,0 +1,217 @@
+//! The renderer's settings: the one owner of every option, its default and
+//! its range. The command line, the window, `bench` and library callers all
+//! build a [`Settings`] and go through [`Settings::validate`]; adding an
+//! option means a field here, one flag in `cli/args.rs` and one control in
+//! `app/panel.rs`.
+
+use crate::vpl::{self, SamplerKind};
+use std::ops::RangeInclusive;
+
+/// Renderer settings. Defaults are what `bounce render` uses.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    pub width: u32,
+    pub height: u32,
+    /// N, the number of VPLs per frame.
+    pub vpls: usize,
+    /// M, light paths shot per frame; `None`: 4 N.
+    pub paths: Option<usize>,
+    /// Geometry-term clamp in units of 1/diagonal² of the scene bounds
+    /// (100: G ≤ 1/(0.1·diagonal)²). 0 turns clamping off.
+    pub clamp: f32,
+    /// Hemicube face size of a VPL's shadow map, in texels.
+    pub vpl_shadow_res: u32,
+    /// Cube face size of a punctual light's shadow map, in texels.
+    pub light_shadow_res: u32,
+    /// Receiver offset along its normal before a shadow lookup, in texels.
+    pub normal_offset: f32,
+    /// Camera rays that find the view points for importance.
+    pub view_points: usize,
+    pub sampler: SamplerKind,
+    /// MH only: probability that a chain proposes a move each frame.
+    pub mh_rate: f64,
+    pub seed: u64,
+    /// Keller's accumulation: new photons, new VPLs and a sub-pixel jitter
+    /// every frame, averaged. For still views.
+    pub accumulate: bool,
+    /// VPL shadows; off only to benchmark the unshadowed roof.
+    pub shadows: bool,
+}
+
+/// A setting out of its range. The message names the command-line flag.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error("{flag} {value}: {why}")]
+pub struct SettingsError {
+    pub flag: &'static str,
+    pub value: String,
+    pub why: String,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            width: 256,
+            height: 256,
+            vpls: 256,
+            paths: None,
+            clamp: DEFAULT_CLAMP,
+            vpl_shadow_res: 64,
+            light_shadow_res: 512,
+            normal_offset: 1.0,
+            view_points: 256,
+            sampler: SamplerKind::Mh,
+            mh_rate: vpl::mh::DEFAULT_RATE,
+            seed: 0,
+            accumulate: false,
+            shadows: true,
+        }
+    }
+}
+
+/// The default geometry-term clamp (also what importance uses when the
+/// clamp is off, so that selection never chases singular VPLs).
+pub const DEFAULT_CLAMP: f32 = 100.0;
+
+impl Settings {
+    /// VPLs per frame.
+    pub const VPLS: RangeInclusive<usize> = 1..=16384;
+    /// Light paths per frame (each path's candidates take about 40 bytes per
+    /// bounce; 2²⁴ paths are a few GB at most).
+    pub const PATHS: RangeInclusive<usize> = 1..=1 << 24;
+    /// Shadow-map face sizes, texels.
+    pub const SHADOW_RES: RangeInclusive<u32> = 4..=4096;
+    /// Camera rays for importance.
+    pub const VIEW_POINTS: RangeInclusive<usize> = 1..=1 << 16;
+    /// Shadow-lookup normal offset, texels.
+    pub const NORMAL_OFFSET: RangeInclusive<f32> = 0.0..=64.0;
+    /// Geometry-term clamp (0 = off).
+    pub const CLAMP: RangeInclusive<f32> = 0.0..=1e12;
+
+    pub fn paths(&self) -> usize {
+        self.paths.unwrap_or(4 * self.vpls).max(1)
+    }
+
+    /// Checks every value against its range, once for every caller.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let err = |flag: &'static str, value: String, why: String| {
+            Err(SettingsError { flag, value, why })
+        };
+        if let Err(e) = crate::frame::check_size(self.width, self.height) {
+            return err(
+                "--size",
+                format!("{}x{}", self.width, self.height),
+                e.to_string(),
+            );
+        }
+        within("--vpls", self.vpls, &Self::VPLS)?;
+        if let Some(m) = self.paths {
+            within("--paths", m, &Self::PATHS)?;
+        } else if !Self::PATHS.contains(&self.paths()) {
+            return err(
+                "--vpls",
+                self.vpls.to_string(),
+                format!(
+                    "the default 4 × VPLs light paths exceed {}; give --paths",
+                    Self::PATHS.end()
+                ),
+            );
+        }
+        within("--shadow-res", self.vpl_shadow_res, &Self::SHADOW_RES)?;
+        within(
+            "--light-shadow-res",
+            self.light_shadow_res,
+            &Self::SHADOW_RES,
+        )?;
+        within("--view-points", self.view_points, &Self::VIEW_POINTS)?;
+        within("--normal-offset", self.normal_offset, &Self::NORMAL_OFFSET)?;
+        if !Self::CLAMP.contains(&self.clamp) {
+            return err(
+                "--clamp",
+                self.clamp.to_string(),
+                "must be 0 (off) or a positive number".into(),
+            );
+        }
+        within("--mh-rate", self.mh_rate, &(0.0..=1.0))?;
+        Ok(())
+    }
+}
+
+/// `value` within `range` (NaN never is).
+fn within<T: PartialOrd + std::fmt::Display>(
+    flag: &'static str,
+    value: T,
+    range: &RangeInclusive<T>,
+) -> Result<(), SettingsError> {
+    if range.contains(&value) {
+        Ok(())
+    } else {
+        Err(SettingsError {
+            flag,
+            value: value.to_string(),
+            why: format!("must be between {} and {}", range.start(), range.end()),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_every_range_is_checked() {
+        assert_eq!(Settings::default().validate(), Ok(()));
+        let bad = [
+            Settings {
+                vpls: 0,
+                ..Default::default()
+            },
+            Settings {
+                vpls: 1 << 20,
+                ..Default::default()
+            },
+            Settings {
+                paths: Some(0),
+                ..Default::default()
+            },
+            Settings {
+                paths: Some(1_000_000_000),
+                ..Default::default()
+            },
+            Settings {
+                vpl_shadow_res: 2,
+                ..Default::default()
+            },
+            Settings {
+                light_shadow_res: 1 << 20,
+                ..Default::default()
+            },
+            Settings {
+                view_points: 0,
+                ..Default::default()
+            },
+            Settings {
+                normal_offset: f32::NAN,
+                ..Default::default()
+            },
+            Settings {
+                clamp: f32::INFINITY,
+                ..Default::default()
+            },
+            Settings {
+                clamp: -1.0,
+                ..Default::default()
+            },
+            Settings {
+                mh_rate: f64::NAN,
+                ..Default::default()
+            },
+            Settings {
+                width: 0,
+                ..Default::default()
+            },
+        ];
+        for s in bad {
+            assert!(s.validate().is_err(), "{s:?} passed");
+        }
+    }
+}
