@@ -2,6 +2,8 @@
 //! the reference on the Cornell box. Prints relMSE, a 4×4-block relMSE and
 //! the mean ratio after 1, 2, 4, … frames.
 //! `cargo run --release --example convergence -- [SIZE] [FRAMES] [VPLS] [REF_SPP]`
+mod common;
+
 use bounce::render::{Renderer, Settings};
 
 fn block(f: &bounce::frame::Frame, k: u32) -> bounce::frame::Frame {
@@ -22,14 +24,8 @@ fn block(f: &bounce::frame::Frame, k: u32) -> bounce::frame::Frame {
 }
 
 fn main() -> anyhow::Result<()> {
-    let a: Vec<u32> = std::env::args()
-        .skip(1)
-        .filter_map(|s| s.parse().ok())
-        .collect();
-    let size = *a.first().unwrap_or(&48);
-    let frames = *a.get(1).unwrap_or(&64);
-    let vpls = *a.get(2).unwrap_or(&256) as usize;
-    let spp = *a.get(3).unwrap_or(&2048);
+    let [size, frames, vpls, spp] = common::size_frames_vpls_spp([48, 64, 256, 2048])?;
+    let vpls = vpls as usize;
     let scene = bounce::scene::open("cornell_box")?;
     let world = scene.world(0.0);
     let bvh = bounce::trace::Bvh::build(&world.triangles);

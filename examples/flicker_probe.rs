@@ -1,5 +1,7 @@
 //! Developer tool: TE and relMSE of both samplers on the four flicker cases.
 //! `cargo run --release --example flicker_probe -- [SIZE] [FRAMES] [VPLS] [REF_SPP]`
+mod common;
+
 use bounce::frame::Frame;
 use bounce::render::{Renderer, Settings};
 use bounce::scene::generate::{Motion, cornell_box_moving};
@@ -7,14 +9,8 @@ use bounce::vpl::SamplerKind;
 use glam::Vec3;
 
 fn main() -> anyhow::Result<()> {
-    let a: Vec<u32> = std::env::args()
-        .skip(1)
-        .filter_map(|s| s.parse().ok())
-        .collect();
-    let size = *a.first().unwrap_or(&48);
-    let frames = *a.get(1).unwrap_or(&12);
-    let vpls = *a.get(2).unwrap_or(&128) as usize;
-    let spp = *a.get(3).unwrap_or(&256);
+    let [size, frames, vpls, spp] = common::size_frames_vpls_spp([48, 12, 128, 256])?;
+    let vpls = vpls as usize;
     let fps = 30.0;
     let cases = [
         (

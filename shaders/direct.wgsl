@@ -36,10 +36,11 @@ fn cube_face(d: vec3<f32>) -> u32 {
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if (id.x >= sh.width || id.y >= sh.height) {
+    let pi = pixel_index(id);
+    if (pi < 0) {
         return;
     }
-    let i = id.y * sh.width + id.x;
+    let i = u32(pi);
     let px = gbuf[i];
     if (px.position.w == 0.0) {
         direct[i] = vec4<f32>(0.0);

@@ -117,10 +117,11 @@ fn vpl_shadow(v: Vpl, x: vec3<f32>) -> f32 {
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    if (id.x >= sh.width || id.y >= sh.height) {
+    let pi = pixel_index(id);
+    if (pi < 0) {
         return;
     }
-    let i = id.y * sh.width + id.x;
+    let i = u32(pi);
     let px = gbuf[i];
     var sum = vec3<f32>(0.0);
     if (px.position.w != 0.0) {

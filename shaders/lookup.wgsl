@@ -1,6 +1,14 @@
 // Shadow-atlas lookups, for the passes that bind `sh`, `views`, `atlas`
 // and `atlas_sampler`.
 
+// Index of pixel `id` in the image buffers, or -1 outside the image.
+fn pixel_index(id: vec3<u32>) -> i32 {
+    if (id.x >= sh.width || id.y >= sh.height) {
+        return -1;
+    }
+    return i32(id.y * sh.width + id.x);
+}
+
 // How far to push a receiver at distance `dist` along its normal before the
 // lookup in view `vi`: `normal_offset` texels of that view at that distance.
 fn receiver_offset(vi: u32, dist: f32) -> f32 {

@@ -311,7 +311,11 @@ impl Win {
     }
 
     /// Takes a finished frame as the one shown.
-    fn keep(&mut self, d: Done) {
+    fn keep(&mut self, mut d: Done) {
+        for w in d.warnings.drain(..) {
+            eprintln!("warning: {w}");
+            self.status = w;
+        }
         self.render.tick();
         self.times.add(&d.stats);
         self.wall_ms += d.wall_ms;

@@ -57,6 +57,7 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                 );
             });
             ui.add(egui::Slider::new(&mut c.exposure, EXPOSURE_EV).text("exposure (EV)"));
+            egui::CollapsingHeader::new("renderer").show(ui, |ui| renderer(ui, &mut c.settings));
             if r.duration > 0.0 {
                 ui.horizontal(|ui| {
                     let label = if c.playing { "pause" } else { "play" };
@@ -123,6 +124,36 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
             ui.small(super::input::KEYS_HELP);
         });
     shot
+}
+
+/// The renderer options besides sampler, VPL count and clamp, each over
+/// its range in [`Settings`].
+fn renderer(ui: &mut egui::Ui, s: &mut Settings) {
+    let mh = s.sampler == SamplerKind::Mh;
+    ui.add_enabled(
+        mh,
+        egui::Slider::new(&mut s.mh_rate, 0.0..=1.0).text("MH proposal rate"),
+    );
+    ui.add(
+        egui::Slider::new(&mut s.vpl_shadow_res, Settings::SHADOW_RES)
+            .logarithmic(true)
+            .text("VPL shadow res"),
+    );
+    ui.add(
+        egui::Slider::new(&mut s.light_shadow_res, Settings::SHADOW_RES)
+            .logarithmic(true)
+            .text("light shadow res"),
+    );
+    ui.add(
+        egui::Slider::new(&mut s.normal_offset, Settings::NORMAL_OFFSET)
+            .logarithmic(true)
+            .text("normal offset (texels)"),
+    );
+    ui.add(
+        egui::Slider::new(&mut s.view_points, Settings::VIEW_POINTS)
+            .logarithmic(true)
+            .text("view points"),
+    );
 }
 
 /// Draws the frame's VPLs as points over the image (`size`: the window in

@@ -42,6 +42,8 @@ pub struct Done {
     pub accumulated: u64,
     /// Wall time of the frame on the worker, milliseconds.
     pub wall_ms: f64,
+    /// The renderer's warnings since the last frame taken.
+    pub warnings: Vec<String>,
 }
 
 #[derive(Default)]
@@ -223,7 +225,11 @@ fn run(
         accumulated = out.accumulated;
         let mut st = shared.lock();
         st.rendered += 1;
+        // Warnings of a frame the window never took are not lost.
+        let mut warnings = st.done.take().map(|d| d.warnings).unwrap_or_default();
+        warnings.extend(out.warnings);
         st.done = Some(Done {
+            warnings,
             image: out.image,
             stats: out.stats,
             vpls: out.vpls,

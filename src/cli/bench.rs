@@ -127,7 +127,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 };
                 let mut r = Renderer::new(gpu, &scene, &world0, s)?;
                 // Warm-up outside the timings (pipelines, first allocations).
-                r.render(&world0, &world0.camera(None))?;
+                let warm = r.render(&world0, &world0.camera(None))?;
+                for w in warm.warnings {
+                    pb.suspend(|| eprintln!("warning: {}: {w}", scene.name));
+                }
                 r.reset();
                 let mut frames = Vec::new();
                 for (i, &t) in times.iter().enumerate() {
@@ -193,56 +196,78 @@ fn stage(p: &Point, k: &str) -> f64 {
     p.stages.mean(k)
 }
 
+/// A numeric column of the report: CSV name, Markdown name (`None`: CSV
+/// only), its value and how it is printed.
+struct Column {
+    csv: &'static str,
+    md: Option<&'static str>,
+    value: fn(&Point) -> f64,
+    kind: Kind,
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Kind {
+    Ms,
+    /// Milliseconds, with the share of the frame in the Markdown table.
+    MsShare,
+    Error,
+    Ratio,
+}
+
+/// Column `c` of point `p`, as the CSV (`md` false) or Markdown prints it.
+fn cell(c: &Column, p: &Point, md: bool) -> String {
+    let v = (c.value)(p);
+    match (c.kind, md) {
+        (Kind::Ms | Kind::MsShare, false) => format!("{v:.3}"),
+        (Kind::Ms, true) => format!("{v:.1}"),
+        (Kind::MsShare, true) => format!("{v:.2} ({:.1} %)", 100.0 * v / p.ms),
+        (Kind::Error, false) => format!("{v:.6e}"),
+        (Kind::Error, true) => format!("{v:.4}"),
+        (Kind::Ratio, false) => format!("{v:.4}"),
+        (Kind::Ratio, true) => format!("{v:.2}"),
+    }
+}
+
+#[rustfmt::skip]
+const COLUMNS: &[Column] = &[
+    Column { csv: "ms_per_frame", md: Some("ms/frame"), value: |p| p.ms, kind: Kind::Ms },
+    Column { csv: "photons_ms", md: Some("photons"), value: |p| stage(p, "photons"), kind: Kind::Ms },
+    Column { csv: "importance_ms", md: Some("importance"), value: |p| stage(p, "importance"), kind: Kind::Ms },
+    Column { csv: "selection_ms", md: Some("selection (share)"), value: |p| stage(p, "selection"), kind: Kind::MsShare },
+    Column { csv: "gbuffer_ms", md: Some("G-buffer"), value: |p| stage(p, "gbuffer") + stage(p, "resolve"), kind: Kind::Ms },
+    Column { csv: "shadow_ms", md: Some("shadow"), value: |p| stage(p, "shadow"), kind: Kind::Ms },
+    Column { csv: "direct_ms", md: None, value: |p| stage(p, "direct"), kind: Kind::Ms },
+    Column { csv: "indirect_ms", md: Some("indirect"), value: |p| stage(p, "indirect"), kind: Kind::Ms },
+    Column { csv: "relmse", md: Some("relMSE"), value: |p| p.relmse, kind: Kind::Error },
+    Column { csv: "te", md: Some("TE"), value: |p| p.te, kind: Kind::Error },
+    Column { csv: "acceptance", md: Some("accepted"), value: |p| p.acceptance, kind: Kind::Ratio },
+    Column { csv: "kept", md: Some("kept"), value: |p| p.kept, kind: Kind::Ratio },
+];
+
 fn csv(points: &[Point]) -> String {
-    let mut s = String::from(
-        "sampler,vpls,ms_per_frame,photons_ms,importance_ms,selection_ms,gbuffer_ms,shadow_ms,direct_ms,indirect_ms,relmse,te,acceptance,kept\n",
-    );
+    let names: Vec<&str> = COLUMNS.iter().map(|c| c.csv).collect();
+    let mut s = format!("sampler,vpls,{}\n", names.join(","));
     for p in points {
-        let _ = writeln!(
-            s,
-            "{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.6e},{:.6e},{:.4},{:.4}",
-            p.sampler.name(),
-            p.vpls,
-            p.ms,
-            stage(p, "photons"),
-            stage(p, "importance"),
-            stage(p, "selection"),
-            stage(p, "gbuffer") + stage(p, "resolve"),
-            stage(p, "shadow"),
-            stage(p, "direct"),
-            stage(p, "indirect"),
-            p.relmse,
-            p.te,
-            p.acceptance,
-            p.kept
-        );
+        let cells: Vec<String> = COLUMNS.iter().map(|c| cell(c, p, false)).collect();
+        let _ = writeln!(s, "{},{},{}", p.sampler.name(), p.vpls, cells.join(","));
     }
     s
 }
 
 fn markdown(points: &[Point], header: &str) -> String {
-    let mut s = format!("{header}\n\n");
-    s.push_str("| sampler | VPLs | ms/frame | photons | importance | selection (share) | G-buffer | shadow | indirect | relMSE | TE | accepted | kept |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let cols: Vec<&Column> = COLUMNS.iter().filter(|c| c.md.is_some()).collect();
+    let names: Vec<&str> = cols.iter().filter_map(|c| c.md).collect();
+    let mut s = format!("{header}\n\n| sampler | VPLs | {} |\n", names.join(" | "));
+    s.push_str(&"|---".repeat(names.len() + 2));
+    s.push_str("|\n");
     for p in points {
-        let sel = stage(p, "selection");
+        let cells: Vec<String> = cols.iter().map(|c| cell(c, p, true)).collect();
         let _ = writeln!(
             s,
-            "| {} | {} | {:.1} | {:.1} | {:.1} | {:.2} ({:.1} %) | {:.1} | {:.1} | {:.1} | {:.4} | {:.4} | {:.2} | {:.2} |",
+            "| {} | {} | {} |",
             p.sampler.name(),
             p.vpls,
-            p.ms,
-            stage(p, "photons"),
-            stage(p, "importance"),
-            sel,
-            100.0 * sel / p.ms,
-            stage(p, "gbuffer") + stage(p, "resolve"),
-            stage(p, "shadow"),
-            stage(p, "indirect"),
-            p.relmse,
-            p.te,
-            p.acceptance,
-            p.kept
+            cells.join(" | ")
         );
     }
     s

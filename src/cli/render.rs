@@ -65,6 +65,9 @@ pub fn run(a: RenderArgs) -> Result<()> {
         };
         let camera = world.camera(a.camera);
         let out = renderer.render(&world, &camera)?;
+        for w in &out.warnings {
+            pb.suspend(|| eprintln!("warning: {}: {w}", scene.name));
+        }
         let (exr, png) = frame_paths(&dir, i);
         out.image.write_exr(&exr, true)?;
         out.image.write_png(&png, a.exposure, true)?;

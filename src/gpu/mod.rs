@@ -346,6 +346,39 @@ pub enum Res<'a> {
     Sampler(&'a wgpu::Sampler),
 }
 
+/// Workgroup size (per side) of the compute passes that run over the image.
+pub const IMAGE_WORKGROUP: u32 = 8;
+
+/// Records one compute pass over an image of `size`, timed as `label`:
+/// `pipeline` with `bind_group`, dispatched once with no dynamic offset if
+/// `offsets` is empty, else once at each dynamic offset.
+pub fn image_pass(
+    encoder: &mut wgpu::CommandEncoder,
+    timer: &mut timer::Timer,
+    label: &'static str,
+    (pipeline, bind_group): (&wgpu::ComputePipeline, &wgpu::BindGroup),
+    offsets: &[u32],
+    size: (u32, u32),
+) {
+    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+        label: Some(label),
+        timestamp_writes: timer.compute(label),
+    });
+    pass.set_pipeline(pipeline);
+    let (x, y) = (
+        size.0.div_ceil(IMAGE_WORKGROUP),
+        size.1.div_ceil(IMAGE_WORKGROUP),
+    );
+    if offsets.is_empty() {
+        pass.set_bind_group(0, bind_group, &[]);
+        pass.dispatch_workgroups(x, y, 1);
+    }
+    for &offset in offsets {
+        pass.set_bind_group(0, bind_group, &[offset]);
+        pass.dispatch_workgroups(x, y, 1);
+    }
+}
+
 pub fn bind_group(
     gpu: &Gpu,
     label: &str,

@@ -5,7 +5,7 @@ use super::Targets;
 use super::shadow::{ShadowPass, lookup_layout, lookup_resources};
 use crate::gpu::layout::*;
 use crate::gpu::timer::Timer;
-use crate::gpu::{CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline};
+use crate::gpu::{CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline, image_pass};
 use wgpu::ShaderStages as S;
 
 pub const SOURCE: &str = concat!(
@@ -54,12 +54,6 @@ impl DirectPass {
             res.extend([Res::Buf(&t.lights), Res::Buf(&t.direct)]);
             bind_group(gpu, "direct", bgl, &res)
         });
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("direct"),
-            timestamp_writes: timer.compute("direct"),
-        });
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, bg, &[]);
-        pass.dispatch_workgroups(t.size.0.div_ceil(8), t.size.1.div_ceil(8), 1);
+        image_pass(encoder, timer, "direct", (&self.pipeline, bg), &[], t.size);
     }
 }

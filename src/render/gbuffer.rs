@@ -146,12 +146,7 @@ impl GBufferPass {
             pass.set_vertex_buffer(0, scene.vertices.slice(..));
             pass.draw(0..scene.triangle_count * 3, 0..1);
         }
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("gbuffer resolve"),
-            timestamp_writes: timer.compute("resolve"),
-        });
-        pass.set_pipeline(&self.resolve);
-        pass.set_bind_group(0, &self.resolve_bg, &[]);
-        pass.dispatch_workgroups(self.size.0.div_ceil(8), self.size.1.div_ceil(8), 1);
+        let resolve = (&self.resolve, &self.resolve_bg);
+        crate::gpu::image_pass(encoder, timer, "resolve", resolve, &[], self.size);
     }
 }

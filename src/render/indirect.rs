@@ -11,7 +11,9 @@ use super::Targets;
 use super::shadow::{Layout, ShadowPass, VplFrame, lookup_layout, lookup_resources};
 use crate::gpu::layout::*;
 use crate::gpu::timer::Timer;
-use crate::gpu::{CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline_with};
+use crate::gpu::{
+    CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline_with, image_pass,
+};
 use glam::Vec3;
 use wgpu::ShaderStages as S;
 
@@ -97,7 +99,8 @@ pub struct IndirectPass {
     chunk: usize,
     chunks: wgpu::Buffer,
     chunk_capacity: usize,
-    chunk_count: usize,
+    /// Dynamic offset of each chunk uploaded this frame.
+    offsets: Vec<u32>,
     generation: u64,
 }
 
@@ -139,7 +142,7 @@ impl IndirectPass {
             chunk,
             chunks,
             chunk_capacity: 1,
-            chunk_count: 1,
+            offsets: vec![0],
             generation: 0,
         })
     }
@@ -194,7 +197,10 @@ impl IndirectPass {
             data.resize((c + 1) * self.stride() as usize, 0);
         }
         gpu.queue.write_buffer(&self.chunks, 0, &data);
-        self.chunk_count = n_chunks;
+        let stride = self.stride();
+        self.offsets.clear();
+        self.offsets
+            .extend((0..n_chunks as u64).map(|c| (c * stride) as u32));
     }
 
     pub fn encode(
@@ -218,14 +224,13 @@ impl IndirectPass {
             ]);
             bind_group(gpu, "indirect", bgl, &res)
         });
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("indirect"),
-            timestamp_writes: timer.compute("indirect"),
-        });
-        pass.set_pipeline(&self.pipeline);
-        for c in 0..self.chunk_count {
-            pass.set_bind_group(0, bg, &[(c as u64 * stride) as u32]);
-            pass.dispatch_workgroups(t.size.0.div_ceil(8), t.size.1.div_ceil(8), 1);
-        }
+        image_pass(
+            encoder,
+            timer,
+            "indirect",
+            (&self.pipeline, bg),
+            &self.offsets,
+            t.size,
+        );
     }
 }

@@ -90,6 +90,9 @@ pub struct Output {
     pub vpls: Vec<Vec3>,
     /// Frames averaged into `image` (1 without accumulation).
     pub accumulated: u64,
+    /// Warnings raised since the last frame (resources the adapter could
+    /// not hold, reduced sizes): each is said once.
+    pub warnings: Vec<String>,
 }
 
 pub struct Renderer {
@@ -250,11 +253,14 @@ impl Renderer {
         laps.lap(GPU_STAGE);
         let gpu_ms = self.timer.read(&self.gpu);
         self.frames += 1;
+        let mut warnings = std::mem::take(&mut self.scene.warnings);
+        warnings.append(&mut self.shadow.warnings);
         let s = &self.settings;
         Ok(Output {
             image,
             vpls: eyes,
             accumulated: if s.accumulate { self.frames } else { 1 },
+            warnings,
             stats: FrameStats {
                 cpu_ms: laps.laps,
                 gpu_ms,

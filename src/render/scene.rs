@@ -31,6 +31,8 @@ pub struct GpuScene {
     pub sampler: wgpu::Sampler,
     pub triangle_count: u32,
     uploaded: Vec<[glam::Vec3; 3]>,
+    /// What the upload had to leave out, for the caller to report.
+    pub warnings: Vec<String>,
 }
 
 fn wrap_code(w: Wrap) -> i32 {
@@ -70,12 +72,12 @@ impl GpuScene {
         // Textures: one array layer each, resampled to a common square size.
         let max_layers = limits.max_texture_array_layers as usize;
         let count = scene.textures.len().min(max_layers);
+        let mut warnings = Vec::new();
         if scene.textures.len() > max_layers {
-            eprintln!(
-                "warning: {}: {} textures, but the adapter allows {max_layers} array layers; the rest are ignored",
-                scene.name,
+            warnings.push(format!(
+                "{} textures, but the adapter allows {max_layers} array layers; the rest are ignored",
                 scene.textures.len()
-            );
+            ));
         }
         let size = scene
             .textures
@@ -185,6 +187,7 @@ impl GpuScene {
             sampler,
             triangle_count: n as u32,
             uploaded: Vec::new(),
+            warnings,
         };
         s.update(gpu, world);
         Ok(s)

@@ -141,6 +141,8 @@ pub struct ShadowPass {
     pub generation: u64,
     max_dim: u32,
     warned: bool,
+    /// Warnings not yet handed to the caller (see `Renderer::render`).
+    pub warnings: Vec<String>,
 }
 
 impl ShadowPass {
@@ -182,6 +184,7 @@ impl ShadowPass {
             generation: 0,
             max_dim: gpu.limits().max_texture_dimension_2d,
             warned: false,
+            warnings: Vec::new(),
         })
     }
 
@@ -266,9 +269,9 @@ impl ShadowPass {
             }
             vpl_res /= 2;
             if !self.warned {
-                eprintln!(
-                    "warning: shadow atlas too large for the adapter; VPL shadow maps reduced to {vpl_res} texels"
-                );
+                self.warnings.push(format!(
+                    "the shadow atlas is too large for the adapter; VPL shadow maps reduced to {vpl_res} texels"
+                ));
                 self.warned = true;
             }
         };

@@ -2,8 +2,8 @@
 //! the selection distribution, from N independent uniforms (`cdf`) or from
 //! stratified (jittered) ones (`stratified`, one uniform per 1/N of the CDF).
 
-use super::{Chosen, Pool, SamplerStats, Visible, VplSampler, selection_pmf};
-use crate::sampling::{self, Distribution, uniform};
+use super::{Chosen, Input, SamplerStats, VplSampler};
+use crate::sampling::{self, uniform};
 
 pub struct CdfSampler {
     seed: u64,
@@ -17,20 +17,12 @@ impl CdfSampler {
 }
 
 impl VplSampler for CdfSampler {
-    fn select(
-        &mut self,
-        pool: &Pool,
-        importance: &[f64],
-        n: usize,
-        frame: u64,
-        _visible: Visible<'_>,
-    ) -> (Vec<Chosen>, SamplerStats) {
-        let q = selection_pmf(pool, importance);
-        let dist = Distribution::new(q.iter().copied());
+    fn choose(&mut self, input: &Input<'_>) -> (Vec<Chosen>, SamplerStats) {
+        let (pool, n, frame) = (input.pool, input.n, input.frame);
         let mut out = Vec::with_capacity(n);
-        if dist.is_empty() || n == 0 || pool.paths == 0 {
+        let Some((_, dist)) = input.target() else {
             return (out, SamplerStats { acceptance: 1.0 });
-        }
+        };
         let mut rng = sampling::stream(self.seed ^ sampling::salt::CDF, frame);
         for i in 0..n {
             let u = if self.stratified {

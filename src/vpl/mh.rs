@@ -53,7 +53,7 @@
 //!   more accurate.
 //! - **Reset** (camera cut, scene reload) re-draws every chain.
 
-use super::{Chosen, Pool, SamplerStats, Visible, VplSampler, luminance, selection_pmf};
+use super::{Chosen, Input, Pool, SamplerStats, VplSampler, luminance};
 use crate::sampling::{self, Distribution, uniform};
 
 /// Default probability that a chain proposes a move in a frame.
@@ -121,23 +121,16 @@ pub fn proposal_pmf(pool: &Pool) -> Vec<f64> {
 }
 
 impl VplSampler for MhSampler {
-    fn select(
-        &mut self,
-        pool: &Pool,
-        importance: &[f64],
-        n: usize,
-        frame: u64,
-        visible: Visible<'_>,
-    ) -> (Vec<Chosen>, SamplerStats) {
-        let p = selection_pmf(pool, importance);
-        let target = Distribution::new(p.iter().copied());
+    fn choose(&mut self, input: &Input<'_>) -> (Vec<Chosen>, SamplerStats) {
+        let (pool, n, frame, visible) = (input.pool, input.n, input.frame, input.visible);
         let q = proposal_pmf(pool);
         let proposal = Distribution::new(q.iter().copied());
         let mut out = Vec::with_capacity(n);
-        if target.is_empty() || proposal.is_empty() || n == 0 || pool.paths == 0 {
+        let target = input.target().filter(|_| !proposal.is_empty());
+        let Some((p, target)) = target else {
             // Nothing to light with: keep the chains for when light returns.
             return (out, SamplerStats { acceptance: 0.0 });
-        }
+        };
         if self.chains.len() != n {
             self.chains = vec![None; n];
         }

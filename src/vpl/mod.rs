@@ -86,10 +86,32 @@ impl SamplerKind {
 /// included. Samplers ask only for the few candidates they hold.
 pub type Visible<'a> = &'a (dyn Fn(usize) -> bool + Sync);
 
+/// What a sampler selects from in one frame.
+pub struct Input<'a> {
+    pub pool: &'a Pool,
+    /// Each candidate's importance to the view.
+    pub importance: &'a [f64],
+    /// VPLs wanted.
+    pub n: usize,
+    /// Frames since the last reset; samplers draw their random numbers from
+    /// streams keyed by it.
+    pub frame: u64,
+    pub visible: Visible<'a>,
+}
+
+impl Input<'_> {
+    /// The selection pmf p and its distribution, or `None` when there is
+    /// nothing to select (no VPLs asked for, no paths, no light).
+    pub fn target(&self) -> Option<(Vec<f64>, crate::sampling::Distribution)> {
+        let p = selection_pmf(self.pool, self.importance);
+        let dist = crate::sampling::Distribution::new(p.iter().copied());
+        (!dist.is_empty() && self.n > 0 && self.pool.paths > 0).then_some((p, dist))
+    }
+}
+
 /// Picks N VPLs from a pool, given each candidate's importance.
 pub trait VplSampler: Send {
-    /// `frame` numbers the frames since the last reset; samplers draw their
-    /// random numbers from streams keyed by it.
+    /// Selects `n` VPLs; see [`Input`].
     fn select(
         &mut self,
         pool: &Pool,
@@ -97,7 +119,17 @@ pub trait VplSampler: Send {
         n: usize,
         frame: u64,
         visible: Visible<'_>,
-    ) -> (Vec<Chosen>, SamplerStats);
+    ) -> (Vec<Chosen>, SamplerStats) {
+        self.choose(&Input {
+            pool,
+            importance,
+            n,
+            frame,
+            visible,
+        })
+    }
+    /// The sampler's own selection, called by [`VplSampler::select`].
+    fn choose(&mut self, input: &Input<'_>) -> (Vec<Chosen>, SamplerStats);
     /// Forget temporal history (camera cut, scene reload).
     fn reset(&mut self);
 }

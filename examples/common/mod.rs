@@ -1,0 +1,14 @@
+//! What the developer examples share. (Cargo builds only the files directly
+//! in `examples/` as examples; this folder is a module they include.)
+
+/// The positional `[SIZE] [FRAMES] [VPLS] [REF_SPP]` arguments, each
+/// falling back to its default; a value that does not parse is an error.
+pub fn size_frames_vpls_spp(defaults: [u32; 4]) -> anyhow::Result<[u32; 4]> {
+    let mut out = defaults;
+    for (i, s) in std::env::args().skip(1).take(4).enumerate() {
+        out[i] = s
+            .parse()
+            .map_err(|_| anyhow::anyhow!("argument {} '{s}' is not a whole number", i + 1))?;
+    }
+    Ok(out)
+}
