@@ -353,3 +353,158 @@ fn view_without_a_display_is_a_clear_error() {
         assert!(stderr(&o).contains(flag), "{flag} {value}: {}", stderr(&o));
     }
 }
+
+/// Runs `bounce` headless with a time limit; `None` if it ran past it.
+fn bounce_within(args: &[String], dir: &Path, secs: u64) -> Option<Output> {
+    let child = Command::new(env!("CARGO_BIN_EXE_bounce"))
+        .args(args)
+        .current_dir(dir)
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs the binary");
+    let pid = child.id();
+    // Waiting on another thread reads both pipes as the child writes.
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(child.wait_with_output());
+    });
+    match rx.recv_timeout(std::time::Duration::from_secs(secs)) {
+        Ok(o) => o.ok(),
+        Err(_) => {
+            let _ = Command::new("kill").args(["-9", &pid.to_string()]).status();
+            None
+        }
+    }
+}
+
+/// Every numeric option of every command, given 0, −1, 10⁹, NaN and inf
+/// (and sizes made of them): each run ends within a minute with success, a
+/// warned reduction, or a clean refusal (exit 1 with one `error:` line, or
+/// clap's usage error, exit 2), never a panic, an abort or the OOM killer.
+/// A bound taken away (say `Settings::VPLS`) makes `--vpls 1000000000`
+/// allocate for minutes or abort, and this test fails.
+#[test]
+fn absurd_numbers_are_refused_cleanly() {
+    let dir = temp_dir("cli-absurd");
+    let small = |cmd: &str| -> Vec<(&'static str, &'static str)> {
+        match cmd {
+            "render" => vec![
+                ("--size", "8x8"),
+                ("--vpls", "4"),
+                ("--out", "r"),
+                ("--force", ""),
+            ],
+            "reference" => vec![
+                ("--size", "8x8"),
+                ("--spp", "1"),
+                ("--out", "ref.exr"),
+                ("--force", ""),
+            ],
+            "view" => vec![("--size", "8x8")],
+            "bench" => vec![
+                ("--vpls", "4"),
+                ("--samplers", "cdf"),
+                ("--frames", "2"),
+                ("--size", "8x8"),
+                ("--spp", "1"),
+                ("--seeds", "1"),
+                ("--out", "b"),
+                ("--force", ""),
+            ],
+            _ => unreachable!(),
+        }
+    };
+    let renderer = [
+        "--vpls",
+        "--paths",
+        "--mh-rate",
+        "--clamp",
+        "--shadow-res",
+        "--light-shadow-res",
+        "--normal-offset",
+        "--view-points",
+        "--seed",
+    ];
+    let mut cases: Vec<(&str, &str)> = Vec::new();
+    for f in renderer.iter().chain(&[
+        "--frames",
+        "--fps",
+        "--start",
+        "--size",
+        "--camera",
+        "--exposure",
+    ]) {
+        cases.push(("render", f));
+    }
+    for f in [
+        "--spp",
+        "--size",
+        "--max-bounces",
+        "--seed",
+        "--camera",
+        "--time",
+        "--frames",
+        "--fps",
+        "--exposure",
+    ] {
+        cases.push(("reference", f));
+    }
+    for f in renderer.iter().chain(&[
+        "--size",
+        "--scale",
+        "--camera",
+        "--time",
+        "--exposure",
+        "--frames",
+        "--accumulate-limit",
+    ]) {
+        cases.push(("view", f));
+    }
+    for f in ["--vpls", "--frames", "--fps", "--size", "--spp", "--seeds"] {
+        cases.push(("bench", f));
+    }
+    let mut refused = 0;
+    for (cmd, flag) in cases {
+        let values: &[&str] = if flag == "--size" {
+            &["0x0", "-1x8", "1000000000x8", "NaNx8", "infxinf"]
+        } else {
+            &["0", "-1", "1000000000", "NaN", "inf"]
+        };
+        for v in values {
+            let mut args = vec![cmd.to_string()];
+            for (f, x) in small(cmd).into_iter().filter(|(f, _)| f != &flag) {
+                args.push(f.into());
+                if !x.is_empty() {
+                    args.push(x.into());
+                }
+            }
+            args.push(format!("{flag}={v}"));
+            let what = args.join(" ");
+            let o =
+                bounce_within(&args, &dir, 60).unwrap_or_else(|| panic!("{what}: ran past 60 s"));
+            let err = stderr(&o);
+            assert!(
+                !err.contains("panicked") && !err.contains("memory allocation"),
+                "{what}: {err}"
+            );
+            match o.status.code() {
+                Some(0) => {}
+                Some(1) => {
+                    let lines: Vec<&str> =
+                        err.lines().filter(|l| l.starts_with("error:")).collect();
+                    assert_eq!(lines.len(), 1, "{what}: {err}");
+                    refused += 1;
+                }
+                Some(2) => {
+                    assert!(err.starts_with("error:"), "{what}: {err}");
+                    refused += 1;
+                }
+                other => panic!("{what}: exit {other:?}: {err}"),
+            }
+        }
+    }
+    assert!(refused > 100, "most absurd values are refused ({refused})");
+}

@@ -67,7 +67,7 @@ pub struct ReferenceArgs {
     #[arg(default_value = DEFAULT_SCENE)]
     pub scene: String,
     /// Samples per pixel.
-    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=MAX_SPP))]
     pub spp: u32,
     /// Image size in pixels, WIDTHxHEIGHT.
     #[arg(long, default_value = "256x256", value_parser = frame::parse_size)]
@@ -87,21 +87,21 @@ pub struct ReferenceArgs {
     #[arg(long)]
     pub camera: Option<usize>,
     /// Animation time in seconds (of the first frame).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = finite)]
     pub time: f32,
     /// Render a frame sequence (times TIME + i/FPS) into the folder --out,
     /// as frame_NNNN.exr/.png: the reference for `bounce flicker --reference`.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=MAX_FRAMES))]
     pub frames: u32,
     /// Frames per second of scene time, with --frames.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = positive)]
     pub fps: f32,
     /// Sample every pixel at its centre instead of box-filtering it, to match
     /// renders that point-sample (`bounce render` without --accumulate).
     #[arg(long)]
     pub pixel_centers: bool,
     /// Exposure in stops for the PNG only; the EXR is never scaled.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = exposure)]
     pub exposure: f32,
     /// Overwrite existing output files.
     #[arg(long)]
@@ -129,13 +129,13 @@ pub struct ViewArgs {
     #[arg(long)]
     pub camera: Option<usize>,
     /// Scene time to start at, in seconds.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = finite)]
     pub time: f32,
     /// Start with the animation playing (default: paused, so the image converges).
     #[arg(long)]
     pub play: bool,
     /// Exposure in stops (display and screenshot PNGs; the EXR is never scaled).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = exposure)]
     pub exposure: f32,
     /// Close after this many rendered frames (for scripts and tests).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
@@ -161,13 +161,13 @@ pub struct RenderArgs {
     #[arg(default_value = DEFAULT_SCENE)]
     pub scene: String,
     /// Number of frames.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=MAX_FRAMES))]
     pub frames: u32,
     /// Frames per second of scene time (frame i shows time START + i/FPS).
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = positive)]
     pub fps: f32,
     /// Scene time of the first frame, in seconds.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = finite)]
     pub start: f32,
     /// Image size in pixels, WIDTHxHEIGHT.
     #[arg(long, default_value = "256x256", value_parser = frame::parse_size)]
@@ -182,7 +182,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub camera: Option<usize>,
     /// Exposure in stops for the PNGs only; the EXRs are never scaled.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = exposure)]
     pub exposure: f32,
     /// Output folder for frame_NNNN.exr and frame_NNNN.png. Default: out/<scene>/.
     #[arg(long)]
@@ -208,10 +208,10 @@ pub struct RendererArgs {
     #[arg(long, value_enum, default_value_t = crate::vpl::SamplerKind::Mh)]
     pub sampler: crate::vpl::SamplerKind,
     /// MH only: probability that a chain proposes a move each frame, 0 to 1 (lower: steadier, slower to adapt).
-    #[arg(long, default_value_t = Settings::default().mh_rate)]
+    #[arg(long, default_value_t = Settings::default().mh_rate, allow_negative_numbers = true)]
     pub mh_rate: f64,
     /// Geometry-term clamp, in units of 1/diagonal² of the scene bounds; 0 = off (unbiased).
-    #[arg(long, default_value_t = Settings::default().clamp)]
+    #[arg(long, default_value_t = Settings::default().clamp, allow_negative_numbers = true)]
     pub clamp: f32,
     /// Hemicube face size of each VPL's shadow map, in texels (4 to 4096).
     #[arg(long, default_value_t = Settings::default().vpl_shadow_res)]
@@ -220,7 +220,7 @@ pub struct RendererArgs {
     #[arg(long, default_value_t = Settings::default().light_shadow_res)]
     pub light_shadow_res: u32,
     /// Receiver offset along the normal before each shadow lookup, in shadow-map texels (0 to 64).
-    #[arg(long, default_value_t = Settings::default().normal_offset)]
+    #[arg(long, default_value_t = Settings::default().normal_offset, allow_negative_numbers = true)]
     pub normal_offset: f32,
     /// Camera rays that find the view points VPL importance is measured at (1 to 65536).
     #[arg(long, default_value_t = Settings::default().view_points)]
@@ -228,6 +228,43 @@ pub struct RendererArgs {
     /// Seed of every random choice; the same seed gives the same frames on the same device.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+}
+
+/// Frames of a sequence at most: files are named frame_0000 … frame_9999.
+pub const MAX_FRAMES: i64 = 10_000;
+/// Reference samples per pixel at most.
+pub const MAX_SPP: i64 = 1 << 20;
+/// Exposure range, stops.
+pub const MAX_EV: f32 = 64.0;
+
+/// A finite number.
+pub fn finite(s: &str) -> Result<f32, String> {
+    let v: f32 = s.parse().map_err(|e| format!("{e}"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err("must be a finite number".into())
+    }
+}
+
+/// A finite number above 0.
+pub fn positive(s: &str) -> Result<f32, String> {
+    let v = finite(s)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err("must be above 0".into())
+    }
+}
+
+/// Exposure in stops, within ±MAX_EV.
+pub fn exposure(s: &str) -> Result<f32, String> {
+    let v = finite(s)?;
+    if v.abs() <= MAX_EV {
+        Ok(v)
+    } else {
+        Err(format!("must be between -{MAX_EV} and {MAX_EV} stops"))
+    }
 }
 
 impl RendererArgs {

@@ -36,20 +36,21 @@ pub struct BenchArgs {
     )]
     samplers: Vec<SamplerKind>,
     /// Frames per run (scene time i/FPS).
-    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(2..))]
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(2..=super::args::MAX_FRAMES))]
     frames: u32,
-    #[arg(long, default_value_t = 30.0)]
+    /// Frames per second of scene time.
+    #[arg(long, default_value_t = 30.0, value_parser = super::args::positive)]
     fps: f32,
     /// Image size, WIDTHxHEIGHT.
     #[arg(long, default_value = "64x64", value_parser = crate::frame::parse_size)]
     size: (u32, u32),
     /// Samples per pixel of the reference frames (sampled at pixel centres,
     /// like the renderer's frames).
-    #[arg(long, default_value_t = 512)]
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=super::args::MAX_SPP))]
     spp: u32,
     /// Seeds per point: relMSE, TE and the MH statistics are averaged over
     /// this many photon pools and VPL sequences (timings too).
-    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..=1000))]
     seeds: u64,
     /// Output folder. Default: out/bench/.
     #[arg(long)]
@@ -58,6 +59,9 @@ pub struct BenchArgs {
     #[arg(long)]
     force: bool,
 }
+
+/// Frames the bench may hold in memory at once, bytes.
+const MAX_HELD_BYTES: u64 = 8 << 30;
 
 struct Point {
     sampler: SamplerKind,
@@ -76,14 +80,32 @@ pub fn run(a: BenchArgs) -> Result<()> {
     for f in &files {
         crate::frame::check_overwrite(f, a.force)?;
     }
-    if !(a.fps.is_finite() && a.fps > 0.0) {
-        bail!("--fps must be a positive number");
-    }
     if a.vpls.is_empty() || a.samplers.is_empty() {
         bail!("--vpls and --samplers need at least one value each");
     }
-    let scene = super::load_scene(&a.scene)?;
     let (w, h) = a.size;
+    // Every point's settings are valid, before minutes of reference frames.
+    for &n in &a.vpls {
+        Settings {
+            width: w,
+            height: h,
+            vpls: n,
+            ..Settings::default()
+        }
+        .validate()?;
+    }
+    // The reference and one run's frames are held in memory at once.
+    let bytes =
+        2 * a.frames as u64 * w as u64 * h as u64 * std::mem::size_of::<glam::Vec3>() as u64;
+    if bytes > MAX_HELD_BYTES {
+        bail!(
+            "--frames {} at {w}x{h} would hold {:.1} GiB of frames; at most {} GiB (fewer frames or a smaller --size)",
+            a.frames,
+            bytes as f64 / (1u64 << 30) as f64,
+            MAX_HELD_BYTES >> 30
+        );
+    }
+    let scene = super::load_scene(&a.scene)?;
     let times: Vec<f32> = (0..a.frames).map(|i| i as f32 / a.fps).collect();
     let pb = super::progress_bar(
         (times.len() * h as usize) as u64,

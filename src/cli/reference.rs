@@ -20,9 +20,6 @@ pub fn run(a: ReferenceArgs) -> Result<()> {
         })
     });
     let targets: Vec<(PathBuf, PathBuf, f32)> = if sequence {
-        if !(a.fps.is_finite() && a.fps > 0.0) {
-            bail!("--fps must be a positive number");
-        }
         (0..a.frames)
             .map(|i| {
                 let (e, p) = frame_paths(&out, i);

@@ -35,9 +35,6 @@ pub fn run(a: RenderArgs) -> Result<()> {
             );
         }
     }
-    if !(a.fps.is_finite() && a.fps > 0.0 && a.start.is_finite()) {
-        bail!("--fps must be a positive number and --start a finite time");
-    }
     let settings = a.r.settings(a.size, a.accumulate)?;
     let (scene, world0) = open_at(&a.scene, a.start, a.camera)?;
     if a.accumulate && scene.is_animated() && a.frames > 1 {

@@ -10,9 +10,6 @@ pub fn run(a: ViewArgs) -> Result<()> {
     {
         bail!("--scale must be in (0, 4]");
     }
-    if !a.time.is_finite() {
-        bail!("--time must be a finite number of seconds");
-    }
     if let Some(p) = &a.screenshot
         && p.extension().is_none_or(|e| !e.eq_ignore_ascii_case("png"))
     {

@@ -4,14 +4,14 @@
 //! importer, so that every failure names the file and the reference that broke
 //! (and so that a malformed URI is an error, not a panic).
 
-use super::animation::{Animation, Channel, Interpolation, Property, Trs};
+pub mod check;
+mod read;
+
+use super::animation::Trs;
 use super::texture::{Texture, Wrap};
-use super::{
-    LightKind, LoadReport, Local, Material, Node, Perspective, Primitive, PunctualLight, Scene,
-};
+use super::{LightKind, LoadReport, Local, Material, Node, Perspective, PunctualLight, Scene};
 use base64::Engine;
-use glam::{Mat4, Quat, Vec2, Vec3, Vec4};
-use gltf::accessor::{DataType, Dimensions};
+use glam::{Mat4, Quat, Vec3, Vec4};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -37,6 +37,11 @@ pub enum LoadError {
     },
     #[error("'{path}': {message}")]
     Invalid { path: PathBuf, message: String },
+    #[error(
+        "'{path}' is malformed in a way the glTF parser could not report ({message}); \
+         please file it as a bounce bug"
+    )]
+    Internal { path: PathBuf, message: String },
     #[error("no scene file '{0}', and no built-in scene of that name (built-ins: {built_ins})", built_ins = super::generate::BUILTIN.join(", "))]
     NotFound(String),
 }
@@ -77,19 +82,41 @@ pub fn load_file(path: &Path) -> Result<Scene, LoadError> {
 }
 
 /// Loads glTF from memory. `path` names the source in messages; relative
-/// URIs resolve against `base`.
+/// URIs resolve against `base`. Never panics: the JSON is checked before
+/// the `gltf` crate reads it (`check.rs`), and a panic left in the crate or
+/// the loader is turned into [`LoadError::Internal`].
 pub fn load_bytes(
     bytes: &[u8],
     path: &Path,
     base: &Path,
     name: String,
 ) -> Result<Scene, LoadError> {
+    contained(path, || load_checked(bytes, path, base, name))
+}
+
+fn load_checked(bytes: &[u8], path: &Path, base: &Path, name: String) -> Result<Scene, LoadError> {
+    // The parser quotes what it could not read, which can be a whole data URI.
     let malformed = |message: String| LoadError::Malformed {
+        path: path.to_owned(),
+        message: shorten(&message, 300),
+    };
+    let invalid = |message: String| LoadError::Invalid {
         path: path.to_owned(),
         message,
     };
     if bytes.is_empty() {
         return Err(malformed("the file is empty".into()));
+    }
+    let json = if bytes.starts_with(b"glTF") {
+        gltf::Glb::from_slice(bytes)
+            .map_err(|e| malformed(e.to_string()))?
+            .json
+    } else {
+        std::borrow::Cow::Borrowed(bytes)
+    };
+    // Not JSON at all: the parser below says so in its own words.
+    if let Ok(v) = serde_json::from_slice::<serde_json::Value>(&json) {
+        check::document(&v).map_err(invalid)?;
     }
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| malformed(e.to_string()))?;
     let mut loader = Loader {
@@ -102,7 +129,44 @@ pub fn load_bytes(
         texture_map: HashMap::new(),
     };
     loader.load_buffers(gltf.blob.clone())?;
-    loader.build(name)
+    let scene = loader.build(name)?;
+    check::scene(&scene).map_err(invalid)?;
+    Ok(scene)
+}
+
+thread_local! {
+    /// Set while `contained` runs: its panics are caught and reported as
+    /// errors, so the panic hook stays quiet.
+    static CONTAINED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f`, turning a panic into [`LoadError::Internal`] without printing
+/// it. Installs (once) a panic hook that is silent on a thread inside
+/// `contained` and defers to the previous hook everywhere else.
+fn contained<T>(path: &Path, f: impl FnOnce() -> Result<T, LoadError>) -> Result<T, LoadError> {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !CONTAINED.with(std::cell::Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+    let outer = CONTAINED.with(|c| c.replace(true));
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    CONTAINED.with(|c| c.set(outer));
+    result.unwrap_or_else(|p| {
+        let message = p
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| p.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        Err(LoadError::Internal {
+            path: path.to_owned(),
+            message,
+        })
+    })
 }
 
 struct Loader<'a> {
@@ -262,11 +326,16 @@ impl Loader<'_> {
                         self.invalid(format!("camera {} has an invalid yfov {yfov}", cam.index()))
                     );
                 }
-                cameras.push(Perspective {
-                    yfov,
-                    znear: p.znear(),
-                    zfar: p.zfar(),
-                });
+                let (znear, zfar) = (p.znear(), p.zfar());
+                if !(znear.is_finite() && znear > 0.0)
+                    || zfar.is_some_and(|f| !(f.is_finite() && f > znear))
+                {
+                    return Err(self.invalid(format!(
+                        "camera {} has invalid clip planes (znear {znear}, zfar {zfar:?})",
+                        cam.index()
+                    )));
+                }
+                cameras.push(Perspective { yfov, znear, zfar });
             }
         }
 
@@ -290,10 +359,23 @@ impl Loader<'_> {
                     gltf::khr_lights_punctual::Kind::Spot {
                         inner_cone_angle,
                         outer_cone_angle,
-                    } => LightKind::Spot {
-                        inner: inner_cone_angle,
-                        outer: outer_cone_angle,
-                    },
+                    } => {
+                        let half_pi = std::f32::consts::FRAC_PI_2;
+                        if !(0.0 <= inner_cone_angle
+                            && inner_cone_angle < outer_cone_angle
+                            && outer_cone_angle <= half_pi)
+                        {
+                            return Err(self.invalid(format!(
+                                "spot light {} needs 0 <= innerConeAngle < outerConeAngle <= π/2 \
+                                 (has {inner_cone_angle} and {outer_cone_angle})",
+                                l.index()
+                            )));
+                        }
+                        LightKind::Spot {
+                            inner: inner_cone_angle,
+                            outer: outer_cone_angle,
+                        }
+                    }
                 };
                 lights.push(PunctualLight { kind, intensity });
             }
@@ -439,8 +521,7 @@ impl Loader<'_> {
                 (bytes.to_vec(), uri)
             }
         };
-        let img = image::load_from_memory(&bytes)
-            .map_err(|e| self.reference("image", &uri, e.to_string()))?;
+        let img = decode_image(&bytes).map_err(|e| self.reference("image", &uri, e))?;
         let sampler = tex.sampler();
         let t = Texture::from_srgb_image(
             &img,
@@ -452,260 +533,41 @@ impl Loader<'_> {
         self.texture_map.insert(tex.index(), idx);
         Ok(Some(idx))
     }
+}
 
-    fn check_accessor(
-        &self,
-        what: &str,
-        a: &gltf::Accessor,
-        dims: Dimensions,
-        types: &[DataType],
-    ) -> Result<(), LoadError> {
-        if a.dimensions() != dims || !types.contains(&a.data_type()) {
-            return Err(self.invalid(format!(
-                "{what}: accessor {} is {:?} of {:?}, expected {:?} of {:?}",
-                a.index(),
-                a.dimensions(),
-                a.data_type(),
-                dims,
-                types
-            )));
-        }
-        if a.count() == 0 {
-            return Err(self.invalid(format!("{what}: accessor {} has count 0", a.index())));
-        }
-        Ok(())
-    }
-
-    fn out_of_range(&self, what: &str) -> LoadError {
-        self.invalid(format!(
-            "{what}: accessor data lies outside its buffer (truncated or bad offsets)"
-        ))
-    }
-
-    fn primitive(
-        &mut self,
-        mesh: &gltf::Mesh,
-        prim: &gltf::Primitive,
-        default_material: usize,
-    ) -> Result<Option<Primitive>, LoadError> {
-        use gltf::mesh::Mode;
-        let what = format!(
-            "mesh {} primitive {}",
-            mesh.name()
-                .map_or(mesh.index().to_string(), |n| format!("'{n}'")),
-            prim.index()
-        );
-        let mode = prim.mode();
-        if !matches!(
-            mode,
-            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
-        ) {
-            self.report.ignore("point and line primitives");
-            return Ok(None);
-        }
-        if prim.get(&gltf::Semantic::Colors(0)).is_some() {
-            self.report.ignore("vertex colours");
-        }
-        let Some(pos_acc) = prim.get(&gltf::Semantic::Positions) else {
-            self.report.ignore("primitives without POSITION");
-            return Ok(None);
-        };
-        self.check_accessor(&what, &pos_acc, Dimensions::Vec3, &[DataType::F32])?;
-        let buffers = &self.buffers;
-        let reader = prim.reader(|b| buffers.get(b.index()).map(|d| d.as_slice()));
-        let positions: Vec<Vec3> = reader
-            .read_positions()
-            .ok_or_else(|| self.out_of_range(&what))?
-            .map(Vec3::from_array)
-            .collect();
-        if positions.len() != pos_acc.count() {
-            return Err(self.out_of_range(&what));
-        }
-        if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
-            return Err(self.invalid(format!(
-                "{what}: vertex {i} has a non-finite position {}",
-                positions[i]
-            )));
-        }
-        let n = positions.len();
-        let mut normals = match prim.get(&gltf::Semantic::Normals) {
-            Some(acc) => {
-                self.check_accessor(&what, &acc, Dimensions::Vec3, &[DataType::F32])?;
-                let v: Vec<Vec3> = reader
-                    .read_normals()
-                    .ok_or_else(|| self.out_of_range(&what))?
-                    .map(Vec3::from_array)
-                    .collect();
-                if v.len() != n {
-                    return Err(self.out_of_range(&what));
-                }
-                if let Some(i) = v.iter().position(|p| !p.is_finite()) {
-                    return Err(self.invalid(format!("{what}: vertex {i} has a non-finite normal")));
-                }
-                Some(v)
-            }
-            None => None,
-        };
-        let uvs: Vec<Vec2> = match prim.get(&gltf::Semantic::TexCoords(0)) {
-            Some(acc) => {
-                self.check_accessor(
-                    &what,
-                    &acc,
-                    Dimensions::Vec2,
-                    &[DataType::F32, DataType::U8, DataType::U16],
-                )?;
-                let v: Vec<Vec2> = reader
-                    .read_tex_coords(0)
-                    .ok_or_else(|| self.out_of_range(&what))?
-                    .into_f32()
-                    .map(Vec2::from_array)
-                    .collect();
-                if v.len() != n {
-                    return Err(self.out_of_range(&what));
-                }
-                v
-            }
-            None => Vec::new(),
-        };
-        let flat: Vec<u32> = match prim.indices() {
-            Some(acc) => {
-                self.check_accessor(
-                    &what,
-                    &acc,
-                    Dimensions::Scalar,
-                    &[DataType::U8, DataType::U16, DataType::U32],
-                )?;
-                let v: Vec<u32> = reader
-                    .read_indices()
-                    .ok_or_else(|| self.out_of_range(&what))?
-                    .into_u32()
-                    .collect();
-                if v.len() != acc.count() {
-                    return Err(self.out_of_range(&what));
-                }
-                if let Some(&bad) = v.iter().find(|&&i| i as usize >= n) {
-                    return Err(self.invalid(format!(
-                        "{what}: index {bad} is out of range ({n} vertices)"
-                    )));
-                }
-                v
-            }
-            None => (0..n as u32).collect(),
-        };
-        let tris: Vec<[u32; 3]> = match mode {
-            Mode::Triangles => flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
-            Mode::TriangleStrip => (2..flat.len())
-                .map(|i| {
-                    if i % 2 == 0 {
-                        [flat[i - 2], flat[i - 1], flat[i]]
-                    } else {
-                        [flat[i - 1], flat[i - 2], flat[i]]
-                    }
-                })
-                .collect(),
-            _ => (2..flat.len())
-                .map(|i| [flat[0], flat[i - 1], flat[i]])
-                .collect(),
-        };
-        let mut indices = Vec::with_capacity(tris.len());
-        for t in tris {
-            let [a, b, c] = t.map(|i| positions[i as usize]);
-            let area2 = (b - a).cross(c - a).length();
-            if area2 > 0.0 && area2.is_finite() {
-                indices.push(t);
-            } else {
-                self.report.degenerate_triangles += 1;
-            }
-        }
-        if normals.is_none() {
-            normals = Some(vertex_normals(&positions, &indices));
-        }
-        let material = prim.material().index().unwrap_or(default_material);
-        Ok(Some(Primitive {
-            positions,
-            normals: normals.unwrap_or_default(),
-            uvs,
-            indices,
-            material,
-        }))
-    }
-
-    fn animation(&mut self) -> Result<Option<Animation>, LoadError> {
-        let count = self.doc.animations().len();
-        let Some(anim) = self.doc.animations().next() else {
-            return Ok(None);
-        };
-        if count > 1 {
-            self.report.notes.push(format!(
-                "the file has {count} animations; playing animation 0"
-            ));
-        }
-        let buffers = &self.buffers;
-        let mut channels = Vec::new();
-        for ch in anim.channels() {
-            let what = format!("animation 0 channel {}", ch.index());
-            let property = match ch.target().property() {
-                gltf::animation::Property::Translation => Property::Translation,
-                gltf::animation::Property::Rotation => Property::Rotation,
-                gltf::animation::Property::Scale => Property::Scale,
-                gltf::animation::Property::MorphTargetWeights => {
-                    self.report.ignore("morph-target animation");
-                    continue;
-                }
-            };
-            let interpolation = match ch.sampler().interpolation() {
-                gltf::animation::Interpolation::Step => Interpolation::Step,
-                gltf::animation::Interpolation::Linear => Interpolation::Linear,
-                gltf::animation::Interpolation::CubicSpline => Interpolation::CubicSpline,
-            };
-            let input = ch.sampler().input();
-            self.check_accessor(&what, &input, Dimensions::Scalar, &[DataType::F32])?;
-            let reader = ch.reader(|b| buffers.get(b.index()).map(|d| d.as_slice()));
-            let times: Vec<f32> = reader
-                .read_inputs()
-                .ok_or_else(|| self.out_of_range(&what))?
-                .collect();
-            use gltf::animation::util::ReadOutputs;
-            let values: Vec<Vec4> = match reader
-                .read_outputs()
-                .ok_or_else(|| self.out_of_range(&what))?
-            {
-                ReadOutputs::Translations(it) => {
-                    it.map(|v| Vec3::from_array(v).extend(0.0)).collect()
-                }
-                ReadOutputs::Scales(it) => it.map(|v| Vec3::from_array(v).extend(0.0)).collect(),
-                ReadOutputs::Rotations(r) => r.into_f32().map(Vec4::from_array).collect(),
-                ReadOutputs::MorphTargetWeights(_) => continue,
-            };
-            let c = Channel {
-                node: ch.target().node().index(),
-                property,
-                interpolation,
-                times,
-                values,
-            };
-            c.validate()
-                .map_err(|m| self.invalid(format!("{what} {m}")))?;
-            channels.push(c);
-        }
-        Ok(Some(Animation {
-            name: anim.name().map(str::to_owned),
-            channels,
-        }))
+/// `s` cut to at most `max` bytes (at a character boundary), marked "…".
+fn shorten(s: &str, max: usize) -> String {
+    if s.len() <= max {
+        s.to_string()
+    } else {
+        format!("{}…", &s[..s.floor_char_boundary(max)])
     }
 }
 
-/// Area-weighted vertex normals for primitives that have none.
-fn vertex_normals(positions: &[Vec3], indices: &[[u32; 3]]) -> Vec<Vec3> {
-    let mut n = vec![Vec3::ZERO; positions.len()];
-    for t in indices {
-        let [a, b, c] = t.map(|i| positions[i as usize]);
-        let f = (b - a).cross(c - a);
-        for &i in t {
-            n[i as usize] += f;
-        }
-    }
-    n.into_iter().map(|v| v.normalize_or_zero()).collect()
+/// Texture side length at most, texels.
+pub const MAX_TEXTURE_SIDE: u32 = 16384;
+/// Memory a texture's decoder may allocate at most, bytes.
+pub const MAX_TEXTURE_BYTES: u64 = 1 << 30;
+
+/// Decodes a PNG or JPEG texture within [`MAX_TEXTURE_SIDE`] and
+/// [`MAX_TEXTURE_BYTES`]: a file that claims 65536² texels is refused
+/// before anything that size is allocated.
+fn decode_image(bytes: &[u8]) -> Result<image::DynamicImage, String> {
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| e.to_string())?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_TEXTURE_SIDE);
+    limits.max_image_height = Some(MAX_TEXTURE_SIDE);
+    limits.max_alloc = Some(MAX_TEXTURE_BYTES);
+    reader.limits(limits);
+    reader.decode().map_err(|e| match e {
+        image::ImageError::Limits(_) => format!(
+            "{e} (bounce decodes textures up to {MAX_TEXTURE_SIDE}² texels and {} MiB)",
+            MAX_TEXTURE_BYTES >> 20
+        ),
+        e => e.to_string(),
+    })
 }
 
 fn check_acyclic(nodes: &[Node], roots: &[usize]) -> Result<(), usize> {
@@ -757,6 +619,25 @@ fn percent_decode(s: &str) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_panic_while_loading_becomes_an_error() {
+        let path = Path::new("x.gltf");
+        let r: Result<(), _> = contained(path, || panic!("index out of bounds"));
+        match r {
+            Err(LoadError::Internal { path, message }) => {
+                assert_eq!(path, Path::new("x.gltf"));
+                assert_eq!(message, "index out of bounds");
+            }
+            other => panic!("{other:?}"),
+        }
+        // Errors and values pass through.
+        assert!(matches!(
+            contained(path, || Err::<(), _>(LoadError::NotFound("y".into()))),
+            Err(LoadError::NotFound(_))
+        ));
+        assert_eq!(contained(path, || Ok(3)).unwrap(), 3);
+    }
 
     #[test]
     fn percent_decoding() {
