@@ -93,8 +93,15 @@ fn main() -> anyhow::Result<()> {
                 let truth: Vec<f64> = (0..px.len())
                     .map(|j| g.iter().map(|r| r[j]).sum::<f64>() / m)
                     .collect();
-                let visible =
-                    |i: usize| importance::lights_any(&world, &bvh, &pool.candidates[i], &vp, 32);
+                let visible = |i: usize| {
+                    importance::lights_any(
+                        &world,
+                        &bvh,
+                        &pool.candidates[i],
+                        &vp,
+                        bounce::vpl::stage::VISIBILITY_TESTS,
+                    )
+                };
                 for (k, sampler) in samplers.iter_mut().enumerate() {
                     let (chosen, _) = sampler.select(&pool, &imp, n, f as u64, &visible);
                     let mut e = 0.0;

@@ -15,6 +15,10 @@ use std::path::{Path, PathBuf};
 /// The largest width or height bounce accepts.
 pub const MAX_DIMENSION: u32 = 16384;
 
+/// Exposure range of the PNG tonemap, in stops: the command line's
+/// `--exposure`, the window's keys and its slider.
+pub const EXPOSURE_EV: std::ops::RangeInclusive<f32> = -24.0..=24.0;
+
 #[derive(Debug, thiserror::Error)]
 pub enum FrameError {
     #[error("image size {0}x{1} is empty: width and height must both be at least 1")]

@@ -320,6 +320,96 @@ fn non_finite_vertices_are_errors() {
     load_text(&furnace_with_first_coordinate(-1.0), Path::new(".")).unwrap();
 }
 
+/// Finite but absurd numbers in a file are refused with a clear error, or
+/// fall back as documented, before anything renders a NaN.
+#[test]
+fn absurd_numbers_in_files_are_refused_or_fall_back() {
+    let furnace = generate::furnace(0.5, 1.0);
+    let here = Path::new(".");
+    type Edit = Box<dyn Fn(&mut Value)>;
+    let cases: [(&str, Edit); 8] = [
+        (
+            "spans 3.464e30 m",
+            Box::new(|v| v["nodes"][0]["scale"] = json!([1e30, 1e30, 1e30])),
+        ),
+        (
+            "to infinity",
+            Box::new(|v| {
+                v["nodes"][0]["scale"] = json!([3e38, 3e38, 3e38]);
+                v["nodes"][0]["translation"] = json!([3e38, 0, 0]);
+            }),
+        ),
+        (
+            "non-finite transform",
+            Box::new(|v| v["nodes"][0]["scale"] = json!([1e308, 1, 1])),
+        ),
+        (
+            "spans",
+            Box::new(|v| v["nodes"][0]["scale"] = json!([1e-14, 1e-14, 1e-14])),
+        ),
+        (
+            "invalid yfov 0",
+            Box::new(|v| v["cameras"][0]["perspective"]["yfov"] = json!(0.0)),
+        ),
+        (
+            "invalid yfov 3.14",
+            Box::new(|v| v["cameras"][0]["perspective"]["yfov"] = json!(std::f64::consts::PI)),
+        ),
+        (
+            "invalid clip planes",
+            Box::new(|v| v["cameras"][0]["perspective"]["znear"] = json!(0.0)),
+        ),
+        (
+            "emits 1000000",
+            Box::new(|v| v["materials"][0]["emissiveFactor"] = json!([1e30, 1, 1])),
+        ),
+    ];
+    for (want, edit) in &cases {
+        let t = with_json(&furnace, |v| edit(v));
+        let e = err_text(load_text(&t, here));
+        assert!(e.contains("bad.gltf") && e.contains(want), "{want}: {e}");
+    }
+    // The unmodified file loads, so each error above is its edit.
+    load_text(&furnace, here).unwrap();
+
+    // A scene of zero size is refused.
+    let t = with_json(&furnace, |v| v["nodes"][0]["scale"] = json!([0, 0, 0]));
+    let e = err_text(load_text(&t, here));
+    assert!(e.contains("spans 0.000e0 m"), "{e}");
+
+    // An emitter of zero size (its node scaled to a point) adds no light
+    // and no NaN: the floor it would light traces to finite black.
+    let mut b = Builder::default();
+    let white = b.material("white", Vec3::splat(0.5), Vec3::ZERO);
+    let lamp = b.material("lamp", Vec3::splat(0.5), Vec3::splat(10.0));
+    b.square(1.0, 0.0, Vec3::Y);
+    let floor = b.finish_mesh(white);
+    b.square(0.1, 1.0, Vec3::NEG_Y);
+    let bulb = b.finish_mesh(lamp);
+    let n0 = b.node(json!({ "mesh": floor }));
+    let n1 = b.node(json!({ "mesh": bulb, "scale": [0, 0, 0], "translation": [0, 1, 0] }));
+    let cam = b.node(json!({ "camera": 0, "translation": [0, 0.5, 3] }));
+    let text =
+        with_json(
+            &b.finish(&[n0, n1, cam]),
+            |v| {
+                v["cameras"] =
+                    json!([{"type": "perspective", "perspective": {"yfov": 0.8, "znear": 0.01}}])
+            },
+        );
+    let s = scene_from(&text);
+    let (w, bvh) = world_and_bvh(&s, 0.0);
+    assert_eq!(bounce::scene::emitters::Emitters::new(&w).power(), 0.0);
+    let rs = bounce::reference::Settings {
+        width: 8,
+        height: 8,
+        spp: 4,
+        ..Default::default()
+    };
+    let img = bounce::reference::render(&w, &bvh, &rs, &|| {}).unwrap();
+    assert!(img.is_finite(), "no NaN from a zero-size emitter");
+}
+
 #[test]
 fn out_of_range_indices_and_accessors_are_errors() {
     let boxt = std::fs::read_to_string(samples_dir().join("Box.gltf")).unwrap();

@@ -6,8 +6,7 @@ use super::input::{self, Action};
 use crate::render::Settings;
 use crate::vpl::SamplerKind;
 
-/// Exposure range of the keys and the slider, in stops.
-pub const EXPOSURE_EV: std::ops::RangeInclusive<f32> = -16.0..=16.0;
+pub use crate::frame::EXPOSURE_EV;
 /// Exposure change of one key press, in stops.
 const EXPOSURE_STEP: f32 = 0.5;
 /// Scene seconds per scrub step.

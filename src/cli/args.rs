@@ -234,8 +234,6 @@ pub struct RendererArgs {
 pub const MAX_FRAMES: i64 = 10_000;
 /// Reference samples per pixel at most.
 pub const MAX_SPP: i64 = 1 << 20;
-/// Exposure range, stops.
-pub const MAX_EV: f32 = 64.0;
 
 /// A finite number.
 pub fn finite(s: &str) -> Result<f32, String> {
@@ -257,13 +255,18 @@ pub fn positive(s: &str) -> Result<f32, String> {
     }
 }
 
-/// Exposure in stops, within ±MAX_EV.
+/// Exposure in stops, within [`frame::EXPOSURE_EV`].
 pub fn exposure(s: &str) -> Result<f32, String> {
     let v = finite(s)?;
-    if v.abs() <= MAX_EV {
+    let r = frame::EXPOSURE_EV;
+    if r.contains(&v) {
         Ok(v)
     } else {
-        Err(format!("must be between -{MAX_EV} and {MAX_EV} stops"))
+        Err(format!(
+            "must be between {} and {} stops",
+            r.start(),
+            r.end()
+        ))
     }
 }
 

@@ -539,10 +539,11 @@ pub fn scene(scene: &crate::scene::Scene) -> Result<(), String> {
                 "the node transforms take vertices to infinity{at} (a scale or translation too large)"
             ));
         }
-        let extent = (hi - lo).length();
-        if !(MIN_EXTENT..=MAX_EXTENT).contains(&extent) {
+        // In f64: the f32 length of a 1e30 m box overflows.
+        let extent = (hi.as_dvec3() - lo.as_dvec3()).length();
+        if !(MIN_EXTENT as f64..=MAX_EXTENT as f64).contains(&extent) {
             return Err(format!(
-                "the scene spans {extent:e} m{at}; bounce renders scenes from {MIN_EXTENT:e} to {MAX_EXTENT:e} m across"
+                "the scene spans {extent:.3e} m{at}; bounce renders scenes from {MIN_EXTENT:e} to {MAX_EXTENT:e} m across"
             ));
         }
         if let Some(l) = w.lights.iter().find(|l| !l.position.is_finite()) {
