@@ -392,3 +392,72 @@ fn hard_cases_render_finite_images() {
         }
     }
 }
+
+/// The Cornell box under a parent node that moves it `offset` metres along
+/// x and −z (the scene's camera moves with it).
+fn cornell_moved(offset: f64) -> Scene {
+    let text = bounce::scene::generate::builtin("cornell_box").unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let scene = v["scene"].as_u64().unwrap_or(0) as usize;
+    let roots = v["scenes"][scene]["nodes"].clone();
+    let nodes = v["nodes"].as_array_mut().unwrap();
+    nodes.push(json!({ "translation": [offset, 0.0, -offset], "children": roots }));
+    let parent = nodes.len() - 1;
+    v["scenes"][scene]["nodes"] = json!([parent]);
+    bounce::scene::load_bytes(
+        v.to_string().as_bytes(),
+        Path::new("moved.gltf"),
+        Path::new("."),
+        "moved".into(),
+    )
+    .unwrap()
+}
+
+/// Precision does not depend on where a scene sits: the Cornell box moved
+/// 2·10⁴ m and 10⁶ m from the origin gives the same world (positions are
+/// composed in f64 and taken relative to the scene's anchor before they
+/// become f32) and so bit-identical GPU frames and reference images. The
+/// box's geometry is baked into its vertices with identity node transforms,
+/// so the f64 sums are exact and identity is exact too; a rotated node can
+/// differ by one f32 ulp of the anchor-relative coordinate. Before the
+/// rebasing, at 10⁶ m the f32 coordinates were spaced 6 cm apart and the
+/// frames differed from the origin's (the issue measured relMSE 20× worse
+/// at 2·10⁴ m), so this test failed.
+#[test]
+fn far_from_the_origin_renders_the_same_image() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let settings = Settings {
+        width: 32,
+        height: 32,
+        vpls: 64,
+        accumulate: true,
+        ..Settings::default()
+    };
+    let render = |scene: &Scene| -> (Frame, Frame) {
+        let world = scene.world(0.0);
+        let mut r = renderer(scene, &world, settings.clone());
+        let cam = world.camera(None);
+        let mut img = None;
+        for _ in 0..4 {
+            img = Some(r.render(&world, &cam).unwrap().image);
+        }
+        (img.unwrap(), reference(scene, 16, 4))
+    };
+    let (gpu0, ref0) = render(&cornell_moved(0.0));
+    assert!(gpu0.mean() > 0.0 && ref0.mean() > 0.0);
+    for offset in [2e4, 1e6] {
+        let scene = cornell_moved(offset);
+        assert_eq!(scene.anchor.x - offset, cornell_moved(0.0).anchor.x);
+        let (gpu, reference) = render(&scene);
+        assert!(
+            gpu == gpu0,
+            "GPU frame at {offset} m differs from the origin's (relMSE {:.3e})",
+            metrics::relmse(&gpu, &gpu0).unwrap()
+        );
+        assert!(
+            reference == ref0,
+            "reference at {offset} m differs from the origin's (relMSE {:.3e})",
+            metrics::relmse(&reference, &ref0).unwrap()
+        );
+    }
+}
