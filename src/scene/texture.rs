@@ -95,6 +95,32 @@ fn wrap(i: i64, n: i64, mode: Wrap) -> i64 {
     }
 }
 
+/// Texture side length at most, texels.
+pub const MAX_TEXTURE_SIDE: u32 = 16384;
+/// Memory a texture's decoder may allocate at most, bytes.
+pub const MAX_TEXTURE_BYTES: u64 = 1 << 30;
+
+/// Decodes a PNG or JPEG texture within [`MAX_TEXTURE_SIDE`] and
+/// [`MAX_TEXTURE_BYTES`]: a file that claims 65536² texels is refused
+/// before anything that size is allocated.
+pub fn decode(bytes: &[u8]) -> Result<image::DynamicImage, String> {
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| e.to_string())?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_TEXTURE_SIDE);
+    limits.max_image_height = Some(MAX_TEXTURE_SIDE);
+    limits.max_alloc = Some(MAX_TEXTURE_BYTES);
+    reader.limits(limits);
+    reader.decode().map_err(|e| match e {
+        image::ImageError::Limits(_) => format!(
+            "{e} (bounce decodes textures up to {MAX_TEXTURE_SIDE}² texels and {} MiB)",
+            MAX_TEXTURE_BYTES >> 20
+        ),
+        e => e.to_string(),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

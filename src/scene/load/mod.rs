@@ -5,6 +5,8 @@
 //! (and so that a malformed URI is an error, not a panic).
 
 pub mod check;
+mod contain;
+pub mod limits;
 mod read;
 
 use super::animation::Trs;
@@ -91,7 +93,7 @@ pub fn load_bytes(
     base: &Path,
     name: String,
 ) -> Result<Scene, LoadError> {
-    contained(path, || load_checked(bytes, path, base, name))
+    contain::contained(path, || load_checked(bytes, path, base, name))
 }
 
 fn load_checked(bytes: &[u8], path: &Path, base: &Path, name: String) -> Result<Scene, LoadError> {
@@ -130,43 +132,8 @@ fn load_checked(bytes: &[u8], path: &Path, base: &Path, name: String) -> Result<
     };
     loader.load_buffers(gltf.blob.clone())?;
     let scene = loader.build(name)?;
-    check::scene(&scene).map_err(invalid)?;
+    limits::scene(&scene).map_err(invalid)?;
     Ok(scene)
-}
-
-thread_local! {
-    /// Set while `contained` runs: its panics are caught and reported as
-    /// errors, so the panic hook stays quiet.
-    static CONTAINED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Runs `f`, turning a panic into [`LoadError::Internal`] without printing
-/// it. Installs (once) a panic hook that is silent on a thread inside
-/// `contained` and defers to the previous hook everywhere else.
-fn contained<T>(path: &Path, f: impl FnOnce() -> Result<T, LoadError>) -> Result<T, LoadError> {
-    static HOOK: std::sync::Once = std::sync::Once::new();
-    HOOK.call_once(|| {
-        let previous = std::panic::take_hook();
-        std::panic::set_hook(Box::new(move |info| {
-            if !CONTAINED.with(std::cell::Cell::get) {
-                previous(info);
-            }
-        }));
-    });
-    let outer = CONTAINED.with(|c| c.replace(true));
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
-    CONTAINED.with(|c| c.set(outer));
-    result.unwrap_or_else(|p| {
-        let message = p
-            .downcast_ref::<&str>()
-            .map(|s| s.to_string())
-            .or_else(|| p.downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "unknown panic".into());
-        Err(LoadError::Internal {
-            path: path.to_owned(),
-            message,
-        })
-    })
 }
 
 struct Loader<'a> {
@@ -524,7 +491,7 @@ impl Loader<'_> {
                 (bytes.to_vec(), uri)
             }
         };
-        let img = decode_image(&bytes).map_err(|e| self.reference("image", &uri, e))?;
+        let img = super::texture::decode(&bytes).map_err(|e| self.reference("image", &uri, e))?;
         let sampler = tex.sampler();
         let t = Texture::from_srgb_image(
             &img,
@@ -545,32 +512,6 @@ fn shorten(s: &str, max: usize) -> String {
     } else {
         format!("{}…", &s[..s.floor_char_boundary(max)])
     }
-}
-
-/// Texture side length at most, texels.
-pub const MAX_TEXTURE_SIDE: u32 = 16384;
-/// Memory a texture's decoder may allocate at most, bytes.
-pub const MAX_TEXTURE_BYTES: u64 = 1 << 30;
-
-/// Decodes a PNG or JPEG texture within [`MAX_TEXTURE_SIDE`] and
-/// [`MAX_TEXTURE_BYTES`]: a file that claims 65536² texels is refused
-/// before anything that size is allocated.
-fn decode_image(bytes: &[u8]) -> Result<image::DynamicImage, String> {
-    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
-        .with_guessed_format()
-        .map_err(|e| e.to_string())?;
-    let mut limits = image::Limits::default();
-    limits.max_image_width = Some(MAX_TEXTURE_SIDE);
-    limits.max_image_height = Some(MAX_TEXTURE_SIDE);
-    limits.max_alloc = Some(MAX_TEXTURE_BYTES);
-    reader.limits(limits);
-    reader.decode().map_err(|e| match e {
-        image::ImageError::Limits(_) => format!(
-            "{e} (bounce decodes textures up to {MAX_TEXTURE_SIDE}² texels and {} MiB)",
-            MAX_TEXTURE_BYTES >> 20
-        ),
-        e => e.to_string(),
-    })
 }
 
 fn check_acyclic(nodes: &[Node], roots: &[usize]) -> Result<(), usize> {
@@ -622,25 +563,6 @@ fn percent_decode(s: &str) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_panic_while_loading_becomes_an_error() {
-        let path = Path::new("x.gltf");
-        let r: Result<(), _> = contained(path, || panic!("index out of bounds"));
-        match r {
-            Err(LoadError::Internal { path, message }) => {
-                assert_eq!(path, Path::new("x.gltf"));
-                assert_eq!(message, "index out of bounds");
-            }
-            other => panic!("{other:?}"),
-        }
-        // Errors and values pass through.
-        assert!(matches!(
-            contained(path, || Err::<(), _>(LoadError::NotFound("y".into()))),
-            Err(LoadError::NotFound(_))
-        ));
-        assert_eq!(contained(path, || Ok(3)).unwrap(), 3);
-    }
 
     #[test]
     fn percent_decoding() {
