@@ -28,15 +28,7 @@ fn main() -> anyhow::Result<()> {
     let vpls = vpls as usize;
     let scene = bounce::scene::open("cornell_box")?;
     let world = scene.world(0.0);
-    let bvh = bounce::trace::Bvh::build(&world.triangles);
-    let rs = bounce::reference::Settings {
-        width: size,
-        height: size,
-        spp,
-        seed: 77,
-        ..Default::default()
-    };
-    let truth = bounce::reference::render(&world, &bvh, &rs, &|| {})?;
+    let truth = common::reference(&world, size, spp, 77, true)?;
     let settings = Settings {
         width: size,
         height: size,

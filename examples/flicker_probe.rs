@@ -68,16 +68,7 @@ fn main() -> anyhow::Result<()> {
             let (w, c) = setup(i);
             let mut w2 = w.clone();
             w2.cameras = vec![c];
-            let bvh = bounce::trace::Bvh::build(&w2.triangles);
-            let rs = bounce::reference::Settings {
-                width: size,
-                height: size,
-                spp,
-                seed: 1,
-                box_filter: false,
-                ..Default::default()
-            };
-            refs.push(bounce::reference::render(&w2, &bvh, &rs, &|| {})?);
+            refs.push(common::reference(&w2, size, spp, 1, false)?);
         }
         for kind in [SamplerKind::Cdf, SamplerKind::Stratified, SamplerKind::Mh] {
             let (w0, _) = setup(0);

@@ -12,3 +12,23 @@ pub fn size_frames_vpls_spp(defaults: [u32; 4]) -> anyhow::Result<[u32; 4]> {
     }
     Ok(out)
 }
+
+/// The reference image of `world` (its first camera), `size`² at `spp`.
+pub fn reference(
+    world: &bounce::scene::World,
+    size: u32,
+    spp: u32,
+    seed: u64,
+    box_filter: bool,
+) -> anyhow::Result<bounce::frame::Frame> {
+    let bvh = bounce::trace::Bvh::build(&world.triangles);
+    let rs = bounce::reference::Settings {
+        width: size,
+        height: size,
+        spp,
+        seed,
+        box_filter,
+        ..Default::default()
+    };
+    Ok(bounce::reference::render(world, &bvh, &rs, &|| {})?)
+}

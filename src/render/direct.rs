@@ -1,8 +1,7 @@
 //! Direct pass: emission seen by the camera plus punctual lights, each
 //! through its own shadow views.
 
-use super::Targets;
-use super::shadow::{ShadowPass, lookup_layout, lookup_resources};
+use super::shadow::{Lookup, lookup_layout, lookup_resources};
 use crate::gpu::layout::*;
 use crate::gpu::timer::Timer;
 use crate::gpu::{CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline, image_pass};
@@ -39,14 +38,8 @@ impl DirectPass {
         })
     }
 
-    pub fn encode(
-        &mut self,
-        gpu: &Gpu,
-        encoder: &mut wgpu::CommandEncoder,
-        t: &Targets,
-        shadow: &ShadowPass,
-        timer: &mut Timer,
-    ) {
+    pub fn encode(&mut self, l: &Lookup, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
+        let (gpu, t, shadow) = (l.gpu, l.targets, l.shadow);
         let key = shadow.generation ^ (t.generation << 32);
         let bgl = &self.bgl;
         let bg = self.bind_group.get(key, || {

@@ -7,8 +7,7 @@
 //! and summed by one dispatch per chunk. On lavapipe this is about 6× faster
 //! than reading them from a storage buffer.
 
-use super::Targets;
-use super::shadow::{Layout, ShadowPass, VplFrame, lookup_layout, lookup_resources};
+use super::shadow::{Layout, Lookup, VplFrame, lookup_layout, lookup_resources};
 use crate::gpu::layout::*;
 use crate::gpu::timer::Timer;
 use crate::gpu::{
@@ -203,14 +202,8 @@ impl IndirectPass {
             .extend((0..n_chunks as u64).map(|c| (c * stride) as u32));
     }
 
-    pub fn encode(
-        &mut self,
-        gpu: &Gpu,
-        encoder: &mut wgpu::CommandEncoder,
-        t: &Targets,
-        shadow: &ShadowPass,
-        timer: &mut Timer,
-    ) {
+    pub fn encode(&mut self, l: &Lookup, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
+        let (gpu, t, shadow) = (l.gpu, l.targets, l.shadow);
         let key = shadow.generation ^ (t.generation << 20) ^ (self.generation << 40);
         let stride = self.stride();
         let (bgl, chunks) = (&self.bgl, &self.chunks);

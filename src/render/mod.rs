@@ -381,10 +381,13 @@ impl Renderer {
             });
         self.gbuffer.encode(&mut enc, &self.scene, &mut self.timer);
         self.shadow.encode(&mut enc, &self.scene, &mut self.timer);
-        self.direct
-            .encode(gpu, &mut enc, t, &self.shadow, &mut self.timer);
-        self.indirect
-            .encode(gpu, &mut enc, t, &self.shadow, &mut self.timer);
+        let lookup = shadow::Lookup {
+            gpu,
+            targets: t,
+            shadow: &self.shadow,
+        };
+        self.direct.encode(&lookup, &mut enc, &mut self.timer);
+        self.indirect.encode(&lookup, &mut enc, &mut self.timer);
         self.timer.resolve(&mut enc);
         enc.copy_buffer_to_buffer(&t.accum, 0, &t.readback, 0, t.image_bytes());
         gpu.queue.submit([enc.finish()]);

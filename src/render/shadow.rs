@@ -116,6 +116,14 @@ pub fn lookup_layout() -> Vec<wgpu::BindGroupLayoutEntry> {
 }
 
 /// The resources for `lookup_layout`'s bindings.
+/// What the shading passes (direct, indirect) read besides their own
+/// buffers: the device, the shared targets and the shadow atlas.
+pub struct Lookup<'a> {
+    pub gpu: &'a Gpu,
+    pub targets: &'a super::Targets,
+    pub shadow: &'a ShadowPass,
+}
+
 pub fn lookup_resources<'a>(t: &'a super::Targets, shadow: &'a ShadowPass) -> Vec<Res<'a>> {
     vec![
         Res::Buf(&t.shading),
