@@ -26,22 +26,20 @@ fn every_shader_validates() {
         assert!(s.contains(&format!("const VPL_CHUNK: u32 = {chunk}u;")));
         module("indirect", &s);
     }
-    // Every file in shaders/ is part of some composed module.
+    // Every file in shaders/ is part of some composed module, whole (the
+    // indirect shader before its chunk substitution).
+    let mut sources: Vec<&str> = shaders.iter().map(|(_, s)| s.as_str()).collect();
+    sources.push(bounce::render::indirect::SOURCE);
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
-    let mut files = 0;
     for entry in std::fs::read_dir(dir).unwrap() {
         let path = entry.unwrap().path();
         let text = std::fs::read_to_string(&path).unwrap();
-        files += 1;
-        // The indirect shader's chunk line is substituted: compare the rest.
-        let first = text.trim().lines().next().unwrap_or_default();
         assert!(
-            shaders.iter().any(|(_, s)| s.contains(first)),
+            sources.iter().any(|s| s.contains(text.trim())),
             "{} is not used by any pass",
             path.display()
         );
     }
-    assert!(files > 0, "no shaders found");
 }
 
 #[test]

@@ -198,12 +198,6 @@ impl Renderer {
         Ok(())
     }
 
-    /// Sets the geometry-term clamp (see [`Settings::clamp`]). Temporal
-    /// history stays: the next frame simply shades with the new clamp.
-    pub fn set_clamp(&mut self, clamp: f32) {
-        self.settings.clamp = clamp.max(0.0);
-    }
-
     /// Turns accumulation on or off (resets history when it changes: an
     /// accumulated frame set and a coherent sequence use different paths).
     pub fn set_accumulate(&mut self, on: bool) {
