@@ -230,12 +230,7 @@ fn int(o: &Json, key: &str) -> Option<u64> {
 
 /// A JSON value as a message shows it: at most 40 characters.
 fn show(v: &Value) -> String {
-    let s = v.to_string();
-    if s.len() > 40 {
-        format!("{}…", &s[..s.floor_char_boundary(32)])
-    } else {
-        s
-    }
+    super::shorten(&v.to_string(), 40)
 }
 
 fn plural(what: &str, n: u64) -> String {
