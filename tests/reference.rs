@@ -86,6 +86,49 @@ fn furnace_far_from_the_origin() {
     assert!((img.mean() - 2.0).abs() / 2.0 < 0.01, "mean {}", img.mean());
 }
 
+/// The reference does not depend on where the scene's coordinates put it:
+/// the Cornell box (x, y, z ≥ 0 in its file) moved so that every coordinate
+/// plane cuts it, renders the same image with the same seed: relMSE 5e-11
+/// against the unmoved box, the rounding of the moved coordinates (bound
+/// 1e-6). Mutation check: with the previous ray-origin offset
+/// (per-component, 128× larger within 1/32 of zero) the blocks' slanted
+/// faces started rays behind themselves where x ≈ 0, a dark line through
+/// the image: relMSE 5.0e-3 here (and a mean 0.6 % low at 256 spp), so this
+/// test failed.
+#[test]
+fn reference_does_not_depend_on_where_the_scene_sits() {
+    let world = open("cornell_box").unwrap().world(0.0);
+    let moved = |o: Vec3| {
+        let mut w = world.clone();
+        for t in &mut w.triangles {
+            *t = t.map(|v| v + o);
+        }
+        for l in &mut w.lights {
+            l.position += o;
+        }
+        for c in &mut w.cameras {
+            c.position += o;
+        }
+        w.bounds = (w.bounds.0 + o, w.bounds.1 + o);
+        w
+    };
+    let image = |w: &bounce::scene::World| {
+        let bvh = bounce::trace::Bvh::build(&w.triangles);
+        reference::render(w, &bvh, &settings(32, 32, 12), &|| {}).unwrap()
+    };
+    let at_rest = image(&world);
+    let centre = world.bounding_sphere().0;
+    for o in [-centre, Vec3::new(-centre.x, 0.0, 0.0)] {
+        let img = image(&moved(o));
+        let e = bounce::metrics::relmse(&img, &at_rest).unwrap();
+        let ratio = img.mean() / at_rest.mean();
+        assert!(
+            e < 1e-6 && (ratio - 1.0).abs() < 1e-4,
+            "moved by {o}: relMSE {e:.2e} against the unmoved box, mean ratio {ratio:.4}"
+        );
+    }
+}
+
 /// A 20 m × 20 m plane of albedo ρ under `light` (a node JSON), seen from
 /// straight above by a narrow camera.
 fn plane_scene(rho: f32, light: serde_json::Value, light_node: serde_json::Value) -> Scene {

@@ -147,19 +147,30 @@ fn refit_matches_rebuild_after_animation() {
 }
 
 /// Secondary rays from surface points, started at `surface_origin`, never hit
-/// the surface they leave and never slip out of the closed cube at its edges, near the origin or 10³ and 10⁵ units away from it
-/// (where an f32 ulp is 0.008 and the furnace's 2-unit cube is 256 ulps wide).
+/// the surface they leave and never slip out of the closed cube at its edges:
+/// near the origin, 10³ and 10⁵ units away from it (where an f32 ulp is 0.008
+/// and the furnace's 2-unit cube is 256 ulps wide), and turned so that its
+/// slanted faces cross the coordinate planes. Mutation check: the previous
+/// per-component offset (Wächter & Binder's, 128× larger within 1/32 of a
+/// coordinate's zero) left 1 ray in 300 of the turned cube behind its face.
 #[test]
 fn offset_origins_avoid_self_intersection_far_from_the_origin() {
     let cube = scene_from(&generate::furnace(0.5, 1.0))
         .world(0.0)
         .triangles;
-    for shift in [
-        Vec3::ZERO,
-        Vec3::new(1e3, -3e2, 2e3),
-        Vec3::new(1e5, -3e4, 2e5),
+    let turn = glam::Quat::from_euler(glam::EulerRot::YXZ, 0.3, 0.7, -0.2);
+    for (rotation, shift) in [
+        (glam::Quat::IDENTITY, Vec3::ZERO),
+        (glam::Quat::IDENTITY, Vec3::new(1e3, -3e2, 2e3)),
+        (glam::Quat::IDENTITY, Vec3::new(1e5, -3e4, 2e5)),
+        (turn, Vec3::ZERO),
+        (turn, Vec3::new(0.01, -0.3, 0.2)),
+        (turn, Vec3::new(1e3, -3e2, 2e3)),
     ] {
-        let tris: Vec<[Vec3; 3]> = cube.iter().map(|t| t.map(|v| v + shift)).collect();
+        let tris: Vec<[Vec3; 3]> = cube
+            .iter()
+            .map(|t| t.map(|v| rotation * v + shift))
+            .collect();
         let bvh = Bvh::build(&tris);
         let mut rng = sampling::seeded(11);
         let mut self_hits = 0;
@@ -181,11 +192,15 @@ fn offset_origins_avoid_self_intersection_far_from_the_origin() {
                 None => escaped += 1,
             }
         }
-        assert_eq!(self_hits, 0, "shift {shift}");
-        assert_eq!(escaped, 0, "rays escaped the closed cube at shift {shift}");
-        // The offset stays within a few dozen ulps of the point.
+        assert_eq!(self_hits, 0, "rotation {rotation}, shift {shift}");
+        assert_eq!(
+            escaped, 0,
+            "rays escaped the closed cube at rotation {rotation}, shift {shift}"
+        );
+        // The offset stays within a few dozen ulps of the triangle's magnitude.
         let p = shift + Vec3::splat(0.3);
-        assert!((offset_origin(p, Vec3::Y) - p).length() <= 1e-5 * p.abs().max_element() + 1e-4);
+        let m = p.abs().max_element();
+        assert!((offset_origin(p, Vec3::Y, m) - p).length() <= 64.0 * m * f32::EPSILON);
     }
 }
 

@@ -49,33 +49,44 @@ pub fn point_on(tri: &[Vec3; 3], b: Vec2) -> Vec3 {
     )
 }
 
-/// Moves `p` off its surface along the geometric normal `n` (pointing to the
-/// side the new ray leaves from) by a few ulps, so a ray from it cannot hit
-/// the surface it starts on (Wächter & Binder, Ray Tracing Gems, ch. 6). The
-/// offset scales with |p|, so it holds far from the origin too.
-pub fn offset_origin(p: Vec3, n: Vec3) -> Vec3 {
-    const ORIGIN: f32 = 1.0 / 32.0;
-    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
-    const INT_SCALE: f32 = 32.0;
-    let f = |p: f32, n: f32| {
-        let of = (INT_SCALE * n) as i32;
-        let pi = f32::from_bits((p.to_bits() as i32 + if p < 0.0 { -of } else { of }) as u32);
-        if p.abs() < ORIGIN {
-            p + FLOAT_SCALE * n
-        } else {
-            pi
-        }
-    };
-    Vec3::new(f(p.x, n.x), f(p.y, n.y), f(p.z, n.z))
+/// How far [`offset_origin`] moves a point, relative to the magnitude of the
+/// coordinates it was computed from: 2⁻¹⁸, 32 ulps of that magnitude.
+pub const OFFSET_ULPS: f32 = 1.0 / 262_144.0;
+
+/// The largest coordinate magnitude of a triangle's vertices: a point
+/// interpolated on it carries a rounding error of a few ulps of this in
+/// every component, whatever the point's own coordinates are.
+pub fn magnitude(tri: &[Vec3; 3]) -> f32 {
+    tri[0]
+        .abs()
+        .max(tri[1].abs())
+        .max(tri[2].abs())
+        .max_element()
+}
+
+/// Moves `p` off its surface along the unit direction `n` (pointing to the
+/// side the new ray leaves from) by [`OFFSET_ULPS`] of `magnitude` (the
+/// coordinates `p` came from, see [`magnitude`]), so a ray from it cannot
+/// hit the surface it starts on. One scale for all three components keeps
+/// the step along `n`: a per-component scale (Wächter & Binder, Ray Tracing
+/// Gems ch. 6, whose step near a coordinate's zero is 128× its step just
+/// above 1/32) tilts the step, and for a slanted face crossing a coordinate
+/// plane it put the origin behind the face. The step grows with distance
+/// from the origin, as the rounding it must clear does.
+pub fn offset_origin(p: Vec3, n: Vec3, magnitude: f32) -> Vec3 {
+    let step = (magnitude * OFFSET_ULPS).max(f32::MIN_POSITIVE);
+    p + n * step
 }
 
 /// The origin of a ray that leaves triangle `tri` at `p` on the side of `n`:
-/// off the surface along `n`, and a few ulps towards the triangle's centroid,
+/// off the surface along `n`, and as far towards the triangle's centroid,
 /// so that a point rounded onto an edge is not left lying in the plane of the
-/// neighbouring face (a ray from there can slip out through that face).
+/// neighbouring face (a ray from there can slip out through that face). The
+/// inward part lies in the plane, so the step off the surface is 1/√2 of the
+/// whole: 22 ulps of the triangle's magnitude.
 pub fn surface_origin(tri: &[Vec3; 3], p: Vec3, n: Vec3) -> Vec3 {
     let inward = ((tri[0] + tri[1] + tri[2]) / 3.0 - p).normalize_or_zero();
-    offset_origin(p, (n + inward).normalize_or(n))
+    offset_origin(p, (n + inward).normalize_or(n), magnitude(tri))
 }
 
 /// Closest hit by testing every triangle: the oracle for BVH tests.
