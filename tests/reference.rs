@@ -149,9 +149,11 @@ fn plane_scene(rho: f32, light: serde_json::Value, light_node: serde_json::Value
 
 /// The analytic image: for each pixel, the mean over an 8×8 grid of film
 /// points of `f(point on the plane y = 0)`, and the spread (max − min) of
-/// those 64 values.
+/// those 64 values. `f` takes the file's coordinates; the world is relative
+/// to the scene's anchor, so the plane and the points are shifted by it.
 fn analytic(scene: &Scene, size: u32, f: impl Fn(Vec3) -> f32) -> Vec<(f32, f32)> {
     let cam = scene.world(0.0).camera(None);
+    let anchor = scene.anchor.as_vec3();
     let mut out = Vec::new();
     for y in 0..size {
         for x in 0..size {
@@ -159,8 +161,8 @@ fn analytic(scene: &Scene, size: u32, f: impl Fn(Vec3) -> f32) -> Vec<(f32, f32)
             for j in 0..64 {
                 let (u, v) = ((j % 8) as f32 + 0.5, (j / 8) as f32 + 0.5);
                 let d = cam.direction(x as f32 + u / 8.0, y as f32 + v / 8.0, size, size);
-                let t = -cam.position.y / d.y;
-                let v = f(cam.position + d * t);
+                let t = (-anchor.y - cam.position.y) / d.y;
+                let v = f(cam.position + d * t + anchor);
                 sum += v;
                 lo = lo.min(v);
                 hi = hi.max(v);

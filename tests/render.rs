@@ -392,3 +392,99 @@ fn hard_cases_render_finite_images() {
         }
     }
 }
+
+/// The Cornell box moved `offset` metres along x and −z (its camera and light
+/// with it): by a parent node's translation, or `baked` into the vertices
+/// and the camera's and light's translations, as an exporter writes a
+/// building far from the origin. Baked coordinates are first rounded to
+/// 2⁻⁹ m (f32's spacing at 2·10⁴ m), at every offset, so that the moved
+/// scene is the same geometry exactly.
+fn cornell_moved(offset: f64, baked: bool) -> Scene {
+    let text = bounce::scene::generate::builtin("cornell_box").unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    if !baked {
+        let scene = v["scene"].as_u64().unwrap_or(0) as usize;
+        let roots = v["scenes"][scene]["nodes"].clone();
+        let nodes = v["nodes"].as_array_mut().unwrap();
+        nodes.push(json!({ "translation": [offset, 0.0, -offset], "children": roots }));
+        let parent = nodes.len() - 1;
+        v["scenes"][scene]["nodes"] = json!([parent]);
+    }
+    let mut scene = bounce::scene::load_bytes(
+        v.to_string().as_bytes(),
+        Path::new("moved.gltf"),
+        Path::new("."),
+        "moved".into(),
+    )
+    .unwrap();
+    if baked {
+        let grid = |p: Vec3| (p * 512.0).round() / 512.0;
+        let shift = Vec3::new(offset as f32, 0.0, -offset as f32);
+        for prim in scene.meshes.iter_mut().flatten() {
+            for p in &mut prim.positions {
+                *p = grid(*p) + shift;
+            }
+        }
+        for node in &mut scene.nodes {
+            if let bounce::scene::Local::Trs(trs) = &mut node.local
+                && node.mesh.is_none()
+            {
+                trs.translation = grid(trs.translation) + shift;
+            }
+        }
+        scene.anchor = scene.bounds_centre();
+    }
+    scene
+}
+
+/// Precision does not depend on where a scene sits: the Cornell box moved
+/// 2·10⁴ m and 10⁶ m from the origin by a node, or 2·10⁴ m in its vertices,
+/// gives the same world (positions are composed in f64 and taken relative
+/// to the scene's anchor before they become f32) and so bit-identical GPU
+/// frames and reference images. The f64 sums are exact for these offsets;
+/// a rotated node can differ by one f32 ulp of the anchor-relative
+/// coordinate. (10⁶ m is not baked: f32 vertices there are 6 cm apart, so
+/// a file cannot hold the box at all.) Mutation check: without the anchor
+/// the GPU frame at 2·10⁴ m differs from the origin's by relMSE 5.4e-2, so
+/// this test fails.
+#[test]
+fn far_from_the_origin_renders_the_same_image() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let settings = Settings {
+        width: 32,
+        height: 32,
+        vpls: 64,
+        accumulate: true,
+        ..Settings::default()
+    };
+    let render = |scene: &Scene| -> (Frame, Frame) {
+        let world = scene.world(0.0);
+        let mut r = renderer(scene, &world, settings.clone());
+        let cam = world.camera(None);
+        let mut img = None;
+        for _ in 0..4 {
+            img = Some(r.render(&world, &cam).unwrap().image);
+        }
+        (img.unwrap(), reference(scene, 16, 4))
+    };
+    for (baked, offsets) in [(false, &[2e4, 1e6][..]), (true, &[2e4][..])] {
+        let origin = cornell_moved(0.0, baked);
+        let (gpu0, ref0) = render(&origin);
+        assert!(gpu0.mean() > 0.0 && ref0.mean() > 0.0);
+        for &offset in offsets {
+            let scene = cornell_moved(offset, baked);
+            assert_eq!(scene.anchor.x - offset, origin.anchor.x);
+            let (gpu, reference) = render(&scene);
+            assert!(
+                gpu == gpu0,
+                "GPU frame at {offset} m (baked: {baked}) differs from the origin's (relMSE {:.3e})",
+                metrics::relmse(&gpu, &gpu0).unwrap()
+            );
+            assert!(
+                reference == ref0,
+                "reference at {offset} m (baked: {baked}) differs from the origin's (relMSE {:.3e})",
+                metrics::relmse(&reference, &ref0).unwrap()
+            );
+        }
+    }
+}

@@ -332,11 +332,17 @@ fn absurd_numbers_in_files_are_refused_or_fall_back() {
             "spans 3.464e30 m",
             Box::new(|v| v["nodes"][0]["scale"] = json!([1e30, 1e30, 1e30])),
         ),
+        // Finite in f64, beyond f32 once relative to the anchor.
         (
             "to infinity",
             Box::new(|v| {
-                v["nodes"][0]["scale"] = json!([3e38, 3e38, 3e38]);
-                v["nodes"][0]["translation"] = json!([3e38, 0, 0]);
+                v["nodes"][0]["scale"] = json!([1e30, 1e30, 1e30]);
+                let n = v["nodes"].as_array().unwrap().len();
+                v["nodes"]
+                    .as_array_mut()
+                    .unwrap()
+                    .push(json!({ "scale": [1e30, 1e30, 1e30], "children": [0] }));
+                v["scenes"][0]["nodes"] = json!([n, 1]);
             }),
         ),
         (

@@ -78,17 +78,19 @@ fn empty_bvh_hits_nothing() {
     assert!(!bvh.occluded(&ray, f32::INFINITY));
 }
 
-fn closed_cornell_box() -> Vec<[Vec3; 3]> {
+/// The closed box's world triangles and a point inside it (the world is
+/// relative to the scene's anchor, so the file's interior point is shifted).
+fn closed_cornell_box() -> (Vec<[Vec3; 3]>, Vec3) {
     let s = scene_from(&generate::cornell_box(false, true));
-    s.world(0.0).triangles
+    let inside = Vec3::new(0.278, 0.2744, 0.2796) - s.anchor.as_vec3();
+    (s.world(0.0).triangles, inside)
 }
 
 #[test]
 fn no_ray_escapes_the_closed_cornell_box() {
-    let tris = closed_cornell_box();
+    let (tris, inside) = closed_cornell_box();
     let bvh = Bvh::build(&tris);
     let mut rng = sampling::seeded(7);
-    let inside = Vec3::new(0.278, 0.2744, 0.2796);
     // Random rays from random interior points.
     for _ in 0..100_000 {
         let o = inside

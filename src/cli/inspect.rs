@@ -97,7 +97,12 @@ pub fn info(spec: &str) -> Result<()> {
     println!("cameras    {} perspective", world.cameras.len());
     println!("animation  {:.3} s", scene.duration());
     let (lo, hi) = world.bounds;
-    println!("bounds     {lo} .. {hi}");
+    let a = scene.anchor;
+    println!(
+        "bounds     {} .. {} (the renderer works relative to the centre {a})",
+        lo.as_dvec3() + a,
+        hi.as_dvec3() + a
+    );
     warn_if_dark(&scene, &world);
     Ok(())
 }

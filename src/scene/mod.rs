@@ -19,7 +19,7 @@ pub mod load;
 pub mod texture;
 
 use animation::{Animation, Trs};
-use glam::{Mat3, Mat4, Quat, Vec2, Vec3};
+use glam::{DMat4, DVec3, Mat3, Mat4, Quat, Vec2, Vec3};
 pub use load::{LoadError, load_bytes, load_file, open};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -150,6 +150,11 @@ pub struct Scene {
     pub cameras: Vec<Perspective>,
     pub animation: Option<Animation>,
     pub report: LoadReport,
+    /// Where the world's origin sits in the file's coordinates (f64): the
+    /// centre of the geometry's bounds at time 0. [`Scene::world`] gives
+    /// positions relative to it, so a scene 20 km from the file's origin
+    /// renders exactly as the same scene at the origin.
+    pub anchor: DVec3,
 }
 
 /// A camera in world space. Looks down `forward`; `yfov` is the full
@@ -411,21 +416,22 @@ impl Scene {
             .collect()
     }
 
-    /// World transform of every node reachable from the roots, at time `t`.
-    pub fn world_transforms(&self, t: f32) -> Vec<Option<Mat4>> {
+    /// World transform of every node reachable from the roots, at time `t`,
+    /// composed in f64 (a translation of 10⁶ m keeps its millimetres).
+    pub fn world_transforms(&self, t: f32) -> Vec<Option<DMat4>> {
         let locals = self.locals_at(t);
         let mut world = vec![None; self.nodes.len()];
-        let mut stack: Vec<(usize, Mat4)> = self
+        let mut stack: Vec<(usize, DMat4)> = self
             .roots
             .iter()
             .rev()
-            .map(|&r| (r, Mat4::IDENTITY))
+            .map(|&r| (r, DMat4::IDENTITY))
             .collect();
         while let Some((n, parent)) = stack.pop() {
             if world[n].is_some() {
                 continue; // The loader rejects cycles; this guards shared children.
             }
-            let m = parent * locals[n];
+            let m = parent * locals[n].as_dmat4();
             world[n] = Some(m);
             for &c in self.nodes[n].children.iter().rev() {
                 stack.push((c, m));
@@ -434,25 +440,55 @@ impl Scene {
         world
     }
 
-    /// The scene at time `t` (seconds) in world space.
+    /// Centre of the instanced geometry's bounds at time 0, in f64 (the
+    /// origin for a scene without triangles): the [`Scene::anchor`] to use.
+    pub fn bounds_centre(&self) -> DVec3 {
+        let xforms = self.world_transforms(0.0);
+        let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+        for (node, m) in self.nodes.iter().zip(&xforms) {
+            let (Some(mesh), Some(m)) = (node.mesh, m) else {
+                continue;
+            };
+            for prim in &self.meshes[mesh] {
+                for t in &prim.indices {
+                    for &i in t {
+                        let p = m.transform_point3(prim.positions[i as usize].as_dvec3());
+                        lo = lo.min(p);
+                        hi = hi.max(p);
+                    }
+                }
+            }
+        }
+        if lo.cmple(hi).all() && lo.is_finite() && hi.is_finite() {
+            0.5 * (lo + hi)
+        } else {
+            DVec3::ZERO
+        }
+    }
+
+    /// The scene at time `t` (seconds), relative to [`Scene::anchor`]:
+    /// every position is transformed in f64 and has the anchor subtracted
+    /// before it becomes f32, so precision does not depend on where the
+    /// scene sits in the file's coordinates.
     pub fn world(&self, t: f32) -> World {
         let xforms = self.world_transforms(t);
+        let anchor = self.anchor;
+        let rebase = |m: &DMat4, p: Vec3| (m.transform_point3(p.as_dvec3()) - anchor).as_vec3();
         let mut triangles = Vec::new();
         let mut shading = Vec::new();
         let mut lights = Vec::new();
         let mut cameras = Vec::new();
         let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
         for (ni, node) in self.nodes.iter().enumerate() {
-            let Some(m) = xforms[ni] else { continue };
+            let Some(md) = xforms[ni] else { continue };
+            // The linear part in f32 (orientation and scale do not lose
+            // precision far from the origin); positions in f64 (`rebase`).
+            let m = md.as_mat4();
             if let Some(mesh) = node.mesh {
                 let nm = Mat3::from_mat4(m).inverse().transpose();
                 let flip = m.determinant() < 0.0;
                 for prim in &self.meshes[mesh] {
-                    let wp: Vec<Vec3> = prim
-                        .positions
-                        .iter()
-                        .map(|&p| m.transform_point3(p))
-                        .collect();
+                    let wp: Vec<Vec3> = prim.positions.iter().map(|&p| rebase(&md, p)).collect();
                     let wn: Vec<Vec3> = prim
                         .normals
                         .iter()
@@ -476,7 +512,8 @@ impl Scene {
                     }
                 }
             }
-            let (_, rot, pos) = m.to_scale_rotation_translation();
+            let (_, rot, _) = m.to_scale_rotation_translation();
+            let pos = rebase(&md, Vec3::ZERO);
             let rot = if rot.is_finite() {
                 rot.normalize()
             } else {

@@ -401,7 +401,7 @@ impl Loader<'_> {
 
         let animation = self.animation()?;
 
-        Ok(Scene {
+        let mut scene = Scene {
             name,
             textures: Arc::from(std::mem::take(&mut self.textures)),
             materials: Arc::from(materials),
@@ -412,7 +412,10 @@ impl Loader<'_> {
             cameras,
             animation,
             report: self.report,
-        })
+            anchor: glam::DVec3::ZERO,
+        };
+        scene.anchor = scene.bounds_centre();
+        Ok(scene)
     }
 
     fn material(&mut self, m: &gltf::Material) -> Result<Material, LoadError> {
