@@ -56,7 +56,8 @@ fn main() -> anyhow::Result<()> {
     for &(w, h) in &sizes {
         for &n in &vpls {
             let mut per = Vec::new();
-            for shadows in [true, false] {
+            // Default (exact edge rays), the shadow map alone, no shadows.
+            for (shadows, exact_edges) in [(true, true), (true, false), (false, false)] {
                 let gpu = bounce::gpu::Gpu::new()?;
                 device = gpu.describe();
                 let s = Settings {
@@ -64,6 +65,7 @@ fn main() -> anyhow::Result<()> {
                     height: h,
                     vpls: n,
                     shadows,
+                    exact_edges,
                     ..Settings::default()
                 };
                 let mut r = Renderer::new(gpu, &scene, &world, s)?;
@@ -77,25 +79,26 @@ fn main() -> anyhow::Result<()> {
             let get = |i: usize, k: &str| per[i].mean(k);
             let evals = covered(w, h) * n as f64;
             rows.push(format!(
-                "| {w}x{h} | {n} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2e} | {:.2e} |",
+                "| {w}x{h} | {n} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2e} | {:.2e} |",
                 get(0, "total"),
                 get(0, "photons") + get(0, "importance") + get(0, "selection"),
                 get(0, "gbuffer") + get(0, "resolve"),
                 get(0, "shadow"),
                 get(0, "direct"),
-                get(0, "indirect"),
-                get(1, "indirect"),
+                get(0, "indirect") + get(0, "edges"),
+                get(1, "indirect") + get(1, "edges"),
+                get(2, "indirect"),
                 get(0, "gpu + readback"),
-                evals / (get(0, "indirect") * 1e-3),
-                evals / (get(1, "indirect") * 1e-3),
+                evals / ((get(0, "indirect") + get(0, "edges")) * 1e-3),
+                evals / (get(2, "indirect") * 1e-3),
             ));
         }
     }
     println!("device: {device}\n");
     println!(
-        "| size | VPLs | total ms | CPU photons+importance+selection ms | G-buffer ms | shadow ms | direct ms | indirect ms | indirect, no shadows ms | GPU + readback wall ms | shadowed evals/s | unshadowed evals/s (roof) |"
+        "| size | VPLs | total ms | CPU photons+importance+selection ms | G-buffer ms | shadow ms | direct ms | indirect + edge rays ms | indirect, map only (no edge rays) ms | indirect, no shadows ms | GPU + readback wall ms | shadowed evals/s | unshadowed evals/s (roof) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
         println!("{r}");
     }

@@ -22,7 +22,9 @@ struct View {
     pad: array<vec4<f32>, 10>,
 }
 
-// A resolved G-buffer pixel (`GPIXEL_SIZE` bytes in src/render/prepare.rs). position.w = 1 where a surface was hit.
+// A resolved G-buffer pixel (`GPIXEL_SIZE` bytes in src/render/prepare.rs).
+// position.w = 1 where a surface was hit; normal.w: the surface id's bits
+// (`surfaces` in src/render/scene.rs).
 struct GPixel {
     position: vec4<f32>,
     normal: vec4<f32>,
@@ -35,7 +37,8 @@ struct Shading {
     width: u32,
     height: u32,
     light_count: u32,
-    pad0: u32,
+    // u32 per pixel in the edge buffer: the count, then undecided VPLs
+    edge_slots: u32,
     // maximum geometry term; 0 = no clamp
     g_max: f32,
     // weight of this frame in the running mean (1 / frames)

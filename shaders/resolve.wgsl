@@ -10,7 +10,8 @@ struct Material {
 }
 
 @group(0) @binding(0) var vis: texture_2d<u32>;
-// 7 vec4 per triangle: p0 mat | p1 u0 | p2 v0 | n0 u1 | n1 v1 | n2 u2 | v2
+// 7 vec4 per triangle: p0 mat | p1 u0 | p2 v0 | n0 u1 | n1 v1 | n2 u2 | v2 surface
+// (src/render/scene.rs `GpuScene::update`; surface as u32 bits, see `surfaces`)
 @group(0) @binding(1) var<storage, read> tris: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> materials: array<Material>;
 @group(0) @binding(3) var textures: texture_2d_array<f32>;
@@ -83,7 +84,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         emission = m.emission.rgb * tex_lookup(m.tex.y, m.tex.w, uv);
     }
     px.position = vec4<f32>(p, 1.0);
-    px.normal = vec4<f32>(ns, 0.0);
+    px.normal = vec4<f32>(ns, r6.y);
     px.albedo = vec4<f32>(albedo, 0.0);
     px.emission = vec4<f32>(emission, 0.0);
     gbuf[i] = px;

@@ -393,6 +393,47 @@ fn hard_cases_render_finite_images() {
     }
 }
 
+// ---- hard cases: thin walls and contact ----------------------------------------
+
+/// `frames` accumulated frames (clamp off) of camera `camera`, `w`×`h`.
+fn accumulate_view(
+    scene: &Scene,
+    camera: usize,
+    (w, h): (u32, u32),
+    vpls: usize,
+    frames: u32,
+) -> Frame {
+    let world = scene.world(0.0);
+    let s = Settings {
+        width: w,
+        height: h,
+        vpls,
+        clamp: 0.0,
+        accumulate: true,
+        ..Settings::default()
+    };
+    let mut r = renderer(scene, &world, s);
+    let cam = world.camera(Some(camera));
+    let mut img = None;
+    for _ in 0..frames {
+        img = Some(r.render(&world, &cam).unwrap().image);
+    }
+    img.unwrap()
+}
+
+fn reference_view(scene: &Scene, camera: usize, (w, h): (u32, u32), spp: u32) -> Frame {
+    let (world, bvh) = world_and_bvh(scene, 0.0);
+    let s = bounce::reference::Settings {
+        width: w,
+        height: h,
+        spp,
+        seed: 4243,
+        camera: Some(camera),
+        ..Default::default()
+    };
+    bounce::reference::render(&world, &bvh, &s, &|| {}).unwrap()
+}
+
 /// The Cornell box moved `offset` metres along x and −z (its camera and light
 /// with it): by a parent node's translation, or `baked` into the vertices
 /// and the camera's and light's translations, as an exporter writes a
@@ -450,22 +491,11 @@ fn cornell_moved(offset: f64, baked: bool) -> Scene {
 #[test]
 fn far_from_the_origin_renders_the_same_image() {
     let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
-    let settings = Settings {
-        width: 32,
-        height: 32,
-        vpls: 64,
-        accumulate: true,
-        ..Settings::default()
-    };
     let render = |scene: &Scene| -> (Frame, Frame) {
-        let world = scene.world(0.0);
-        let mut r = renderer(scene, &world, settings.clone());
-        let cam = world.camera(None);
-        let mut img = None;
-        for _ in 0..4 {
-            img = Some(r.render(&world, &cam).unwrap().image);
-        }
-        (img.unwrap(), reference(scene, 16, 4))
+        (
+            accumulate_view(scene, 0, (32, 32), 64, 4),
+            reference(scene, 16, 4),
+        )
     };
     for (baked, offsets) in [(false, &[2e4, 1e6][..]), (true, &[2e4][..])] {
         let origin = cornell_moved(0.0, baked);
@@ -487,4 +517,93 @@ fn far_from_the_origin_renders_the_same_image() {
             );
         }
     }
+}
+
+/// Two closed rooms share a 1 mm wall; only room A has a light, and the
+/// camera stands in room B, whose true image is exactly 0 (the reference
+/// gives exactly 0). The accumulated GPU image must be 0 within float noise:
+/// mean ≤ 10⁻⁴ and every pixel ≤ 10⁻³ of the lit room's mean (camera 1).
+/// Measured here: 0 and 0. Mutation check: the shadow map alone
+/// (`exact_edges: false`: reversed Z, no edge rays) gives 4.6·10⁻⁴ and
+/// 3.3·10⁻², and the standard-Z map with its depth bias (before issue 11)
+/// 5.4·10⁻³ and 0.31 at 128×96 (`examples/hard_cases.rs`): both fail.
+#[test]
+fn a_thin_wall_keeps_the_dark_room_dark() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = scene_from(&bounce::scene::generate::two_rooms(0.001, false));
+    let lit = reference_view(&scene, 1, (32, 24), 32).mean();
+    assert!(lit > 0.01, "the lit room is dark: {lit}");
+    let img = accumulate_view(&scene, 0, (64, 48), 128, 8);
+    let max = img
+        .pixels
+        .iter()
+        .map(|p| p.max_element())
+        .fold(0.0f32, f32::max) as f64;
+    let (mean, max) = (img.mean() / lit, max / lit);
+    assert!(
+        mean <= 1e-4 && max <= 1e-3,
+        "light leaks through the 1 mm wall: mean {mean:.2e}, max {max:.2e} of the lit room's mean"
+    );
+}
+
+/// The same two rooms, room B lit too by a dim window: against the
+/// reference within the plain Cornell box test's tolerances
+/// (`accumulated_vpls_converge_to_the_reference`: SMAPE < 0.06, relMSE <
+/// 0.02, mean within 3 %), and the red channel within 3 % (light leaking
+/// off room A's red face of the wall tints it: the issue measured +14 %).
+/// Measured here (32×24, 256 VPLs, 64 frames): SMAPE 0.023, relMSE 0.0048,
+/// mean and red ratios 0.991. Mutation check: with VPL shadows off, room
+/// A's light floods room B (mean ratio 1.53, red 1.62) and this fails. The
+/// map alone passes here: its seam leak is below this view's resolution
+/// next to B's own light; the dark-room test above is the one that
+/// catches it.
+#[test]
+fn a_thin_wall_lit_from_both_sides_matches_the_reference() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = scene_from(&bounce::scene::generate::two_rooms(0.001, true));
+    let size = (32, 24);
+    let truth = reference_view(&scene, 0, size, 2048);
+    let img = accumulate_view(&scene, 0, size, 256, 64);
+    let red = |f: &Frame| f.pixels.iter().map(|p| p.x as f64).sum::<f64>();
+    let (sm, e) = (
+        metrics::smape(&img, &truth).unwrap(),
+        metrics::relmse(&img, &truth).unwrap(),
+    );
+    let (ratio, red_ratio) = (img.mean() / truth.mean(), red(&img) / red(&truth));
+    eprintln!("SMAPE {sm:.4}, relMSE {e:.4}, mean ratio {ratio:.4}, red ratio {red_ratio:.4}");
+    assert!(sm < 0.06 && e < 0.02, "SMAPE {sm:.4}, relMSE {e:.4}");
+    assert!((ratio - 1.0).abs() < 0.03, "mean ratio {ratio:.4}");
+    assert!(
+        (red_ratio - 1.0).abs() < 0.03,
+        "red-channel ratio {red_ratio:.4} (leak off the red wall)"
+    );
+}
+
+/// Contact shadows stay tight: on the Cornell box, the error in the band of
+/// floor within 2 cm of the blocks and walls (`metrics::contact_band`, 85
+/// pixels at 64²) is no worse than before issue 11's shadow changes. Before
+/// (standard Z, depth bias 4 units + slope 1.5, near 2·10⁻⁴ R; commit
+/// 937c007) it measured 0.0181 at these settings, seeds and device
+/// (lavapipe); the bound is that value. Now: 0.0125 (the shadow map alone,
+/// `exact_edges: false`: 0.0230). Mutation check: a receiver offset of 8
+/// texels instead of 1 lifts receivers over the blocks' feet
+/// (peter-panning): relMSE 0.289, so this test fails.
+#[test]
+fn contact_shadows_stay_tight() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = open("cornell_box").unwrap();
+    let world = scene.world(0.0);
+    let size = (64, 64);
+    let truth = reference_view(&scene, 0, size, 1024);
+    let img = accumulate_view(&scene, 0, size, 256, 32);
+    let band = metrics::contact_band(&world, &world.camera(None), size, 0.02);
+    let pixels = band.iter().filter(|&&b| b).count();
+    assert!(pixels > 50, "the band has {pixels} pixels");
+    let e = metrics::relmse_masked(&img, &truth, &band).unwrap();
+    eprintln!("contact band: {pixels} pixels, relMSE {e:.4}");
+    const BEFORE: f64 = 0.0181;
+    assert!(
+        e <= BEFORE,
+        "relMSE {e:.4} in the contact band, above {BEFORE} before issue 11"
+    );
 }

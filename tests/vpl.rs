@@ -278,3 +278,56 @@ fn mh_hard_cases() {
     assert!(st.acceptance > 0.3, "{}", st.acceptance);
     assert!(chosen.iter().all(|c| c.weight.is_finite()));
 }
+
+/// VPLs stay on their light's side of a thin wall, and sit off their
+/// surfaces by the same distance wherever the scene is: two rooms share a
+/// 1 mm wall and only room A has a light, so every candidate and its
+/// shadow-map eye (`vpl_frames`, offset `World::ray_offset`) lies in room A;
+/// the Cornell box moved 2·10⁴ m by a node has the same candidates and eye
+/// offsets as at the origin (the world is anchored at its bounds' centre).
+/// Mutation check: photon rays started behind their surface (the offset
+/// along −n) pass the wall and leave candidates in room B, and without the
+/// anchor the moved box's candidates differ; either fails this test.
+#[test]
+fn vpls_stay_on_their_side_of_a_thin_wall_at_any_offset() {
+    let scene = scene_from(&generate::two_rooms(0.001, false));
+    let (w, bvh) = world_and_bvh(&scene, 0.0);
+    let p = photons::shoot(&w, &bvh, &Emitters::new(&w), 20_000, 3, 0);
+    assert!(
+        p.candidates.len() > 20_000,
+        "{} candidates",
+        p.candidates.len()
+    );
+    // Room A's face of the wall, in the anchored world.
+    let wall = -scene.anchor.x as f32;
+    let offset = w.ray_offset();
+    assert!(
+        offset < 0.001,
+        "eye offset {offset} m is thicker than the wall"
+    );
+    for c in &p.candidates {
+        let eye = c.pos + c.normal * offset;
+        assert!(
+            c.pos.x <= wall && eye.x <= wall,
+            "a VPL at {} (eye {eye}) is past the wall at x = {wall}",
+            c.pos
+        );
+    }
+    let at = |offset: f64| {
+        let text = generate::builtin("cornell_box").unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let roots = v["scenes"][0]["nodes"].clone();
+        let nodes = v["nodes"].as_array_mut().unwrap();
+        nodes.push(serde_json::json!({ "translation": [offset, 0.0, -offset], "children": roots }));
+        let parent = nodes.len() - 1;
+        v["scenes"][0]["nodes"] = serde_json::json!([parent]);
+        let scene = scene_from(&v.to_string());
+        let (w, bvh) = world_and_bvh(&scene, 0.0);
+        let p = photons::shoot(&w, &bvh, &Emitters::new(&w), 2000, 4, 0);
+        (p.candidates, w.ray_offset())
+    };
+    let (c0, o0) = at(0.0);
+    let (c1, o1) = at(2e4);
+    assert_eq!(o0, o1, "the eye offset depends on the position");
+    assert_eq!(c0, c1, "the candidates depend on the position");
+}

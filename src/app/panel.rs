@@ -149,6 +149,8 @@ fn renderer(ui: &mut egui::Ui, s: &mut Settings) {
             .logarithmic(true)
             .text("normal offset (texels)"),
     );
+    ui.checkbox(&mut s.exact_edges, "exact shadow rays at edges")
+        .on_hover_text("Trace a ray where a VPL's shadow map cannot decide (thin walls' seams, contact); off: the map alone, faster");
     ui.add(
         egui::Slider::new(&mut s.view_points, Settings::VIEW_POINTS)
             .logarithmic(true)

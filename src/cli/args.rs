@@ -222,12 +222,28 @@ pub struct RendererArgs {
     /// Receiver offset along the normal before each shadow lookup, in shadow-map texels (0 to 64).
     #[arg(long, default_value_t = Settings::default().normal_offset, allow_negative_numbers = true)]
     pub normal_offset: f32,
+    /// Trace an exact shadow ray where a VPL's shadow map is undecided (at occluders' edges, such as a thin wall's seams); off: the map alone.
+    #[arg(long, value_enum, default_value_t = Switch::from(Settings::default().exact_edges))]
+    pub exact_edges: Switch,
     /// Camera rays that find the view points VPL importance is measured at (1 to 65536).
     #[arg(long, default_value_t = Settings::default().view_points)]
     pub view_points: usize,
     /// Seed of every random choice; the same seed gives the same frames on the same device.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+}
+
+/// An on/off option's value.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Switch {
+    On,
+    Off,
+}
+
+impl From<bool> for Switch {
+    fn from(on: bool) -> Self {
+        if on { Switch::On } else { Switch::Off }
+    }
 }
 
 /// Frames of a sequence at most: files are named frame_0000 … frame_9999.
@@ -288,6 +304,7 @@ impl RendererArgs {
             seed: self.seed,
             accumulate,
             shadows: true,
+            exact_edges: self.exact_edges == Switch::On,
         };
         s.validate()?;
         Ok(s)

@@ -260,6 +260,7 @@ const COLUMNS: &[Column] = &[
     Column { csv: "shadow_ms", md: Some("shadow"), value: |p| stage(p, "shadow"), kind: Kind::Ms },
     Column { csv: "direct_ms", md: None, value: |p| stage(p, "direct"), kind: Kind::Ms },
     Column { csv: "indirect_ms", md: Some("indirect"), value: |p| stage(p, "indirect"), kind: Kind::Ms },
+    Column { csv: "edges_ms", md: Some("edge rays"), value: |p| stage(p, "edges"), kind: Kind::Ms },
     Column { csv: "relmse", md: Some("relMSE"), value: |p| p.relmse, kind: Kind::Error },
     Column { csv: "te", md: Some("TE"), value: |p| p.te, kind: Kind::Error },
     Column { csv: "acceptance", md: Some("accepted"), value: |p| p.acceptance, kind: Kind::Ratio },

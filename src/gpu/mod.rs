@@ -410,7 +410,8 @@ pub fn bind_group(
 }
 
 /// A raster pipeline over the scene's position-only vertex buffer with a
-/// depth test, one bind group layout, and an optional colour target (entry
+/// depth test (`compare`, no depth bias), one bind group layout, and an
+/// optional colour target (entry
 /// points `vs` and, with a target, `fs`).
 pub fn position_pipeline(
     gpu: &Gpu,
@@ -418,7 +419,7 @@ pub fn position_pipeline(
     module: &wgpu::ShaderModule,
     bgl: &wgpu::BindGroupLayout,
     depth: wgpu::TextureFormat,
-    bias: wgpu::DepthBiasState,
+    compare: wgpu::CompareFunction,
     color: Option<wgpu::TextureFormat>,
 ) -> wgpu::RenderPipeline {
     let layout = gpu
@@ -454,9 +455,9 @@ pub fn position_pipeline(
             depth_stencil: Some(wgpu::DepthStencilState {
                 format: depth,
                 depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
+                depth_compare: Some(compare),
                 stencil: Default::default(),
-                bias,
+                bias: Default::default(),
             }),
             multisample: Default::default(),
             fragment: color.map(|_| wgpu::FragmentState {

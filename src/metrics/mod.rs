@@ -48,6 +48,63 @@ fn mean_over(test: &Frame, reference: &Frame, f: impl Fn(f64, f64) -> f64) -> f6
     s / (3 * test.pixels.len().max(1)) as f64
 }
 
+/// relMSE over the pixels where `mask` is set (the same formula as
+/// [`relmse`]); 0 for an empty mask.
+pub fn relmse_masked(test: &Frame, reference: &Frame, mask: &[bool]) -> Result<f64, SizeMismatch> {
+    check(test, reference)?;
+    let (mut s, mut n) = (0.0, 0usize);
+    for ((t, r), _) in test
+        .pixels
+        .iter()
+        .zip(&reference.pixels)
+        .zip(mask)
+        .filter(|(_, m)| **m)
+    {
+        for c in 0..3 {
+            let (t, r) = (t[c] as f64, r[c] as f64);
+            s += (t - r) * (t - r) / (r * r + REL_EPSILON);
+        }
+        n += 3;
+    }
+    Ok(s / n.max(1) as f64)
+}
+
+/// The contact band of a view: pixels (centre rays of `camera` at `w`×`h`)
+/// whose first hit is an upward-facing floor-like surface (normal within 8°
+/// of +y) with another face within `band` of the point, found by 16
+/// horizontal probes 2 mm above it. Where blocks stand on a floor, this is
+/// where contact shadows and peter-panning show.
+pub fn contact_band(
+    world: &crate::scene::World,
+    camera: &crate::scene::Camera,
+    (w, h): (u32, u32),
+    band: f32,
+) -> Vec<bool> {
+    use crate::trace::{Bvh, Ray, geometric_normal};
+    use glam::Vec3;
+    let bvh = Bvh::build(&world.triangles);
+    let mut mask = vec![false; (w * h) as usize];
+    for y in 0..h {
+        for x in 0..w {
+            let dir = camera
+                .direction(x as f32 + 0.5, y as f32 + 0.5, w, h)
+                .normalize();
+            let Some(hit) = bvh.intersect(&Ray::new(camera.position, dir), f32::INFINITY) else {
+                continue;
+            };
+            if geometric_normal(&world.triangles[hit.tri as usize]).y.abs() < 0.99 {
+                continue;
+            }
+            let p = camera.position + dir * hit.t + Vec3::Y * 0.002;
+            mask[(y * w + x) as usize] = (0..16).any(|k| {
+                let a = k as f32 * std::f32::consts::TAU / 16.0;
+                bvh.occluded(&Ray::new(p, Vec3::new(a.cos(), 0.0, a.sin())), band)
+            });
+        }
+    }
+    mask
+}
+
 pub fn rmse(test: &Frame, reference: &Frame) -> Result<f64, SizeMismatch> {
     check(test, reference)?;
     Ok(mean_over(test, reference, |t, r| (t - r) * (t - r)).sqrt())

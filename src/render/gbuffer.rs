@@ -62,7 +62,7 @@ impl GBufferPass {
             &module,
             &bgl,
             DEPTH_FORMAT,
-            Default::default(),
+            wgpu::CompareFunction::Less,
             Some(VIS_FORMAT),
         );
         let raster_bg = bind_group(gpu, "gbuffer raster", &bgl, &[Res::Buf(&targets.camera)]);

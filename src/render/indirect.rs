@@ -19,6 +19,7 @@ use wgpu::ShaderStages as S;
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
     include_str!("../../shaders/lookup.wgsl"),
+    include_str!("../../shaders/hemicube.wgsl"),
     include_str!("../../shaders/indirect.wgsl")
 );
 /// The declaration of the chunk size in `indirect.wgsl`, replaced by
@@ -104,8 +105,9 @@ pub struct IndirectPass {
 }
 
 impl IndirectPass {
-    /// `shadows = false` skips every shadow lookup (benchmarks of the roof only).
-    pub fn new(gpu: &Gpu, shadows: bool) -> Result<Self, GpuError> {
+    /// `shadows = false` skips every shadow lookup (benchmarks of the roof
+    /// only); `exact_edges` traces a ray where the shadow map is undecided.
+    pub fn new(gpu: &Gpu, shadows: bool, exact_edges: bool) -> Result<Self, GpuError> {
         let limit = gpu.limits().max_uniform_buffer_binding_size.min(65536) as usize;
         // One header slot plus the VPLs; an even slot count keeps the chunk
         // stride a multiple of 256 bytes (the dynamic-offset alignment).
@@ -128,10 +130,21 @@ impl IndirectPass {
                     storage(6, true, S::COMPUTE),
                     storage(7, false, S::COMPUTE),
                     storage(8, false, S::COMPUTE),
+                    texture(
+                        9,
+                        wgpu::TextureSampleType::Uint,
+                        wgpu::TextureViewDimension::D2,
+                        S::COMPUTE,
+                    ),
+                    sampler(10, wgpu::SamplerBindingType::NonFiltering, S::COMPUTE),
+                    storage(11, true, S::COMPUTE),
                 ],
             ]
             .concat(),
-            &[("SHADOWS", if shadows { 1.0 } else { 0.0 })],
+            &[
+                ("SHADOWS", if shadows { 1.0 } else { 0.0 }),
+                ("EXACT_EDGES", if exact_edges { 1.0 } else { 0.0 }),
+            ],
         )?;
         let chunks = Self::chunk_buffer(gpu, chunk, 1);
         Ok(Self {
@@ -154,12 +167,31 @@ impl IndirectPass {
         gpu.buffer(
             "vpl chunks",
             (n * chunk_size(chunk)) as u64,
-            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            // Storage too: the edges pass reads VPLs from it.
+            wgpu::BufferUsages::UNIFORM
+                | wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_DST,
         )
     }
 
-    /// Uploads this frame's VPLs.
-    pub fn prepare(&mut self, gpu: &Gpu, vpls: &[GpuVpl], layout: &Layout) {
+    /// The chunk buffer (the edges pass reads VPLs from it).
+    pub fn chunks(&self) -> &wgpu::Buffer {
+        &self.chunks
+    }
+
+    /// VPLs per chunk.
+    pub fn chunk(&self) -> usize {
+        self.chunk
+    }
+
+    /// Bumped whenever the chunk buffer is replaced.
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// Uploads this frame's VPLs. `ray_offset`: how far exact shadow rays
+    /// start off the receiver's surface (`World::ray_offset`).
+    pub fn prepare(&mut self, gpu: &Gpu, vpls: &[GpuVpl], layout: &Layout, ray_offset: f32) {
         let n_chunks = vpls.len().div_ceil(self.chunk).max(1);
         if n_chunks > self.chunk_capacity {
             self.chunk_capacity = n_chunks.next_power_of_two();
@@ -175,7 +207,7 @@ impl IndirectPass {
                     part.len() as u32,
                     (c == 0) as u32,
                     (c + 1 == n_chunks) as u32,
-                    0,
+                    c as u32,
                 ],
                 face_uv: [
                     layout.full_uv[0],
@@ -185,9 +217,9 @@ impl IndirectPass {
                 ],
                 view: [
                     layout.near,
-                    layout.far,
+                    vpls.len() as f32,
                     2.0 / layout.vpl_res.max(1) as f32,
-                    0.0,
+                    ray_offset,
                 ],
                 pad: [[0.0; 4]; 5],
             };
@@ -213,7 +245,10 @@ impl IndirectPass {
                 Res::BufSized(chunks, stride),
                 Res::Buf(&t.direct),
                 Res::Buf(&t.frame),
-                Res::Buf(&t.accum),
+                Res::Buf(&t.edges),
+                Res::View(&shadow.ids_view),
+                Res::Sampler(&shadow.gather),
+                Res::Buf(l.planes),
             ]);
             bind_group(gpu, "indirect", bgl, &res)
         });

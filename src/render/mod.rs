@@ -13,6 +13,7 @@
 //! Its options live in [`Settings`] (`settings.rs`), validated once.
 
 pub mod direct;
+pub mod edges;
 pub mod gbuffer;
 pub mod indirect;
 pub mod prepare;
@@ -33,7 +34,7 @@ use crate::vpl::SamplerKind;
 use crate::vpl::stage::{self, Selection, VplStage};
 use glam::Vec3;
 use prepare::Targets;
-use scene::GpuScene;
+use scene::{GpuBvh, GpuScene};
 pub use settings::{Settings, SettingsError};
 use shadow::ShadowPass;
 pub use stats::{FrameStats, GPU_STAGE, Laps, StageTimes};
@@ -50,6 +51,7 @@ pub fn shaders() -> Vec<(&'static str, String)> {
             "indirect",
             indirect::source(indirect::DEFAULT_CHUNK).expect("the indirect shader composes"),
         ),
+        ("edges", edges::SOURCE.to_string()),
         ("present", present::SOURCE.to_string()),
     ]
 }
@@ -68,6 +70,7 @@ pub const LAYOUTS: &[(&str, &str, usize)] = &[
         "Chunk",
         indirect::chunk_size(indirect::DEFAULT_CHUNK),
     ),
+    ("edges", "BvhNode", scene::BVH_NODE_SIZE),
     ("resolve", "Material", scene::MATERIAL_SIZE),
     ("present", "Present", present::PARAMS_SIZE),
 ];
@@ -100,10 +103,12 @@ pub struct Renderer {
     settings: Settings,
     scene: GpuScene,
     bvh: Bvh,
+    gpu_bvh: GpuBvh,
     gbuffer: gbuffer::GBufferPass,
     shadow: ShadowPass,
     direct: direct::DirectPass,
     indirect: indirect::IndirectPass,
+    edges: edges::EdgesPass,
     targets: Targets,
     timer: Timer,
     vpl: VplStage,
@@ -124,13 +129,16 @@ impl Renderer {
         let gscene = GpuScene::new(&gpu, scene, world)?;
         let targets = Targets::new(&gpu, settings.width, settings.height, world.lights.len())?;
         let gbuffer = gbuffer::GBufferPass::new(&gpu, &gscene, &targets)?;
-        let shadow = ShadowPass::new(&gpu)?;
+        let shadow = ShadowPass::new(&gpu, &gscene)?;
         let direct = direct::DirectPass::new(&gpu)?;
-        let indirect = indirect::IndirectPass::new(&gpu, settings.shadows)?;
+        let indirect = indirect::IndirectPass::new(&gpu, settings.shadows, settings.exact_edges)?;
+        let edges = edges::EdgesPass::new(&gpu, settings.exact_edges, indirect.chunk())?;
         let timer = Timer::new(&gpu);
+        let bvh = Bvh::build(&world.triangles);
         Ok(Self {
             vpl: VplStage::new(settings.sampler, settings.seed, settings.mh_rate),
-            bvh: Bvh::build(&world.triangles),
+            gpu_bvh: GpuBvh::new(&gpu, &bvh),
+            bvh,
             diag: world.diagonal(),
             gpu,
             scene: gscene,
@@ -138,6 +146,7 @@ impl Renderer {
             shadow,
             direct,
             indirect,
+            edges,
             targets,
             timer,
             settings,
@@ -167,8 +176,9 @@ impl Renderer {
         self.set_sampler(s.sampler, s.seed, s.mh_rate);
         self.set_vpls(s.vpls);
         self.set_accumulate(s.accumulate);
-        if s.shadows != self.settings.shadows {
-            self.indirect = indirect::IndirectPass::new(&self.gpu, s.shadows)?;
+        if (s.shadows, s.exact_edges) != (self.settings.shadows, self.settings.exact_edges) {
+            self.indirect = indirect::IndirectPass::new(&self.gpu, s.shadows, s.exact_edges)?;
+            self.edges = edges::EdgesPass::new(&self.gpu, s.exact_edges, self.indirect.chunk())?;
             self.reset();
         }
         if s.paths() != self.settings.paths() {
@@ -237,6 +247,7 @@ impl Renderer {
         // Geometry: upload and refit only when the scene moved.
         if self.scene.update(&self.gpu, world) {
             self.bvh.refit(&world.triangles);
+            self.gpu_bvh.update(&self.gpu, &self.bvh);
         }
         laps.lap("geometry");
         let sel = self.select(world, camera, &mut laps);
@@ -322,14 +333,15 @@ impl Renderer {
         let frames = prepare::vpl_frames(sel, world.ray_offset());
         let layout = self.shadow.prepare(
             gpu,
+            &self.scene,
             &frames,
             &world.lights,
             world.bounding_sphere(),
-            s.vpl_shadow_res,
-            s.light_shadow_res,
+            (s.vpl_shadow_res, s.light_shadow_res),
         )?;
         let vpls = prepare::gpu_vpls(sel, &frames, &layout);
-        self.indirect.prepare(gpu, &vpls, &layout);
+        self.indirect
+            .prepare(gpu, &vpls, &layout, world.ray_offset());
         prepare::upload_lights(gpu, t, world, &layout);
         let jitter = if s.accumulate {
             uniform2(&mut sampling::stream(
@@ -379,9 +391,13 @@ impl Renderer {
             gpu,
             targets: t,
             shadow: &self.shadow,
+            bvh: &self.gpu_bvh,
+            planes: &self.scene.planes,
         };
         self.direct.encode(&lookup, &mut enc, &mut self.timer);
         self.indirect.encode(&lookup, &mut enc, &mut self.timer);
+        self.edges
+            .encode(&lookup, &self.indirect, &mut enc, &mut self.timer);
         self.timer.resolve(&mut enc);
         enc.copy_buffer_to_buffer(&t.accum, 0, &t.readback, 0, t.image_bytes());
         gpu.queue.submit([enc.finish()]);

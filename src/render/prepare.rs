@@ -22,6 +22,10 @@ pub struct Targets {
     pub accum: wgpu::Buffer,
     pub readback: wgpu::Buffer,
     pub lights: wgpu::Buffer,
+    /// Per pixel: the count and up to `edge_slots − 1` undecided VPLs
+    /// (`render/edges.rs`).
+    pub edges: wgpu::Buffer,
+    pub edge_slots: u32,
     /// Bumped when a buffer is replaced.
     pub generation: u64,
 }
@@ -44,7 +48,8 @@ pub struct ShadingU {
     width: u32,
     height: u32,
     light_count: u32,
-    pad0: u32,
+    /// u32 per pixel in the edge buffer (`Targets::edge_slots`).
+    edge_slots: u32,
     g_max: f32,
     blend: f32,
     normal_offset: f32,
@@ -112,6 +117,8 @@ impl Targets {
                 wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             ),
             lights: gpu.buffer("lights", (lights.max(1) * LIGHT_SIZE) as u64, STORAGE),
+            edges: gpu.buffer("edges", px * super::edges::slots(px) as u64 * 4, STORAGE),
+            edge_slots: super::edges::slots(px),
             generation: 0,
         })
     }
@@ -233,7 +240,7 @@ pub fn upload_shading(gpu: &Gpu, t: &Targets, s: &Shading) {
         width: w,
         height: h,
         light_count: s.lights as u32,
-        pad0: 0,
+        edge_slots: t.edge_slots,
         g_max: s.g_max,
         blend: s.blend,
         normal_offset: s.normal_offset,

@@ -42,6 +42,32 @@ pub fn frustum(l: f32, r: f32, b: f32, t: f32, n: f32, f: f32) -> Mat4 {
     )
 }
 
+/// The frustum's reversed-Z, infinite-far form: depth `near / d` at view
+/// distance d (1 on the near plane, → 0 at infinity). A float depth buffer
+/// then keeps the same relative precision, about 2⁻²⁴ of d, at every
+/// distance; standard Z loses it as d²/near (1.5 mm at 5 m with a 1 mm near
+/// plane), which let light through thin walls.
+pub fn frustum_reversed(l: f32, r: f32, b: f32, t: f32, n: f32) -> Mat4 {
+    Mat4::from_cols(
+        Vec4::new(2.0 * n / (r - l), 0.0, 0.0, 0.0),
+        Vec4::new(0.0, 2.0 * n / (t - b), 0.0, 0.0),
+        Vec4::new((r + l) / (r - l), (t + b) / (t - b), 0.0, -1.0),
+        Vec4::new(0.0, 0.0, n, 0.0),
+    )
+}
+
+/// `orthographic` with depth reversed (near 1, far 0), to share the
+/// comparison of [`frustum_reversed`] views.
+pub fn orthographic_reversed(l: f32, r: f32, b: f32, t: f32, n: f32, f: f32) -> Mat4 {
+    let flip = Mat4::from_cols(
+        Vec4::X,
+        Vec4::Y,
+        Vec4::new(0.0, 0.0, -1.0, 0.0),
+        Vec4::new(0.0, 0.0, 1.0, 1.0),
+    );
+    flip * orthographic(l, r, b, t, n, f)
+}
+
 pub fn orthographic(l: f32, r: f32, b: f32, t: f32, n: f32, f: f32) -> Mat4 {
     let (rw, rh, rd) = (1.0 / (r - l), 1.0 / (t - b), 1.0 / (n - f));
     Mat4::from_cols(
@@ -83,6 +109,22 @@ mod tests {
         assert!((p.y + 1.0).abs() < 1e-5 && p.z > 0.0 && p.z < 1.0);
         let p = half.project_point3(Vec3::new(0.0, 1.0, -1.0));
         assert!((p.y - 1.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn reversed_views_put_near_at_one_and_far_towards_zero() {
+        let n = 1e-6;
+        let p = frustum_reversed(-n, n, 0.0, n, n);
+        assert!((p.project_point3(Vec3::new(0.0, 0.0, -n)).z - 1.0).abs() < 1e-6);
+        let z = p.project_point3(Vec3::new(0.0, 0.5, -1.0));
+        assert!((z.z - n).abs() < 1e-12 && (z.y - 0.0).abs() < 1e-5);
+        // 1 mm apart at 5 m is 2000 float steps apart.
+        let a = p.project_point3(Vec3::new(0.0, 0.0, -5.0)).z;
+        let b = p.project_point3(Vec3::new(0.0, 0.0, -5.001)).z;
+        assert!((a - b) / (a * f32::EPSILON) > 1000.0);
+        let o = orthographic_reversed(-2.0, 2.0, -1.0, 1.0, 0.0, 4.0);
+        assert!((o.transform_point3(Vec3::new(0.0, 0.0, 0.0)).z - 1.0).abs() < 1e-6);
+        assert!(o.transform_point3(Vec3::new(0.0, 0.0, -4.0)).z.abs() < 1e-6);
     }
 
     #[test]

@@ -4,6 +4,7 @@
 use crate::gpu::{Gpu, GpuError};
 use crate::scene::texture::Wrap;
 use crate::scene::{Scene, World};
+use crate::trace::Bvh;
 use glam::{Vec2, Vec4};
 
 /// Layer size of the texture array; larger textures are resampled down.
@@ -30,6 +31,11 @@ pub struct GpuScene {
     pub texture_view: wgpu::TextureView,
     pub sampler: wgpu::Sampler,
     pub triangle_count: u32,
+    /// Surface of each triangle (see [`surfaces`]), fixed at creation.
+    surfaces: Vec<u32>,
+    /// Each surface's plane (n, n · p), indexed by id (0 unused), updated
+    /// with the triangles.
+    pub planes: wgpu::Buffer,
     uploaded: Vec<[glam::Vec3; 3]>,
     /// What the upload had to leave out, for the caller to report.
     pub warnings: Vec<String>,
@@ -178,6 +184,7 @@ impl GpuScene {
             bytemuck::cast_slice(&mats),
             wgpu::BufferUsages::STORAGE,
         );
+        let ids = surfaces(&world.triangles);
         let mut s = Self {
             vertices,
             triangles,
@@ -186,6 +193,12 @@ impl GpuScene {
             texture_view,
             sampler,
             triangle_count: n as u32,
+            planes: gpu.buffer(
+                "surface planes",
+                16 * (ids.iter().copied().max().unwrap_or(0) as u64 + 1),
+                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            ),
+            surfaces: ids,
             uploaded: Vec::new(),
             warnings,
         };
@@ -207,7 +220,12 @@ impl GpuScene {
         gpu.queue
             .write_buffer(&self.vertices, 0, bytemuck::cast_slice(&world.triangles));
         let mut data: Vec<Vec4> = Vec::with_capacity(world.triangles.len() * 7);
-        for (t, s) in world.triangles.iter().zip(&world.shading) {
+        for ((t, s), &id) in world
+            .triangles
+            .iter()
+            .zip(&world.shading)
+            .zip(&self.surfaces)
+        {
             let m = f32::from_bits(s.material);
             data.push(t[0].extend(m));
             data.push(t[1].extend(s.uvs[0].x));
@@ -215,13 +233,120 @@ impl GpuScene {
             data.push(s.normals[0].extend(s.uvs[1].x));
             data.push(s.normals[1].extend(s.uvs[1].y));
             data.push(s.normals[2].extend(s.uvs[2].x));
-            data.push(Vec4::new(s.uvs[2].y, 0.0, 0.0, 0.0));
+            data.push(Vec4::new(s.uvs[2].y, f32::from_bits(id), 0.0, 0.0));
         }
         if !data.is_empty() {
             gpu.queue
                 .write_buffer(&self.triangles, 0, bytemuck::cast_slice(&data));
         }
+        let mut planes = vec![Vec4::ZERO; self.planes.size() as usize / 16];
+        for (t, &id) in world.triangles.iter().zip(&self.surfaces) {
+            let p = &mut planes[id as usize];
+            if *p == Vec4::ZERO {
+                let n = crate::trace::geometric_normal(t);
+                *p = n.extend(n.dot(t[0]));
+            }
+        }
+        gpu.queue
+            .write_buffer(&self.planes, 0, bytemuck::cast_slice(&planes));
         self.uploaded = world.triangles.clone();
         true
+    }
+}
+
+/// Groups triangles into planar surfaces: two triangles share a surface if
+/// they share an edge (both vertices bit-equal) and lie in one plane (normals
+/// within 10⁻⁴ and each one's vertices within 10⁻⁵ of its size off the
+/// other's plane). Ids start at 1 (0 marks "nothing" in the shadow atlas).
+/// A shadow-map texel that shows the receiver's own surface can never
+/// shadow it; one that shows another surface at the receiver's depth is
+/// undecided (a coplanar floor beyond a thin wall, or a block's foot).
+pub fn surfaces(triangles: &[[glam::Vec3; 3]]) -> Vec<u32> {
+    use std::collections::HashMap;
+    let n = triangles.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    let key = |v: glam::Vec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
+    let normal = |t: &[glam::Vec3; 3]| crate::trace::geometric_normal(t);
+    let coplanar = |a: &[glam::Vec3; 3], b: &[glam::Vec3; 3]| {
+        let (na, nb) = (normal(a), normal(b));
+        let size = (a[1] - a[0]).length().max((b[1] - b[0]).length());
+        na.dot(nb).abs() > 1.0 - 1e-4 && b.iter().all(|&v| na.dot(v - a[0]).abs() <= 1e-5 * size)
+    };
+    let mut edges: HashMap<([u32; 3], [u32; 3]), usize> = HashMap::with_capacity(3 * n);
+    for (i, t) in triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (key(t[k]), key(t[(k + 1) % 3]));
+            let e = if a < b { (a, b) } else { (b, a) };
+            match edges.get(&e) {
+                Some(&j) if coplanar(&triangles[j], t) => {
+                    let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
+                    parent[ri] = rj;
+                }
+                Some(_) => {}
+                None => {
+                    edges.insert(e, i);
+                }
+            }
+        }
+    }
+    let mut ids = HashMap::new();
+    (0..n)
+        .map(|i| {
+            let r = find(&mut parent, i);
+            let next = ids.len() as u32 + 1;
+            *ids.entry(r).or_insert(next)
+        })
+        .collect()
+}
+
+/// The CPU BVH on the GPU, for exact shadow rays (`shaders/bvh.wgsl`):
+/// nodes as two vec4 each, triangles in leaf order as three vec4 each.
+pub struct GpuBvh {
+    pub nodes: wgpu::Buffer,
+    pub tris: wgpu::Buffer,
+}
+
+/// Bytes of one node. Must match `BvhNode` in `shaders/bvh.wgsl`.
+pub const BVH_NODE_SIZE: usize = 32;
+const _: () = assert!(std::mem::size_of::<[f32; 8]>() == BVH_NODE_SIZE);
+
+impl GpuBvh {
+    pub fn new(gpu: &Gpu, bvh: &Bvh) -> Self {
+        let (nodes, tris) = Self::data(bvh);
+        let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
+        Self {
+            nodes: gpu.buffer_init("bvh nodes", bytemuck::cast_slice(&nodes), usage),
+            tris: gpu.buffer_init("bvh triangles", bytemuck::cast_slice(&tris), usage),
+        }
+    }
+
+    /// Re-uploads a refitted BVH (same shape, so the same sizes).
+    pub fn update(&self, gpu: &Gpu, bvh: &Bvh) {
+        let (nodes, tris) = Self::data(bvh);
+        gpu.queue
+            .write_buffer(&self.nodes, 0, bytemuck::cast_slice(&nodes));
+        gpu.queue
+            .write_buffer(&self.tris, 0, bytemuck::cast_slice(&tris));
+    }
+
+    fn data(bvh: &Bvh) -> (Vec<[f32; 8]>, Vec<Vec4>) {
+        let (mut nodes, tris) = bvh.flat();
+        if nodes.is_empty() {
+            // An empty box: the root test fails, nothing is ever hit.
+            let (inf, nan0) = (f32::INFINITY, f32::from_bits(0));
+            nodes.push([inf, inf, inf, nan0, -inf, -inf, -inf, f32::from_bits(1)]);
+        }
+        let mut data: Vec<Vec4> = tris.iter().flatten().map(|v| v.extend(0.0)).collect();
+        if data.is_empty() {
+            data.resize(3, Vec4::ZERO);
+        }
+        (nodes, data)
     }
 }

@@ -36,6 +36,9 @@ pub struct Settings {
     pub accumulate: bool,
     /// VPL shadows; off only to benchmark the unshadowed roof.
     pub shadows: bool,
+    /// Trace an exact ray where a VPL's shadow map is undecided (its
+    /// comparison footprint straddles an occluder's edge).
+    pub exact_edges: bool,
 }
 
 /// A setting out of its range. The message names the command-line flag.
@@ -64,6 +67,7 @@ impl Default for Settings {
             seed: 0,
             accumulate: false,
             shadows: true,
+            exact_edges: true,
         }
     }
 }

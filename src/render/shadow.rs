@@ -10,11 +10,16 @@
 //!
 //! Each view is one draw with its own viewport and scissor (its tile) and its
 //! matrices bound by a dynamic uniform offset, so it runs on every backend.
-//! Acne is fought with the rasteriser's slope-scaled depth bias and a
-//! receiver offset along the normal of about one texel; both are small so
-//! that light does not leak where objects touch.
+//! Depth is reversed (near 1, infinitely far 0) with an infinite far plane,
+//! so float depth keeps about 2⁻²⁴ relative precision at every distance.
+//! There is no depth bias: acne is fought by the receiver offset along its
+//! normal of one texel footprint, which clears the depth error of a planar
+//! receiver at any angle (the offset point stands off the plane by
+//! offset / cos θ along the ray, the texel error is texel · tan θ), and
+//! is bounded by the geometry, not by depth units: light cannot pass a
+//! closed wall of any thickness the depth precision resolves.
 
-use super::projection::{frustum, look_to, orthographic};
+use super::projection::{frustum_reversed, look_to, orthographic_reversed};
 use super::scene::GpuScene;
 use crate::gpu::layout::*;
 use crate::gpu::timer::Timer;
@@ -29,8 +34,15 @@ pub const SOURCE: &str = concat!(
 );
 
 pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// The surface-id atlas beside the depth atlas (0: nothing seen).
+pub const ID_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R32Uint;
 /// Bytes per view in the view buffer (one dynamic-offset step).
 pub const VIEW_STRIDE: u64 = 256;
+/// Near plane of the perspective views, as a fraction of the scene's
+/// bounding radius: 10⁻⁶ (5 µm in a 10 m scene), far below a VPL's offset
+/// off its surface (2·10⁻⁴), so an occluder touching the VPL is not
+/// clipped away. Reversed Z keeps the depth precision at any near plane.
+pub const NEAR: f32 = 1e-6;
 /// Views per VPL: the hemicube's full face and four half faces.
 pub const VPL_VIEWS: usize = 5;
 
@@ -70,9 +82,8 @@ pub struct Layout {
     /// uv size of a full face and of a half face.
     pub full_uv: [f32; 2],
     pub half_uv: [f32; 2],
-    /// Near and far plane of the VPL views.
+    /// Near plane of the VPL views (their far plane is at infinity).
     pub near: f32,
-    pub far: f32,
     /// Hemicube face size actually used (reduced if the atlas would not fit).
     pub vpl_res: u32,
 }
@@ -122,6 +133,10 @@ pub struct Lookup<'a> {
     pub gpu: &'a Gpu,
     pub targets: &'a super::Targets,
     pub shadow: &'a ShadowPass,
+    /// The scene's BVH, for exact shadow rays.
+    pub bvh: &'a super::scene::GpuBvh,
+    /// The scene's surface planes (`GpuScene::planes`).
+    pub planes: &'a wgpu::Buffer,
 }
 
 pub fn lookup_resources<'a>(t: &'a super::Targets, shadow: &'a ShadowPass) -> Vec<Res<'a>> {
@@ -142,7 +157,12 @@ pub struct ShadowPass {
     view_capacity: usize,
     pub atlas: wgpu::Texture,
     pub atlas_view: wgpu::TextureView,
+    /// Surface ids, texel for texel with `atlas`.
+    pub ids: wgpu::Texture,
+    pub ids_view: wgpu::TextureView,
     pub sampler: wgpu::Sampler,
+    /// Nearest, for gathering depths and ids.
+    pub gather: wgpu::Sampler,
     /// Pixel rectangles of this frame's views.
     rects: Vec<[u32; 4]>,
     /// Bumped whenever `views` or `atlas` are replaced (bind groups must follow).
@@ -154,31 +174,41 @@ pub struct ShadowPass {
 }
 
 impl ShadowPass {
-    pub fn new(gpu: &Gpu) -> Result<Self, GpuError> {
+    pub fn new(gpu: &Gpu, scene: &GpuScene) -> Result<Self, GpuError> {
         let module = gpu.shader("shadow", SOURCE)?;
         let bgl = gpu
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("shadow"),
-                entries: &[uniform(0, true, S::VERTEX)],
+                entries: &[uniform(0, true, S::VERTEX), storage(1, true, S::VERTEX)],
             });
-        let bias = wgpu::DepthBiasState {
-            constant: 4,
-            slope_scale: 1.5,
-            clamp: 0.0,
-        };
-        let pipeline = position_pipeline(gpu, "shadow", &module, &bgl, FORMAT, bias, None);
+        // Reversed Z: nearer is larger.
+        let pipeline = position_pipeline(
+            gpu,
+            "shadow",
+            &module,
+            &bgl,
+            FORMAT,
+            wgpu::CompareFunction::Greater,
+            Some(ID_FORMAT),
+        );
         let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("shadow compare"),
             mag_filter: wgpu::FilterMode::Linear,
             min_filter: wgpu::FilterMode::Linear,
-            compare: Some(wgpu::CompareFunction::LessEqual),
+            // Lit where the receiver is at least as near as the caster.
+            compare: Some(wgpu::CompareFunction::GreaterEqual),
+            ..Default::default()
+        });
+        let gather = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("shadow gather"),
             ..Default::default()
         });
         let views = Self::view_buffer(gpu, 64);
-        let atlas = Self::atlas_texture(gpu, 64, 64);
+        let (atlas, ids) = Self::atlas_textures(gpu, 64, 64);
         let atlas_view = atlas.create_view(&Default::default());
-        let bind_group = Self::bind(gpu, &bgl, &views);
+        let ids_view = ids.create_view(&Default::default());
+        let bind_group = Self::bind(gpu, &bgl, &views, scene);
         Ok(Self {
             pipeline,
             bgl,
@@ -187,7 +217,10 @@ impl ShadowPass {
             view_capacity: 64,
             atlas,
             atlas_view,
+            ids,
+            ids_view,
             sampler,
+            gather,
             rects: Vec::new(),
             generation: 0,
             max_dim: gpu.limits().max_texture_dimension_2d,
@@ -206,13 +239,25 @@ impl ShadowPass {
         )
     }
 
-    fn atlas_texture(gpu: &Gpu, w: u32, h: u32) -> wgpu::Texture {
+    fn atlas_textures(gpu: &Gpu, w: u32, h: u32) -> (wgpu::Texture, wgpu::Texture) {
         let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
-        texture_2d(&gpu.device, "shadow atlas", (w, h), FORMAT, usage)
+        (
+            texture_2d(&gpu.device, "shadow atlas", (w, h), FORMAT, usage),
+            texture_2d(&gpu.device, "shadow ids", (w, h), ID_FORMAT, usage),
+        )
     }
 
-    fn bind(gpu: &Gpu, bgl: &wgpu::BindGroupLayout, views: &wgpu::Buffer) -> wgpu::BindGroup {
-        bind_group(gpu, "shadow", bgl, &[Res::BufSized(views, VIEW_STRIDE)])
+    fn bind(
+        gpu: &Gpu,
+        bgl: &wgpu::BindGroupLayout,
+        views: &wgpu::Buffer,
+        scene: &GpuScene,
+    ) -> wgpu::BindGroup {
+        let res = [
+            Res::BufSized(views, VIEW_STRIDE),
+            Res::Buf(&scene.triangles),
+        ];
+        bind_group(gpu, "shadow", bgl, &res)
     }
 
     pub fn atlas_size(&self) -> (u32, u32) {
@@ -226,14 +271,13 @@ impl ShadowPass {
     pub fn prepare(
         &mut self,
         gpu: &Gpu,
+        scene: &GpuScene,
         vpls: &[VplFrame],
         lights: &[WorldLight],
         (centre, radius): (Vec3, f32),
-        mut vpl_res: u32,
-        light_res: u32,
+        (mut vpl_res, light_res): (u32, u32),
     ) -> Result<Layout, GpuError> {
-        let near = 2e-4 * radius;
-        let far = 4.0 * radius;
+        let near = NEAR * radius;
         let width = self.max_dim.min(4096);
         let light_res = light_res.min(width / 2).max(4);
         // Shrink the VPL faces until the atlas fits the adapter.
@@ -285,14 +329,15 @@ impl ShadowPass {
         };
         if self.atlas.width() < width || self.atlas.height() < height {
             let h = height.next_power_of_two().min(self.max_dim).max(height);
-            self.atlas = Self::atlas_texture(gpu, width, h);
+            (self.atlas, self.ids) = Self::atlas_textures(gpu, width, h);
             self.atlas_view = self.atlas.create_view(&Default::default());
+            self.ids_view = self.ids.create_view(&Default::default());
             self.generation += 1;
         }
         if tiles.len() > self.view_capacity {
             self.view_capacity = tiles.len().next_power_of_two();
             self.views = Self::view_buffer(gpu, self.view_capacity);
-            self.bind_group = Self::bind(gpu, &self.bgl, &self.views);
+            self.bind_group = Self::bind(gpu, &self.bgl, &self.views, scene);
             self.generation += 1;
         }
         let (aw, ah) = (self.atlas.width() as f32, self.atlas.height() as f32);
@@ -313,8 +358,8 @@ impl ShadowPass {
                 pad: [[0.0; 4]; 10],
             });
         };
-        let full = frustum(-near, near, -near, near, near, far);
-        let half = frustum(-near, near, 0.0, near, near, far);
+        let full = frustum_reversed(-near, near, -near, near, near);
+        let half = frustum_reversed(-near, near, 0.0, near, near);
         let vpl_texel = [2.0 / vpl_res as f32, 0.0, 0.0, 0.0];
         for v in vpls {
             push(full * look_to(v.eye, v.n, v.b), vpl_texel, &mut out);
@@ -329,7 +374,8 @@ impl ShadowPass {
                 let d = l.direction.normalize();
                 let up = if d.y.abs() < 0.9 { Vec3::Y } else { Vec3::X };
                 let view = look_to(centre - d * (2.0 * radius), d, up);
-                let proj = orthographic(-radius, radius, -radius, radius, 0.0, 4.0 * radius);
+                let proj =
+                    orthographic_reversed(-radius, radius, -radius, radius, 0.0, 4.0 * radius);
                 push(
                     proj * view,
                     [0.0, 2.0 * radius / (2 * light_res) as f32, 0.0, 0.0],
@@ -376,7 +422,6 @@ impl ShadowPass {
             full_uv: [vpl_res as f32 / aw, vpl_res as f32 / ah],
             half_uv: [vpl_res as f32 / aw, vpl_res.div_ceil(2) as f32 / ah],
             near,
-            far,
             vpl_res,
         })
     }
@@ -384,11 +429,19 @@ impl ShadowPass {
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, scene: &GpuScene, timer: &mut Timer) {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("shadow"),
-            color_attachments: &[],
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: &self.ids_view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
                 view: &self.atlas_view,
                 depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
+                    load: wgpu::LoadOp::Clear(0.0), // reversed Z: infinitely far
                     store: wgpu::StoreOp::Store,
                 }),
                 stencil_ops: None,

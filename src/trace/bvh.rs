@@ -160,6 +160,30 @@ impl Bvh {
         }
     }
 
+    /// The flat layout for a GPU traversal: per node `[lo.xyz, first,
+    /// hi.xyz, count]` (first and count as f32 bit patterns; count 0 for
+    /// interior nodes, whose children are `first` and `first + 1`), and the
+    /// triangles in leaf order.
+    pub fn flat(&self) -> (Vec<[f32; 8]>, &[[Vec3; 3]]) {
+        let nodes = self
+            .nodes
+            .iter()
+            .map(|n| {
+                [
+                    n.lo.x,
+                    n.lo.y,
+                    n.lo.z,
+                    f32::from_bits(n.first),
+                    n.hi.x,
+                    n.hi.y,
+                    n.hi.z,
+                    f32::from_bits(n.count),
+                ]
+            })
+            .collect();
+        (nodes, &self.tris)
+    }
+
     pub fn triangle_count(&self) -> usize {
         self.tris.len()
     }

@@ -1,0 +1,88 @@
+// Exact shadow rays for the (pixel, VPL) pairs the indirect pass left
+// undecided (and left out of its sum), their light added, then the running
+// mean (see src/render/edges.rs).
+
+override EXACT_EDGES: bool = true;
+// VPLs per chunk: `VPL_CHUNK` of shaders/indirect.wgsl.
+override CHUNK: u32 = 511u;
+
+@group(0) @binding(0) var<uniform> sh: Shading;
+@group(0) @binding(1) var<storage, read> gbuf: array<GPixel>;
+// The indirect pass's chunks (`Chunk` in shaders/indirect.wgsl) as VPL
+// slots: a header slot (header, face_uv and view in the first three
+// fields), then CHUNK VPLs.
+@group(0) @binding(2) var<storage, read> chunks: array<Vpl>;
+@group(0) @binding(3) var<storage, read> edges: array<u32>;
+@group(0) @binding(4) var<storage, read_write> frame: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> accum: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> bvh_nodes: array<BvhNode>;
+@group(0) @binding(7) var<storage, read> bvh_tris: array<vec4<f32>>;
+@group(0) @binding(8) var atlas: texture_depth_2d;
+@group(0) @binding(9) var atlas_ids: texture_2d<u32>;
+@group(0) @binding(10) var atlas_gather: sampler;
+@group(0) @binding(11) var<storage, read> planes: array<vec4<f32>>;
+
+fn vpl(k: u32) -> Vpl {
+    return chunks[(k / CHUNK) * (CHUNK + 1u) + 1u + k % CHUNK];
+}
+
+// The light VPL `v` sends to `x` if nothing is in between (before albedo / π).
+fn ray_light(v: Vpl, o: vec3<f32>, g: f32) -> vec3<f32> {
+    let hit = occluded(o, v.position.xyz - o);
+    if (hit == BVH_GAVE_UP) {
+        return vec3<f32>(-1.0);
+    }
+    return v.power.rgb * (g * (1.0 - f32(hit)));
+}
+
+@compute @workgroup_size(8, 8)
+fn main(@builtin(global_invocation_id) id: vec3<u32>) {
+    if (id.x >= sh.width || id.y >= sh.height) {
+        return;
+    }
+    let i = id.y * sh.width + id.x;
+    var f = frame[i].rgb;
+    let px = gbuf[i];
+    if (EXACT_EDGES && px.position.w != 0.0) {
+        let x = px.position.xyz;
+        let n = px.normal.xyz;
+        let surface = bitcast<u32>(px.normal.w);
+        // Chunk 0's header slot: face_uv in `normal`, view in `tangent`.
+        let face_uv = chunks[0].normal;
+        let view = chunks[0].tangent;
+        // How far rays start off the receiver.
+        let o = x + n * view.w;
+        let c = edges[i * sh.edge_slots];
+        let count = min(c, sh.edge_slots - 1u);
+        var fix = vec3<f32>(0.0);
+        for (var e = 0u; e < count; e++) {
+            let v = vpl(edges[i * sh.edge_slots + 1u + e]);
+            let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x);
+            let l = ray_light(v, o, t.x);
+            // The tree was too deep: the map's answer.
+            fix += select(l, v.power.rgb * (t.x * t.y), l.x < 0.0);
+        }
+        if (c >= sh.edge_slots) {
+            // Out of slots: the undecided VPLs past the recorded ones kept
+            // the map's answer in the sum; replace it by the ray's.
+            var seen = 0u;
+            let total = u32(view.y);
+            for (var k = 0u; k < total; k++) {
+                let v = vpl(k);
+                let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x);
+                if (t.z > 0.0) {
+                    seen++;
+                    if (seen > count) {
+                        let l = ray_light(v, o, t.x);
+                        if (l.x >= 0.0) {
+                            fix += l - v.power.rgb * (t.x * t.y);
+                        }
+                    }
+                }
+            }
+        }
+        f += fix * px.albedo.rgb / PI;
+    }
+    frame[i] = vec4<f32>(f, 1.0);
+    accum[i] = vec4<f32>(mix(accum[i].rgb, f, sh.blend), 1.0);
+}

@@ -1,0 +1,155 @@
+// A VPL's hemicube lookup and its term at a receiver, for the passes that
+// bind `sh`, `atlas` (reversed-Z depth), `atlas_ids`, `atlas_gather` and
+// `planes` (each surface's plane (n, n · p), by id).
+
+// Must match `GpuVpl` in src/render/indirect.rs.
+struct Vpl {
+    // xyz: eye position (offset off its surface)
+    position: vec4<f32>,
+    // xyz: normal n
+    normal: vec4<f32>,
+    // xyz: tangent t; (t, b, n) is the frame the shadow views were built in
+    tangent: vec4<f32>,
+    bitangent: vec4<f32>,
+    // rgb: weighted power (P · weight)
+    power: vec4<f32>,
+    // atlas uv origins of the faces: (f0, f1), (f2, f3), (f4, unused)
+    tiles: array<vec4<f32>, 3>,
+}
+
+// Visibility of `x` (the receiver, already offset along its normal;
+// `surface` its id) from VPL
+// `v` through its hemicube: the full face along n (up b) and the upper
+// halves of the faces along ±t and ±b (up n), exactly as
+// src/render/shadow.rs builds them. Returns (visibility, undecided):
+// bilinear over the 2×2 texels, each lit if it shows the receiver's own
+// surface or lies behind the receiver. A texel that shows another surface
+// within `margin` of the receiver's depth is undecided: a floor coplanar
+// with the receiver beyond a thin wall, or the foot of a block, which the
+// map cannot tell from the receiver at its resolution. Undecided texels
+// count by depth alone in the visibility; `undecided` = 1 asks for a ray.
+fn vpl_shadow(v: Vpl, x: vec3<f32>, surface: u32, margin: f32, face_uv: vec4<f32>, near: f32,
+              lift: f32, rn: vec3<f32>) -> vec2<f32> {
+    let d = x - v.position.xyz;
+    let t = v.tangent.xyz;
+    let b = v.bitangent.xyz;
+    let n = v.normal.xyz;
+    let l = vec3<f32>(dot(d, t), dot(d, b), dot(d, n));
+    let a = abs(l);
+    var f: vec3<f32>;
+    var up: vec3<f32>;
+    var origin: vec2<f32>;
+    var size: vec2<f32>;
+    var half = true;
+    if (l.z >= a.x && l.z >= a.y) {
+        f = n;
+        up = b;
+        origin = v.tiles[0].xy;
+        size = face_uv.xy;
+        half = false;
+    } else if (a.x >= a.y) {
+        up = n;
+        size = face_uv.zw;
+        if (l.x > 0.0) {
+            f = t;
+            origin = v.tiles[0].zw;
+        } else {
+            f = -t;
+            origin = v.tiles[1].xy;
+        }
+    } else {
+        up = n;
+        size = face_uv.zw;
+        if (l.y > 0.0) {
+            f = b;
+            origin = v.tiles[1].zw;
+        } else {
+            f = -b;
+            origin = v.tiles[2].xy;
+        }
+    }
+    let depth = dot(d, f);
+    if (depth <= 0.0) {
+        return vec2<f32>(1.0, 0.0);
+    }
+    let right = cross(f, up);
+    var ndc = vec2<f32>(dot(d, right), dot(d, up)) / depth;
+    if (half) {
+        ndc.y = 2.0 * ndc.y - 1.0;
+    }
+    let local = vec2<f32>(ndc.x * 0.5 + 0.5, 0.5 - ndc.y * 0.5);
+    // The 2×2 footprint stays in the tile.
+    let half_texel = 0.5 * sh.texel;
+    let uv = clamp(origin + local * size, origin + half_texel, origin + size - half_texel);
+    let p = uv / sh.texel - 0.5;
+    let w = p - floor(p);
+    // Gather order: (0, 1), (1, 1), (1, 0), (0, 0) in texel offsets.
+    let zs = textureGather(atlas, atlas_gather, uv);
+    let ids = textureGather(0, atlas_ids, atlas_gather, uv);
+    let weights = vec4<f32>((1.0 - w.x) * w.y, w.x * w.y, w.x * (1.0 - w.y), (1.0 - w.x) * (1.0 - w.y));
+    var vis = 0.0;
+    var undecided = 0.0;
+    for (var k = 0; k < 4; k++) {
+        // Reversed Z with an infinite far plane (`frustum_reversed` in
+        // src/render/projection.rs): distance = near / z; z = 0 is nothing.
+        let gap = near / max(zs[k], 1e-38) - depth;
+        var lit = gap >= -depth / 65536.0;
+        if (ids[k] == surface) {
+            lit = true;
+        } else if (abs(gap) < margin) {
+            // Another surface within the receiver's depth band. Lit by
+            // depth, light may leak: a coplanar floor beyond a thin wall,
+            // or a wall's far end seen past the thin wall's edge, which
+            // lies between this texel's ray and the receiver's. Undecided.
+            // Shadowed by depth, a contact may darken falsely: a planar
+            // surface cannot block a segment whose two ends lie on one
+            // side of its plane, so then it is lit, unless it is coplanar
+            // with the receiver's (parallel, the receiver within twice
+            // `lift`, its offset, of its plane), where the side is moot.
+            let pl = planes[ids[k]];
+            let sr = dot(pl.xyz, x) - pl.w;
+            let sv = dot(pl.xyz, v.position.xyz) - pl.w;
+            let coplanar = abs(dot(pl.xyz, rn)) > 0.999 && abs(sr) <= 2.0 * lift;
+            if (!lit && !coplanar && sr * sv > 0.0) {
+                lit = true;
+            } else {
+                undecided = 1.0;
+            }
+        }
+        vis += select(0.0, weights[k], lit);
+    }
+    return vec2<f32>(vis, undecided);
+}
+
+// One VPL's term at receiver `x` (normal `n`, surface id `surface`):
+// (G clamped to `sh.g_max`, the shadow map's visibility, 1 if undecided),
+// or G = 0 where either side faces away. `texel_angle`: the angle of one
+// hemicube texel; `face_uv` and `near` as the chunk header holds them.
+fn vpl_term(v: Vpl, x: vec3<f32>, n: vec3<f32>, surface: u32, shadows: bool,
+            texel_angle: f32, face_uv: vec4<f32>, near: f32) -> vec3<f32> {
+    let d = x - v.position.xyz;
+    let d2 = dot(d, d);
+    let inv = inverseSqrt(max(d2, 1e-30));
+    let cos_y = dot(v.normal.xyz, d) * inv;
+    let cos_x = -dot(n, d) * inv;
+    if (cos_y <= 0.0 || cos_x <= 0.0) {
+        return vec3<f32>(0.0, 1.0, 0.0);
+    }
+    var g = cos_y * cos_x / d2;
+    if (sh.g_max > 0.0) {
+        g = min(g, sh.g_max);
+    }
+    if (!shadows) {
+        return vec3<f32>(g, 1.0, 0.0);
+    }
+    // Push the receiver off its surface by `normal_offset` texels. It then
+    // stands off by offset / cos along the ray, and a texel's sample is up
+    // to one texel off: the depth band in which its own or a coplanar
+    // surface shows.
+    let texel = texel_angle * d2 * inv;
+    let offset = sh.normal_offset * texel;
+    let margin = 2.0 * max(offset, texel) / max(cos_x, 0.3);
+    let lift = max(offset, 1e-3 * texel);
+    let s = vpl_shadow(v, x + n * offset, surface, margin, face_uv, near, lift, n);
+    return vec3<f32>(g, s.x, s.y);
+}
