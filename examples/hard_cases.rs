@@ -146,7 +146,7 @@ fn main() -> anyhow::Result<()> {
     dump("cornell", &img, &truth, 0.0)?;
     let band = bounce::metrics::contact_band(&world, &world.camera(None), (run.w, run.h), 0.02);
     println!(
-        "| Cornell box, floor within 2 cm of the blocks ({} px) | relMSE | {:.4} | |",
+        "| Cornell box, floor within 2 cm of blocks and walls ({} px) | relMSE | {:.4} | |",
         band.iter().filter(|&&m| m).count(),
         bounce::metrics::relmse_masked(&img, &truth, &band)?
     );
