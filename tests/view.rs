@@ -121,6 +121,11 @@ fn view_runs_30_frames_and_its_screenshot_matches_the_headless_render() {
             "40x40",
             "--scale",
             "1",
+            // Fewer VPLs than the default keep frames short next to the
+            // window's own redraws, so the draw-rate check below measures
+            // redraws per frame, not lavapipe's frame time.
+            "--vpls",
+            "64",
             "--frames",
             "30",
             "--screenshot",
@@ -156,7 +161,9 @@ fn view_runs_30_frames_and_its_screenshot_matches_the_headless_render() {
     assert!(e.contains("30 frames at 40x40"), "{e}");
     assert!(e.contains("CPU stages"), "{e}");
     // The window draws when a frame is done or egui asks, not in a loop.
-    // Measured here: 1.3 draws per rendered frame; with the redraw loop this
+    // Measured here: 1.3 draws per rendered frame (1.6–1.9 since issue 11's
+    // edge-ray pass, with 64 VPLs; 2.3–2.5 with the default 256, whose
+    // 80 ms frames leave egui's own redraws more room); with the redraw loop this
     // guards against, 2.6 (each draw waits behind the frame on lavapipe's
     // one queue; on a real GPU a loop draws far faster).
     let number_before = |key: &str| -> f64 {
@@ -180,6 +187,8 @@ fn view_runs_30_frames_and_its_screenshot_matches_the_headless_render() {
             "cornell_box",
             "--size",
             "40x40",
+            "--vpls",
+            "64",
             "--frames",
             "30",
             "--accumulate",

@@ -13,7 +13,7 @@
 //! ray for each undecided one past the slots.
 
 use super::indirect::IndirectPass;
-use super::shadow::Lookup;
+use super::shadow::{Lookup, hemicube_layout, hemicube_resources};
 use crate::gpu::layout::*;
 use crate::gpu::timer::Timer;
 use crate::gpu::{CachedBindGroup, GpuError, Res, bind_group, compute_pipeline_with, image_pass};
@@ -66,15 +66,10 @@ impl EdgesPass {
                     wgpu::TextureViewDimension::D2,
                     S::COMPUTE,
                 ),
-                texture(
-                    9,
-                    wgpu::TextureSampleType::Uint,
-                    wgpu::TextureViewDimension::D2,
-                    S::COMPUTE,
-                ),
-                sampler(10, wgpu::SamplerBindingType::NonFiltering, S::COMPUTE),
-                storage(11, true, S::COMPUTE),
-            ],
+            ]
+            .into_iter()
+            .chain(hemicube_layout(9))
+            .collect::<Vec<_>>(),
             &[
                 ("EXACT_EDGES", if exact { 1.0 } else { 0.0 }),
                 ("CHUNK", chunk as f64),
@@ -98,7 +93,7 @@ impl EdgesPass {
         let key = t.generation ^ (indirect.generation() << 24) ^ (shadow.generation << 48);
         let bgl = &self.bgl;
         let bg = self.bind_group.get(key, || {
-            let res = [
+            let mut res = vec![
                 Res::Buf(&t.shading),
                 Res::Buf(&t.gbuf),
                 Res::Buf(indirect.chunks()),
@@ -108,10 +103,8 @@ impl EdgesPass {
                 Res::Buf(&l.bvh.nodes),
                 Res::Buf(&l.bvh.tris),
                 Res::View(&shadow.atlas_view),
-                Res::View(&shadow.ids_view),
-                Res::Sampler(&shadow.gather),
-                Res::Buf(l.planes),
             ];
+            res.extend(hemicube_resources(l));
             bind_group(gpu, "edges", bgl, &res)
         });
         image_pass(encoder, timer, "edges", (&self.pipeline, bg), &[], t.size);

@@ -7,7 +7,9 @@
 //! and summed by one dispatch per chunk. On lavapipe this is about 6× faster
 //! than reading them from a storage buffer.
 
-use super::shadow::{Layout, Lookup, VplFrame, lookup_layout, lookup_resources};
+use super::shadow::{
+    Layout, Lookup, VplFrame, hemicube_layout, hemicube_resources, lookup_layout, lookup_resources,
+};
 use crate::gpu::layout::*;
 use crate::gpu::timer::Timer;
 use crate::gpu::{
@@ -130,15 +132,8 @@ impl IndirectPass {
                     storage(6, true, S::COMPUTE),
                     storage(7, false, S::COMPUTE),
                     storage(8, false, S::COMPUTE),
-                    texture(
-                        9,
-                        wgpu::TextureSampleType::Uint,
-                        wgpu::TextureViewDimension::D2,
-                        S::COMPUTE,
-                    ),
-                    sampler(10, wgpu::SamplerBindingType::NonFiltering, S::COMPUTE),
-                    storage(11, true, S::COMPUTE),
                 ],
+                hemicube_layout(9),
             ]
             .concat(),
             &[
@@ -246,10 +241,8 @@ impl IndirectPass {
                 Res::Buf(&t.direct),
                 Res::Buf(&t.frame),
                 Res::Buf(&t.edges),
-                Res::View(&shadow.ids_view),
-                Res::Sampler(&shadow.gather),
-                Res::Buf(l.planes),
             ]);
+            res.extend(hemicube_resources(l));
             bind_group(gpu, "indirect", bgl, &res)
         });
         image_pass(

@@ -109,6 +109,34 @@ fn pack(tiles: &[Tile], width: u32) -> (Vec<(u32, u32)>, u32) {
     (pos, y + shelf)
 }
 
+/// The bindings `shaders/hemicube.wgsl` needs beside the depth atlas, from
+/// `first` on: the surface-id atlas, the gather sampler, the surface planes.
+pub fn hemicube_layout(first: u32) -> Vec<wgpu::BindGroupLayoutEntry> {
+    vec![
+        texture(
+            first,
+            wgpu::TextureSampleType::Uint,
+            wgpu::TextureViewDimension::D2,
+            S::COMPUTE,
+        ),
+        sampler(
+            first + 1,
+            wgpu::SamplerBindingType::NonFiltering,
+            S::COMPUTE,
+        ),
+        storage(first + 2, true, S::COMPUTE),
+    ]
+}
+
+/// The resources for `hemicube_layout`'s bindings.
+pub fn hemicube_resources<'a>(l: &Lookup<'a>) -> [Res<'a>; 3] {
+    [
+        Res::View(&l.shadow.ids_view),
+        Res::Sampler(&l.shadow.gather),
+        Res::Buf(l.planes),
+    ]
+}
+
 /// Bindings 0–4 of every pass that looks shadows up (`shaders/lookup.wgsl`):
 /// shading uniform, G-buffer, shadow views, atlas, comparison sampler.
 pub fn lookup_layout() -> Vec<wgpu::BindGroupLayoutEntry> {
