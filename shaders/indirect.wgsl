@@ -22,8 +22,8 @@ override EXACT_EDGES: bool = true;
 
 // Must match `ChunkHeader` + VPL_CHUNK × `GpuVpl` in src/render/indirect.rs.
 struct Chunk {
-    // x: VPLs in this chunk, y: 1 for the first chunk, z: 1 for the last,
-    // w: the chunk's index
+    // x: VPLs in this chunk, y: 1 for the first chunk, z: unused (the edges
+    // pass blends the mean), w: the chunk's index
     header: vec4<u32>,
     // xy: uv size of a full face, zw: of a half face
     face_uv: vec4<f32>,

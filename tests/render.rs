@@ -39,20 +39,27 @@ fn reference(scene: &Scene, size: u32, spp: u32) -> Frame {
     bounce::reference::render(&w, &bvh, &s, &|| {}).unwrap()
 }
 
+/// Settings for Keller accumulation at `w`×`h`: clamp off, `vpls` VPLs.
+fn accumulating((w, h): (u32, u32), vpls: usize) -> Settings {
+    Settings {
+        width: w,
+        height: h,
+        vpls,
+        clamp: 0.0,
+        accumulate: true,
+        ..Settings::default()
+    }
+}
+
 /// Accumulates `frames` frames (clamp off) and returns the images after
 /// each frame count in `checkpoints`.
 fn accumulate(scene: &Scene, size: u32, vpls: usize, checkpoints: &[u32]) -> Vec<Frame> {
     let world = scene.world(0.0);
     let s = Settings {
-        width: size,
-        height: size,
-        vpls,
-        clamp: 0.0,
-        accumulate: true,
         // Keller accumulation with stratified inverse-CDF draws: the test is
         // about the renderer's physics, and the thresholds were measured with it.
         sampler: bounce::vpl::SamplerKind::Stratified,
-        ..Settings::default()
+        ..accumulating((size, size), vpls)
     };
     let mut r = renderer(scene, &world, s);
     let cam = world.camera(None);
@@ -404,15 +411,7 @@ fn accumulate_view(
     frames: u32,
 ) -> Frame {
     let world = scene.world(0.0);
-    let s = Settings {
-        width: w,
-        height: h,
-        vpls,
-        clamp: 0.0,
-        accumulate: true,
-        ..Settings::default()
-    };
-    let mut r = renderer(scene, &world, s);
+    let mut r = renderer(scene, &world, accumulating((w, h), vpls));
     let cam = world.camera(Some(camera));
     let mut img = None;
     for _ in 0..frames {

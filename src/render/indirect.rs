@@ -198,12 +198,7 @@ impl IndirectPass {
             let part =
                 &vpls[(c * self.chunk).min(vpls.len())..((c + 1) * self.chunk).min(vpls.len())];
             let header = ChunkHeader {
-                header: [
-                    part.len() as u32,
-                    (c == 0) as u32,
-                    (c + 1 == n_chunks) as u32,
-                    c as u32,
-                ],
+                header: [part.len() as u32, (c == 0) as u32, 0, c as u32],
                 face_uv: [
                     layout.full_uv[0],
                     layout.full_uv[1],

@@ -32,17 +32,8 @@ pub fn perspective(yfov: f32, aspect: f32, near: f32, far: Option<f32>) -> Mat4 
     )
 }
 
-/// A general (possibly off-centre) perspective frustum; l, r, b, t on the near plane.
-pub fn frustum(l: f32, r: f32, b: f32, t: f32, n: f32, f: f32) -> Mat4 {
-    Mat4::from_cols(
-        Vec4::new(2.0 * n / (r - l), 0.0, 0.0, 0.0),
-        Vec4::new(0.0, 2.0 * n / (t - b), 0.0, 0.0),
-        Vec4::new((r + l) / (r - l), (t + b) / (t - b), f / (n - f), -1.0),
-        Vec4::new(0.0, 0.0, n * f / (n - f), 0.0),
-    )
-}
-
-/// The frustum's reversed-Z, infinite-far form: depth `near / d` at view
+/// A general (possibly off-centre) perspective frustum, l, r, b, t on the
+/// near plane, in reversed-Z, infinite-far form: depth `near / d` at view
 /// distance d (1 on the near plane, → 0 at infinity). A float depth buffer
 /// then keeps the same relative precision, about 2⁻²⁴ of d, at every
 /// distance; standard Z loses it as d²/near (1.5 mm at 5 m with a 1 mm near
@@ -103,8 +94,8 @@ mod tests {
 
     #[test]
     fn half_frustum_covers_the_upper_half() {
-        let (n, f) = (0.01, 10.0);
-        let half = frustum(-n, n, 0.0, n, n, f);
+        let n = 0.01;
+        let half = frustum_reversed(-n, n, 0.0, n, n);
         let p = half.project_point3(Vec3::new(0.0, 0.0, -1.0));
         assert!((p.y + 1.0).abs() < 1e-5 && p.z > 0.0 && p.z < 1.0);
         let p = half.project_point3(Vec3::new(0.0, 1.0, -1.0));

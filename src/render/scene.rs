@@ -340,8 +340,8 @@ impl GpuBvh {
         let (mut nodes, tris) = bvh.flat();
         if nodes.is_empty() {
             // An empty box: the root test fails, nothing is ever hit.
-            let (inf, nan0) = (f32::INFINITY, f32::from_bits(0));
-            nodes.push([inf, inf, inf, nan0, -inf, -inf, -inf, f32::from_bits(1)]);
+            let inf = f32::INFINITY;
+            nodes.push([inf, inf, inf, 0.0, -inf, -inf, -inf, f32::from_bits(1)]);
         }
         let mut data: Vec<Vec4> = tris.iter().flatten().map(|v| v.extend(0.0)).collect();
         if data.is_empty() {
