@@ -45,10 +45,18 @@ struct Shading {
     blend: f32,
     // receiver offset along its normal, in shadow texels at the receiver
     normal_offset: f32,
-    pad1: f32,
+    // K of the K×K interleaving pattern (src/render/filter.rs)
+    interleave: u32,
     // size of one atlas texel in uv units
     texel: vec2<f32>,
-    pad2: vec2<f32>,
+    // the filter's weight of neighbours relative to the pixel itself
+    neighbours: f32,
+    pad: f32,
+}
+
+// The interleaving subset of pixel `p`: its place in its K×K tile.
+fn pixel_subset(p: vec2<u32>, k: u32) -> u32 {
+    return (p.x % k) + k * (p.y % k);
 }
 
 const PI: f32 = 3.14159265358979;

@@ -1,8 +1,6 @@
 // Exact shadow rays for the (pixel, VPL) pairs the indirect pass left
-// undecided (and left out of its sum), their light added, then the running
-// mean (see src/render/edges.rs).
-
-override EXACT_EDGES: bool = true;
+// undecided (and left out of its sum), their light added to the pixel's
+// VPL sum (see src/render/edges.rs).
 // VPLs per chunk: `VPL_CHUNK` of shaders/indirect.wgsl.
 override CHUNK: u32 = 511u;
 
@@ -13,8 +11,10 @@ override CHUNK: u32 = 511u;
 // fields), then CHUNK VPLs.
 @group(0) @binding(2) var<storage, read> chunks: array<Vpl>;
 @group(0) @binding(3) var<storage, read> edges: array<u32>;
-@group(0) @binding(4) var<storage, read_write> frame: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> accum: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> irradiance: array<vec4<f32>>;
+// Per interleaving subset: its first chunk and its VPLs
+// (`IndirectPass::subsets` in src/render/indirect.rs).
+@group(0) @binding(5) var<storage, read> subsets: array<vec2<u32>>;
 @group(0) @binding(6) var<storage, read> bvh_nodes: array<BvhNode>;
 @group(0) @binding(7) var<storage, read> bvh_tris: array<vec4<f32>>;
 @group(0) @binding(8) var atlas: texture_depth_2d;
@@ -41,9 +41,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         return;
     }
     let i = id.y * sh.width + id.x;
-    var f = frame[i].rgb;
     let px = gbuf[i];
-    if (EXACT_EDGES && px.position.w != 0.0) {
+    if (px.position.w != 0.0) {
         let x = px.position.xyz;
         let n = px.normal.xyz;
         let surface = bitcast<u32>(px.normal.w);
@@ -64,11 +63,13 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         }
         if (c >= sh.edge_slots) {
             // Out of slots: the undecided VPLs past the recorded ones kept
-            // the map's answer in the sum; replace it by the ray's.
+            // the map's answer in the sum; replace it by the ray's. The
+            // pixel gathered its subset's VPLs, which lie in consecutive
+            // chunks from the subset's first.
             var seen = 0u;
-            let total = u32(view.y);
-            for (var k = 0u; k < total; k++) {
-                let v = vpl(k);
+            let range = subsets[pixel_subset(id.xy, sh.interleave)];
+            for (var k = 0u; k < range.y; k++) {
+                let v = vpl(range.x * CHUNK + k);
                 let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x);
                 if (t.z > 0.0) {
                     seen++;
@@ -81,8 +82,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
                 }
             }
         }
-        f += fix * px.albedo.rgb / PI;
+        if (count > 0u || c >= sh.edge_slots) {
+            irradiance[i] = vec4<f32>(irradiance[i].rgb + fix, 1.0);
+        }
     }
-    frame[i] = vec4<f32>(f, 1.0);
-    accum[i] = vec4<f32>(mix(accum[i].rgb, f, sh.blend), 1.0);
 }

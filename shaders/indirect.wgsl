@@ -1,5 +1,6 @@
 // Indirect light (and area lights' direct light) from the VPLs, with a
-// clamped geometry term and per-VPL hemicube shadows; then the running mean.
+// clamped geometry term and per-VPL hemicube shadows: each pixel's sum over
+// its interleaving subset, before albedo.
 //
 // VPLs come in chunks of a uniform buffer (one dispatch per chunk, bound
 // with a dynamic offset): every invocation reads the same VPL at the same
@@ -20,16 +21,20 @@ override SHADOWS: bool = true;
 // floor; the ray can.
 override EXACT_EDGES: bool = true;
 
+// Read the pixels from the deinterleaved G-buffer (shaders/split.wgsl)
+// rather than straight from the G-buffer, every K-th pixel.
+override DEINTERLEAVED: bool = false;
+
 // Must match `ChunkHeader` + VPL_CHUNK × `GpuVpl` in src/render/indirect.rs.
 struct Chunk {
-    // x: VPLs in this chunk, y: 1 for the first chunk, z: unused (the edges
-    // pass blends the mean), w: the chunk's index
+    // x: VPLs in this chunk, y: 1 for its subset's first chunk, z: the
+    // interleaving subset whose pixels it lights, w: the chunk's index
     header: vec4<u32>,
     // xy: uv size of a full face, zw: of a half face
     face_uv: vec4<f32>,
-    // x: near plane of the VPL views (far: infinite), y: VPLs in all
-    // chunks, z: angle of one texel,
-    // w: how far exact shadow rays start off the receiver
+    // x: near plane of the VPL views (far: infinite), y: unused,
+    // z: angle of one texel, w: how far exact shadow rays start off the
+    // receiver
     view: vec4<f32>,
     pad: array<vec4<f32>, 5>,
     vpls: array<Vpl, VPL_CHUNK>,
@@ -41,21 +46,34 @@ struct Chunk {
 @group(0) @binding(3) var atlas: texture_depth_2d;
 @group(0) @binding(4) var atlas_sampler: sampler_comparison;
 @group(0) @binding(5) var<uniform> chunk: Chunk;
-@group(0) @binding(6) var<storage, read> direct: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> frame: array<vec4<f32>>;
-@group(0) @binding(8) var<storage, read_write> edges: array<u32>;
-@group(0) @binding(9) var atlas_ids: texture_2d<u32>;
-@group(0) @binding(10) var atlas_gather: sampler;
-@group(0) @binding(11) var<storage, read> planes: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> irradiance: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read_write> edges: array<u32>;
+@group(0) @binding(8) var atlas_ids: texture_2d<u32>;
+@group(0) @binding(9) var atlas_gather: sampler;
+@group(0) @binding(10) var<storage, read> planes: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read> split: array<GPixel>;
 
+// One dispatch per chunk over the pixels of its subset: invocation (u, v)
+// is pixel (u K + sx, v K + sy), (sx, sy) the subset's place in the K×K
+// tile. Every invocation of a dispatch reads the same VPLs.
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    let pi = pixel_index(id);
-    if (pi < 0) {
+    let k = sh.interleave;
+    let s = chunk.header.z;
+    let p = id.xy * k + vec2<u32>(s % k, s / k);
+    if (p.x >= sh.width || p.y >= sh.height) {
         return;
     }
-    let i = u32(pi);
-    let px = gbuf[i];
+    let i = p.y * sh.width + p.x;
+    let first = chunk.header.y == 1u;
+    var px: GPixel;
+    if (DEINTERLEAVED) {
+        let bw = (sh.width + k - 1u) / k;
+        let bh = (sh.height + k - 1u) / k;
+        px = split[s * bw * bh + id.y * bw + id.x];
+    } else {
+        px = gbuf[i];
+    }
     var sum = vec3<f32>(0.0);
     var recorded = 0u;
     var overflow = false;
@@ -63,21 +81,21 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let x = px.position.xyz;
         let n = px.normal.xyz;
         let surface = bitcast<u32>(px.normal.w);
-        if (EXACT_EDGES && chunk.header.y == 0u) {
+        if (EXACT_EDGES && !first) {
             let c = edges[i * sh.edge_slots];
             recorded = min(c, sh.edge_slots - 1u);
             overflow = c >= sh.edge_slots;
         }
         let count = chunk.header.x;
-        for (var k = 0u; k < count; k++) {
-            let v = chunk.vpls[k];
+        for (var j = 0u; j < count; j++) {
+            let v = chunk.vpls[j];
             let t = vpl_term(v, x, n, surface, SHADOWS, chunk.view.z, chunk.face_uv, chunk.view.x);
             var vis = t.y;
             if (EXACT_EDGES && t.z > 0.0) {
                 if (recorded < sh.edge_slots - 1u) {
                     // Left to the edges pass, which adds it with the ray's
                     // visibility.
-                    edges[i * sh.edge_slots + 1u + recorded] = chunk.header.w * VPL_CHUNK + k;
+                    edges[i * sh.edge_slots + 1u + recorded] = chunk.header.w * VPL_CHUNK + j;
                     recorded++;
                     vis = 0.0;
                 } else {
@@ -87,18 +105,16 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             }
             sum += v.power.rgb * (t.x * vis);
         }
-        sum = sum * px.albedo.rgb / PI;
     }
-    var f: vec3<f32>;
-    if (chunk.header.y == 1u) {
-        f = direct[i].rgb + sum;
-    } else {
-        f = frame[i].rgb + sum;
+    if (!first) {
+        sum += irradiance[i].rgb;
     }
-    frame[i] = vec4<f32>(f, 1.0);
+    irradiance[i] = vec4<f32>(sum, 1.0);
     if (EXACT_EDGES) {
         // The count, or edge_slots for a pixel that ran out of slots.
         edges[i * sh.edge_slots] = select(recorded, sh.edge_slots, overflow);
     }
-    // The edges pass adds the exact rays' corrections and blends the mean.
+    // The edges pass adds the exact rays' corrections; the filter pass
+    // (src/render/filter.rs) reconstructs the tile's sum, multiplies by
+    // albedo / π, adds the direct light and blends the running mean.
 }

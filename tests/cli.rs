@@ -313,20 +313,42 @@ fn flicker_reports_temporal_and_per_frame_error() {
 fn bench_writes_csv_markdown_and_plot() {
     let dir = temp_dir("cli-bench");
     let args = [
-        "bench", "--vpls", "16,32", "--frames", "3", "--size", "16x16", "--spp", "8", "--seeds",
-        "2", "--out", "b",
+        "bench",
+        "--vpls",
+        "16,32",
+        "--interleave",
+        "1,4",
+        "--frames",
+        "3",
+        "--size",
+        "16x16",
+        "--spp",
+        "8",
+        "--seeds",
+        "2",
+        "--out",
+        "b",
     ];
     let o = bounce(&args, &dir);
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(dir.join("b/bench.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 3 * 2, "{csv}");
+    // 3 samplers × 2 K × 2 N.
+    assert_eq!(csv.lines().count(), 1 + 3 * 2 * 2, "{csv}");
     for s in ["mh,", "cdf,", "stratified,"] {
-        assert_eq!(csv.lines().filter(|l| l.starts_with(s)).count(), 2, "{csv}");
+        assert_eq!(csv.lines().filter(|l| l.starts_with(s)).count(), 4, "{csv}");
+        for k in ["1,", "4,"] {
+            let sk = format!("{s}{k}");
+            assert_eq!(
+                csv.lines().filter(|l| l.starts_with(&sk)).count(),
+                2,
+                "{csv}"
+            );
+        }
     }
+    let md = std::fs::read_to_string(dir.join("b/bench.md")).unwrap();
     assert!(
-        std::fs::read_to_string(dir.join("b/bench.md"))
-            .unwrap()
-            .contains("| mh | 16 |")
+        md.contains("| mh | 1 | 16 |") && md.contains("| mh | 4 | 32 |"),
+        "{md}"
     );
     let png = dir.join("b/bench.png");
     if std::path::Path::new("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf").exists() {
@@ -426,6 +448,7 @@ fn absurd_numbers_are_refused_cleanly() {
         "--light-shadow-res",
         "--normal-offset",
         "--view-points",
+        "--interleave",
         "--seed",
     ];
     let mut cases: Vec<(&str, &str)> = Vec::new();
@@ -463,7 +486,15 @@ fn absurd_numbers_are_refused_cleanly() {
     ]) {
         cases.push(("view", f));
     }
-    for f in ["--vpls", "--frames", "--fps", "--size", "--spp", "--seeds"] {
+    for f in [
+        "--vpls",
+        "--interleave",
+        "--frames",
+        "--fps",
+        "--size",
+        "--spp",
+        "--seeds",
+    ] {
         cases.push(("bench", f));
     }
     let mut refused = 0;

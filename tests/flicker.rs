@@ -65,6 +65,9 @@ fn ratio_interval(pairs: &[(f64, f64)]) -> (f64, f64, f64) {
 struct Case {
     scene: Scene,
     camera_moves: bool,
+    /// Interleaving K: 1 (every pixel gathers every VPL) for the sampler's
+    /// own tests, the default 4 for `interleaving_keeps_mh_steady`.
+    interleave: u32,
 }
 
 impl Case {
@@ -72,6 +75,7 @@ impl Case {
         Self {
             scene: scene_from(&cornell_box_moving(motion, false)),
             camera_moves,
+            interleave: 1,
         }
     }
 
@@ -115,6 +119,7 @@ impl Case {
             vpls: VPLS,
             sampler: kind,
             seed,
+            interleave: self.interleave,
             ..Settings::default()
         };
         let mut r = Renderer::new(gpu, &self.scene, &w0, s).unwrap();
@@ -212,18 +217,64 @@ fn compare(name: &str, case: &Case, refs: &[Frame], static_view: bool) -> [Pairs
 ///   that of independent draws, which stratification beats by 10–20 % at
 ///   this N; the bound catches a broken weight, which costs far more.
 fn check(name: &str, r: [Pairs; 2]) {
+    check_te(name, &r);
     for (k, base, rel_bound) in [(0, "cdf", 1.1), (1, "stratified", 1.3)] {
-        let (te_b, te_mh) = Pairs::mean(&r[k].te);
         let (rel_b, rel_mh) = Pairs::mean(&r[k].rel);
+        assert!(
+            rel_mh <= rel_bound * rel_b,
+            "{name}: MH relMSE {rel_mh:.5} is more than {rel_bound}x {base}'s {rel_b:.5}"
+        );
+    }
+}
+
+/// TE: MH's at most half of either baseline's.
+fn check_te(name: &str, r: &[Pairs; 2]) {
+    for (k, base) in [(0, "cdf"), (1, "stratified")] {
+        let (te_b, te_mh) = Pairs::mean(&r[k].te);
         assert!(te_b > 0.0, "{name}: {base} frames do not change at all");
         assert!(
             te_mh <= 0.5 * te_b,
             "{name}: MH TE {te_mh:.5} is not at most half of {base}'s {te_b:.5}"
         );
-        assert!(
-            rel_mh <= rel_bound * rel_b,
-            "{name}: MH relMSE {rel_mh:.5} is more than {rel_bound}x {base}'s {rel_b:.5}"
+    }
+}
+
+/// With the default 4×4 interleaving, MH keeps its flicker gain: in the
+/// static view and under the moving light, MH's TE stays at most half of
+/// either baseline's, the bound of the K = 1 tests above. A slot keeps its
+/// subset, so a chain that keeps its state keeps lighting the same pixels;
+/// turning the subsets every frame (the accumulation's rotation in every
+/// frame, `Renderer::upload`) makes kept VPLs jump between pixels: the
+/// static TE ratio against cdf goes from 0.205 to 0.589 and this test
+/// fails (mutation check). Measured (24 seeds): TE ratios 0.205 / 0.219
+/// (static, against cdf / stratified), 0.287 / 0.294 (light); at K = 1 over
+/// 96 seeds 0.22 / 0.22 and 0.30 / 0.31.
+///
+/// relMSE is printed, not bounded, at this K: measured MH's relMSE is
+/// 1.08× cdf's and 1.35× stratified's in the static view, 1.09× and 1.08×
+/// under the moving light. Every
+/// subset of a stratified draw is itself stratified (slot i mod 16 takes
+/// every 16th stratum), so at 8 VPLs per pixel stratification's lead over
+/// independent draws grows; MH's chains, once mixed, are independent draws.
+/// The trade (README, Flicker): MH flickers a fifth as much.
+#[test]
+fn interleaving_keeps_mh_steady() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    for (name, light) in [("static, K = 4", false), ("light, K = 4", true)] {
+        let mut case = Case::new(
+            Motion {
+                light,
+                block: false,
+            },
+            false,
         );
+        case.interleave = 4;
+        let refs = if light {
+            case.reference(FRAMES)
+        } else {
+            vec![case.reference(1)[0].clone(); FRAMES as usize]
+        };
+        check_te(name, &compare(name, &case, &refs, !light));
     }
 }
 

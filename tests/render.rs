@@ -39,7 +39,10 @@ fn reference(scene: &Scene, size: u32, spp: u32) -> Frame {
     bounce::reference::render(&w, &bvh, &s, &|| {}).unwrap()
 }
 
-/// Settings for Keller accumulation at `w`×`h`: clamp off, `vpls` VPLs.
+/// Settings for Keller accumulation at `w`×`h`: clamp off, `vpls` VPLs,
+/// every pixel gathering every VPL (K = 1: these tests are about light
+/// transport and visibility; `interleaved_vpls_converge_to_the_reference`
+/// is about interleaving).
 fn accumulating((w, h): (u32, u32), vpls: usize) -> Settings {
     Settings {
         width: w,
@@ -47,18 +50,25 @@ fn accumulating((w, h): (u32, u32), vpls: usize) -> Settings {
         vpls,
         clamp: 0.0,
         accumulate: true,
+        interleave: 1,
         ..Settings::default()
     }
 }
 
-/// Accumulates `frames` frames (clamp off) and returns the images after
-/// each frame count in `checkpoints`.
-fn accumulate(scene: &Scene, size: u32, vpls: usize, checkpoints: &[u32]) -> Vec<Frame> {
+/// Accumulates `frames` frames (clamp off, K×K interleaving) and returns
+/// the images after each frame count in `checkpoints`.
+fn accumulate(
+    scene: &Scene,
+    size: u32,
+    (vpls, interleave): (usize, u32),
+    checkpoints: &[u32],
+) -> Vec<Frame> {
     let world = scene.world(0.0);
     let s = Settings {
         // Keller accumulation with stratified inverse-CDF draws: the test is
         // about the renderer's physics, and the thresholds were measured with it.
         sampler: bounce::vpl::SamplerKind::Stratified,
+        interleave,
         ..accumulating((size, size), vpls)
     };
     let mut r = renderer(scene, &world, s);
@@ -72,6 +82,22 @@ fn accumulate(scene: &Scene, size: u32, vpls: usize, checkpoints: &[u32]) -> Vec
         }
     }
     out
+}
+
+/// The pixels of the default view at `size`² whose centre ray hits a
+/// surface that emits nothing.
+fn reflecting_pixels(scene: &Scene, size: u32) -> Vec<bool> {
+    let (world, bvh) = world_and_bvh(scene, 0.0);
+    let cam = world.camera(None);
+    (0..size * size)
+        .map(|i| {
+            let d = cam
+                .direction((i % size) as f32 + 0.5, (i / size) as f32 + 0.5, size, size)
+                .normalize();
+            bvh.intersect(&bounce::trace::Ray::new(cam.position, d), f32::INFINITY)
+                .is_some_and(|h| world.material(h.tri as usize).emission == Vec3::ZERO)
+        })
+        .collect()
 }
 
 /// Mean over the pixels where the reference is in its darkest tenth (of the
@@ -104,10 +130,32 @@ fn dark_region_ratio(img: &Frame, truth: &Frame) -> f64 {
 /// 11 %, and shadows that leak brighten the dark region several times.
 #[test]
 fn accumulated_vpls_converge_to_the_reference() {
+    converges_to_the_reference(1, &[4, 16, 64]);
+}
+
+/// The same test with 4×4 interleaving: each pixel gathers one of 16
+/// subsets per frame (16 of the 256 VPLs, weighted 16), the subsets turn
+/// every frame, and the filter's share falls as 1/(f + 1), so the mean
+/// converges to the unfiltered per-pixel estimate, which is unbiased. It
+/// gathers 1/16 of the VPLs per pixel and frame; it runs 4× the frames of
+/// K = 1 (16, 64, 256), a quarter of K = 1's VPL evaluations per pixel, and
+/// is held to the same bounds. Measured on lavapipe: SMAPE 0.072, 0.047,
+/// 0.033, relMSE 0.056, 0.024, 0.0062, mean ratio 1.003, reflected-light
+/// ratio 1.002, dark-region ratio 1.027. Mutation checks: a subset weight
+/// of 15 instead of K² = 16 (`prepare::gpu_vpls`) puts the reflected-light
+/// ratio at 0.946 and fails; the filter at full weight in every frame
+/// (`neighbours` 1 while accumulating) stalls SMAPE at 0.065, 0.059 (its
+/// blur stays in the mean) and fails the convergence check.
+#[test]
+fn interleaved_vpls_converge_to_the_reference() {
+    converges_to_the_reference(4, &[16, 64, 256]);
+}
+
+fn converges_to_the_reference(interleave: u32, checkpoints: &[u32]) {
     let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
     let scene = open("cornell_box").unwrap();
     let truth = reference(&scene, 32, 2048);
-    let imgs = accumulate(&scene, 32, 256, &[4, 16, 64]);
+    let imgs = accumulate(&scene, 32, (256, interleave), checkpoints);
     let smape: Vec<f64> = imgs
         .iter()
         .map(|i| metrics::smape(i, &truth).unwrap())
@@ -122,6 +170,12 @@ fn accumulated_vpls_converge_to_the_reference() {
         "SMAPE must keep falling: {smape:?}"
     );
     assert!(relmse[0] > relmse[2], "relMSE must fall: {relmse:?}");
+    // Four times the frames: noise falls by half, and a bias (a filter
+    // that never lets go) would stall it at its floor.
+    assert!(
+        smape[2] < 0.8 * smape[1],
+        "SMAPE stalls between the last two checkpoints: {smape:?}"
+    );
     assert!(smape[2] < 0.06, "SMAPE after 64 frames {}", smape[2]);
     assert!(relmse[2] < 0.02, "relMSE after 64 frames {}", relmse[2]);
     let last = &imgs[2];
@@ -129,6 +183,23 @@ fn accumulated_vpls_converge_to_the_reference() {
     assert!(
         (ratio - 1.0).abs() < 0.03,
         "image mean ratio {ratio:.4} (flux or a bounce is off)"
+    );
+    // The emitter's pixels are a third of the image mean and owe nothing
+    // to the VPLs: the mean over the rest sees a VPL weight that is off.
+    let mask = reflecting_pixels(&scene, 32);
+    let masked = |f: &Frame| -> f64 {
+        f.pixels
+            .iter()
+            .zip(&mask)
+            .filter(|(_, m)| **m)
+            .map(|(p, _)| (p.x + p.y + p.z) as f64)
+            .sum()
+    };
+    let reflected = masked(last) / masked(&truth);
+    eprintln!("reflected-light mean ratio {reflected:.4}");
+    assert!(
+        (reflected - 1.0).abs() < 0.03,
+        "mean ratio {reflected:.4} over the pixels that see no emitter"
     );
     let dark = dark_region_ratio(last, &truth);
     eprintln!("mean ratio {ratio:.4}, dark-region ratio {dark:.3}");
@@ -187,7 +258,7 @@ fn punctual_lights_match_the_reference() {
     let scene = scene_from(&b.finish(&[geo, sn, dn, cam]));
 
     let truth = reference(&scene, 32, 1024);
-    let imgs = accumulate(&scene, 32, 128, &[32]);
+    let imgs = accumulate(&scene, 32, (128, 1), &[32]);
     let img = &imgs[0];
     let ratio = img.mean() / truth.mean();
     assert!((ratio - 1.0).abs() < 0.03, "mean ratio {ratio:.4}");
@@ -605,4 +676,118 @@ fn contact_shadows_stay_tight() {
         e <= BEFORE,
         "relMSE {e:.4} in the contact band, above {BEFORE} before issue 11"
     );
+}
+
+// ---- interleaving -----------------------------------------------------------
+
+/// For each pixel of `camera`'s view at `w`×`h` (centre rays): the dark side
+/// of a geometric edge. The pixel sees a surface, and within `r` pixels
+/// (either axis) is a pixel on another surface (normals more than 25°
+/// apart, or the step between them more than 17° off the pixel's tangent
+/// plane) that `lit` shows at least twice as bright.
+fn dark_edge_pixels(
+    world: &World,
+    camera: &bounce::scene::Camera,
+    (w, h): (u32, u32),
+    r: i32,
+    lit: &Frame,
+) -> Vec<bool> {
+    use bounce::trace::{Bvh, Ray, geometric_normal};
+    let bvh = Bvh::build(&world.triangles);
+    let hits: Vec<Option<(Vec3, Vec3)>> = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let d = camera
+                .direction(x as f32 + 0.5, y as f32 + 0.5, w, h)
+                .normalize();
+            let hit = bvh.intersect(&Ray::new(camera.position, d), f32::INFINITY)?;
+            let n = geometric_normal(&world.triangles[hit.tri as usize]);
+            Some((
+                camera.position + d * hit.t,
+                if n.dot(d) > 0.0 { -n } else { n },
+            ))
+        })
+        .collect();
+    let lum = |i: usize| {
+        let p = lit.pixels[i];
+        p.x + p.y + p.z
+    };
+    (0..(w * h) as usize)
+        .map(|i| {
+            let Some((xp, np)) = hits[i] else {
+                return false;
+            };
+            let (x, y) = ((i as u32 % w) as i32, (i as u32 / w) as i32);
+            (-r..=r).any(|dy| {
+                (-r..=r).any(|dx| {
+                    let (qx, qy) = (x + dx, y + dy);
+                    if qx < 0 || qy < 0 || qx >= w as i32 || qy >= h as i32 {
+                        return false;
+                    }
+                    let j = (qy as u32 * w + qx as u32) as usize;
+                    let Some((xq, nq)) = hits[j] else {
+                        return false;
+                    };
+                    let step = xq - xp;
+                    let other =
+                        np.dot(nq) < 0.9 || np.dot(step).abs() > 0.3 * step.length().max(1e-9);
+                    other && lum(j) >= 2.0 * lum(i)
+                })
+            })
+        })
+        .collect()
+}
+
+/// The filter does not bleed light across an edge. On the Cornell box at
+/// 128×128 with 1024 VPLs (MH, the same VPLs either way), the pixels on the
+/// dark side of a geometric edge (the blocks' shadowed faces against the
+/// lit floor and walls and their top faces, the walls' corners) keep the
+/// brightness of the K = 1 image at K = 4. Measured on lavapipe: 1041
+/// pixels at 1.058 of K = 1's. What is left is blur within a surface: the
+/// darkest line of a room's corner, next to brighter pixels of its own
+/// wall. The block's front face under its lit top, across the edge, is
+/// 0.0033 against K = 1's 0.0040 (column 80). Bound: 1.10. Mutation check:
+/// with the geometry weights off (`geometry_weight` in shaders/filter.wgsl
+/// returning 1), the dark side reads 1.43 (that front face: 0.071, 18×),
+/// so this test fails.
+#[test]
+fn the_filter_does_not_bleed_across_edges() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = open("cornell_box").unwrap();
+    let world = scene.world(0.0);
+    let cam = world.camera(None);
+    let size = (128, 128);
+    let image = |interleave: u32| {
+        let s = Settings {
+            width: size.0,
+            height: size.1,
+            vpls: 1024,
+            interleave,
+            ..Settings::default()
+        };
+        renderer(&scene, &world, s)
+            .render(&world, &cam)
+            .unwrap()
+            .image
+    };
+    let (full, interleaved) = (image(1), image(4));
+    let mask = dark_edge_pixels(&world, &cam, size, 2, &full);
+    let pixels = mask.iter().filter(|&&m| m).count();
+    let lum = |f: &Frame| -> f64 {
+        f.pixels
+            .iter()
+            .zip(&mask)
+            .filter(|(_, m)| **m)
+            .map(|(p, _)| (p.x + p.y + p.z) as f64)
+            .sum()
+    };
+    let ratio = lum(&interleaved) / lum(&full);
+    let whole = interleaved.mean() / full.mean();
+    eprintln!("dark side of edges: {pixels} pixels, K=4 / K=1 {ratio:.4}; whole image {whole:.4}");
+    assert!(pixels > 200, "only {pixels} dark-side pixels");
+    assert!(
+        (ratio - 1.0).abs() < 0.10,
+        "the dark side of edges at K=4 is {ratio:.4} of K=1's"
+    );
+    assert!((whole - 1.0).abs() < 0.02, "image mean ratio {whole:.4}");
 }

@@ -123,9 +123,14 @@ fn view_runs_30_frames_and_its_screenshot_matches_the_headless_render() {
             "1",
             // Fewer VPLs than the default keep frames short next to the
             // window's own redraws, so the draw-rate check below measures
-            // redraws per frame, not lavapipe's frame time.
+            // redraws per frame, not lavapipe's frame time; K = 1 keeps
+            // them as long as when that was measured (with the default 4×4
+            // interleaving, 20 ms frames put it at 2.07: egui's second
+            // layout pass per changed frame then counts in full).
             "--vpls",
             "64",
+            "--interleave",
+            "1",
             "--frames",
             "30",
             "--screenshot",
@@ -189,6 +194,8 @@ fn view_runs_30_frames_and_its_screenshot_matches_the_headless_render() {
             "40x40",
             "--vpls",
             "64",
+            "--interleave",
+            "1",
             "--frames",
             "30",
             "--accumulate",

@@ -50,6 +50,13 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                     .text("VPLs"),
             );
             ui.horizontal(|ui| {
+                ui.label("interleave K")
+                    .on_hover_text("Each pixel of a KxK tile gathers 1/K² of the VPLs; a geometry-aware filter over the tile rebuilds the sum. 1: every pixel gathers every VPL");
+                for k in Settings::INTERLEAVE {
+                    ui.radio_value(&mut c.settings.interleave, k, k.to_string());
+                }
+            });
+            ui.horizontal(|ui| {
                 ui.checkbox(&mut c.clamp_on, "clamp");
                 ui.add_enabled(
                     c.clamp_on,
@@ -82,6 +89,13 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                     "{} VPLs of {} candidates, {} frame(s) averaged",
                     s.vpls, s.candidates, f.accumulated
                 ));
+                let k = c.settings.interleave;
+                if k > 1 {
+                    ui.label(format!(
+                        "interleaved {k}x{k}: about {} VPLs per pixel, filtered over the tile",
+                        s.vpls.div_ceil((k * k) as usize)
+                    ));
+                }
                 if f.accumulated > 1 {
                     ui.label("still: averaging frames, fresh VPLs each frame");
                 } else if c.settings.sampler == SamplerKind::Mh {

@@ -1,9 +1,9 @@
-//! `bounce bench`: speed against error. Sweeps sampler × N over a frame
-//! sequence of an animated scene and records, for each point, ms/frame (in
-//! total and per stage), the mean per-frame relMSE against the path-traced
-//! reference sequence, and the temporal error TE. Writes `bench.csv`,
-//! `bench.md` and `bench.png` (relMSE and TE against ms/frame, log-log, one
-//! curve per sampler).
+//! `bounce bench`: speed against error. Sweeps sampler × interleaving K × N
+//! over a frame sequence of an animated scene and records, for each point,
+//! ms/frame (in total and per stage), the mean per-frame relMSE against the
+//! path-traced reference sequence, and the temporal error TE. Writes
+//! `bench.csv`, `bench.md` and `bench.png` (relMSE and TE against ms/frame,
+//! log-log, one curve per sampler and K).
 
 use crate::frame::Frame;
 use crate::metrics::{self, flicker};
@@ -35,6 +35,9 @@ pub struct BenchArgs {
         default_value = "mh,cdf,stratified"
     )]
     samplers: Vec<SamplerKind>,
+    /// Interleaving factors K to sweep (comma-separated; 1, 2, 3, 4 or 8).
+    #[arg(long, value_delimiter = ',', default_values_t = [Settings::default().interleave])]
+    interleave: Vec<u32>,
     /// Frames per run (scene time i/FPS).
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(2..=super::args::MAX_FRAMES))]
     frames: u32,
@@ -65,6 +68,7 @@ const MAX_HELD_BYTES: u64 = 8 << 30;
 
 struct Point {
     sampler: SamplerKind,
+    interleave: u32,
     vpls: usize,
     ms: f64,
     stages: crate::render::StageTimes,
@@ -80,19 +84,22 @@ pub fn run(a: BenchArgs) -> Result<()> {
     for f in &files {
         crate::frame::check_overwrite(f, a.force)?;
     }
-    if a.vpls.is_empty() || a.samplers.is_empty() {
-        bail!("--vpls and --samplers need at least one value each");
+    if a.vpls.is_empty() || a.samplers.is_empty() || a.interleave.is_empty() {
+        bail!("--vpls, --samplers and --interleave need at least one value each");
     }
     let (w, h) = a.size;
     // Every point's settings are valid, before minutes of reference frames.
     for &n in &a.vpls {
-        Settings {
-            width: w,
-            height: h,
-            vpls: n,
-            ..Settings::default()
+        for &k in &a.interleave {
+            Settings {
+                width: w,
+                height: h,
+                vpls: n,
+                interleave: k,
+                ..Settings::default()
+            }
+            .validate()?;
         }
-        .validate()?;
     }
     // The reference and one run's frames are held in memory at once.
     let bytes =
@@ -129,10 +136,16 @@ pub fn run(a: BenchArgs) -> Result<()> {
     pb.finish_and_clear();
     let mut device = String::new();
     let mut points = Vec::new();
-    let runs = a.samplers.len() * a.vpls.len();
-    let pb = super::progress_bar(runs as u64, "sampler x N", "runs");
-    for &sampler in &a.samplers {
-        for &n in &a.vpls {
+    let runs = a.samplers.len() * a.interleave.len() * a.vpls.len();
+    let pb = super::progress_bar(runs as u64, "sampler x K x N", "runs");
+    let mut sweep = Vec::with_capacity(runs);
+    for &s in &a.samplers {
+        for &k in &a.interleave {
+            sweep.extend(a.vpls.iter().map(|&n| (s, k, n)));
+        }
+    }
+    for (sampler, k, n) in sweep {
+        {
             let mut stages = crate::render::StageTimes::default();
             let (mut acc, mut kept, mut relmse, mut te) = (0.0, 0.0, 0.0, 0.0);
             for seed in 0..a.seeds {
@@ -145,6 +158,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                     vpls: n,
                     sampler,
                     seed,
+                    interleave: k,
                     ..Settings::default()
                 };
                 let mut r = Renderer::new(gpu, &scene, &world0, s)?;
@@ -178,6 +192,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             let (relmse, te) = (relmse / seeds, te / seeds);
             points.push(Point {
                 sampler,
+                interleave: k,
                 vpls: n,
                 ms: stages.mean("total"),
                 stages,
@@ -261,6 +276,7 @@ const COLUMNS: &[Column] = &[
     Column { csv: "direct_ms", md: None, value: |p| stage(p, "direct"), kind: Kind::Ms },
     Column { csv: "indirect_ms", md: Some("indirect"), value: |p| stage(p, "indirect"), kind: Kind::Ms },
     Column { csv: "edges_ms", md: Some("edge rays"), value: |p| stage(p, "edges"), kind: Kind::Ms },
+    Column { csv: "filter_ms", md: Some("filter"), value: |p| stage(p, "filter"), kind: Kind::Ms },
     Column { csv: "relmse", md: Some("relMSE"), value: |p| p.relmse, kind: Kind::Error },
     Column { csv: "te", md: Some("TE"), value: |p| p.te, kind: Kind::Error },
     Column { csv: "acceptance", md: Some("accepted"), value: |p| p.acceptance, kind: Kind::Ratio },
@@ -269,10 +285,17 @@ const COLUMNS: &[Column] = &[
 
 fn csv(points: &[Point]) -> String {
     let names: Vec<&str> = COLUMNS.iter().map(|c| c.csv).collect();
-    let mut s = format!("sampler,vpls,{}\n", names.join(","));
+    let mut s = format!("sampler,interleave,vpls,{}\n", names.join(","));
     for p in points {
         let cells: Vec<String> = COLUMNS.iter().map(|c| cell(c, p, false)).collect();
-        let _ = writeln!(s, "{},{},{}", p.sampler.name(), p.vpls, cells.join(","));
+        let _ = writeln!(
+            s,
+            "{},{},{},{}",
+            p.sampler.name(),
+            p.interleave,
+            p.vpls,
+            cells.join(",")
+        );
     }
     s
 }
@@ -280,20 +303,32 @@ fn csv(points: &[Point]) -> String {
 fn markdown(points: &[Point], header: &str) -> String {
     let cols: Vec<&Column> = COLUMNS.iter().filter(|c| c.md.is_some()).collect();
     let names: Vec<&str> = cols.iter().filter_map(|c| c.md).collect();
-    let mut s = format!("{header}\n\n| sampler | VPLs | {} |\n", names.join(" | "));
-    s.push_str(&"|---".repeat(names.len() + 2));
+    let mut s = format!(
+        "{header}\n\n| sampler | K | VPLs | {} |\n",
+        names.join(" | ")
+    );
+    s.push_str(&"|---".repeat(names.len() + 3));
     s.push_str("|\n");
     for p in points {
         let cells: Vec<String> = cols.iter().map(|c| cell(c, p, true)).collect();
         let _ = writeln!(
             s,
-            "| {} | {} | {} |",
+            "| {} | {} | {} | {} |",
             p.sampler.name(),
+            p.interleave,
             p.vpls,
             cells.join(" | ")
         );
     }
     s
+}
+
+/// The interleaving factors among `points`, ascending.
+fn interleaves(points: &[Point]) -> Vec<u32> {
+    let mut ks: Vec<u32> = points.iter().map(|p| p.interleave).collect();
+    ks.sort_unstable();
+    ks.dedup();
+    ks
 }
 
 fn write_text(path: &Path, text: &str, force: bool) -> Result<()> {
@@ -364,23 +399,38 @@ fn plot(path: &Path, points: &[Point], force: bool) -> Result<()> {
                 .label_style(("sans-serif", 14))
                 .draw()
                 .map_err(|e| anyhow::anyhow!("plot: {e}"))?;
-            for (k, color) in [
+            let ks = interleaves(points);
+            let mut curves = Vec::new();
+            for (sampler, c) in [
                 (SamplerKind::Mh, RED),
                 (SamplerKind::Cdf, BLUE),
                 (SamplerKind::Stratified, GREEN),
             ] {
+                for (i, &k) in ks.iter().enumerate() {
+                    // Larger K: the sampler's colour, darker.
+                    let f = 1.0 - 0.5 * i as f64 / ks.len() as f64;
+                    let shade = |v: u8| (v as f64 * f) as u8;
+                    curves.push((sampler, k, RGBColor(shade(c.0), shade(c.1), shade(c.2))));
+                }
+            }
+            for (sampler, interleave, color) in curves {
                 let series: Vec<(f64, f64)> = points
                     .iter()
-                    .filter(|p| p.sampler == k && get(p) > 0.0)
+                    .filter(|p| p.sampler == sampler && p.interleave == interleave && get(p) > 0.0)
                     .map(|p| (p.ms, get(p)))
                     .collect();
                 if series.is_empty() {
                     continue;
                 }
+                let label = if ks.len() > 1 {
+                    format!("{} K={interleave}", sampler.name())
+                } else {
+                    sampler.name().to_string()
+                };
                 chart
                     .draw_series(LineSeries::new(series.clone(), color.stroke_width(2)))
                     .map_err(|e| anyhow::anyhow!("plot: {e}"))?
-                    .label(k.name())
+                    .label(label)
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
                     });

@@ -1,5 +1,5 @@
 //! Edges pass: exact shadow rays for the (pixel, VPL) pairs the indirect
-//! pass found undecided, then the blend into the running mean.
+//! pass found undecided, added to the pixel's VPL sum before the filter.
 //!
 //! The indirect pass sums every VPL through its shadow map and, where the
 //! map cannot decide (`vpl_shadow` in `shaders/indirect.wgsl`: another
@@ -10,7 +10,8 @@
 //! on lavapipe the loop ran 2× slower with the ray code merely present.
 //! A pixel with more undecided VPLs than slots (a seam that every VPL of
 //! the next room sees) is re-gathered here: every VPL's lookup again, and a
-//! ray for each undecided one past the slots.
+//! ray for each undecided one past the slots. With `--exact-edges off` the
+//! pass is not run.
 
 use super::indirect::IndirectPass;
 use super::shadow::{Lookup, hemicube_layout, hemicube_resources};
@@ -44,9 +45,8 @@ pub struct EdgesPass {
 }
 
 impl EdgesPass {
-    /// `exact = false` only blends (no pair is ever recorded); `chunk` is
-    /// the indirect pass's VPLs per chunk.
-    pub fn new(gpu: &crate::gpu::Gpu, exact: bool, chunk: usize) -> Result<Self, GpuError> {
+    /// `chunk` is the indirect pass's VPLs per chunk.
+    pub fn new(gpu: &crate::gpu::Gpu, chunk: usize) -> Result<Self, GpuError> {
         let (pipeline, bgl) = compute_pipeline_with(
             gpu,
             "edges",
@@ -57,7 +57,7 @@ impl EdgesPass {
                 storage(2, true, S::COMPUTE),
                 storage(3, true, S::COMPUTE),
                 storage(4, false, S::COMPUTE),
-                storage(5, false, S::COMPUTE),
+                storage(5, true, S::COMPUTE),
                 storage(6, true, S::COMPUTE),
                 storage(7, true, S::COMPUTE),
                 texture(
@@ -70,10 +70,7 @@ impl EdgesPass {
             .into_iter()
             .chain(hemicube_layout(9))
             .collect::<Vec<_>>(),
-            &[
-                ("EXACT_EDGES", if exact { 1.0 } else { 0.0 }),
-                ("CHUNK", chunk as f64),
-            ],
+            &[("CHUNK", chunk as f64)],
         )?;
         Ok(Self {
             pipeline,
@@ -98,8 +95,8 @@ impl EdgesPass {
                 Res::Buf(&t.gbuf),
                 Res::Buf(indirect.chunks()),
                 Res::Buf(&t.edges),
-                Res::Buf(&t.frame),
-                Res::Buf(&t.accum),
+                Res::Buf(&t.irradiance),
+                Res::Buf(indirect.subsets()),
                 Res::Buf(&l.bvh.nodes),
                 Res::Buf(&l.bvh.tris),
                 Res::View(&shadow.atlas_view),

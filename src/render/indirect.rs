@@ -1,11 +1,13 @@
 //! Indirect pass: the sum over VPLs with a clamped geometry term and
-//! hemicube shadows, added to the direct pass, then blended into the
-//! running mean (Keller's accumulation buffer).
+//! hemicube shadows, per pixel over its interleaving subset, before albedo
+//! (`Targets::irradiance`; the filter pass reconstructs and shades it).
 //!
 //! VPLs are uploaded in chunks of one uniform-buffer binding each (as many
 //! as the adapter's `max_uniform_buffer_binding_size` allows, 511 at 64 KiB)
 //! and summed by one dispatch per chunk. On lavapipe this is about 6× faster
-//! than reading them from a storage buffer.
+//! than reading them from a storage buffer. With K×K interleaving the VPLs
+//! are grouped by subset, each subset in chunks of its own, and a chunk's
+//! dispatch covers only its subset's pixels (every K-th pixel in x and y).
 
 use super::shadow::{
     Layout, Lookup, VplFrame, hemicube_layout, hemicube_resources, lookup_layout, lookup_resources,
@@ -23,6 +25,10 @@ pub const SOURCE: &str = concat!(
     include_str!("../../shaders/lookup.wgsl"),
     include_str!("../../shaders/hemicube.wgsl"),
     include_str!("../../shaders/indirect.wgsl")
+);
+pub const SPLIT_SOURCE: &str = concat!(
+    include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/split.wgsl")
 );
 /// The declaration of the chunk size in `indirect.wgsl`, replaced by
 /// [`source`].
@@ -103,13 +109,39 @@ pub struct IndirectPass {
     chunk_capacity: usize,
     /// Dynamic offset of each chunk uploaded this frame.
     offsets: Vec<u32>,
+    /// Per subset: its first chunk and its VPLs (`array<vec2<u32>>`, for
+    /// the edges pass's re-gather).
+    subsets: wgpu::Buffer,
+    /// K of this frame's interleaving.
+    interleave: u32,
+    /// The deinterleaved layout: the pass that splits the G-buffer into
+    /// one sub-image per subset, and that copy (made for each new size).
+    split: Option<Split>,
     generation: u64,
 }
 
+struct Split {
+    pipeline: wgpu::ComputePipeline,
+    bgl: wgpu::BindGroupLayout,
+    bind_group: CachedBindGroup,
+    /// The copy, and the targets' generation it was made for.
+    gbuf: Option<(u64, wgpu::Buffer)>,
+}
+
+/// Most subsets: K = 8.
+pub const MAX_SUBSETS: usize = 64;
+
 impl IndirectPass {
     /// `shadows = false` skips every shadow lookup (benchmarks of the roof
-    /// only); `exact_edges` traces a ray where the shadow map is undecided.
-    pub fn new(gpu: &Gpu, shadows: bool, exact_edges: bool) -> Result<Self, GpuError> {
+    /// only); `exact_edges` traces a ray where the shadow map is undecided;
+    /// `deinterleaved` reads the pixels from a deinterleaved copy of the
+    /// G-buffer (`Settings::deinterleave`).
+    pub fn new(
+        gpu: &Gpu,
+        shadows: bool,
+        exact_edges: bool,
+        deinterleaved: bool,
+    ) -> Result<Self, GpuError> {
         let limit = gpu.limits().max_uniform_buffer_binding_size.min(65536) as usize;
         // One header slot plus the VPLs; an even slot count keeps the chunk
         // stride a multiple of 256 bytes (the dynamic-offset alignment).
@@ -129,18 +161,40 @@ impl IndirectPass {
                 lookup_layout(),
                 vec![
                     uniform(5, true, S::COMPUTE),
-                    storage(6, true, S::COMPUTE),
+                    storage(6, false, S::COMPUTE),
                     storage(7, false, S::COMPUTE),
-                    storage(8, false, S::COMPUTE),
                 ],
-                hemicube_layout(9),
+                hemicube_layout(8),
+                vec![storage(11, true, S::COMPUTE)],
             ]
             .concat(),
             &[
                 ("SHADOWS", if shadows { 1.0 } else { 0.0 }),
                 ("EXACT_EDGES", if exact_edges { 1.0 } else { 0.0 }),
+                ("DEINTERLEAVED", if deinterleaved { 1.0 } else { 0.0 }),
             ],
         )?;
+        let split = if deinterleaved {
+            let (pipeline, bgl) = compute_pipeline_with(
+                gpu,
+                "split",
+                SPLIT_SOURCE,
+                &[
+                    uniform(0, false, S::COMPUTE),
+                    storage(1, true, S::COMPUTE),
+                    storage(2, false, S::COMPUTE),
+                ],
+                &[],
+            )?;
+            Some(Split {
+                pipeline,
+                bgl,
+                bind_group: CachedBindGroup::default(),
+                gbuf: None,
+            })
+        } else {
+            None
+        };
         let chunks = Self::chunk_buffer(gpu, chunk, 1);
         Ok(Self {
             pipeline,
@@ -150,6 +204,13 @@ impl IndirectPass {
             chunks,
             chunk_capacity: 1,
             offsets: vec![0],
+            subsets: gpu.buffer(
+                "vpl subsets",
+                (MAX_SUBSETS * 8) as u64,
+                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            ),
+            interleave: 1,
+            split,
             generation: 0,
         })
     }
@@ -179,65 +240,129 @@ impl IndirectPass {
         self.chunk
     }
 
+    /// Each subset's first chunk and VPL count (`vec2<u32>` per subset).
+    pub fn subsets(&self) -> &wgpu::Buffer {
+        &self.subsets
+    }
+
     /// Bumped whenever the chunk buffer is replaced.
     pub fn generation(&self) -> u64 {
         self.generation
     }
 
-    /// Uploads this frame's VPLs. `ray_offset`: how far exact shadow rays
+    /// Uploads this frame's VPLs, grouped by interleaving subset (`subset`
+    /// gives each VPL's, below K²). Every subset gets at least one chunk, so
+    /// that every pixel is written. `ray_offset`: how far exact shadow rays
     /// start off the receiver's surface (`World::ray_offset`).
-    pub fn prepare(&mut self, gpu: &Gpu, vpls: &[GpuVpl], layout: &Layout, ray_offset: f32) {
-        let n_chunks = vpls.len().div_ceil(self.chunk).max(1);
+    pub fn prepare(
+        &mut self,
+        gpu: &Gpu,
+        vpls: &[GpuVpl],
+        subset: &[u32],
+        k: u32,
+        layout: &Layout,
+        ray_offset: f32,
+    ) {
+        let k2 = (k * k) as usize;
+        debug_assert!(k2 <= MAX_SUBSETS && subset.len() == vpls.len());
+        let mut members: Vec<Vec<GpuVpl>> = vec![Vec::new(); k2];
+        for (v, &s) in vpls.iter().zip(subset) {
+            members[s as usize].push(*v);
+        }
+        let n_chunks: usize = members
+            .iter()
+            .map(|m| m.len().div_ceil(self.chunk).max(1))
+            .sum();
         if n_chunks > self.chunk_capacity {
             self.chunk_capacity = n_chunks.next_power_of_two();
             self.chunks = Self::chunk_buffer(gpu, self.chunk, self.chunk_capacity);
             self.generation += 1;
         }
         let mut data: Vec<u8> = Vec::with_capacity(n_chunks * self.stride() as usize);
-        for c in 0..n_chunks {
-            let part =
-                &vpls[(c * self.chunk).min(vpls.len())..((c + 1) * self.chunk).min(vpls.len())];
-            let header = ChunkHeader {
-                header: [part.len() as u32, (c == 0) as u32, 0, c as u32],
-                face_uv: [
-                    layout.full_uv[0],
-                    layout.full_uv[1],
-                    layout.half_uv[0],
-                    layout.half_uv[1],
-                ],
-                view: [
-                    layout.near,
-                    vpls.len() as f32,
-                    2.0 / layout.vpl_res.max(1) as f32,
-                    ray_offset,
-                ],
-                pad: [[0.0; 4]; 5],
-            };
-            data.extend_from_slice(bytemuck::bytes_of(&header));
-            data.extend_from_slice(bytemuck::cast_slice(part));
-            data.resize((c + 1) * self.stride() as usize, 0);
+        let mut ranges = Vec::with_capacity(k2);
+        let mut c = 0usize;
+        for (s, m) in members.iter().enumerate() {
+            ranges.push([c as u32, m.len() as u32]);
+            for (i, part) in m
+                .chunks(self.chunk)
+                .chain(m.is_empty().then_some(&m[..]))
+                .enumerate()
+            {
+                let header = ChunkHeader {
+                    header: [part.len() as u32, (i == 0) as u32, s as u32, c as u32],
+                    face_uv: [
+                        layout.full_uv[0],
+                        layout.full_uv[1],
+                        layout.half_uv[0],
+                        layout.half_uv[1],
+                    ],
+                    view: [
+                        layout.near,
+                        0.0,
+                        2.0 / layout.vpl_res.max(1) as f32,
+                        ray_offset,
+                    ],
+                    pad: [[0.0; 4]; 5],
+                };
+                data.extend_from_slice(bytemuck::bytes_of(&header));
+                data.extend_from_slice(bytemuck::cast_slice(part));
+                c += 1;
+                data.resize(c * self.stride() as usize, 0);
+            }
         }
+        debug_assert_eq!(c, n_chunks);
         gpu.queue.write_buffer(&self.chunks, 0, &data);
+        gpu.queue
+            .write_buffer(&self.subsets, 0, bytemuck::cast_slice(&ranges));
         let stride = self.stride();
         self.offsets.clear();
         self.offsets
             .extend((0..n_chunks as u64).map(|c| (c * stride) as u32));
+        self.interleave = k;
     }
 
     pub fn encode(&mut self, l: &Lookup, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
         let (gpu, t, shadow) = (l.gpu, l.targets, l.shadow);
+        // The deinterleaved copy, remade for new targets.
+        if let Some(sp) = &mut self.split {
+            if sp.gbuf.as_ref().is_none_or(|(g, _)| *g != t.generation) {
+                let size = t.gbuf.size();
+                sp.gbuf = Some((
+                    t.generation,
+                    gpu.buffer("deinterleaved gbuffer", size, wgpu::BufferUsages::STORAGE),
+                ));
+                self.generation += 1;
+            }
+            let copy = &sp.gbuf.as_ref().expect("just made").1;
+            let bgl = &sp.bgl;
+            let bg = sp.bind_group.get(t.generation, || {
+                bind_group(
+                    gpu,
+                    "split",
+                    bgl,
+                    &[Res::Buf(&t.shading), Res::Buf(&t.gbuf), Res::Buf(copy)],
+                )
+            });
+            image_pass(encoder, timer, "split", (&sp.pipeline, bg), &[], t.size);
+        }
         let key = shadow.generation ^ (t.generation << 20) ^ (self.generation << 40);
         let stride = self.stride();
         let (bgl, chunks) = (&self.bgl, &self.chunks);
+        let split = match &self.split {
+            Some(Split {
+                gbuf: Some((_, b)), ..
+            }) => b,
+            _ => &t.gbuf,
+        };
         let bg = self.bind_group.get(key, || {
             let mut res = lookup_resources(t, shadow);
             res.extend([
                 Res::BufSized(chunks, stride),
-                Res::Buf(&t.direct),
-                Res::Buf(&t.frame),
+                Res::Buf(&t.irradiance),
                 Res::Buf(&t.edges),
             ]);
             res.extend(hemicube_resources(l));
+            res.push(Res::Buf(split));
             bind_group(gpu, "indirect", bgl, &res)
         });
         image_pass(
@@ -246,7 +371,11 @@ impl IndirectPass {
             "indirect",
             (&self.pipeline, bg),
             &self.offsets,
-            t.size,
+            // A subset's pixels: every K-th in x and y.
+            (
+                t.size.0.div_ceil(self.interleave),
+                t.size.1.div_ceil(self.interleave),
+            ),
         );
     }
 }

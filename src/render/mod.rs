@@ -6,7 +6,10 @@
 //!    camera and shading uniforms;
 //! 3. **encoding**, one call per pass in its own file: G-buffer
 //!    (`gbuffer.rs`), shadow atlas (`shadow.rs`), punctual direct light
-//!    (`direct.rs`) and the VPL sum with the running mean (`indirect.rs`);
+//!    (`direct.rs`), the VPL sum over each pixel's interleaving subset
+//!    (`indirect.rs`), exact rays where shadow maps are undecided
+//!    (`edges.rs`), and the reconstruction filter with the composition and
+//!    the running mean (`filter.rs`);
 //! 4. **readback** of the linear frame.
 //!
 //! The same `Renderer` serves the headless frame writer and the window.
@@ -14,6 +17,7 @@
 
 pub mod direct;
 pub mod edges;
+pub mod filter;
 pub mod gbuffer;
 pub mod indirect;
 pub mod prepare;
@@ -51,7 +55,9 @@ pub fn shaders() -> Vec<(&'static str, String)> {
             "indirect",
             indirect::source(indirect::DEFAULT_CHUNK).expect("the indirect shader composes"),
         ),
+        ("split", indirect::SPLIT_SOURCE.to_string()),
         ("edges", edges::SOURCE.to_string()),
+        ("filter", filter::SOURCE.to_string()),
         ("present", present::SOURCE.to_string()),
     ]
 }
@@ -109,6 +115,7 @@ pub struct Renderer {
     direct: direct::DirectPass,
     indirect: indirect::IndirectPass,
     edges: edges::EdgesPass,
+    filter: filter::FilterPass,
     targets: Targets,
     timer: Timer,
     vpl: VplStage,
@@ -131,8 +138,14 @@ impl Renderer {
         let gbuffer = gbuffer::GBufferPass::new(&gpu, &gscene, &targets)?;
         let shadow = ShadowPass::new(&gpu, &gscene)?;
         let direct = direct::DirectPass::new(&gpu)?;
-        let indirect = indirect::IndirectPass::new(&gpu, settings.shadows, settings.exact_edges)?;
-        let edges = edges::EdgesPass::new(&gpu, settings.exact_edges, indirect.chunk())?;
+        let indirect = indirect::IndirectPass::new(
+            &gpu,
+            settings.shadows,
+            settings.exact_edges,
+            settings.deinterleave,
+        )?;
+        let edges = edges::EdgesPass::new(&gpu, indirect.chunk())?;
+        let filter = filter::FilterPass::new(&gpu)?;
         let timer = Timer::new(&gpu);
         let bvh = Bvh::build(&world.triangles);
         Ok(Self {
@@ -147,6 +160,7 @@ impl Renderer {
             direct,
             indirect,
             edges,
+            filter,
             targets,
             timer,
             settings,
@@ -176,9 +190,13 @@ impl Renderer {
         self.set_sampler(s.sampler, s.seed, s.mh_rate);
         self.set_vpls(s.vpls);
         self.set_accumulate(s.accumulate);
-        if (s.shadows, s.exact_edges) != (self.settings.shadows, self.settings.exact_edges) {
-            self.indirect = indirect::IndirectPass::new(&self.gpu, s.shadows, s.exact_edges)?;
-            self.edges = edges::EdgesPass::new(&self.gpu, s.exact_edges, self.indirect.chunk())?;
+        let passes = |s: &Settings| (s.shadows, s.exact_edges, s.deinterleave);
+        if passes(s) != passes(&self.settings) {
+            self.indirect =
+                indirect::IndirectPass::new(&self.gpu, s.shadows, s.exact_edges, s.deinterleave)?;
+            self.reset();
+        }
+        if s.interleave != self.settings.interleave {
             self.reset();
         }
         if s.paths() != self.settings.paths() {
@@ -339,9 +357,18 @@ impl Renderer {
             world.bounding_sphere(),
             (s.vpl_shadow_res, s.light_shadow_res),
         )?;
-        let vpls = prepare::gpu_vpls(sel, &frames, &layout);
+        // Accumulating, the subsets turn every frame, so that each pixel
+        // gathers every subset in turn (its own mean is then unbiased);
+        // otherwise a slot keeps its subset, and a kept MH chain its pixels.
+        let k = s.interleave;
+        let rotation = if s.accumulate {
+            (self.frames % (k * k) as u64) as u32
+        } else {
+            0
+        };
+        let (vpls, subsets) = prepare::gpu_vpls(sel, &frames, &layout, (k, rotation));
         self.indirect
-            .prepare(gpu, &vpls, &layout, world.ray_offset());
+            .prepare(gpu, &vpls, &subsets, k, &layout, world.ray_offset());
         prepare::upload_lights(gpu, t, world, &layout);
         let jitter = if s.accumulate {
             uniform2(&mut sampling::stream(
@@ -370,6 +397,14 @@ impl Renderer {
                 },
                 normal_offset: s.normal_offset,
                 atlas: self.shadow.atlas_size(),
+                interleave: k,
+                // Accumulating, frame f weighs the filter's neighbours
+                // 1/(f + 1) (`filter.rs`).
+                neighbours: if s.accumulate {
+                    1.0 / (self.frames + 1) as f32
+                } else {
+                    1.0
+                },
             },
         );
         Ok(frames.iter().map(|f| f.eye).collect())
@@ -396,8 +431,12 @@ impl Renderer {
         };
         self.direct.encode(&lookup, &mut enc, &mut self.timer);
         self.indirect.encode(&lookup, &mut enc, &mut self.timer);
-        self.edges
-            .encode(&lookup, &self.indirect, &mut enc, &mut self.timer);
+        if self.settings.exact_edges && self.settings.shadows {
+            self.edges
+                .encode(&lookup, &self.indirect, &mut enc, &mut self.timer);
+        }
+        self.filter
+            .encode(gpu, t, self.settings.interleave, &mut enc, &mut self.timer);
         self.timer.resolve(&mut enc);
         enc.copy_buffer_to_buffer(&t.accum, 0, &t.readback, 0, t.image_bytes());
         gpu.queue.submit([enc.finish()]);

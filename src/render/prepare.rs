@@ -18,6 +18,11 @@ pub struct Targets {
     pub shading: wgpu::Buffer,
     pub gbuf: wgpu::Buffer,
     pub direct: wgpu::Buffer,
+    /// Per pixel: the VPL sum before albedo (irradiance × π), written by
+    /// the indirect and edges passes, read by the filter.
+    pub irradiance: wgpu::Buffer,
+    /// The filter's horizontal pass (interleaving only).
+    pub filtered: wgpu::Buffer,
     pub frame: wgpu::Buffer,
     pub accum: wgpu::Buffer,
     pub readback: wgpu::Buffer,
@@ -53,9 +58,12 @@ pub struct ShadingU {
     g_max: f32,
     blend: f32,
     normal_offset: f32,
-    pad1: f32,
+    /// K of the K×K interleaving pattern.
+    interleave: u32,
     texel: [f32; 2],
-    pad2: [f32; 2],
+    /// Weight of the filter's neighbours relative to the pixel itself.
+    neighbours: f32,
+    pad: f32,
 }
 pub const SHADING_SIZE: usize = 48;
 const _: () = {
@@ -101,6 +109,8 @@ impl Targets {
             shading: gpu.buffer("shading", SHADING_SIZE as u64, uni),
             gbuf: gpu.buffer("gbuffer", px * GPIXEL_SIZE, wgpu::BufferUsages::STORAGE),
             direct: gpu.buffer("direct", image, wgpu::BufferUsages::STORAGE),
+            irradiance: gpu.buffer("irradiance", image, wgpu::BufferUsages::STORAGE),
+            filtered: gpu.buffer("filtered", image, wgpu::BufferUsages::STORAGE),
             frame: gpu.buffer(
                 "frame",
                 image,
@@ -152,20 +162,36 @@ pub fn vpl_frames(sel: &Selection, offset: f32) -> Vec<VplFrame> {
         .collect()
 }
 
-/// The VPL records of the indirect pass: frame, weighted power and tiles.
-pub fn gpu_vpls(sel: &Selection, frames: &[VplFrame], layout: &Layout) -> Vec<GpuVpl> {
+/// The interleaving subset of the VPL in `slot`: slots go round the K²
+/// subsets, turned by `rotation`. Slot i of the stratified and MH samplers
+/// starts in stratum i of the selection distribution, so each subset takes
+/// every K²-th stratum (a spread-out sample of the whole); and an MH chain
+/// that keeps its state keeps its subset.
+pub fn subset(slot: usize, k: u32, rotation: u32) -> u32 {
+    let k2 = (k * k) as usize;
+    ((slot % k2 + rotation as usize % k2) % k2) as u32
+}
+
+/// The VPL records of the indirect pass (frame, weighted power and tiles)
+/// and each one's interleaving subset. With K×K interleaving a pixel
+/// gathers one subset, so every VPL's power is weighted K²: the mean over a
+/// tile, one pixel of each subset, is the full sum.
+pub fn gpu_vpls(
+    sel: &Selection,
+    frames: &[VplFrame],
+    layout: &Layout,
+    (k, rotation): (u32, u32),
+) -> (Vec<GpuVpl>, Vec<u32>) {
+    let weight = (k * k) as f32;
     sel.chosen
         .iter()
         .zip(frames)
         .zip(&layout.vpl_tiles)
         .map(|((c, f), tiles)| {
-            GpuVpl::new(
-                f,
-                sel.pool.candidates[c.candidate].power * c.weight as f32,
-                tiles,
-            )
+            let power = sel.pool.candidates[c.candidate].power * (c.weight as f32 * weight);
+            (GpuVpl::new(f, power, tiles), subset(c.slot, k, rotation))
         })
-        .collect()
+        .unzip()
 }
 
 /// Uploads the punctual lights with their first shadow view.
@@ -232,6 +258,10 @@ pub struct Shading {
     pub blend: f32,
     pub normal_offset: f32,
     pub atlas: (u32, u32),
+    /// K of the interleaving pattern.
+    pub interleave: u32,
+    /// The filter's weight of neighbours relative to the pixel itself.
+    pub neighbours: f32,
 }
 
 pub fn upload_shading(gpu: &Gpu, t: &Targets, s: &Shading) {
@@ -244,9 +274,10 @@ pub fn upload_shading(gpu: &Gpu, t: &Targets, s: &Shading) {
         g_max: s.g_max,
         blend: s.blend,
         normal_offset: s.normal_offset,
-        pad1: 0.0,
+        interleave: s.interleave,
         texel: [1.0 / s.atlas.0 as f32, 1.0 / s.atlas.1 as f32],
-        pad2: [0.0; 2],
+        neighbours: s.neighbours,
+        pad: 0.0,
     };
     gpu.queue
         .write_buffer(&t.shading, 0, bytemuck::bytes_of(&u));

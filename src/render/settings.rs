@@ -39,6 +39,15 @@ pub struct Settings {
     /// Trace an exact ray where a VPL's shadow map is undecided (its
     /// comparison footprint straddles an occluder's edge).
     pub exact_edges: bool,
+    /// Interleaved sampling: the VPLs are split into K×K subsets, each pixel
+    /// of a K×K tile gathers one subset (weighted K²), and a geometry-aware
+    /// filter over the tile reconstructs the full sum. 1: every pixel
+    /// gathers every VPL.
+    pub interleave: u32,
+    /// Interleaving's memory layout, for benchmarks: gather from a
+    /// deinterleaved copy of the G-buffer (one sub-image per subset,
+    /// Segovia et al. 2006) rather than from every K-th pixel in place.
+    pub deinterleave: bool,
 }
 
 /// A setting out of its range. The message names the command-line flag.
@@ -68,9 +77,17 @@ impl Default for Settings {
             accumulate: false,
             shadows: true,
             exact_edges: true,
+            interleave: DEFAULT_INTERLEAVE,
+            deinterleave: false,
         }
     }
 }
+
+/// The default interleaving factor K: measured (README, Interleaved
+/// sampling), 4 reaches relMSE 0.02 4.7× sooner than K = 1 at 640×360 and
+/// costs no error at equal N; 8 is faster still at 640×360 but blurs more
+/// and doubles the error at equal N at 128×96.
+pub const DEFAULT_INTERLEAVE: u32 = 4;
 
 /// The default geometry-term clamp (also what importance uses when the
 /// clamp is off, so that selection never chases singular VPLs).
@@ -88,6 +105,8 @@ impl Settings {
     pub const VIEW_POINTS: RangeInclusive<usize> = 1..=1 << 16;
     /// Shadow-lookup normal offset, texels.
     pub const NORMAL_OFFSET: RangeInclusive<f32> = 0.0..=64.0;
+    /// Interleaving factors K (tiles of K×K pixels, K² VPL subsets).
+    pub const INTERLEAVE: [u32; 5] = [1, 2, 3, 4, 8];
     /// Geometry-term clamp (0 = off).
     pub const CLAMP: RangeInclusive<f32> = 0.0..=1e12;
 
@@ -136,6 +155,13 @@ impl Settings {
             );
         }
         within("--mh-rate", self.mh_rate, &(0.0..=1.0))?;
+        if !Self::INTERLEAVE.contains(&self.interleave) {
+            return err(
+                "--interleave",
+                self.interleave.to_string(),
+                "must be 1, 2, 3, 4 or 8".into(),
+            );
+        }
         Ok(())
     }
 }
@@ -211,6 +237,14 @@ mod tests {
             },
             Settings {
                 width: 0,
+                ..Default::default()
+            },
+            Settings {
+                interleave: 5,
+                ..Default::default()
+            },
+            Settings {
+                interleave: 0,
                 ..Default::default()
             },
         ];

@@ -7,7 +7,12 @@ use glam::{Quat, Vec3};
 use serde_json::{Value, json};
 
 /// Names of the built-in scenes.
-pub const BUILTIN: &[&str] = &["cornell_box", "cornell_box_animated", "furnace"];
+pub const BUILTIN: &[&str] = &[
+    "cornell_box",
+    "cornell_box_animated",
+    "furnace",
+    "two_rooms",
+];
 
 /// The glTF text of a built-in scene.
 pub fn builtin(name: &str) -> Option<String> {
@@ -15,6 +20,7 @@ pub fn builtin(name: &str) -> Option<String> {
         "cornell_box" => Some(cornell_box(false, false)),
         "cornell_box_animated" => Some(cornell_box(true, false)),
         "furnace" => Some(furnace(0.5, 1.0)),
+        "two_rooms" => Some(two_rooms_door()),
         _ => None,
     }
 }
@@ -427,6 +433,39 @@ pub fn furnace(rho: f32, emission: f32) -> String {
 /// in A looking at it from the other side. The light in B is exactly zero
 /// without the window: no light path crosses the wall.
 pub fn two_rooms(wall: f32, window: bool) -> String {
+    rooms(wall, window, false)
+}
+
+/// The door of [`two_rooms_door`]: z from `DOOR.0` to `DOOR.1`, 2 m high.
+const DOOR: (f32, f32, f32) = (1.6, 2.4, 2.0);
+
+/// Built-in `two_rooms`: [`two_rooms`] with a 10 cm shared wall and a
+/// doorway in it (0.8 × 2 m, centred), no window. Room B, where camera 0
+/// stands and looks at the door, has no light of its own: all it shows
+/// came through the doorway, after one bounce or more in room A. A scene of
+/// occlusion for benchmarks: most VPLs lie in A, and of those only the ones
+/// that see through the door light B.
+pub fn two_rooms_door() -> String {
+    rooms(0.1, false, true)
+}
+
+/// The quads of a shared-wall face at `x` spanning `lo`..`hi` in y and z,
+/// around the doorway if `door`.
+fn wall_pieces(x: f32, lo: Vec3, hi: Vec3, door: bool) -> Vec<[Vec3; 4]> {
+    let v = |y: f32, z: f32| Vec3::new(x, y, z);
+    let rect = |y0: f32, y1: f32, z0: f32, z1: f32| [v(y0, z0), v(y1, z0), v(y1, z1), v(y0, z1)];
+    if !door {
+        return vec![rect(lo.y, hi.y, lo.z, hi.z)];
+    }
+    let (z0, z1, yd) = DOOR;
+    vec![
+        rect(lo.y, hi.y, lo.z, z0),
+        rect(lo.y, hi.y, z1, hi.z),
+        rect(yd, hi.y, z0, z1),
+    ]
+}
+
+fn rooms(wall: f32, window: bool, door: bool) -> String {
     let mut b = Builder::default();
     let white = b.material("white", Vec3::splat(0.73), Vec3::ZERO);
     let red = b.material("red", Vec3::new(0.63, 0.065, 0.05), Vec3::ZERO);
@@ -480,12 +519,39 @@ pub fn two_rooms(wall: f32, window: bool) -> String {
     let a_hi = Vec3::new(0.0, h, d);
     let a_shared = room(&mut b, a_lo, a_hi, 0.0);
     let a_white = b.finish_mesh(white);
-    b.quad(a_shared, 0.5 * (a_lo + a_hi));
+    for q in wall_pieces(0.0, a_shared[0], a_shared[2], door) {
+        b.quad(q, 0.5 * (a_lo + a_hi));
+    }
     let a_red = b.finish_mesh(red);
     let b_lo = Vec3::new(wall, 0.0, 0.0);
     let b_hi = Vec3::new(4.0 + wall, h, d);
     let b_shared = room(&mut b, b_lo, b_hi, wall);
-    b.quad(b_shared, 0.5 * (b_lo + b_hi));
+    for q in wall_pieces(wall, b_shared[0], b_shared[2], door) {
+        b.quad(q, 0.5 * (b_lo + b_hi));
+    }
+    if door {
+        // The doorway's jambs, lintel and floor, through the wall.
+        let (z0, z1, yd) = DOOR;
+        let v = Vec3::new;
+        let mid = v(0.5 * wall, 0.5 * yd, 0.5 * (z0 + z1));
+        for z in [z0, z1] {
+            b.quad(
+                [
+                    v(0.0, 0.0, z),
+                    v(wall, 0.0, z),
+                    v(wall, yd, z),
+                    v(0.0, yd, z),
+                ],
+                mid,
+            );
+        }
+        for y in [0.0, yd] {
+            b.quad(
+                [v(0.0, y, z0), v(wall, y, z0), v(wall, y, z1), v(0.0, y, z1)],
+                mid,
+            );
+        }
+    }
     let b_white = b.finish_mesh(white);
     let y = h - 0.002;
     b.quad(

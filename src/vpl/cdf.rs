@@ -34,6 +34,7 @@ impl VplSampler for CdfSampler {
                 out.push(Chosen {
                     candidate: c,
                     weight: 1.0 / (pool.paths as f64 * n as f64 * qc),
+                    slot: i,
                 });
             }
         }

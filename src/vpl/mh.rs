@@ -198,6 +198,7 @@ impl VplSampler for MhSampler {
             out.push(Chosen {
                 candidate: x,
                 weight: 1.0 / (n as f64 * pool.paths as f64 * target.pmf(x)),
+                slot: i,
             });
         }
         self.prev = pool

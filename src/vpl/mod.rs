@@ -44,11 +44,15 @@ pub struct Pool {
     pub paths: usize,
 }
 
-/// A chosen VPL: the candidate and its estimator weight.
+/// A chosen VPL: the candidate, its estimator weight and its slot (the
+/// draw or the MH chain that chose it, 0..N). A slot keeps its meaning from
+/// frame to frame: interleaving assigns VPLs to pixel subsets by slot, so a
+/// chain that keeps its state keeps its subset.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Chosen {
     pub candidate: usize,
     pub weight: f64,
+    pub slot: usize,
 }
 
 /// Per-frame sampler statistics.
