@@ -5,7 +5,9 @@
 //! and the error in a band where the blocks meet the floor.
 //! `cargo run --release --example hard_cases -- [FRAMES] [VPLS] [REF_SPP] [WIDTH] [HEIGHT]`
 //! (defaults 256 256 1024 128 96; accumulated, clamp 0, like the issue).
-//! `BOUNCE_CASES_EXACT=off` turns the exact edge rays off.
+//! `BOUNCE_CASES_EXACT=off` turns the exact edge rays off;
+//! `BOUNCE_CASES_INTERLEAVE=K` sets the interleaving (default: the
+//! renderer's default).
 
 use bounce::frame::Frame;
 use bounce::render::{Renderer, Settings};
@@ -41,6 +43,10 @@ impl Run {
             clamp: 0.0,
             accumulate: true,
             exact_edges: std::env::var("BOUNCE_CASES_EXACT").map_or(true, |v| v != "off"),
+            interleave: std::env::var("BOUNCE_CASES_INTERLEAVE")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(Settings::default().interleave),
             ..Settings::default()
         };
         let mut r = Renderer::new(bounce::gpu::Gpu::new()?, scene, &world, s)?;

@@ -135,13 +135,13 @@ fn accumulated_vpls_converge_to_the_reference() {
 
 /// The same test with 4×4 interleaving: each pixel gathers one of 16
 /// subsets per frame (16 of the 256 VPLs, weighted 16), the subsets turn
-/// every frame, and the filter's share falls as 1/(f + 1), so the mean
+/// every frame, and the filter's weight fades as K²/(K² + f), so the mean
 /// converges to the unfiltered per-pixel estimate, which is unbiased. It
 /// gathers 1/16 of the VPLs per pixel and frame; it runs 4× the frames of
 /// K = 1 (16, 64, 256), a quarter of K = 1's VPL evaluations per pixel, and
-/// is held to the same bounds. Measured on lavapipe: SMAPE 0.072, 0.047,
-/// 0.033, relMSE 0.056, 0.024, 0.0062, mean ratio 1.003, reflected-light
-/// ratio 1.002, dark-region ratio 1.027. Mutation checks: a subset weight
+/// is held to the same bounds. Measured on lavapipe: SMAPE 0.076, 0.051,
+/// 0.034, relMSE 0.038, 0.019, 0.0055, mean ratio 1.004, reflected-light
+/// ratio 1.004, dark-region ratio 1.075. Mutation checks: a subset weight
 /// of 15 instead of K² = 16 (`prepare::gpu_vpls`) puts the reflected-light
 /// ratio at 0.946 and fails; the filter at full weight in every frame
 /// (`neighbours` 1 while accumulating) stalls SMAPE at 0.065, 0.059 (its

@@ -15,11 +15,13 @@
 //! albedo / π, adds the direct light and blends the running mean. With
 //! K = 1 it only composes.
 //!
-//! When accumulating, frame f weighs its neighbours 1/(f + 1): the first
-//! frame is fully filtered, and the filtered share of the running mean falls
-//! as ln F / F, so that accumulation converges to the unfiltered,
-//! per-pixel unbiased mean (the subsets turn every frame:
-//! `Renderer::upload`).
+//! When accumulating, frame f weighs its neighbours K²/(K² + f): the
+//! filter holds through the first K² frames (one full turn of the subsets,
+//! which turn every frame: `Renderer::upload`) and then fades, so the
+//! filtered share of the running mean falls as K² ln F / F and accumulation
+//! converges to the unfiltered, per-pixel unbiased mean. (Fading as
+//! 1/(f + 1) converged too, with more noise: relMSE 0.024 against 0.018
+//! after 64 frames in `interleaved_vpls_converge_to_the_reference`.)
 
 use super::prepare::Targets;
 use crate::gpu::layout::*;

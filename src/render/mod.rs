@@ -399,9 +399,10 @@ impl Renderer {
                 atlas: self.shadow.atlas_size(),
                 interleave: k,
                 // Accumulating, frame f weighs the filter's neighbours
-                // 1/(f + 1) (`filter.rs`).
+                // K²/(K² + f) (`filter.rs`).
                 neighbours: if s.accumulate {
-                    1.0 / (self.frames + 1) as f32
+                    let k2 = (k * k) as f32;
+                    k2 / (k2 + self.frames as f32)
                 } else {
                     1.0
                 },

@@ -1,0 +1,184 @@
+//! The two-room scenes: a thin shared wall (issue 11's leak test) and the
+//! doorway scene of the benchmarks.
+
+use super::Builder;
+use glam::{Quat, Vec3};
+use serde_json::json;
+
+/// Two closed rooms, each 4 m × 2.5 m × 4 m, side by side along x and
+/// sharing a wall `wall` metres thick (room A: x ∈ [−4, 0], room B:
+/// x ∈ [wall, 4 + wall]). A 0.6 m square light (radiance 20) hangs 2 mm
+/// below A's ceiling; A's face of the shared wall is red. With `window`,
+/// B is lit too, by a dim 1 m square emitter (radiance 2) 1 mm in front of
+/// its far wall. Camera 0 stands in B looking at the shared wall, camera 1
+/// in A looking at it from the other side. The light in B is exactly zero
+/// without the window: no light path crosses the wall.
+pub fn two_rooms(wall: f32, window: bool) -> String {
+    rooms(wall, window, false)
+}
+
+/// The door of [`two_rooms_door`]: z from `DOOR.0` to `DOOR.1`, 2 m high.
+const DOOR: (f32, f32, f32) = (1.6, 2.4, 2.0);
+
+/// Built-in `two_rooms`: [`two_rooms`] with a 10 cm shared wall and a
+/// doorway in it (0.8 × 2 m, centred), no window. Room B, where camera 0
+/// stands and looks at the door, has no light of its own: all it shows
+/// came through the doorway, after one bounce or more in room A. A scene of
+/// occlusion for benchmarks: most VPLs lie in A, and of those only the ones
+/// that see through the door light B.
+pub fn two_rooms_door() -> String {
+    rooms(0.1, false, true)
+}
+
+/// The quads of a shared-wall face at `x` spanning `lo`..`hi` in y and z,
+/// around the doorway if `door`.
+fn wall_pieces(x: f32, lo: Vec3, hi: Vec3, door: bool) -> Vec<[Vec3; 4]> {
+    let v = |y: f32, z: f32| Vec3::new(x, y, z);
+    let rect = |y0: f32, y1: f32, z0: f32, z1: f32| [v(y0, z0), v(y1, z0), v(y1, z1), v(y0, z1)];
+    if !door {
+        return vec![rect(lo.y, hi.y, lo.z, hi.z)];
+    }
+    let (z0, z1, yd) = DOOR;
+    vec![
+        rect(lo.y, hi.y, lo.z, z0),
+        rect(lo.y, hi.y, z1, hi.z),
+        rect(yd, hi.y, z0, z1),
+    ]
+}
+
+fn rooms(wall: f32, window: bool, door: bool) -> String {
+    let mut b = Builder::default();
+    let white = b.material("white", Vec3::splat(0.73), Vec3::ZERO);
+    let red = b.material("red", Vec3::new(0.63, 0.065, 0.05), Vec3::ZERO);
+    let lamp = b.material("lamp", Vec3::splat(0.78), Vec3::splat(20.0));
+    let glass = b.material("window", Vec3::splat(0.78), Vec3::splat(2.0));
+    let (h, d) = (2.5f32, 4.0f32);
+    // The six faces of the box [lo, hi], facing its centre, the shared wall's
+    // face (at x = `shared`) given separately.
+    let room = |b: &mut Builder, lo: Vec3, hi: Vec3, shared: f32| -> [Vec3; 4] {
+        let c = 0.5 * (lo + hi);
+        let v = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+        let mut shared_face = [Vec3::ZERO; 4];
+        for x in [lo.x, hi.x] {
+            let q = [
+                v(x, lo.y, lo.z),
+                v(x, hi.y, lo.z),
+                v(x, hi.y, hi.z),
+                v(x, lo.y, hi.z),
+            ];
+            if x == shared {
+                shared_face = q;
+            } else {
+                b.quad(q, c);
+            }
+        }
+        for y in [lo.y, hi.y] {
+            b.quad(
+                [
+                    v(lo.x, y, lo.z),
+                    v(hi.x, y, lo.z),
+                    v(hi.x, y, hi.z),
+                    v(lo.x, y, hi.z),
+                ],
+                c,
+            );
+        }
+        for z in [lo.z, hi.z] {
+            b.quad(
+                [
+                    v(lo.x, lo.y, z),
+                    v(hi.x, lo.y, z),
+                    v(hi.x, hi.y, z),
+                    v(lo.x, hi.y, z),
+                ],
+                c,
+            );
+        }
+        shared_face
+    };
+    let a_lo = Vec3::new(-4.0, 0.0, 0.0);
+    let a_hi = Vec3::new(0.0, h, d);
+    let a_shared = room(&mut b, a_lo, a_hi, 0.0);
+    let a_white = b.finish_mesh(white);
+    for q in wall_pieces(0.0, a_shared[0], a_shared[2], door) {
+        b.quad(q, 0.5 * (a_lo + a_hi));
+    }
+    let a_red = b.finish_mesh(red);
+    let b_lo = Vec3::new(wall, 0.0, 0.0);
+    let b_hi = Vec3::new(4.0 + wall, h, d);
+    let b_shared = room(&mut b, b_lo, b_hi, wall);
+    for q in wall_pieces(wall, b_shared[0], b_shared[2], door) {
+        b.quad(q, 0.5 * (b_lo + b_hi));
+    }
+    if door {
+        // The doorway's jambs, lintel and floor, through the wall.
+        let (z0, z1, yd) = DOOR;
+        let v = Vec3::new;
+        let mid = v(0.5 * wall, 0.5 * yd, 0.5 * (z0 + z1));
+        for z in [z0, z1] {
+            b.quad(
+                [
+                    v(0.0, 0.0, z),
+                    v(wall, 0.0, z),
+                    v(wall, yd, z),
+                    v(0.0, yd, z),
+                ],
+                mid,
+            );
+        }
+        for y in [0.0, yd] {
+            b.quad(
+                [v(0.0, y, z0), v(wall, y, z0), v(wall, y, z1), v(0.0, y, z1)],
+                mid,
+            );
+        }
+    }
+    let b_white = b.finish_mesh(white);
+    let y = h - 0.002;
+    b.quad(
+        [
+            Vec3::new(-2.3, y, 1.7),
+            Vec3::new(-1.7, y, 1.7),
+            Vec3::new(-1.7, y, 2.3),
+            Vec3::new(-2.3, y, 2.3),
+        ],
+        Vec3::new(-2.0, 0.0, 2.0),
+    );
+    let lamp_mesh = b.finish_mesh(lamp);
+    let mut roots = vec![];
+    for (name, mesh) in [
+        ("room A", a_white),
+        ("room A, shared wall", a_red),
+        ("room B", b_white),
+    ] {
+        roots.push(b.node(json!({ "name": name, "mesh": mesh })));
+    }
+    roots.push(b.node(json!({ "name": "light", "mesh": lamp_mesh })));
+    if window {
+        let x = 4.0 + wall - 0.001;
+        b.quad(
+            [
+                Vec3::new(x, 0.8, 1.5),
+                Vec3::new(x, 1.8, 1.5),
+                Vec3::new(x, 1.8, 2.5),
+                Vec3::new(x, 0.8, 2.5),
+            ],
+            Vec3::new(0.0, 1.25, 2.0),
+        );
+        let window_mesh = b.finish_mesh(glass);
+        roots.push(b.node(json!({ "name": "window", "mesh": window_mesh })));
+    }
+    let yfov = 70f32.to_radians();
+    let turn = std::f32::consts::FRAC_PI_2;
+    roots.push(b.camera(
+        yfov,
+        Vec3::new(3.6 + wall, 1.25, 2.0),
+        Quat::from_rotation_y(turn),
+    ));
+    roots.push(b.camera(
+        yfov,
+        Vec3::new(-3.6, 1.25, 2.0),
+        Quat::from_rotation_y(-turn),
+    ));
+    b.finish(&roots)
+}
