@@ -143,7 +143,7 @@ fn accumulated_vpls_converge_to_the_reference() {
 /// 0.034, relMSE 0.038, 0.019, 0.0055, mean ratio 1.004, reflected-light
 /// ratio 1.004, dark-region ratio 1.075. Mutation checks: a subset weight
 /// of 15 instead of K² = 16 (`prepare::gpu_vpls`) puts the reflected-light
-/// ratio at 0.946 and fails; the filter at full weight in every frame
+/// ratio at 0.948 and fails; the filter at full weight in every frame
 /// (`neighbours` 1 while accumulating) stalls SMAPE at 0.065, 0.059 (its
 /// blur stays in the mean) and fails the convergence check.
 #[test]
