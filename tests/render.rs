@@ -142,7 +142,7 @@ fn accumulated_vpls_converge_to_the_reference() {
 /// is held to the same bounds. Measured on lavapipe: SMAPE 0.076, 0.051,
 /// 0.034, relMSE 0.038, 0.019, 0.0055, mean ratio 1.004, reflected-light
 /// ratio 1.004, dark-region ratio 1.075. Mutation checks: a subset weight
-/// of 15 instead of K² = 16 (`prepare::gpu_vpls`) puts the reflected-light
+/// of 15 instead of N/n_s = 16 (`prepare::gpu_vpls`) puts the reflected-light
 /// ratio at 0.948 and fails; the filter at full weight in every frame
 /// (`neighbours` 1 while accumulating) stalls SMAPE at 0.065, 0.059 (its
 /// blur stays in the mean) and fails the convergence check.
@@ -790,4 +790,73 @@ fn the_filter_does_not_bleed_across_edges() {
         "the dark side of edges at K=4 is {ratio:.4} of K=1's"
     );
     assert!((whole - 1.0).abs() < 0.02, "image mean ratio {whole:.4}");
+}
+
+/// The deinterleaved layout (benchmark only) gathers the same VPLs for the
+/// same pixels in the same order as the in-place one, so the frames are
+/// bit-identical, also where K divides neither side (its sub-images then
+/// hold more pixels than the image: a copy sized W × H reads past its end
+/// and fails this test).
+#[test]
+fn the_deinterleaved_layout_renders_the_same_image() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = open("cornell_box").unwrap();
+    let world = scene.world(0.0);
+    let cam = world.camera(None);
+    for (k, (w, h)) in [(3, (50, 37)), (4, (33, 30))] {
+        let image = |deinterleave: bool| {
+            let s = Settings {
+                width: w,
+                height: h,
+                vpls: 64,
+                interleave: k,
+                deinterleave,
+                ..Settings::default()
+            };
+            renderer(&scene, &world, s)
+                .render(&world, &cam)
+                .unwrap()
+                .image
+        };
+        let (a, b) = (image(false), image(true));
+        assert!(a.mean() > 0.0);
+        assert_eq!(a, b, "K = {k}, {w}x{h}");
+    }
+}
+
+/// Settings changed in place (the window's switches) give the frames a new
+/// renderer gives: exact edge rays off and on again rebuild the indirect
+/// pass, and the edges pass must rebind to it (a bind group kept from the
+/// old pass read its stale VPLs, and this test failed).
+#[test]
+fn settings_applied_in_place_match_a_new_renderer() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = open("cornell_box").unwrap();
+    let world = scene.world(0.0);
+    let cam = world.camera(None);
+    let s = Settings {
+        width: 40,
+        height: 30,
+        vpls: 64,
+        ..Settings::default()
+    };
+    let fresh = renderer(&scene, &world, s.clone())
+        .render(&world, &cam)
+        .unwrap()
+        .image;
+    let mut r = renderer(&scene, &world, s.clone());
+    // Another view first, so that the passes' buffers hold other VPLs.
+    let mut other = cam.clone();
+    other.position += Vec3::new(0.1, -0.05, 0.0);
+    r.render(&world, &other).unwrap();
+    for exact_edges in [false, true] {
+        r.apply(&Settings {
+            exact_edges,
+            ..s.clone()
+        })
+        .unwrap();
+        r.render(&world, &cam).unwrap();
+    }
+    r.reset();
+    assert_eq!(r.render(&world, &cam).unwrap().image, fresh);
 }

@@ -89,7 +89,10 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                     "{} VPLs of {} candidates, {} frame(s) averaged",
                     s.vpls, s.candidates, f.accumulated
                 ));
-                let k = c.settings.interleave;
+                let k = crate::render::settings::effective_interleave(
+                    c.settings.interleave,
+                    s.vpls,
+                );
                 if k > 1 {
                     ui.label(format!(
                         "interleaved {k}x{k}: about {} VPLs per pixel, filtered over the tile",

@@ -2,7 +2,7 @@
 //! composition of the frame.
 //!
 //! With K×K interleaving (`Settings::interleave`) each pixel of a K×K tile
-//! summed one of K² VPL subsets, weighted K² (`prepare::gpu_vpls`), so a
+//! summed one of K² VPL subsets, weighted N/n_s (K² for equal subsets; `prepare::gpu_vpls`), so a
 //! tile's mean is the full sum. This pass takes that mean where the
 //! geometry allows: a separable K-wide box (horizontal, then vertical),
 //! each neighbour weighted by how much it lies on the same surface (normal
@@ -15,12 +15,12 @@
 //! albedo / π, adds the direct light and blends the running mean. With
 //! K = 1 it only composes.
 //!
-//! When accumulating, frame f weighs its neighbours K²/(K² + f): the
-//! filter holds through the first K² frames (one full turn of the subsets,
-//! which turn every frame: `Renderer::upload`) and then fades, so the
-//! filtered share of the running mean falls as K² ln F / F and accumulation
+//! When accumulating, frame f weighs its neighbours K²/(K² + f): half
+//! weight after K² frames (one full turn of the subsets, which turn every
+//! frame: `Renderer::upload`), fading as K²/f after that, so the filtered
+//! share of the running mean falls as K² ln F / F and accumulation
 //! converges to the unfiltered, per-pixel unbiased mean. (Fading as
-//! 1/(f + 1) converged too, with more noise: relMSE 0.024 against 0.018
+//! 1/(f + 1) converged too, with more noise: relMSE 0.024 against 0.019
 //! after 64 frames in `interleaved_vpls_converge_to_the_reference`.)
 
 use super::prepare::Targets;

@@ -124,7 +124,7 @@ struct Split {
     pipeline: wgpu::ComputePipeline,
     bgl: wgpu::BindGroupLayout,
     bind_group: CachedBindGroup,
-    /// The copy, and the targets' generation it was made for.
+    /// The copy, and the key (targets' generation, K) it was made for.
     gbuf: Option<(u64, wgpu::Buffer)>,
 }
 
@@ -323,19 +323,28 @@ impl IndirectPass {
 
     pub fn encode(&mut self, l: &Lookup, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
         let (gpu, t, shadow) = (l.gpu, l.targets, l.shadow);
-        // The deinterleaved copy, remade for new targets.
+        // The deinterleaved copy: K² sub-images of ceil(W/K) × ceil(H/K)
+        // pixels (more than W × H where K does not divide the size),
+        // remade for new targets or a new K.
+        let k = self.interleave;
+        let key = t.generation ^ ((k as u64) << 56);
         if let Some(sp) = &mut self.split {
-            if sp.gbuf.as_ref().is_none_or(|(g, _)| *g != t.generation) {
-                let size = t.gbuf.size();
+            if sp.gbuf.as_ref().is_none_or(|(g, _)| *g != key) {
+                let (w, h) = t.size;
+                let pixels = (k * k) as u64 * w.div_ceil(k) as u64 * h.div_ceil(k) as u64;
                 sp.gbuf = Some((
-                    t.generation,
-                    gpu.buffer("deinterleaved gbuffer", size, wgpu::BufferUsages::STORAGE),
+                    key,
+                    gpu.buffer(
+                        "deinterleaved gbuffer",
+                        pixels * super::prepare::GPIXEL_SIZE,
+                        wgpu::BufferUsages::STORAGE,
+                    ),
                 ));
                 self.generation += 1;
             }
             let copy = &sp.gbuf.as_ref().expect("just made").1;
             let bgl = &sp.bgl;
-            let bg = sp.bind_group.get(t.generation, || {
+            let bg = sp.bind_group.get(key, || {
                 bind_group(
                     gpu,
                     "split",

@@ -194,6 +194,9 @@ impl Renderer {
         if passes(s) != passes(&self.settings) {
             self.indirect =
                 indirect::IndirectPass::new(&self.gpu, s.shadows, s.exact_edges, s.deinterleave)?;
+            // The edges pass binds the indirect pass's buffers: a new one
+            // starts its generations again, so its bind group must go too.
+            self.edges = edges::EdgesPass::new(&self.gpu, self.indirect.chunk())?;
             self.reset();
         }
         if s.interleave != self.settings.interleave {
@@ -360,7 +363,7 @@ impl Renderer {
         // Accumulating, the subsets turn every frame, so that each pixel
         // gathers every subset in turn (its own mean is then unbiased);
         // otherwise a slot keeps its subset, and a kept MH chain its pixels.
-        let k = s.interleave;
+        let k = settings::effective_interleave(s.interleave, sel.chosen.len());
         let rotation = if s.accumulate {
             (self.frames % (k * k) as u64) as u32
         } else {

@@ -174,24 +174,39 @@ pub fn subset(slot: usize, k: u32, rotation: u32) -> u32 {
 
 /// The VPL records of the indirect pass (frame, weighted power and tiles)
 /// and each one's interleaving subset. With K×K interleaving a pixel
-/// gathers one subset, so every VPL's power is weighted K²: the mean over a
-/// tile, one pixel of each subset, is the full sum.
+/// gathers one subset, so a subset of n_s of the N VPLs is weighted N/n_s
+/// (K² when K² divides N): each subset alone is an unbiased estimate of the
+/// full sum, and with equal subsets the mean over a tile, one pixel of
+/// each, is the full sum exactly.
 pub fn gpu_vpls(
     sel: &Selection,
     frames: &[VplFrame],
     layout: &Layout,
     (k, rotation): (u32, u32),
 ) -> (Vec<GpuVpl>, Vec<u32>) {
-    let weight = (k * k) as f32;
-    sel.chosen
+    let subsets: Vec<u32> = sel
+        .chosen
+        .iter()
+        .map(|c| subset(c.slot, k, rotation))
+        .collect();
+    let mut sizes = vec![0usize; (k * k) as usize];
+    for &s in &subsets {
+        sizes[s as usize] += 1;
+    }
+    let n = sel.chosen.len() as f32;
+    let vpls = sel
+        .chosen
         .iter()
         .zip(frames)
         .zip(&layout.vpl_tiles)
-        .map(|((c, f), tiles)| {
+        .zip(&subsets)
+        .map(|(((c, f), tiles), &s)| {
+            let weight = n / sizes[s as usize] as f32;
             let power = sel.pool.candidates[c.candidate].power * (c.weight as f32 * weight);
-            (GpuVpl::new(f, power, tiles), subset(c.slot, k, rotation))
+            GpuVpl::new(f, power, tiles)
         })
-        .unzip()
+        .collect();
+    (vpls, subsets)
 }
 
 /// Uploads the punctual lights with their first shadow view.

@@ -40,7 +40,7 @@ pub struct Settings {
     /// comparison footprint straddles an occluder's edge).
     pub exact_edges: bool,
     /// Interleaved sampling: the VPLs are split into K×K subsets, each pixel
-    /// of a K×K tile gathers one subset (weighted K²), and a geometry-aware
+    /// of a K×K tile gathers one subset (weighted N/n_s, K² for equal ones), and a geometry-aware
     /// filter over the tile reconstructs the full sum. 1: every pixel
     /// gathers every VPL.
     pub interleave: u32,
@@ -88,6 +88,17 @@ impl Default for Settings {
 /// costs no error at equal N; 8 is faster still at 640×360 but blurs more
 /// and doubles the error at equal N at 128×96.
 pub const DEFAULT_INTERLEAVE: u32 = 4;
+
+/// The interleaving a frame of `vpls` VPLs uses: `k`, or the largest
+/// allowed K below it with at least one VPL per subset (K² ≤ VPLs), so that
+/// no subset is empty.
+pub fn effective_interleave(k: u32, vpls: usize) -> u32 {
+    Settings::INTERLEAVE
+        .into_iter()
+        .filter(|&c| c <= k && (c * c) as usize <= vpls.max(1))
+        .max()
+        .unwrap_or(1)
+}
 
 /// The default geometry-term clamp (also what importance uses when the
 /// clamp is off, so that selection never chases singular VPLs).
@@ -186,6 +197,16 @@ fn within<T: PartialOrd + std::fmt::Display>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn interleaving_never_leaves_a_subset_empty() {
+        assert_eq!(effective_interleave(4, 256), 4);
+        assert_eq!(effective_interleave(8, 63), 4);
+        assert_eq!(effective_interleave(8, 64), 8);
+        assert_eq!(effective_interleave(3, 8), 2);
+        assert_eq!(effective_interleave(4, 0), 1);
+        assert_eq!(effective_interleave(1, 10_000), 1);
+    }
 
     #[test]
     fn defaults_are_valid_and_every_range_is_checked() {
