@@ -846,7 +846,7 @@ fn settings_applied_in_place_match_a_new_renderer() {
         .image;
     let mut r = renderer(&scene, &world, s.clone());
     // Another view first, so that the passes' buffers hold other VPLs.
-    let mut other = cam.clone();
+    let mut other = cam;
     other.position += Vec3::new(0.1, -0.05, 0.0);
     r.render(&world, &other).unwrap();
     for exact_edges in [false, true] {
