@@ -145,64 +145,62 @@ pub fn run(a: BenchArgs) -> Result<()> {
         }
     }
     for (sampler, k, n) in sweep {
-        {
-            let mut stages = crate::render::StageTimes::default();
-            let (mut acc, mut kept, mut relmse, mut te) = (0.0, 0.0, 0.0, 0.0);
-            for seed in 0..a.seeds {
-                let gpu = crate::gpu::Gpu::new()?;
-                device = gpu.describe();
-                let world0 = scene.world(times[0]);
-                let s = Settings {
-                    width: w,
-                    height: h,
-                    vpls: n,
-                    sampler,
-                    seed,
-                    interleave: k,
-                    ..Settings::default()
-                };
-                let mut r = Renderer::new(gpu, &scene, &world0, s)?;
-                // Warm-up outside the timings (pipelines, first allocations).
-                let warm = r.render(&world0, &world0.camera(None))?;
-                for w in warm.warnings {
-                    pb.suspend(|| eprintln!("warning: {}: {w}", scene.name));
-                }
-                r.reset();
-                let mut frames = Vec::new();
-                for (i, &t) in times.iter().enumerate() {
-                    let world = scene.world(t);
-                    let out = r.render(&world, &world.camera(None))?;
-                    stages.add(&out.stats);
-                    if i > 0 {
-                        acc += out.stats.acceptance;
-                        kept += out.stats.kept;
-                    }
-                    frames.push(out.image);
-                }
-                relmse += frames
-                    .iter()
-                    .zip(&refs)
-                    .map(|(f, r)| metrics::relmse(f, r))
-                    .sum::<Result<f64, _>>()?
-                    / frames.len() as f64;
-                te += flicker::temporal_error(&frames, Some(&refs))?;
-            }
-            let seeds = a.seeds as f64;
-            let steps = seeds * (times.len() as f64 - 1.0);
-            let (relmse, te) = (relmse / seeds, te / seeds);
-            points.push(Point {
-                sampler,
-                interleave: k,
+        let mut stages = crate::render::StageTimes::default();
+        let (mut acc, mut kept, mut relmse, mut te) = (0.0, 0.0, 0.0, 0.0);
+        for seed in 0..a.seeds {
+            let gpu = crate::gpu::Gpu::new()?;
+            device = gpu.describe();
+            let world0 = scene.world(times[0]);
+            let s = Settings {
+                width: w,
+                height: h,
                 vpls: n,
-                ms: stages.mean("total"),
-                stages,
-                relmse,
-                te,
-                acceptance: acc / steps,
-                kept: kept / steps,
-            });
-            pb.inc(1);
+                sampler,
+                seed,
+                interleave: k,
+                ..Settings::default()
+            };
+            let mut r = Renderer::new(gpu, &scene, &world0, s)?;
+            // Warm-up outside the timings (pipelines, first allocations).
+            let warm = r.render(&world0, &world0.camera(None))?;
+            for w in warm.warnings {
+                pb.suspend(|| eprintln!("warning: {}: {w}", scene.name));
+            }
+            r.reset();
+            let mut frames = Vec::new();
+            for (i, &t) in times.iter().enumerate() {
+                let world = scene.world(t);
+                let out = r.render(&world, &world.camera(None))?;
+                stages.add(&out.stats);
+                if i > 0 {
+                    acc += out.stats.acceptance;
+                    kept += out.stats.kept;
+                }
+                frames.push(out.image);
+            }
+            relmse += frames
+                .iter()
+                .zip(&refs)
+                .map(|(f, r)| metrics::relmse(f, r))
+                .sum::<Result<f64, _>>()?
+                / frames.len() as f64;
+            te += flicker::temporal_error(&frames, Some(&refs))?;
         }
+        let seeds = a.seeds as f64;
+        let steps = seeds * (times.len() as f64 - 1.0);
+        let (relmse, te) = (relmse / seeds, te / seeds);
+        points.push(Point {
+            sampler,
+            interleave: k,
+            vpls: n,
+            ms: stages.mean("total"),
+            stages,
+            relmse,
+            te,
+            acceptance: acc / steps,
+            kept: kept / steps,
+        });
+        pb.inc(1);
     }
     pb.finish_and_clear();
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create '{}'", dir.display()))?;

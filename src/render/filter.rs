@@ -114,25 +114,27 @@ impl FilterPass {
             t.size.0.div_ceil(crate::gpu::IMAGE_WORKGROUP),
             t.size.1.div_ceil(crate::gpu::IMAGE_WORKGROUP),
         );
-        if interleave > 1 {
+        // K > 1: horizontal (irradiance → filtered), then vertical and
+        // compose (filtered → frame); K = 1: compose only.
+        let steps: [(&wgpu::ComputePipeline, &wgpu::BindGroup); 2];
+        let steps: &[_] = if interleave > 1 {
             let h = self
                 .interleaved
                 .get(t.generation, || group(&t.irradiance, &t.filtered));
-            pass.set_pipeline(&self.horizontal);
-            pass.set_bind_group(0, h, &[]);
-            pass.dispatch_workgroups(groups.0, groups.1, 1);
             let v = self
                 .vertical
                 .get(t.generation, || group(&t.filtered, &t.frame));
-            pass.set_pipeline(&self.compose);
-            pass.set_bind_group(0, v, &[]);
-            pass.dispatch_workgroups(groups.0, groups.1, 1);
+            steps = [(&self.horizontal, h), (&self.compose, v)];
+            &steps
         } else {
             let c = self
                 .plain
                 .get(t.generation, || group(&t.irradiance, &t.frame));
-            pass.set_pipeline(&self.compose);
-            pass.set_bind_group(0, c, &[]);
+            &[(&self.compose, c)][..]
+        };
+        for (pipeline, bg) in steps {
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, *bg, &[]);
             pass.dispatch_workgroups(groups.0, groups.1, 1);
         }
     }
