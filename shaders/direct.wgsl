@@ -2,18 +2,6 @@
 // the emission the camera sees. Area lights reach the image through the
 // bounce-0 VPLs instead.
 
-// Must match `GpuLight` in src/render/prepare.rs.
-struct Light {
-    // xyz position, w kind (0 point, 1 spot, 2 directional)
-    position: vec4<f32>,
-    // xyz direction the light points, w cos(inner cone)
-    direction: vec4<f32>,
-    // rgb intensity (W/sr; W/m² for directional), w cos(outer cone)
-    intensity: vec4<f32>,
-    // x first shadow view
-    view: vec4<u32>,
-}
-
 @group(0) @binding(0) var<uniform> sh: Shading;
 @group(0) @binding(1) var<storage, read> gbuf: array<GPixel>;
 @group(0) @binding(2) var<storage, read> views: array<View>;
@@ -21,18 +9,6 @@ struct Light {
 @group(0) @binding(4) var atlas_sampler: sampler_comparison;
 @group(0) @binding(5) var<storage, read> lights: array<Light>;
 @group(0) @binding(6) var<storage, read_write> direct: array<vec4<f32>>;
-
-// Cube face of direction d: +x, -x, +y, -y, +z, -z.
-fn cube_face(d: vec3<f32>) -> u32 {
-    let a = abs(d);
-    if (a.x >= a.y && a.x >= a.z) {
-        return select(1u, 0u, d.x > 0.0);
-    }
-    if (a.y >= a.z) {
-        return select(3u, 2u, d.y > 0.0);
-    }
-    return select(5u, 4u, d.z > 0.0);
-}
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
@@ -48,36 +24,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     }
     let x = px.position.xyz;
     let n = px.normal.xyz;
-    var l = px.emission.rgb;
-    for (var k = 0u; k < sh.light_count; k++) {
-        let li = lights[k];
-        let kind = u32(li.position.w);
-        var wi: vec3<f32>;
-        var e: vec3<f32>;
-        var dist = 1.0;
-        var vi = li.view.x;
-        if (kind == 2u) {
-            wi = -li.direction.xyz;
-            e = li.intensity.rgb;
-        } else {
-            let d = li.position.xyz - x;
-            let d2 = dot(d, d);
-            dist = sqrt(d2);
-            wi = d / dist;
-            e = li.intensity.rgb / d2;
-            if (kind == 1u) {
-                let c = dot(li.direction.xyz, -wi);
-                let t = clamp((c - li.intensity.w) / max(li.direction.w - li.intensity.w, 1e-4), 0.0, 1.0);
-                e = e * t * t;
-            }
-            vi = vi + cube_face(-d);
-        }
-        let cos_x = dot(n, wi);
-        if (cos_x <= 0.0 || max(e.r, max(e.g, e.b)) <= 0.0) {
-            continue;
-        }
-        let vis = shadow(vi, x + n * receiver_offset(vi, dist));
-        l += px.albedo.rgb / PI * e * cos_x * vis;
-    }
+    // Summed before the albedo: the same order as the compensation's
+    // secondary points (shaders/compensate.wgsl).
+    let l = px.emission.rgb + px.albedo.rgb / PI * punctual(x, n);
     direct[i] = vec4<f32>(l, 1.0);
 }

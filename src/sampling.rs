@@ -31,6 +31,8 @@ pub mod salt {
     pub const MH_CHAIN: u64 = 0x6d68_5f63_6861_696e;
     /// "cdf_samp": the inverse-CDF samplers' per-frame stream.
     pub const CDF: u64 = 0x6364_665f_7361_6d70;
+    /// "compens8": the bias compensation's per-frame key.
+    pub const COMPENSATE: u64 = 0x636f_6d70_656e_7338;
 }
 
 /// A seeded stream for one-off uses (tests, generators).

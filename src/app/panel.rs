@@ -168,6 +168,8 @@ fn renderer(ui: &mut egui::Ui, s: &mut Settings) {
     );
     ui.checkbox(&mut s.exact_edges, "exact shadow rays at edges")
         .on_hover_text("Trace a ray where a VPL's shadow map cannot decide (thin walls' seams, contact); off: the map alone, faster");
+    ui.checkbox(&mut s.compensate, "bias compensation")
+        .on_hover_text("Put back the light the clamp removes with short rays from each receiver (corners, small bright lights); off: the clamp's light is lost. Nothing to do with the clamp off");
     ui.add(
         egui::Slider::new(&mut s.view_points, Settings::VIEW_POINTS)
             .logarithmic(true)

@@ -16,7 +16,7 @@ use std::path::PathBuf;
     about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.",
     long_about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.\n\n\
         SCENE is a .gltf/.glb file or the name of a built-in scene: cornell_box, \
-        cornell_box_animated, furnace, two_rooms.\n\n\
+        cornell_box_animated, furnace, two_rooms, corridor, tiny_lamp.\n\n\
         With no command, bounce opens the window on the built-in Cornell box when a display \
         is present (DISPLAY or WAYLAND_DISPLAY set; the same as `bounce view`), and otherwise \
         renders it headless (the same as `bounce render`)."
@@ -225,6 +225,9 @@ pub struct RendererArgs {
     /// Trace an exact shadow ray where a VPL's shadow map is undecided (at occluders' edges, such as a thin wall's seams); off: the map alone.
     #[arg(long, value_enum, default_value_t = Switch::from(Settings::default().exact_edges))]
     pub exact_edges: Switch,
+    /// Bias compensation: short rays from each receiver put back the light the geometry-term clamp removes, so the clamped image keeps its mean (and --accumulate converges); off: the clamp's light is lost.
+    #[arg(long, value_enum, default_value_t = Switch::from(Settings::default().compensate))]
+    pub compensate: Switch,
     /// Interleaved sampling: each pixel of a KxK tile gathers 1/K² of the VPLs, and a geometry-aware filter over the tile rebuilds the sum (1, 2, 3, 4 or 8; 1 = every pixel gathers every VPL).
     #[arg(long, default_value_t = Settings::default().interleave)]
     pub interleave: u32,
@@ -308,6 +311,7 @@ impl RendererArgs {
             accumulate,
             shadows: true,
             exact_edges: self.exact_edges == Switch::On,
+            compensate: self.compensate == Switch::On,
             interleave: self.interleave,
             deinterleave: false,
         };

@@ -3,7 +3,7 @@
 
 use super::Gpu;
 
-const MAX_PASSES: u32 = 16;
+const MAX_PASSES: u32 = 32;
 
 pub struct Timer {
     set: Option<wgpu::QuerySet>,

@@ -10,6 +10,7 @@ use wgpu::ShaderStages as S;
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
     include_str!("../../shaders/lookup.wgsl"),
+    include_str!("../../shaders/punctual.wgsl"),
     include_str!("../../shaders/direct.wgsl")
 );
 

@@ -16,7 +16,8 @@ pub const RASTER_SOURCE: &str = concat!(
 );
 pub const RESOLVE_SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
-    include_str!("../../shaders/resolve.wgsl")
+    include_str!("../../shaders/resolve.wgsl"),
+    include_str!("../../shaders/material.wgsl")
 );
 
 const VIS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;

@@ -107,13 +107,11 @@ pub struct IndirectPass {
     chunk: usize,
     chunks: wgpu::Buffer,
     chunk_capacity: usize,
-    /// Dynamic offset of each chunk uploaded this frame.
-    offsets: Vec<u32>,
+    /// Each chunk's dynamic offset and this frame's K.
+    gather: Dispatch,
     /// Per subset: its first chunk and its VPLs (`array<vec2<u32>>`, for
     /// the edges pass's re-gather).
     subsets: wgpu::Buffer,
-    /// K of this frame's interleaving.
-    interleave: u32,
     /// The deinterleaved layout: the pass that splits the G-buffer into
     /// one sub-image per subset, and that copy (made for each new size).
     split: Option<Split>,
@@ -152,28 +150,7 @@ impl IndirectPass {
             )));
         }
         let chunk = slots - 1;
-        let source = source(chunk)?;
-        let (pipeline, bgl) = compute_pipeline_with(
-            gpu,
-            "indirect",
-            &source,
-            &[
-                lookup_layout(),
-                vec![
-                    uniform(5, true, S::COMPUTE),
-                    storage(6, false, S::COMPUTE),
-                    storage(7, false, S::COMPUTE),
-                ],
-                hemicube_layout(8),
-                vec![storage(11, true, S::COMPUTE)],
-            ]
-            .concat(),
-            &[
-                ("SHADOWS", if shadows { 1.0 } else { 0.0 }),
-                ("EXACT_EDGES", if exact_edges { 1.0 } else { 0.0 }),
-                ("DEINTERLEAVED", if deinterleaved { 1.0 } else { 0.0 }),
-            ],
-        )?;
+        let (pipeline, bgl) = Self::pipeline(gpu, chunk, shadows, exact_edges, deinterleaved)?;
         let split = if deinterleaved {
             let (pipeline, bgl) = compute_pipeline_with(
                 gpu,
@@ -203,16 +180,52 @@ impl IndirectPass {
             chunk,
             chunks,
             chunk_capacity: 1,
-            offsets: vec![0],
+            gather: Dispatch {
+                offsets: vec![0],
+                interleave: 1,
+            },
             subsets: gpu.buffer(
                 "vpl subsets",
                 (MAX_SUBSETS * 8) as u64,
                 wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             ),
-            interleave: 1,
             split,
             generation: 0,
         })
+    }
+
+    /// The gather pipeline for chunks of `chunk` VPLs (see [`new`](Self::new)
+    /// for the switches). The bias compensation (`compensate.rs`) runs one
+    /// without exact edges over its own points.
+    pub fn pipeline(
+        gpu: &Gpu,
+        chunk: usize,
+        shadows: bool,
+        exact_edges: bool,
+        deinterleaved: bool,
+    ) -> Result<(wgpu::ComputePipeline, wgpu::BindGroupLayout), GpuError> {
+        let source = source(chunk)?;
+        compute_pipeline_with(
+            gpu,
+            "indirect",
+            &source,
+            &[
+                lookup_layout(),
+                vec![
+                    uniform(5, true, S::COMPUTE),
+                    storage(6, false, S::COMPUTE),
+                    storage(7, false, S::COMPUTE),
+                ],
+                hemicube_layout(8),
+                vec![storage(11, true, S::COMPUTE)],
+            ]
+            .concat(),
+            &[
+                ("SHADOWS", if shadows { 1.0 } else { 0.0 }),
+                ("EXACT_EDGES", if exact_edges { 1.0 } else { 0.0 }),
+                ("DEINTERLEAVED", if deinterleaved { 1.0 } else { 0.0 }),
+            ],
+        )
     }
 
     fn stride(&self) -> u64 {
@@ -243,6 +256,16 @@ impl IndirectPass {
     /// Each subset's first chunk and VPL count (`vec2<u32>` per subset).
     pub fn subsets(&self) -> &wgpu::Buffer {
         &self.subsets
+    }
+
+    /// The chunk buffer as the gather binds it: (buffer, binding size).
+    pub fn chunk_binding(&self) -> (&wgpu::Buffer, u64) {
+        (&self.chunks, self.stride())
+    }
+
+    /// This frame's dispatches.
+    pub fn gather(&self) -> &Dispatch {
+        &self.gather
     }
 
     /// Bumped whenever the chunk buffer is replaced.
@@ -315,10 +338,11 @@ impl IndirectPass {
         gpu.queue
             .write_buffer(&self.subsets, 0, bytemuck::cast_slice(&ranges));
         let stride = self.stride();
-        self.offsets.clear();
-        self.offsets
+        self.gather.offsets.clear();
+        self.gather
+            .offsets
             .extend((0..n_chunks as u64).map(|c| (c * stride) as u32));
-        self.interleave = k;
+        self.gather.interleave = k;
     }
 
     pub fn encode(&mut self, l: &Lookup, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
@@ -326,7 +350,7 @@ impl IndirectPass {
         // The deinterleaved copy: K² sub-images of ceil(W/K) × ceil(H/K)
         // pixels (more than W × H where K does not divide the size),
         // remade for new targets or a new K.
-        let k = self.interleave;
+        let k = self.gather.interleave;
         let key = t.generation ^ ((k as u64) << 56);
         if let Some(sp) = &mut self.split {
             if sp.gbuf.as_ref().is_none_or(|(g, _)| *g != key) {
@@ -355,35 +379,77 @@ impl IndirectPass {
             image_pass(encoder, timer, "split", (&sp.pipeline, bg), &[], t.size);
         }
         let key = shadow.generation ^ (t.generation << 20) ^ (self.generation << 40);
-        let stride = self.stride();
-        let (bgl, chunks) = (&self.bgl, &self.chunks);
         let split = match &self.split {
             Some(Split {
                 gbuf: Some((_, b)), ..
             }) => b,
             _ => &t.gbuf,
         };
-        let bg = self.bind_group.get(key, || {
-            let mut res = lookup_resources(t, shadow);
-            res.extend([
-                Res::BufSized(chunks, stride),
-                Res::Buf(&t.irradiance),
-                Res::Buf(&t.edges),
-            ]);
-            res.extend(hemicube_resources(l));
-            res.push(Res::Buf(split));
-            bind_group(gpu, "indirect", bgl, &res)
-        });
+        let res = resources(
+            l,
+            (&self.chunks, self.stride()),
+            &t.gbuf,
+            &t.irradiance,
+            split,
+        );
+        let bg = self
+            .bind_group
+            .get(key, || bind_group(gpu, "indirect", &self.bgl, &res));
+        self.gather
+            .dispatch(encoder, timer, "indirect", (&self.pipeline, bg), t.size);
+    }
+}
+
+/// The resources of the gather's bindings: `points` in place of the
+/// G-buffer, the sum written to `out`, `split` for the deinterleaved copy
+/// (any buffer otherwise), and the chunks with their binding size.
+pub fn resources<'a>(
+    l: &Lookup<'a>,
+    chunks: (&'a wgpu::Buffer, u64),
+    points: &'a wgpu::Buffer,
+    out: &'a wgpu::Buffer,
+    split: &'a wgpu::Buffer,
+) -> Vec<Res<'a>> {
+    let mut res = lookup_resources(l.targets, l.shadow);
+    res[1] = Res::Buf(points);
+    res.extend([
+        Res::BufSized(chunks.0, chunks.1),
+        Res::Buf(out),
+        Res::Buf(&l.targets.edges),
+    ]);
+    res.extend(hemicube_resources(l));
+    res.push(Res::Buf(split));
+    res
+}
+
+/// How this frame's chunks are dispatched: one dispatch per chunk (its
+/// dynamic offset) over its subset's pixels.
+#[derive(Clone, Debug, Default)]
+pub struct Dispatch {
+    pub offsets: Vec<u32>,
+    /// K of this frame's interleaving.
+    pub interleave: u32,
+}
+
+impl Dispatch {
+    pub fn dispatch(
+        &self,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut Timer,
+        label: &'static str,
+        (pipeline, bind_group): (&wgpu::ComputePipeline, &wgpu::BindGroup),
+        size: (u32, u32),
+    ) {
         image_pass(
             encoder,
             timer,
-            "indirect",
-            (&self.pipeline, bg),
+            label,
+            (pipeline, bind_group),
             &self.offsets,
             // A subset's pixels: every K-th in x and y.
             (
-                t.size.0.div_ceil(self.interleave),
-                t.size.1.div_ceil(self.interleave),
+                size.0.div_ceil(self.interleave),
+                size.1.div_ceil(self.interleave),
             ),
         );
     }

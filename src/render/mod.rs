@@ -15,6 +15,7 @@
 //! The same `Renderer` serves the headless frame writer and the window.
 //! Its options live in [`Settings`] (`settings.rs`), validated once.
 
+pub mod compensate;
 pub mod direct;
 pub mod edges;
 pub mod filter;
@@ -57,6 +58,7 @@ pub fn shaders() -> Vec<(&'static str, String)> {
         ),
         ("split", indirect::SPLIT_SOURCE.to_string()),
         ("edges", edges::SOURCE.to_string()),
+        ("compensate", compensate::SOURCE.to_string()),
         ("filter", filter::SOURCE.to_string()),
         ("present", present::SOURCE.to_string()),
     ]
@@ -77,6 +79,8 @@ pub const LAYOUTS: &[(&str, &str, usize)] = &[
         indirect::chunk_size(indirect::DEFAULT_CHUNK),
     ),
     ("edges", "BvhNode", scene::BVH_NODE_SIZE),
+    ("compensate", "Compensation", compensate::UNIFORM_SIZE),
+    ("compensate", "Light", prepare::LIGHT_SIZE),
     ("resolve", "Material", scene::MATERIAL_SIZE),
     ("present", "Present", present::PARAMS_SIZE),
 ];
@@ -115,6 +119,9 @@ pub struct Renderer {
     direct: direct::DirectPass,
     indirect: indirect::IndirectPass,
     edges: edges::EdgesPass,
+    /// Made on the first frame that compensates (it needs the world's
+    /// emitters), dropped with the indirect pass.
+    compensate: Option<compensate::CompensatePass>,
     filter: filter::FilterPass,
     targets: Targets,
     timer: Timer,
@@ -160,6 +167,7 @@ impl Renderer {
             direct,
             indirect,
             edges,
+            compensate: None,
             filter,
             targets,
             timer,
@@ -197,6 +205,10 @@ impl Renderer {
             // The edges pass binds the indirect pass's buffers: a new one
             // starts its generations again, so its bind group must go too.
             self.edges = edges::EdgesPass::new(&self.gpu, self.indirect.chunk())?;
+            self.compensate = None;
+            self.reset();
+        }
+        if s.compensate != self.settings.compensate {
             self.reset();
         }
         if s.interleave != self.settings.interleave {
@@ -261,6 +273,12 @@ impl Renderer {
         clamp / (self.diag * self.diag)
     }
 
+    /// Whether this frame runs the bias compensation: asked for, with a
+    /// clamp to compensate.
+    fn compensating(&self) -> bool {
+        self.settings.compensate && self.settings.clamp > 0.0
+    }
+
     /// Renders one frame of `world` seen by `camera` and reads it back.
     pub fn render(&mut self, world: &World, camera: &Camera) -> Result<Output, RenderError> {
         let start = Instant::now();
@@ -269,6 +287,17 @@ impl Renderer {
         if self.scene.update(&self.gpu, world) {
             self.bvh.refit(&world.triangles);
             self.gpu_bvh.update(&self.gpu, &self.bvh);
+            if let Some(c) = &mut self.compensate {
+                c.update_emitters(&self.gpu, world);
+            }
+        }
+        if self.compensating() && self.compensate.is_none() {
+            self.compensate = Some(compensate::CompensatePass::new(
+                &self.gpu,
+                self.indirect.chunk(),
+                self.settings.shadows,
+                world,
+            )?);
         }
         laps.lap("geometry");
         let sel = self.select(world, camera, &mut laps);
@@ -373,6 +402,19 @@ impl Renderer {
         self.indirect
             .prepare(gpu, &vpls, &subsets, k, &layout, world.ray_offset());
         prepare::upload_lights(gpu, t, world, &layout);
+        let g_max = self.g_max(s.clamp);
+        if let Some(c) = &mut self.compensate {
+            // Still views keep their pattern; accumulating, every frame
+            // draws afresh.
+            let key = if s.accumulate { self.frames } else { 0 };
+            let seed = sampling::mix64(s.seed ^ sampling::salt::COMPENSATE ^ sampling::mix64(key));
+            let steps = if s.accumulate {
+                compensate::STEPS_ACCUMULATING
+            } else {
+                compensate::STEPS
+            };
+            c.prepare(gpu, g_max, world.ray_offset(), seed as u32, steps);
+        }
         let jitter = if s.accumulate {
             uniform2(&mut sampling::stream(
                 s.seed ^ sampling::salt::JITTER,
@@ -438,6 +480,17 @@ impl Renderer {
         if self.settings.exact_edges && self.settings.shadows {
             self.edges
                 .encode(&lookup, &self.indirect, &mut enc, &mut self.timer);
+        }
+        if self.compensating()
+            && let Some(c) = &mut self.compensate
+        {
+            c.encode(
+                &lookup,
+                &self.scene,
+                &self.indirect,
+                &mut enc,
+                &mut self.timer,
+            );
         }
         self.filter
             .encode(gpu, t, self.settings.interleave, &mut enc, &mut self.timer);

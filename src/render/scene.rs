@@ -343,7 +343,19 @@ impl GpuBvh {
             let inf = f32::INFINITY;
             nodes.push([inf, inf, inf, 0.0, -inf, -inf, -inf, f32::from_bits(1)]);
         }
-        let mut data: Vec<Vec4> = tris.iter().flatten().map(|v| v.extend(0.0)).collect();
+        // The first vertex's w: the triangle's index in the scene, as bits
+        // (`bvh_closest` in shaders/bvh.wgsl).
+        let mut data: Vec<Vec4> = tris
+            .iter()
+            .zip(bvh.prims())
+            .flat_map(|(t, &p)| {
+                [
+                    t[0].extend(f32::from_bits(p)),
+                    t[1].extend(0.0),
+                    t[2].extend(0.0),
+                ]
+            })
+            .collect();
         if data.is_empty() {
             data.resize(3, Vec4::ZERO);
         }

@@ -39,6 +39,11 @@ pub struct Settings {
     /// Trace an exact ray where a VPL's shadow map is undecided (its
     /// comparison footprint straddles an occluder's edge).
     pub exact_edges: bool,
+    /// Bias compensation: put back, by short rays from each receiver, the
+    /// light the geometry-term clamp removes (`render/compensate.rs`), so
+    /// that the clamped image keeps its mean and accumulation converges.
+    /// Nothing to do with the clamp off.
+    pub compensate: bool,
     /// Interleaved sampling: the VPLs are split into K×K subsets, each pixel
     /// of a K×K tile gathers one subset (weighted N/n_s, K² for equal ones), and a geometry-aware
     /// filter over the tile reconstructs the full sum. 1: every pixel
@@ -77,6 +82,7 @@ impl Default for Settings {
             accumulate: false,
             shadows: true,
             exact_edges: true,
+            compensate: true,
             interleave: DEFAULT_INTERLEAVE,
             deinterleave: false,
         }

@@ -184,6 +184,11 @@ impl Bvh {
         (nodes, &self.tris)
     }
 
+    /// Scene index of each of the tree's triangles, in the tree's order.
+    pub fn prims(&self) -> &[u32] {
+        &self.prims
+    }
+
     pub fn triangle_count(&self) -> usize {
         self.tris.len()
     }

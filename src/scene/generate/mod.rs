@@ -2,8 +2,10 @@
 //! as any user file. `cargo run --example make_scenes` writes them to
 //! `scenes/`; a test checks that the committed files match this code.
 
+mod bias;
 mod rooms;
 
+pub use bias::{corridor, lamp_in_corner, tiny_lamp};
 pub use rooms::{two_rooms, two_rooms_door};
 
 use base64::Engine;
@@ -16,6 +18,8 @@ pub const BUILTIN: &[&str] = &[
     "cornell_box_animated",
     "furnace",
     "two_rooms",
+    "corridor",
+    "tiny_lamp",
 ];
 
 /// The glTF text of a built-in scene.
@@ -25,6 +29,8 @@ pub fn builtin(name: &str) -> Option<String> {
         "cornell_box_animated" => Some(cornell_box(true, false)),
         "furnace" => Some(furnace(0.5, 1.0)),
         "two_rooms" => Some(two_rooms_door()),
+        "corridor" => Some(corridor()),
+        "tiny_lamp" => Some(tiny_lamp()),
         _ => None,
     }
 }

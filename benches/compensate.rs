@@ -1,0 +1,415 @@
+//! Bias compensation against the clamp: `cargo bench --bench compensate
+//! [-- --quick] [--out DIR]`.
+//!
+//! 1. **Real time** (128×96, one frame at the defaults, mean over seeds):
+//!    energy ratio and relMSE against the path-traced reference, with
+//!    compensation off and on, 256 and 1024 VPLs, on the Cornell box, the
+//!    indirect-only `corridor` and the 2 cm `tiny_lamp`. Pixels that see an
+//!    emitter are left out of both (they owe nothing to the VPLs).
+//! 2. **Cost** (640×360 Cornell box, 256 and 1024 VPLs): ms/frame per GPU
+//!    pass, off and on, and compensation's share of the frame.
+//! 3. **Accumulation** (Cornell box, 128×96): relMSE after 1, 2, 4, …, 1024
+//!    frames with the default estimator (clamp 100 and compensation),
+//!    unclamped (clamp 0, the estimator before compensation), and `bounce
+//!    reference` at 1, 2, 4, … spp, each against wall-clock time; the
+//!    log-log slopes; writes `DIR/accumulation.png` and `.csv`.
+//!
+//! Prints Markdown tables; the device is named. Default DIR:
+//! `out/bench-compensate`.
+
+use bounce::frame::Frame;
+use bounce::render::{Renderer, Settings};
+use bounce::scene::{Scene, World, open};
+use bounce::trace::Bvh;
+use std::time::Instant;
+
+fn arg(name: &str) -> Option<String> {
+    let args: Vec<String> = std::env::args().collect();
+    let i = args.iter().position(|a| a == name)?;
+    args.get(i + 1).cloned()
+}
+
+fn reference(world: &World, bvh: &Bvh, (w, h): (u32, u32), spp: u32, seed: u64) -> Frame {
+    let s = bounce::reference::Settings {
+        width: w,
+        height: h,
+        spp,
+        seed,
+        ..Default::default()
+    };
+    bounce::reference::render(world, bvh, &s, &|| {}).expect("reference")
+}
+
+/// Pixels whose centre ray sees a surface that emits nothing.
+fn reflecting(world: &World, bvh: &Bvh, (w, h): (u32, u32)) -> Vec<bool> {
+    let cam = world.camera(None);
+    (0..w * h)
+        .map(|i| {
+            let d = cam
+                .direction((i % w) as f32 + 0.5, (i / w) as f32 + 0.5, w, h)
+                .normalize();
+            bvh.intersect(&bounce::trace::Ray::new(cam.position, d), f32::INFINITY)
+                .is_some_and(|hit| world.material(hit.tri as usize).emission == glam::Vec3::ZERO)
+        })
+        .collect()
+}
+
+fn masked_mean(f: &Frame, mask: &[bool]) -> f64 {
+    let s: f64 = f
+        .pixels
+        .iter()
+        .zip(mask)
+        .filter(|(_, m)| **m)
+        .map(|(p, _)| p.element_sum() as f64)
+        .sum();
+    s / mask.iter().filter(|m| **m).count().max(1) as f64
+}
+
+fn gpu() -> bounce::gpu::Gpu {
+    bounce::gpu::Gpu::new().expect("a GPU adapter")
+}
+
+fn realtime(quick: bool) -> anyhow::Result<()> {
+    let size = (128, 96);
+    let seeds = if quick { 2 } else { 6 };
+    let spp = if quick { 256 } else { 2048 };
+    println!(
+        "\n### Real time: one frame at the defaults, {}x{}, mean over {seeds} seeds (reference {spp} spp)\n",
+        size.0, size.1
+    );
+    println!("| scene | VPLs | compensation | energy ratio | spread | relMSE |");
+    println!("|---|---|---|---|---|---|");
+    for name in ["cornell_box", "corridor", "tiny_lamp"] {
+        let scene = open(name)?;
+        let world = scene.world(0.0);
+        let bvh = Bvh::build(&world.triangles);
+        let truth = reference(&world, &bvh, size, spp, 99);
+        let mask = reflecting(&world, &bvh, size);
+        let cam = world.camera(None);
+        for vpls in [256, 1024] {
+            for compensate in [false, true] {
+                let mut ratios = Vec::new();
+                let mut errors = Vec::new();
+                for seed in 0..seeds {
+                    let s = Settings {
+                        width: size.0,
+                        height: size.1,
+                        vpls,
+                        seed,
+                        compensate,
+                        ..Settings::default()
+                    };
+                    let mut r = Renderer::new(gpu(), &scene, &world, s)?;
+                    let img = r.render(&world, &cam)?.image;
+                    ratios.push(masked_mean(&img, &mask) / masked_mean(&truth, &mask));
+                    errors.push(bounce::metrics::relmse_masked(&img, &truth, &mask)?);
+                }
+                let n = ratios.len() as f64;
+                let mean = ratios.iter().sum::<f64>() / n;
+                let (lo, hi) = ratios
+                    .iter()
+                    .fold((f64::INFINITY, 0f64), |(a, b), &r| (a.min(r), b.max(r)));
+                println!(
+                    "| {name} | {vpls} | {} | {mean:.3} | {lo:.3}–{hi:.3} | {:.4} |",
+                    if compensate { "on" } else { "off" },
+                    errors.iter().sum::<f64>() / n
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Mean ms per GPU pass over `frames` frames after one warm-up (passes
+/// that run several times a frame are summed).
+fn pass_times(
+    r: &mut Renderer,
+    world: &World,
+    frames: usize,
+) -> anyhow::Result<Vec<(String, f64)>> {
+    let cam = world.camera(None);
+    r.render(world, &cam)?;
+    let mut sums: Vec<(String, f64)> = Vec::new();
+    for _ in 0..frames {
+        let out = r.render(world, &cam)?;
+        for (label, ms) in out
+            .stats
+            .gpu_ms
+            .iter()
+            .map(|(l, m)| (l.to_string(), *m))
+            .chain([("total".to_string(), out.stats.total_ms)])
+        {
+            match sums.iter_mut().find(|(l, _)| *l == label) {
+                Some(e) => e.1 += ms,
+                None => sums.push((label, ms)),
+            }
+        }
+    }
+    Ok(sums
+        .into_iter()
+        .map(|(l, s)| (l, s / frames as f64))
+        .collect())
+}
+
+fn cost(quick: bool) -> anyhow::Result<()> {
+    let size = if quick { (256, 144) } else { (640, 360) };
+    let scene = open("cornell_box")?;
+    let world = scene.world(0.0);
+    println!(
+        "\n### Cost: Cornell box, {}x{}, mean of 4 frames after a warm-up\n",
+        size.0, size.1
+    );
+    println!(
+        "| VPLs | compensation | total ms | shadow | gather | edge rays | compensation steps | compensation gathers | filter | compensation share |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for vpls in [256, 1024] {
+        for compensate in [false, true] {
+            let s = Settings {
+                width: size.0,
+                height: size.1,
+                vpls,
+                compensate,
+                ..Settings::default()
+            };
+            let mut r = Renderer::new(gpu(), &scene, &world, s)?;
+            let t = pass_times(&mut r, &world, 4)?;
+            let get = |l: &str| t.iter().find(|(k, _)| k == l).map_or(0.0, |e| e.1);
+            let comp = get("compensate") + get("compensate gather");
+            println!(
+                "| {vpls} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} % |",
+                if compensate { "on" } else { "off" },
+                get("total"),
+                get("shadow"),
+                get("indirect"),
+                get("edges"),
+                get("compensate"),
+                get("compensate gather"),
+                get("filter"),
+                100.0 * comp / get("total").max(1e-9)
+            );
+        }
+    }
+    Ok(())
+}
+
+struct Curve {
+    name: &'static str,
+    /// (seconds, relMSE, frames or spp)
+    points: Vec<(f64, f64, u32)>,
+}
+
+fn accumulate(
+    scene: &Scene,
+    world: &World,
+    truth: &Frame,
+    s: Settings,
+    last: u32,
+    name: &'static str,
+) -> anyhow::Result<Curve> {
+    let cam = world.camera(None);
+    let mut r = Renderer::new(gpu(), scene, world, s)?;
+    let start = Instant::now();
+    let mut points = Vec::new();
+    for f in 1..=last {
+        let img = r.render(world, &cam)?.image;
+        if f.is_power_of_two() {
+            let t = start.elapsed().as_secs_f64();
+            points.push((t, bounce::metrics::relmse(&img, truth)?, f));
+        }
+    }
+    Ok(Curve { name, points })
+}
+
+fn slope(c: &Curve, from: u32, to: u32) -> f64 {
+    let at = |n: u32| {
+        c.points
+            .iter()
+            .find(|p| p.2 == n)
+            .map(|p| (p.2 as f64, p.1))
+    };
+    match (at(from), at(to)) {
+        (Some(a), Some(b)) => (b.1 / a.1).ln() / (b.0 / a.0).ln(),
+        _ => f64::NAN,
+    }
+}
+
+fn accumulation(quick: bool, dir: &std::path::Path) -> anyhow::Result<()> {
+    let size = (128, 96);
+    let last = if quick { 64 } else { 1024 };
+    let scene = open("cornell_box")?;
+    let world = scene.world(0.0);
+    let bvh = Bvh::build(&world.triangles);
+    let truth_spp = if quick { 1024 } else { 8192 };
+    let truth = reference(&world, &bvh, size, truth_spp, 12345);
+    let base = Settings {
+        width: size.0,
+        height: size.1,
+        accumulate: true,
+        ..Settings::default()
+    };
+    let mut curves = vec![
+        accumulate(
+            &scene,
+            &world,
+            &truth,
+            base.clone(),
+            last,
+            "default (clamp 100, compensation, K = 4)",
+        )?,
+        accumulate(
+            &scene,
+            &world,
+            &truth,
+            Settings {
+                interleave: 1,
+                ..base.clone()
+            },
+            last,
+            "clamp 100, compensation, K = 1",
+        )?,
+        accumulate(
+            &scene,
+            &world,
+            &truth,
+            Settings {
+                clamp: 0.0,
+                ..base.clone()
+            },
+            last,
+            "unclamped (clamp 0, K = 4)",
+        )?,
+    ];
+    let mut refc = Curve {
+        name: "bounce reference",
+        points: Vec::new(),
+    };
+    let mut spp = 1;
+    while spp <= if quick { 64 } else { 512 } {
+        let start = Instant::now();
+        let img = reference(&world, &bvh, size, spp, 7);
+        refc.points.push((
+            start.elapsed().as_secs_f64(),
+            bounce::metrics::relmse(&img, &truth)?,
+            spp,
+        ));
+        spp *= 2;
+    }
+    curves.push(refc);
+    println!(
+        "\n### Accumulation: Cornell box {}x{}, relMSE against a {truth_spp}-spp reference\n",
+        size.0, size.1
+    );
+    println!("| estimator | frames or spp | seconds | relMSE |");
+    println!("|---|---|---|---|");
+    for c in &curves {
+        for p in &c.points {
+            println!("| {} | {} | {:.2} | {:.5} |", c.name, p.2, p.0, p.1);
+        }
+    }
+    println!("\n| estimator | slope 1→16 | slope 16→{last} |");
+    println!("|---|---|---|");
+    for c in &curves[..3] {
+        println!(
+            "| {} | {:.2} | {:.2} |",
+            c.name,
+            slope(c, 1, 16),
+            slope(c, 16, last)
+        );
+    }
+    std::fs::create_dir_all(dir)?;
+    let mut csv = String::from("estimator,count,seconds,relmse\n");
+    for c in &curves {
+        for p in &c.points {
+            csv += &format!("{},{},{},{}\n", c.name, p.2, p.0, p.1);
+        }
+    }
+    std::fs::write(dir.join("accumulation.csv"), csv)?;
+    plot(&dir.join("accumulation.png"), &curves)?;
+    println!("\nwrote {}", dir.join("accumulation.png").display());
+    Ok(())
+}
+
+fn plot(path: &std::path::Path, curves: &[Curve]) -> anyhow::Result<()> {
+    use plotters::prelude::*;
+    let Some(font) = ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"]
+        .iter()
+        .find_map(|p| std::fs::read(p).ok())
+    else {
+        println!("no DejaVu Sans font (apt-get install fonts-dejavu-core): no plot");
+        return Ok(());
+    };
+    let font: &'static [u8] = Box::leak(font.into_boxed_slice());
+    plotters::style::register_font("sans-serif", FontStyle::Normal, font)
+        .map_err(|_| anyhow::anyhow!("font"))?;
+    let (w, h) = (900u32, 600u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    let e = |e: &dyn std::fmt::Display| anyhow::anyhow!("plot: {e}");
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        let all = curves.iter().flat_map(|c| &c.points);
+        let (t0, t1) = all
+            .clone()
+            .fold((f64::INFINITY, 0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let (e0, e1) = all.fold((f64::INFINITY, 0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                "relMSE against time, Cornell box 128x96",
+                ("sans-serif", 22),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(
+                (t0 * 0.8..t1 * 1.25).log_scale(),
+                (e0 * 0.8..e1 * 1.25).log_scale(),
+            )
+            .map_err(|x| e(&x))?;
+        chart
+            .configure_mesh()
+            .x_desc("seconds (this machine)")
+            .y_desc("relMSE")
+            .draw()
+            .map_err(|x| e(&x))?;
+        for (i, c) in curves.iter().enumerate() {
+            let colour = Palette99::pick(i).to_rgba();
+            chart
+                .draw_series(LineSeries::new(
+                    c.points.iter().map(|p| (p.0, p.1)),
+                    colour.stroke_width(2),
+                ))
+                .map_err(|x| e(&x))?
+                .label(c.name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
+        }
+        chart
+            .configure_series_labels()
+            .label_font(("sans-serif", 14))
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|x| e(&x))?;
+        root.present().map_err(|x| e(&x))?;
+    }
+    image::RgbImage::from_raw(w, h, buf)
+        .ok_or_else(|| anyhow::anyhow!("plot buffer"))?
+        .save(path)?;
+    Ok(())
+}
+
+fn main() -> anyhow::Result<()> {
+    let quick = std::env::args().any(|a| a == "--quick");
+    let dir = std::path::PathBuf::from(arg("--out").unwrap_or("out/bench-compensate".into()));
+    println!("device: {}", gpu().describe());
+    let only = arg("--only");
+    if only.as_deref().is_none_or(|o| o == "realtime") {
+        realtime(quick)?;
+    }
+    if only.as_deref().is_none_or(|o| o == "cost") {
+        cost(quick)?;
+    }
+    if only.as_deref().is_none_or(|o| o == "accumulation") {
+        accumulation(quick, &dir)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,72 @@
+// Materials and their textures, for the passes that bind `materials`,
+// `textures` and `tex_sampler` (the G-buffer resolve, the compensation's
+// secondary hits).
+
+// Must match `GpuMaterial` in src/render/scene.rs.
+struct Material {
+    albedo: vec4<f32>,
+    emission: vec4<f32>,
+    // albedo layer, emission layer (-1: none), albedo wrap, emission wrap
+    tex: vec4<i32>,
+}
+
+fn wrap1(x: f32, mode: i32) -> f32 {
+    if (mode == 0) {
+        return fract(x);
+    }
+    if (mode == 1) {
+        return clamp(x, 0.0, 1.0);
+    }
+    let m = x - 2.0 * floor(x * 0.5);
+    return select(m, 2.0 - m, m > 1.0);
+}
+
+fn tex_lookup(layer: i32, wrap: i32, uv: vec2<f32>) -> vec3<f32> {
+    if (layer < 0) {
+        return vec3<f32>(1.0);
+    }
+    let w = vec2<f32>(wrap1(uv.x, wrap & 3), wrap1(uv.y, (wrap >> 2u) & 3));
+    return textureSampleLevel(textures, tex_sampler, w, layer, 0.0).rgb;
+}
+
+
+// The G-buffer pixel of the point at barycentrics (b1, b2) of scene
+// triangle `tri` (`tris`, 7 vec4 per triangle: see shaders/resolve.wgsl),
+// seen from `eye`: the shading normal turned to the eye's side, emission
+// only where the eye sees the front face (counter-clockwise).
+fn surface_point(tri: u32, b1: f32, b2: f32, eye: vec3<f32>) -> GPixel {
+    let t = tri * 7u;
+    let b0 = 1.0 - b1 - b2;
+    let r0 = tris[t];
+    let r1 = tris[t + 1u];
+    let r2 = tris[t + 2u];
+    let r3 = tris[t + 3u];
+    let r4 = tris[t + 4u];
+    let r5 = tris[t + 5u];
+    let r6 = tris[t + 6u];
+    let p = r0.xyz * b0 + r1.xyz * b1 + r2.xyz * b2;
+    let uv = vec2<f32>(r1.w, r2.w) * b0 + vec2<f32>(r3.w, r4.w) * b1 + vec2<f32>(r5.w, r6.x) * b2;
+    let m = materials[bitcast<u32>(r0.w)];
+    let ng_raw = cross(r1.xyz - r0.xyz, r2.xyz - r0.xyz);
+    let ng = ng_raw * inverseSqrt(max(dot(ng_raw, ng_raw), 1e-38));
+    let view = p - eye;
+    let front = dot(view, ng) < 0.0;
+    let ng_f = select(-ng, ng, front);
+    var ns = r3.xyz * b0 + r4.xyz * b1 + r5.xyz * b2;
+    let len2 = dot(ns, ns);
+    ns = select(ng_f, ns * inverseSqrt(max(len2, 1e-38)), len2 > 1e-20);
+    if (dot(ns, ng_f) < 0.0) {
+        ns = -ns;
+    }
+    let albedo = m.albedo.rgb * tex_lookup(m.tex.x, m.tex.z, uv);
+    var emission = vec3<f32>(0.0);
+    if (front) {
+        emission = m.emission.rgb * tex_lookup(m.tex.y, m.tex.w, uv);
+    }
+    var px: GPixel;
+    px.position = vec4<f32>(p, 1.0);
+    px.normal = vec4<f32>(ns, r6.y);
+    px.albedo = vec4<f32>(albedo, 0.0);
+    px.emission = vec4<f32>(emission, 0.0);
+    return px;
+}

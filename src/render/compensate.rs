@@ -1,0 +1,330 @@
+//! Bias compensation: the light the geometry-term clamp removes, put back
+//! by tracing from the receiver (Kollig & Keller 2004), so that a clamped
+//! image keeps its mean.
+//!
+//! The VPL sum clamps G(x, y) = cos θ_x cos θ_y / d² to g_max. The part it
+//! drops is short-range (G > g_max needs d < 1/√g_max) and is estimated per
+//! pixel, every frame, without bias (`shaders/compensate.wgsl` derives it):
+//!
+//! - **emitted**: next-event estimation to one emitter point chosen by
+//!   power, weighted (G − g_max)⁺ and traced for visibility. The emitter's
+//!   own light never rides on the ray, so a 2 cm emitter is one shadow ray
+//!   and not a rare hit.
+//! - **reflected**: one cosine-distributed ray from x, at most 1/√g_max
+//!   long. Its hit y adds π w L_r(y), w = (1 − g_max/G)⁺, where L_r(y) is
+//!   what bounce itself computes at y: the VPL sum there (the indirect
+//!   pass's pipeline run over these points, the pixel's own subset under
+//!   interleaving), punctual light, and y's own residual, one more step.
+//!
+//! Steps: step 0 adds x's emitted residual and traces y₁; the indirect
+//! gather runs at y₁; step 1 adds what y₁ reflects and traces y₂; … ; step
+//! [`STEPS`] only adds. The recursion stops after `STEPS` reflected
+//! bounces, which is the only thing left out: the residual of the residual
+//! of the residual, measured in the README (Bias compensation). At the
+//! secondary points the map's depth answer stands where the indirect pass
+//! would trace an exact edge ray.
+//!
+//! The random numbers are keyed by (pixel, step, seed) and, when
+//! accumulating, by the frame, so a still real-time view keeps the same
+//! per-pixel pattern from frame to frame (no flicker from compensation)
+//! and an accumulated one averages it out. The result is added to the VPL
+//! sum before the filter, which smooths it with the VPLs over the
+//! interleaving tile.
+
+use super::indirect::{self, IndirectPass};
+use super::prepare::{GPIXEL_SIZE, Targets};
+use super::scene::GpuScene;
+use super::shadow::{Lookup, lookup_layout, lookup_resources};
+use crate::gpu::layout::*;
+use crate::gpu::timer::Timer;
+use crate::gpu::{
+    CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline_with, image_pass,
+};
+use crate::scene::World;
+use wgpu::ShaderStages as S;
+
+pub const SOURCE: &str = concat!(
+    include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/lookup.wgsl"),
+    include_str!("../../shaders/punctual.wgsl"),
+    include_str!("../../shaders/bvh.wgsl"),
+    include_str!("../../shaders/material.wgsl"),
+    include_str!("../../shaders/compensate.wgsl")
+);
+
+/// Reflected bounces of the residual that are traced.
+/// Reflected bounces of the residual that are traced in a real-time frame:
+/// what the recursion leaves out past them measured −0.6 % of the image on
+/// `tiny_lamp` (a 2 cm lamp 30 cm off the floor by a block, the hardest
+/// case), −0.03 % on `corridor` and −0.02 % on `cornell_box` (README).
+pub const STEPS: u32 = 2;
+/// Add the residual to the unfiltered direct light (after the
+/// interleaving filter) rather than to the VPL sum before it. Measured at
+/// 320×240, K = 4, two seeds (README, Bias compensation): the energy is the
+/// same to 0.03 % either way, and relMSE is 30 % (Cornell box), 10 %
+/// (corridor) and 5 % (tiny_lamp) lower before the filter, which spreads a
+/// pixel's one ray over its tile. Below 100 pixels across, the filter's
+/// weights at creases (where the residual peaks) cost the image up to 3 %
+/// before it; after it, nothing. Before, then.
+const RADIANCE: bool = false;
+/// When accumulating: −0.1 % left on `tiny_lamp`.
+pub const STEPS_ACCUMULATING: u32 = 4;
+const STEPS_MAX: u32 = STEPS_ACCUMULATING;
+
+/// Must match `Compensation` in `shaders/compensate.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct CompensationU {
+    /// step, 1 if it traces, seed, emitter count
+    step: [u32; 4],
+    /// the rays' reach 1/√g_max, how far rays start off surfaces
+    reach: [f32; 4],
+}
+pub const UNIFORM_SIZE: usize = 32;
+const _: () = assert!(std::mem::size_of::<CompensationU>() == UNIFORM_SIZE);
+/// One step's uniform slot (the dynamic-offset alignment).
+const SLOT: u64 = 256;
+
+/// The buffers sized by the image.
+struct Points {
+    /// The targets' generation they were made for.
+    generation: u64,
+    /// P_l, read by the gather and the next step.
+    points: wgpu::Buffer,
+    /// P_{l+1}, written by a step, then copied to `points`.
+    next: wgpu::Buffer,
+    /// The VPL sum at P_l.
+    received: wgpu::Buffer,
+}
+
+pub struct CompensatePass {
+    step: (wgpu::ComputePipeline, wgpu::BindGroupLayout),
+    /// The indirect pass's gather without exact edges, over `points`.
+    gather: (wgpu::ComputePipeline, wgpu::BindGroupLayout),
+    /// Step 0 (from the G-buffer), the later steps, and the gather.
+    bind_groups: [CachedBindGroup; 3],
+    uniforms: wgpu::Buffer,
+    /// Per emissive triangle: index (bits), CDF, probability per area.
+    emitters: wgpu::Buffer,
+    emitter_count: u32,
+    emitter_generation: u64,
+    points: Option<Points>,
+    /// Reflected bounces traced ([`STEPS`]).
+    steps: u32,
+}
+
+impl CompensatePass {
+    /// `chunk`: VPLs per chunk of the indirect pass; `shadows` as there.
+    pub fn new(gpu: &Gpu, chunk: usize, shadows: bool, world: &World) -> Result<Self, GpuError> {
+        let step = compute_pipeline_with(
+            gpu,
+            "compensate",
+            SOURCE,
+            &[
+                lookup_layout(),
+                vec![
+                    storage(5, true, S::COMPUTE),
+                    uniform(6, true, S::COMPUTE),
+                    storage(7, true, S::COMPUTE),
+                    storage(8, false, S::COMPUTE),
+                    storage(9, false, S::COMPUTE),
+                    storage(10, true, S::COMPUTE),
+                    storage(11, true, S::COMPUTE),
+                    storage(12, true, S::COMPUTE),
+                    storage(13, true, S::COMPUTE),
+                    texture(
+                        14,
+                        wgpu::TextureSampleType::Float { filterable: true },
+                        wgpu::TextureViewDimension::D2Array,
+                        S::COMPUTE,
+                    ),
+                    sampler(15, wgpu::SamplerBindingType::Filtering, S::COMPUTE),
+                    storage(16, true, S::COMPUTE),
+                ],
+            ]
+            .concat(),
+            &[("RADIANCE", if RADIANCE { 1.0 } else { 0.0 })],
+        )?;
+        let gather = IndirectPass::pipeline(gpu, chunk, shadows, false, false)?;
+        let mut pass = Self {
+            step,
+            gather,
+            bind_groups: Default::default(),
+            uniforms: gpu.buffer(
+                "compensation steps",
+                SLOT * (STEPS_MAX as u64 + 1),
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            ),
+            emitters: gpu.buffer("emitter table", 16, wgpu::BufferUsages::STORAGE),
+            emitter_count: 0,
+            emitter_generation: 0,
+            points: None,
+            steps: STEPS,
+        };
+        pass.update_emitters(gpu, world);
+        Ok(pass)
+    }
+
+    /// Rebuilds the emitter table from `world`'s triangles (when the
+    /// geometry moved: areas may change).
+    pub fn update_emitters(&mut self, gpu: &Gpu, world: &World) {
+        let table = emitter_table(world);
+        self.emitter_count = table.len() as u32;
+        let data: Vec<[f32; 4]> = if table.is_empty() {
+            vec![[0.0; 4]]
+        } else {
+            table
+        };
+        self.emitters = gpu.buffer_init(
+            "emitter table",
+            bytemuck::cast_slice(&data),
+            wgpu::BufferUsages::STORAGE,
+        );
+        self.emitter_generation += 1;
+    }
+
+    /// This frame's uniforms: `g_max` the clamp, `ray_offset` how far
+    /// rays start off surfaces, `seed` the frame's random key, `steps` the
+    /// reflected bounces to trace (at most [`STEPS_ACCUMULATING`]).
+    pub fn prepare(&mut self, gpu: &Gpu, g_max: f32, ray_offset: f32, seed: u32, steps: u32) {
+        self.steps = steps.min(STEPS_MAX);
+        let reach = if g_max > 0.0 { 1.0 / g_max.sqrt() } else { 0.0 };
+        let mut data = vec![0u8; (SLOT * (STEPS_MAX as u64 + 1)) as usize];
+        for s in 0..=self.steps {
+            let u = CompensationU {
+                step: [s, (s < self.steps) as u32, seed, self.emitter_count],
+                reach: [reach, ray_offset, 0.0, 0.0],
+            };
+            let at = (SLOT * s as u64) as usize;
+            data[at..at + UNIFORM_SIZE].copy_from_slice(bytemuck::bytes_of(&u));
+        }
+        gpu.queue.write_buffer(&self.uniforms, 0, &data);
+    }
+
+    fn points(&mut self, gpu: &Gpu, t: &Targets) -> &Points {
+        if self
+            .points
+            .as_ref()
+            .is_none_or(|p| p.generation != t.generation)
+        {
+            let pixels = t.size.0 as u64 * t.size.1 as u64;
+            let usage = wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST;
+            self.points = Some(Points {
+                generation: t.generation,
+                points: gpu.buffer("compensation points", pixels * GPIXEL_SIZE, usage),
+                next: gpu.buffer("compensation next points", pixels * GPIXEL_SIZE, usage),
+                received: gpu.buffer("compensation received", pixels * 16, usage),
+            });
+        }
+        self.points.as_ref().expect("just made")
+    }
+
+    /// Encodes every step and gather, adding the residual to the VPL sum
+    /// (`Targets::irradiance`) before the filter.
+    pub fn encode(
+        &mut self,
+        l: &Lookup,
+        scene: &GpuScene,
+        indirect: &IndirectPass,
+        encoder: &mut wgpu::CommandEncoder,
+        timer: &mut Timer,
+    ) {
+        let (gpu, t, shadow) = (l.gpu, l.targets, l.shadow);
+        self.points(gpu, t);
+        let p = self.points.as_ref().expect("made above");
+        let key = t.generation
+            ^ (shadow.generation << 16)
+            ^ (indirect.generation() << 32)
+            ^ (self.emitter_generation << 48);
+        let [first, later, gather] = &mut self.bind_groups;
+        let (uniforms, emitters, step_bgl) = (&self.uniforms, &self.emitters, &self.step.1);
+        let make = |src: &wgpu::Buffer| {
+            let mut res = lookup_resources(t, shadow);
+            res[1] = Res::Buf(src);
+            res.extend([
+                Res::Buf(&t.lights),
+                Res::BufSized(uniforms, UNIFORM_SIZE as u64),
+                Res::Buf(&p.received),
+                Res::Buf(&p.next),
+                Res::Buf(if RADIANCE { &t.direct } else { &t.irradiance }),
+                Res::Buf(&l.bvh.nodes),
+                Res::Buf(&l.bvh.tris),
+                Res::Buf(&scene.triangles),
+                Res::Buf(&scene.materials),
+                Res::View(&scene.texture_view),
+                Res::Sampler(&scene.sampler),
+                Res::Buf(emitters),
+            ]);
+            bind_group(gpu, "compensate", step_bgl, &res)
+        };
+        let first = first.get(key, || make(&t.gbuf));
+        let later = later.get(key, || make(&p.points));
+        let res = indirect::resources(
+            l,
+            indirect.chunk_binding(),
+            &p.points,
+            &p.received,
+            &p.points,
+        );
+        let gather = gather.get(key, || {
+            bind_group(gpu, "compensate gather", &self.gather.1, &res)
+        });
+        let bytes = t.size.0 as u64 * t.size.1 as u64 * GPIXEL_SIZE;
+        for s in 0..=self.steps {
+            let bg = if s == 0 { first } else { later };
+            let offset = [(SLOT * s as u64) as u32];
+            image_pass(
+                encoder,
+                timer,
+                "compensate",
+                (&self.step.0, bg),
+                &offset,
+                t.size,
+            );
+            if s < self.steps {
+                encoder.copy_buffer_to_buffer(&p.next, 0, &p.points, 0, bytes);
+                indirect.gather().dispatch(
+                    encoder,
+                    timer,
+                    "compensate gather",
+                    (&self.gather.0, gather),
+                    t.size,
+                );
+            }
+        }
+    }
+}
+
+/// Every emissive triangle with positive area, chosen in proportion to its
+/// power (area × mean emitted radiance): (index as bits, CDF, selection
+/// probability per unit area).
+pub fn emitter_table(world: &World) -> Vec<[f32; 4]> {
+    let mut rows = Vec::new();
+    let mut total = 0.0f64;
+    for (i, t) in world.triangles.iter().enumerate() {
+        let l = world.mean_emission(i);
+        if l.max_element() > 0.0 && l.is_finite() {
+            let area = 0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length() as f64;
+            if area > 0.0 && area.is_finite() {
+                let w = area * (l.x + l.y + l.z) as f64 / 3.0;
+                total += w;
+                rows.push((i as u32, total, w / area));
+            }
+        }
+    }
+    if !(total > 0.0 && total.is_finite()) {
+        return Vec::new();
+    }
+    rows.iter()
+        .map(|&(i, cdf, w_per_area)| {
+            [
+                f32::from_bits(i),
+                (cdf / total) as f32,
+                (w_per_area / total) as f32,
+                0.0,
+            ]
+        })
+        .collect()
+}

@@ -1,0 +1,292 @@
+//! Bias compensation (`render/compensate.rs`): the clamped real-time image
+//! keeps the light the clamp removes, accumulation with the default clamp
+//! converges at the Monte Carlo rate, and nothing turns NaN or Inf.
+//!
+//! Every threshold below was measured on lavapipe (the figures are in each
+//! test's comment) and checked by mutation: with compensation off, and with
+//! each part of the estimator broken, the test fails.
+
+mod common;
+
+use bounce::frame::Frame;
+use bounce::gpu::Gpu;
+use bounce::metrics;
+use bounce::render::{Renderer, Settings};
+use bounce::scene::{Scene, open};
+use common::*;
+use std::sync::Mutex;
+
+static DEVICE: Mutex<()> = Mutex::new(());
+
+fn renderer(scene: &Scene, s: Settings) -> Renderer {
+    let gpu = Gpu::new().unwrap_or_else(|e| {
+        panic!("these tests need a GPU adapter (apt-get install mesa-vulkan-drivers): {e}")
+    });
+    Renderer::new(gpu, scene, &scene.world(0.0), s).expect("renderer")
+}
+
+fn reference(scene: &Scene, (w, h): (u32, u32), spp: u32, seed: u64) -> Frame {
+    let (world, bvh) = world_and_bvh(scene, 0.0);
+    let s = bounce::reference::Settings {
+        width: w,
+        height: h,
+        spp,
+        seed,
+        ..Default::default()
+    };
+    bounce::reference::render(&world, &bvh, &s, &|| {}).unwrap()
+}
+
+/// The last of `frames` frames (the running mean when accumulating).
+fn render(scene: &Scene, s: Settings, frames: u32, checkpoints: &[u32]) -> Vec<Frame> {
+    let world = scene.world(0.0);
+    let cam = world.camera(None);
+    let mut r = renderer(scene, s);
+    let mut out = Vec::new();
+    for i in 1..=frames {
+        let img = r.render(&world, &cam).unwrap().image;
+        assert!(img.is_finite(), "NaN or Inf in frame {i}");
+        if checkpoints.contains(&i) {
+            out.push(img);
+        }
+    }
+    out
+}
+
+/// `tiny_lamp` (a 2 × 2 cm emitter of radiance 20 000 30 cm above the
+/// floor, by a block in a corner): one real-time frame at the defaults
+/// (clamp 100, compensation, K = 4, MH, 256 VPLs) at 96×72, mean over
+/// twelve seeds, against the reference. Measured: compensation on 0.981
+/// (seeds 0.958 to 1.006: one compensation ray per pixel on a fixed
+/// pattern is most of the spread; standard error of the mean 0.005); off
+/// 0.736 — the clamp drops a quarter of the light. Mutations: compensation
+/// off 0.736; no emitted (next-event) residual 0.803; no reflected steps
+/// (`STEPS` = 0) 0.880. The bound ±4 % is four standard errors from the
+/// measured mean and excludes every mutation.
+#[test]
+fn compensation_keeps_the_light_of_a_tiny_bright_lamp() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = open("tiny_lamp").unwrap();
+    let size = (96, 72);
+    let truth = reference(&scene, size, 1024, 77);
+    let ratio = |compensate: bool| -> f64 {
+        let ratios: Vec<f64> = (0..12)
+            .map(|seed| {
+                let s = Settings {
+                    width: size.0,
+                    height: size.1,
+                    seed,
+                    compensate,
+                    ..Settings::default()
+                };
+                render(&scene, s, 1, &[1])[0].mean() / truth.mean()
+            })
+            .collect();
+        eprintln!("compensate {compensate}: ratios {ratios:?}");
+        ratios.iter().sum::<f64>() / ratios.len() as f64
+    };
+    let on = ratio(true);
+    let off = ratio(false);
+    eprintln!("energy ratio: compensation on {on:.4}, off {off:.4}");
+    assert!(
+        (on - 1.0).abs() < 0.04,
+        "compensated energy ratio {on:.4}: the clamp's light is not put back"
+    );
+    // The scene is one where compensation matters: without it, the
+    // bound fails (this is the test's own mutation, run every time).
+    assert!(
+        off < 0.9,
+        "uncompensated ratio {off:.4}: the scene no longer tests the clamp"
+    );
+}
+
+/// The pixels of `a` (and `b`, the same view) away from the image border,
+/// emitters and edges: no pixel within one of it sees an emitter (radiance
+/// above 1) and the 3×3 neighbourhood's brightest pixel is less than twice
+/// its darkest. At silhouettes and the emitter's rim, jittered
+/// accumulation and the reference's box filter differ by up to 50 % in a
+/// pixel with or without the clamp (pixel-coverage effects, left for
+/// another issue); interior pixels measure the light transport alone.
+fn interior(a: &Frame, b: &Frame) -> Vec<bool> {
+    let (w, h) = (a.width as i32, a.height as i32);
+    let lum = |i: usize| (a.pixels[i] + b.pixels[i]).element_sum() as f64;
+    let hot = |i: usize| a.pixels[i].max_element().max(b.pixels[i].max_element()) > 1.0;
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            if x == 0 || y == 0 || x == w - 1 || y == h - 1 {
+                return false;
+            }
+            let around =
+                (-1..=1).flat_map(|dy| (-1..=1).map(move |dx| ((y + dy) * w + x + dx) as usize));
+            let (lo, hi) = around.clone().fold((f64::INFINITY, 0f64), |(lo, hi), j| {
+                (lo.min(lum(j)), hi.max(lum(j)))
+            });
+            !around.clone().any(hot) && hi < 2.0 * lo
+        })
+        .collect()
+}
+
+/// Accumulation with the clamp on and compensation converges to the
+/// reference at the Monte Carlo rate: relMSE ∝ frames^s with s ≤ −0.7
+/// between 16 and 256 frames. Cornell box, 48×36, 256 VPLs, K = 1, the
+/// clamp at 10 (ten times the default's strength, so that the bias it
+/// leaves without compensation stands far above 256 frames' noise; at the
+/// default it costs the Cornell box 0.5 %). relMSE is over the interior
+/// pixels, against the mean of two 1024-spp references, less that mean's
+/// own noise (a quarter of the two references' relMSE to each other,
+/// 3·10⁻⁴, larger than the error left after 256 frames). Measured: s =
+/// −0.81 (relMSE 2.1·10⁻³ → 2.2·10⁻⁴). With compensation off, s = −0.04:
+/// the clamp's bias floors it at 0.010, and the test fails (run here
+/// every time). Mutation: the compensation's random numbers frozen across
+/// accumulated frames (as in real time) give s = +0.01 at relMSE 0.020.
+#[test]
+fn accumulation_with_compensation_converges_at_the_monte_carlo_rate() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let scene = open("cornell_box").unwrap();
+    let size = (48, 36);
+    let (a, b) = (
+        reference(&scene, size, 1024, 1),
+        reference(&scene, size, 1024, 2),
+    );
+    let mask = interior(&a, &b);
+    let truth = Frame::from_pixels(
+        size.0,
+        size.1,
+        a.pixels
+            .iter()
+            .zip(&b.pixels)
+            .map(|(x, y)| 0.5 * (*x + *y))
+            .collect(),
+    );
+    let noise = metrics::relmse_masked(&a, &b, &mask).unwrap() / 4.0;
+    eprintln!(
+        "{} interior pixels; the reference's own relMSE {noise:.3e}",
+        mask.iter().filter(|m| **m).count()
+    );
+    let slope = |compensate: bool| -> (f64, Vec<f64>) {
+        let s = Settings {
+            width: size.0,
+            height: size.1,
+            vpls: 256,
+            clamp: 10.0,
+            accumulate: true,
+            interleave: 1,
+            compensate,
+            ..Settings::default()
+        };
+        let imgs = render(&scene, s, 256, &[16, 256]);
+        let e: Vec<f64> = imgs
+            .iter()
+            .map(|i| metrics::relmse_masked(i, &truth, &mask).unwrap() - noise)
+            .collect();
+        ((e[1].max(1e-12) / e[0]).ln() / 16f64.ln(), e)
+    };
+    let (on, e_on) = slope(true);
+    eprintln!("compensation on: relMSE {e_on:?}, slope {on:.3}");
+    assert!(
+        on <= -0.7,
+        "relMSE slope {on:.3} between 16 and 256 frames ({e_on:?}): a bias floors it"
+    );
+    let (off, e_off) = slope(false);
+    eprintln!("compensation off: relMSE {e_off:?}, slope {off:.3}");
+    assert!(
+        off > -0.7,
+        "the fixed clamp's bias no longer shows: slope {off:.3}"
+    );
+}
+
+/// No NaN or Inf, real time and accumulating, at K = 1 and 4: receivers
+/// on an emitter that lies in a wall's plane (the bounce-0 VPLs and the
+/// next-event points sit on the receivers, at distance 0 up to the ray
+/// offset), and a floor of albedo 0.
+#[test]
+fn compensation_stays_finite_at_singular_receivers() {
+    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    use bounce::scene::generate::Builder;
+    use glam::{Quat, Vec3};
+    let mut b = Builder::default();
+    let white = b.material("white", Vec3::splat(0.8), Vec3::ZERO);
+    let black = b.material("black", Vec3::ZERO, Vec3::ZERO);
+    let lamp = b.material("lamp", Vec3::splat(0.8), Vec3::splat(5000.0));
+    let c = Vec3::new(1.0, 1.0, 1.0);
+    let v = Vec3::new;
+    // Walls and ceiling, the floor black, and a 10 cm emitter in the
+    // plane of the back wall (z = 0), overlapping it.
+    b.quad(
+        [
+            v(0.0, 0.0, 0.0),
+            v(2.0, 0.0, 0.0),
+            v(2.0, 2.0, 0.0),
+            v(0.0, 2.0, 0.0),
+        ],
+        c,
+    );
+    b.quad(
+        [
+            v(0.0, 0.0, 0.0),
+            v(0.0, 2.0, 0.0),
+            v(0.0, 2.0, 2.0),
+            v(0.0, 0.0, 2.0),
+        ],
+        c,
+    );
+    b.quad(
+        [
+            v(2.0, 0.0, 0.0),
+            v(2.0, 2.0, 0.0),
+            v(2.0, 2.0, 2.0),
+            v(2.0, 0.0, 2.0),
+        ],
+        c,
+    );
+    b.quad(
+        [
+            v(0.0, 2.0, 0.0),
+            v(2.0, 2.0, 0.0),
+            v(2.0, 2.0, 2.0),
+            v(0.0, 2.0, 2.0),
+        ],
+        c,
+    );
+    let walls = b.finish_mesh(white);
+    b.quad(
+        [
+            v(0.0, 0.0, 0.0),
+            v(2.0, 0.0, 0.0),
+            v(2.0, 0.0, 2.0),
+            v(0.0, 0.0, 2.0),
+        ],
+        c,
+    );
+    let floor = b.finish_mesh(black);
+    b.quad(
+        [
+            v(0.0, 0.0, 0.0),
+            v(0.1, 0.0, 0.0),
+            v(0.1, 0.1, 0.0),
+            v(0.0, 0.1, 0.0),
+        ],
+        c,
+    );
+    let light = b.finish_mesh(lamp);
+    let roots = vec![
+        b.node(serde_json::json!({ "mesh": walls })),
+        b.node(serde_json::json!({ "mesh": floor })),
+        b.node(serde_json::json!({ "mesh": light })),
+        b.camera(1.2, v(0.5, 0.6, 1.5), Quat::from_rotation_x(-0.3)),
+    ];
+    let scene = scene_from(&b.finish(&roots));
+    for (accumulate, interleave) in [(false, 1), (false, 4), (true, 1), (true, 4)] {
+        let s = Settings {
+            width: 40,
+            height: 32,
+            vpls: 64,
+            accumulate,
+            interleave,
+            ..Settings::default()
+        };
+        let img = &render(&scene, s, 4, &[4])[0];
+        assert!(img.mean() > 0.0, "the scene renders black");
+    }
+}
