@@ -5,7 +5,9 @@
 //!    energy ratio and relMSE against the path-traced reference, with
 //!    compensation off and on, 256 and 1024 VPLs, on the Cornell box, the
 //!    indirect-only `corridor` and the 2 cm `tiny_lamp`. Pixels that see an
-//!    emitter are left out of both (they owe nothing to the VPLs).
+//!    emitter's front anywhere in their area are left out of both (they owe
+//!    nothing to the VPLs, and point sampling differs from the reference's
+//!    box filter there).
 //! 2. **Cost** (640×360 Cornell box, 256 and 1024 VPLs): ms/frame per GPU
 //!    pass, off and on, and compensation's share of the frame.
 //! 3. **Accumulation** (Cornell box, 128×96): relMSE after 1, 2, 4, …, 1024
@@ -29,27 +31,45 @@ fn arg(name: &str) -> Option<String> {
     args.get(i + 1).cloned()
 }
 
-fn reference(world: &World, bvh: &Bvh, (w, h): (u32, u32), spp: u32, seed: u64) -> Frame {
+/// The path-traced reference; `box_filter` false samples pixel centres,
+/// as a real-time frame does (accumulated frames jitter over the pixel).
+fn reference(
+    world: &World,
+    bvh: &Bvh,
+    (w, h): (u32, u32),
+    spp: u32,
+    seed: u64,
+    box_filter: bool,
+) -> Frame {
     let s = bounce::reference::Settings {
         width: w,
         height: h,
         spp,
         seed,
+        box_filter,
         ..Default::default()
     };
     bounce::reference::render(world, bvh, &s, &|| {}).expect("reference")
 }
 
-/// Pixels whose centre ray sees a surface that emits nothing.
+/// Pixels none of whose 4×4 sub-pixel rays sees the front of an emitter
+/// (the reference box-filters the pixel; the real-time frame samples its
+/// centre, so a pixel on an emitter's rim differs for that alone).
 fn reflecting(world: &World, bvh: &Bvh, (w, h): (u32, u32)) -> Vec<bool> {
     let cam = world.camera(None);
     (0..w * h)
         .map(|i| {
-            let d = cam
-                .direction((i % w) as f32 + 0.5, (i / w) as f32 + 0.5, w, h)
-                .normalize();
-            bvh.intersect(&bounce::trace::Ray::new(cam.position, d), f32::INFINITY)
-                .is_some_and(|hit| world.material(hit.tri as usize).emission == glam::Vec3::ZERO)
+            (0..16).all(|k| {
+                let x = (i % w) as f32 + ((k % 4) as f32 + 0.5) / 4.0;
+                let y = (i / w) as f32 + ((k / 4) as f32 + 0.5) / 4.0;
+                let d = cam.direction(x, y, w, h).normalize();
+                bvh.intersect(&bounce::trace::Ray::new(cam.position, d), f32::INFINITY)
+                    .is_none_or(|hit| {
+                        let t = &world.triangles[hit.tri as usize];
+                        let front = (t[1] - t[0]).cross(t[2] - t[0]).dot(d) < 0.0;
+                        !front || world.material(hit.tri as usize).emission == glam::Vec3::ZERO
+                    })
+            })
         })
         .collect()
 }
@@ -74,7 +94,7 @@ fn realtime(quick: bool) -> anyhow::Result<()> {
     let seeds = if quick { 2 } else { 6 };
     let spp = if quick { 256 } else { 2048 };
     println!(
-        "\n### Real time: one frame at the defaults, {}x{}, mean over {seeds} seeds (reference {spp} spp)\n",
+        "\n### Real time: one frame at the defaults, {}x{}, mean over {seeds} seeds (pixel-centre reference, {spp} spp)\n",
         size.0, size.1
     );
     println!("| scene | VPLs | compensation | energy ratio | spread | relMSE |");
@@ -83,7 +103,7 @@ fn realtime(quick: bool) -> anyhow::Result<()> {
         let scene = open(name)?;
         let world = scene.world(0.0);
         let bvh = Bvh::build(&world.triangles);
-        let truth = reference(&world, &bvh, size, spp, 99);
+        let truth = reference(&world, &bvh, size, spp, 99, false);
         let mask = reflecting(&world, &bvh, size);
         let cam = world.camera(None);
         for vpls in [256, 1024] {
@@ -241,7 +261,7 @@ fn accumulation(quick: bool, dir: &std::path::Path) -> anyhow::Result<()> {
     let world = scene.world(0.0);
     let bvh = Bvh::build(&world.triangles);
     let truth_spp = if quick { 1024 } else { 8192 };
-    let truth = reference(&world, &bvh, size, truth_spp, 12345);
+    let truth = reference(&world, &bvh, size, truth_spp, 12345, true);
     let base = Settings {
         width: size.0,
         height: size.1,
@@ -287,7 +307,7 @@ fn accumulation(quick: bool, dir: &std::path::Path) -> anyhow::Result<()> {
     let mut spp = 1;
     while spp <= if quick { 64 } else { 512 } {
         let start = Instant::now();
-        let img = reference(&world, &bvh, size, spp, 7);
+        let img = reference(&world, &bvh, size, spp, 7, true);
         refc.points.push((
             start.elapsed().as_secs_f64(),
             bounce::metrics::relmse(&img, &truth)?,
