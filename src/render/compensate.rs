@@ -56,7 +56,7 @@ pub const SOURCE: &str = concat!(
 /// Reflected bounces of the residual that are traced in a real-time frame:
 /// what the recursion leaves out past them measured −0.6 % of the image on
 /// `tiny_lamp` (a 2 cm lamp 30 cm off the floor by a block, the hardest
-/// case), −0.03 % on `corridor` and −0.02 % on `cornell_box` (README).
+/// case), −0.07 % on `corridor` and −0.02 % on `cornell_box` (README).
 pub const STEPS: u32 = 2;
 /// Add the residual to the unfiltered direct light (after the
 /// interleaving filter) rather than to the VPL sum before it. Measured at
@@ -67,7 +67,8 @@ pub const STEPS: u32 = 2;
 /// weights at creases (where the residual peaks) cost the image up to 3 %
 /// before it; after it, nothing. Before, then.
 const RADIANCE: bool = false;
-/// When accumulating: −0.1 % left on `tiny_lamp`.
+/// When accumulating: each step added a quarter to a third of the one
+/// before on `tiny_lamp` (+8.4, +1.9, +0.45 %), so about 0.1 % is left.
 pub const STEPS_ACCUMULATING: u32 = 4;
 const STEPS_MAX: u32 = STEPS_ACCUMULATING;
 
