@@ -33,15 +33,16 @@ fn bvh_enters_within(i: u32, o: vec3<f32>, inv: vec3<f32>, reach: f32) -> bool {
     return tmin <= tmax;
 }
 
-// Does the segment hit triangle k (either face) with t in (0, 1)?
-fn bvh_hits(k: u32, o: vec3<f32>, d: vec3<f32>) -> bool {
+// The segment's hit on triangle k (either face): (t, b1, b2), t in
+// (0, reach), or t = -1 for none.
+fn bvh_hit(k: u32, o: vec3<f32>, d: vec3<f32>, reach: f32) -> vec3<f32> {
     let a = bvh_tris[3u * k].xyz;
     let e1 = bvh_tris[3u * k + 1u].xyz - a;
     let e2 = bvh_tris[3u * k + 2u].xyz - a;
     let p = cross(d, e2);
     let det = dot(e1, p);
     if (abs(det) < 1e-30) {
-        return false;
+        return vec3<f32>(-1.0, 0.0, 0.0);
     }
     let inv = 1.0 / det;
     let s = o - a;
@@ -49,66 +50,19 @@ fn bvh_hits(k: u32, o: vec3<f32>, d: vec3<f32>) -> bool {
     let q = cross(s, e1);
     let v = dot(d, q) * inv;
     let t = dot(e2, q) * inv;
-    return u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0 && t < 1.0;
+    if (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0 && t < reach) {
+        return vec3<f32>(t, u, v);
+    }
+    return vec3<f32>(-1.0, 0.0, 0.0);
 }
 
-// 1 if something lies on the segment from `o` to `o + d` (open at both
-// ends), 0 if not, BVH_GAVE_UP if the tree is too deep for the stack.
-fn occluded(o: vec3<f32>, d: vec3<f32>) -> i32 {
+// Traverses the tree along the segment o + t·d, t in (0, 1): with
+// `any_hit`, stops at the first triangle hit; otherwise finds the closest.
+// Returns (t, b1, b2, scene triangle index as bits), t = -1 for no hit and
+// -2 if the tree is too deep for the stack. `bvh_tris[3k].w` holds
+// triangle k's index in the scene (`GpuBvh` in src/render/scene.rs).
+fn bvh_traverse(o: vec3<f32>, d: vec3<f32>, any_hit: bool) -> vec4<f32> {
     // No division by zero: a zero component becomes a tiny one of either sign.
-    let dd = select(d, vec3<f32>(1e-30), abs(d) < vec3<f32>(1e-30));
-    let inv = 1.0 / dd;
-    if (!bvh_enters(0u, o, inv)) {
-        return 0;
-    }
-    var stack: array<u32, BVH_STACK>;
-    var sp = 0u;
-    var node = 0u;
-    loop {
-        let n = bvh_nodes[node];
-        let first = bitcast<u32>(n.lo.w);
-        let count = bitcast<u32>(n.hi.w);
-        if (count > 0u) {
-            for (var k = first; k < first + count; k++) {
-                if (bvh_hits(k, o, d)) {
-                    return 1;
-                }
-            }
-        } else {
-            let l = bvh_enters(first, o, inv);
-            let r = bvh_enters(first + 1u, o, inv);
-            if (l && r) {
-                if (sp >= BVH_STACK) {
-                    return BVH_GAVE_UP;
-                }
-                stack[sp] = first + 1u;
-                sp++;
-                node = first;
-                continue;
-            }
-            if (l) {
-                node = first;
-                continue;
-            }
-            if (r) {
-                node = first + 1u;
-                continue;
-            }
-        }
-        if (sp == 0u) {
-            return 0;
-        }
-        sp--;
-        node = stack[sp];
-    }
-    return 0;
-}
-
-// Closest hit on the segment o + t·d, t in (0, 1): (t, b1, b2, scene
-// triangle index as bits), t < 0 for none. `bvh_tris[3k].w` holds triangle
-// k's index in the scene (`GpuBvh` in src/render/scene.rs). A tree too deep
-// for the stack counts as no hit.
-fn bvh_closest(o: vec3<f32>, d: vec3<f32>) -> vec4<f32> {
     let dd = select(d, vec3<f32>(1e-30), abs(d) < vec3<f32>(1e-30));
     let inv = 1.0 / dd;
     var best = vec4<f32>(-1.0, 0.0, 0.0, 0.0);
@@ -126,23 +80,13 @@ fn bvh_closest(o: vec3<f32>, d: vec3<f32>) -> vec4<f32> {
         var descend = false;
         if (count > 0u) {
             for (var k = first; k < first + count; k++) {
-                let a = bvh_tris[3u * k];
-                let e1 = bvh_tris[3u * k + 1u].xyz - a.xyz;
-                let e2 = bvh_tris[3u * k + 2u].xyz - a.xyz;
-                let p = cross(d, e2);
-                let det = dot(e1, p);
-                if (abs(det) < 1e-30) {
-                    continue;
-                }
-                let r = 1.0 / det;
-                let s = o - a.xyz;
-                let u = dot(s, p) * r;
-                let q = cross(s, e1);
-                let v = dot(d, q) * r;
-                let t = dot(e2, q) * r;
-                if (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0 && t < reach) {
-                    reach = t;
-                    best = vec4<f32>(t, u, v, a.w);
+                let h = bvh_hit(k, o, d, reach);
+                if (h.x > 0.0) {
+                    best = vec4<f32>(h, bvh_tris[3u * k].w);
+                    if (any_hit) {
+                        return best;
+                    }
+                    reach = h.x;
                 }
             }
         } else {
@@ -150,7 +94,7 @@ fn bvh_closest(o: vec3<f32>, d: vec3<f32>) -> vec4<f32> {
             let r = bvh_enters_within(first + 1u, o, inv, reach);
             if (l && r) {
                 if (sp >= BVH_STACK) {
-                    return vec4<f32>(-1.0, 0.0, 0.0, 0.0);
+                    return vec4<f32>(-2.0, 0.0, 0.0, 0.0);
                 }
                 stack[sp] = first + 1u;
                 sp++;
@@ -174,4 +118,21 @@ fn bvh_closest(o: vec3<f32>, d: vec3<f32>) -> vec4<f32> {
         node = stack[sp];
     }
     return best;
+}
+
+// 1 if something lies on the segment from `o` to `o + d` (open at both
+// ends), 0 if not, BVH_GAVE_UP if the tree is too deep for the stack.
+fn occluded(o: vec3<f32>, d: vec3<f32>) -> i32 {
+    let h = bvh_traverse(o, d, true);
+    if (h.x < -1.5) {
+        return BVH_GAVE_UP;
+    }
+    return select(0, 1, h.x > 0.0);
+}
+
+// Closest hit on the segment o + t·d, t in (0, 1): (t, b1, b2, scene
+// triangle index as bits), t < 0 for none (a tree too deep for the stack
+// counts as none).
+fn bvh_closest(o: vec3<f32>, d: vec3<f32>) -> vec4<f32> {
+    return bvh_traverse(o, d, false);
 }

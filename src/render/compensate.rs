@@ -156,7 +156,11 @@ impl CompensatePass {
                 SLOT * (STEPS_MAX as u64 + 1),
                 wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             ),
-            emitters: gpu.buffer("emitter table", 16, wgpu::BufferUsages::STORAGE),
+            emitters: gpu.buffer(
+                "emitter table",
+                16,
+                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            ),
             emitter_count: 0,
             emitter_generation: 0,
             points: None,
@@ -170,16 +174,23 @@ impl CompensatePass {
     /// geometry moved: areas may change).
     pub fn update_emitters(&mut self, gpu: &Gpu, world: &World) {
         let table = emitter_table(world);
-        self.emitter_count = table.len() as u32;
         let data: Vec<[f32; 4]> = if table.is_empty() {
             vec![[0.0; 4]]
         } else {
-            table
+            table.clone()
         };
+        let bytes: &[u8] = bytemuck::cast_slice(&data);
+        // Moving geometry keeps its emitters: rewrite the table in place,
+        // and make a new buffer (and bind groups) only for a new size.
+        if self.emitter_count == table.len() as u32 && self.emitters.size() == bytes.len() as u64 {
+            gpu.queue.write_buffer(&self.emitters, 0, bytes);
+            return;
+        }
+        self.emitter_count = table.len() as u32;
         self.emitters = gpu.buffer_init(
             "emitter table",
-            bytemuck::cast_slice(&data),
-            wgpu::BufferUsages::STORAGE,
+            bytes,
+            wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         );
         self.emitter_generation += 1;
     }
