@@ -199,7 +199,8 @@ fn accumulation_with_compensation_converges_at_the_monte_carlo_rate() {
 /// No NaN or Inf, real time and accumulating, at K = 1 and 4: receivers
 /// on an emitter that lies in a wall's plane (the bounce-0 VPLs and the
 /// next-event points sit on the receivers, at distance 0 up to the ray
-/// offset), and a floor of albedo 0.
+/// offset), and a floor of albedo 0. (A robustness check, not an accuracy
+/// one: it has not been shown to fail by mutation of the shader's guards.)
 #[test]
 fn compensation_stays_finite_at_singular_receivers() {
     let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
