@@ -8,7 +8,8 @@
 //!    (`gbuffer.rs`), shadow atlas (`shadow.rs`), punctual direct light
 //!    (`direct.rs`), the VPL sum over each pixel's interleaving subset
 //!    (`indirect.rs`), exact rays where shadow maps are undecided
-//!    (`edges.rs`), and the reconstruction filter with the composition and
+//!    (`edges.rs`), the clamp's bias compensation (`compensate.rs`), and
+//!    the reconstruction filter with the composition and
 //!    the running mean (`filter.rs`);
 //! 4. **readback** of the linear frame.
 //!
