@@ -103,10 +103,10 @@ fn compensation_keeps_the_light_of_a_tiny_bright_lamp() {
 /// The pixels of `a` (and `b`, the same view) away from the image border,
 /// emitters and edges: no pixel within one of it sees an emitter (radiance
 /// above 1) and the 3×3 neighbourhood's brightest pixel is less than twice
-/// its darkest. At silhouettes and the emitter's rim, jittered
-/// accumulation and the reference's box filter differ by up to 50 % in a
-/// pixel with or without the clamp (pixel-coverage effects, left for
-/// another issue); interior pixels measure the light transport alone.
+/// its darkest. At silhouettes and the emitter's rim, accumulated frames
+/// sample coverage with one random sub-pixel jitter per frame, shared by
+/// all pixels, against the reference's box filter: a bright rim's error
+/// there outweighs the light transport this test is about.
 fn interior(a: &Frame, b: &Frame) -> Vec<bool> {
     let (w, h) = (a.width as i32, a.height as i32);
     let lum = |i: usize| (a.pixels[i] + b.pixels[i]).element_sum() as f64;
