@@ -199,8 +199,11 @@ fn accumulation_with_compensation_converges_at_the_monte_carlo_rate() {
 /// No NaN or Inf, real time and accumulating, at K = 1 and 4: receivers
 /// on an emitter that lies in a wall's plane (the bounce-0 VPLs and the
 /// next-event points sit on the receivers, at distance 0 up to the ray
-/// offset), and a floor of albedo 0. (A robustness check, not an accuracy
-/// one: it has not been shown to fail by mutation of the shader's guards.)
+/// offset), and a floor of albedo 0. A robustness check, not an accuracy
+/// one, and not shown to fail by mutation: with the shader's explicit
+/// guards removed (the finite() filter, the d² > 0 tests, the G > g_max
+/// test before the weight) it still passed, because every value that could
+/// be NaN there meets a comparison that rejects it first.
 #[test]
 fn compensation_stays_finite_at_singular_receivers() {
     let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
