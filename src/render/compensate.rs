@@ -64,7 +64,7 @@ pub const STEPS: u32 = 2;
 /// same to 0.03 % either way, and relMSE is 30 % (Cornell box), 10 %
 /// (corridor) and 5 % (tiny_lamp) lower before the filter, which spreads a
 /// pixel's one ray over its tile. Below 100 pixels across, the filter's
-/// weights at creases (where the residual peaks) cost the image up to 3 %
+/// weights at creases (where the residual peaks) cost the image up to 3.5 %
 /// before it; after it, nothing. Before, then.
 const RADIANCE: bool = false;
 /// When accumulating: each step added a quarter to a third of the one
