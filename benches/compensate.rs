@@ -1,5 +1,5 @@
 //! Bias compensation against the clamp: `cargo bench --bench compensate
-//! [-- --quick] [--out DIR]`.
+//! [-- --quick] [--only realtime|cost|accumulation] [--out DIR] [--force]`.
 //!
 //! 1. **Real time** (128×96, one frame at the defaults, mean over seeds):
 //!    energy ratio and relMSE against the path-traced reference, with
@@ -17,7 +17,8 @@
 //!    log-log slopes; writes `DIR/accumulation.png` and `.csv`.
 //!
 //! Prints Markdown tables; the device is named. Default DIR:
-//! `out/bench-compensate`.
+//! `out/bench-compensate`; an existing report there is kept unless
+//! `--force` is given (files are written atomically).
 
 use bounce::frame::Frame;
 use bounce::render::{Renderer, Settings};
@@ -344,24 +345,21 @@ fn accumulation(quick: bool, dir: &std::path::Path) -> anyhow::Result<()> {
             csv += &format!("{},{},{},{}\n", c.name, p.2, p.0, p.1);
         }
     }
-    std::fs::write(dir.join("accumulation.csv"), csv)?;
-    plot(&dir.join("accumulation.png"), &curves)?;
+    let force = std::env::args().any(|a| a == "--force");
+    bounce::frame::write_atomic(&dir.join("accumulation.csv"), force, |tmp| {
+        std::fs::write(tmp, &csv).map_err(image::ImageError::IoError)
+    })?;
+    plot(&dir.join("accumulation.png"), &curves, force)?;
     println!("\nwrote {}", dir.join("accumulation.png").display());
     Ok(())
 }
 
-fn plot(path: &std::path::Path, curves: &[Curve]) -> anyhow::Result<()> {
+fn plot(path: &std::path::Path, curves: &[Curve], force: bool) -> anyhow::Result<()> {
     use plotters::prelude::*;
-    let Some(font) = ["/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"]
-        .iter()
-        .find_map(|p| std::fs::read(p).ok())
-    else {
+    if !bounce::cli::plot_font()? {
         println!("no DejaVu Sans font (apt-get install fonts-dejavu-core): no plot");
         return Ok(());
-    };
-    let font: &'static [u8] = Box::leak(font.into_boxed_slice());
-    plotters::style::register_font("sans-serif", FontStyle::Normal, font)
-        .map_err(|_| anyhow::anyhow!("font"))?;
+    }
     let (w, h) = (900u32, 600u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
     let e = |e: &dyn std::fmt::Display| anyhow::anyhow!("plot: {e}");
@@ -411,17 +409,27 @@ fn plot(path: &std::path::Path, curves: &[Curve]) -> anyhow::Result<()> {
             .map_err(|x| e(&x))?;
         root.present().map_err(|x| e(&x))?;
     }
-    image::RgbImage::from_raw(w, h, buf)
-        .ok_or_else(|| anyhow::anyhow!("plot buffer"))?
-        .save(path)?;
+    let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| anyhow::anyhow!("plot buffer"))?;
+    bounce::frame::write_atomic(path, force, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+    })?;
     Ok(())
 }
 
 fn main() -> anyhow::Result<()> {
     let quick = std::env::args().any(|a| a == "--quick");
     let dir = std::path::PathBuf::from(arg("--out").unwrap_or("out/bench-compensate".into()));
-    println!("device: {}", gpu().describe());
     let only = arg("--only");
+    let force = std::env::args().any(|a| a == "--force");
+    for f in ["accumulation.csv", "accumulation.png"] {
+        if !force && dir.join(f).exists() && only.as_deref().is_none_or(|o| o == "accumulation") {
+            anyhow::bail!(
+                "'{}' exists (add --force to overwrite)",
+                dir.join(f).display()
+            );
+        }
+    }
+    println!("device: {}", gpu().describe());
     if only.as_deref().is_none_or(|o| o == "realtime") {
         realtime(quick)?;
     }

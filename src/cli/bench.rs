@@ -343,17 +343,27 @@ const FONT_PATHS: &[&str] = &[
     "/usr/share/fonts/TTF/DejaVuSans.ttf",
 ];
 
+/// Registers DejaVu Sans as the plots' "sans-serif" font; false if it is
+/// not installed (the caller then skips its plot). Also used by
+/// `benches/compensate.rs`.
+pub fn plot_font() -> Result<bool> {
+    let Some(font) = FONT_PATHS.iter().find_map(|p| std::fs::read(p).ok()) else {
+        return Ok(false);
+    };
+    let font: &'static [u8] = Box::leak(font.into_boxed_slice());
+    plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, font)
+        .map_err(|_| anyhow::anyhow!("the DejaVu Sans font could not be read"))?;
+    Ok(true)
+}
+
 fn plot(path: &Path, points: &[Point], force: bool) -> Result<()> {
     use plotters::prelude::*;
-    let Some(font) = FONT_PATHS.iter().find_map(|p| std::fs::read(p).ok()) else {
+    if !plot_font()? {
         eprintln!(
             "warning: no DejaVu Sans font found (apt-get install fonts-dejavu-core); bench.png not written"
         );
         return Ok(());
-    };
-    let font: &'static [u8] = Box::leak(font.into_boxed_slice());
-    plotters::style::register_font("sans-serif", FontStyle::Normal, font)
-        .map_err(|_| anyhow::anyhow!("the DejaVu Sans font could not be read"))?;
+    }
     let (w, h) = (1200u32, 500u32);
     let mut buf = vec![255u8; (w * h * 3) as usize];
     {

@@ -5,6 +5,7 @@
 
 mod args;
 mod bench;
+pub use bench::plot_font;
 mod inspect;
 mod reference;
 mod render;
