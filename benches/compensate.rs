@@ -269,38 +269,27 @@ fn accumulation(quick: bool, dir: &std::path::Path) -> anyhow::Result<()> {
         accumulate: true,
         ..Settings::default()
     };
-    let mut curves = vec![
-        accumulate(
-            &scene,
-            &world,
-            &truth,
-            base.clone(),
-            last,
-            "default (clamp 100, compensation, K = 4)",
-        )?,
-        accumulate(
-            &scene,
-            &world,
-            &truth,
+    let variants = [
+        ("default (clamp 100, compensation, K = 4)", base.clone()),
+        (
+            "clamp 100, compensation, K = 1",
             Settings {
                 interleave: 1,
                 ..base.clone()
             },
-            last,
-            "clamp 100, compensation, K = 1",
-        )?,
-        accumulate(
-            &scene,
-            &world,
-            &truth,
+        ),
+        (
+            "unclamped (clamp 0, K = 4)",
             Settings {
                 clamp: 0.0,
                 ..base.clone()
             },
-            last,
-            "unclamped (clamp 0, K = 4)",
-        )?,
+        ),
     ];
+    let mut curves = variants
+        .into_iter()
+        .map(|(name, s)| accumulate(&scene, &world, &truth, s, last, name))
+        .collect::<anyhow::Result<Vec<_>>>()?;
     let mut refc = Curve {
         name: "bounce reference",
         points: Vec::new(),

@@ -33,6 +33,20 @@ fn box_faces(b: &mut Builder, lo: Vec3, hi: Vec3, inside: Vec3, skip: &[(usize, 
     }
 }
 
+/// A horizontal square of half-size `half` centred on `c`, facing down.
+fn lamp_facing_down(b: &mut Builder, c: Vec3, half: f32) {
+    let at = |dx: f32, dz: f32| Vec3::new(c.x + dx, c.y, c.z + dz);
+    b.quad(
+        [
+            at(-half, -half),
+            at(half, -half),
+            at(half, half),
+            at(-half, half),
+        ],
+        Vec3::new(c.x, c.y - 1.0, c.z),
+    );
+}
+
 /// Built-in `corridor`: an L-shaped corridor 1.2 m wide and 2.5 m high,
 /// one arm along z (x ∈ [0, 1.2], z ∈ [0, 5]) and one along x (x ∈ [0, 5],
 /// z ∈ [3.8, 5]), lit only by a 0.4 m square ceiling light (radiance 30)
@@ -65,17 +79,7 @@ pub fn corridor() -> String {
     let x_hi = v(len, h, len);
     box_faces(&mut b, x_lo, x_hi, 0.5 * (x_lo + x_hi), &[(0, false)]);
     let walls = b.finish_mesh(white);
-    let y = h - 0.002;
-    let (cx, cz, s) = (len - 0.5, len - 0.5 * w, 0.2);
-    b.quad(
-        [
-            v(cx - s, y, cz - s),
-            v(cx + s, y, cz - s),
-            v(cx + s, y, cz + s),
-            v(cx - s, y, cz + s),
-        ],
-        v(cx, 0.0, cz),
-    );
+    lamp_facing_down(&mut b, v(len - 0.5, h - 0.002, len - 0.5 * w), 0.2);
     let light = b.finish_mesh(lamp);
     let roots = vec![
         b.node(json!({ "name": "corridor", "mesh": walls })),
@@ -126,16 +130,7 @@ pub fn lamp_in_corner(size: f32) -> String {
         ],
     );
     let room = b.finish_mesh(white);
-    let (px, py, pz, e) = (0.15f32, 0.3f32, 0.15f32, 0.5 * size);
-    b.quad(
-        [
-            v(px - e, py, pz - e),
-            v(px + e, py, pz - e),
-            v(px + e, py, pz + e),
-            v(px - e, py, pz + e),
-        ],
-        v(px, 0.0, pz),
-    );
+    lamp_facing_down(&mut b, v(0.15, 0.3, 0.15), 0.5 * size);
     let light = b.finish_mesh(lamp);
     // From the room's far corner, looking at the lamp's corner.
     let eye = v(2.2, 1.4, 2.2);
