@@ -21,6 +21,7 @@ override CHUNK: u32 = 511u;
 @group(0) @binding(9) var atlas_ids: texture_2d<u32>;
 @group(0) @binding(10) var atlas_gather: sampler;
 @group(0) @binding(11) var<storage, read> planes: array<vec4<f32>>;
+@group(0) @binding(12) var<storage, read> ism_maps: array<u32>;
 
 fn vpl(k: u32) -> Vpl {
     return chunks[(k / CHUNK) * (CHUNK + 1u) + 1u + k % CHUNK];
@@ -46,9 +47,11 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let x = px.position.xyz;
         let n = px.normal.xyz;
         let surface = bitcast<u32>(px.normal.w);
-        // Chunk 0's header slot: face_uv in `normal`, view in `tangent`.
+        // Chunk 0's header slot: face_uv in `normal`, view in `tangent`,
+        // ism in `bitangent`.
         let face_uv = chunks[0].normal;
         let view = chunks[0].tangent;
+        let ism = chunks[0].bitangent;
         // How far rays start off the receiver.
         let o = x + n * view.w;
         let c = edges[i * sh.edge_slots];
@@ -56,7 +59,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         var fix = vec3<f32>(0.0);
         for (var e = 0u; e < count; e++) {
             let v = vpl(edges[i * sh.edge_slots + 1u + e]);
-            let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x);
+            let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x, ism);
             let l = ray_light(v, o, t.x);
             // The tree was too deep: the map's answer.
             fix += select(l, v.power.rgb * (t.x * t.y), l.x < 0.0);
@@ -70,7 +73,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             let range = subsets[pixel_subset(id.xy, sh.interleave)];
             for (var k = 0u; k < range.y; k++) {
                 let v = vpl(range.x * CHUNK + k);
-                let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x);
+                let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x, ism);
                 if (t.z > 0.0) {
                     seen++;
                     if (seen > count) {

@@ -1,6 +1,7 @@
-// A VPL's hemicube lookup and its term at a receiver, for the passes that
-// bind `sh`, `atlas` (reversed-Z depth), `atlas_ids`, `atlas_gather` and
-// `planes` (each surface's plane (n, n · p), by id).
+// A VPL's hemicube or imperfect-shadow-map lookup and its term at a
+// receiver, for the passes that bind `sh`, `atlas` (reversed-Z depth),
+// `atlas_ids`, `atlas_gather`, `planes` (each surface's plane (n, n · p),
+// by id) and `ism_maps` (src/render/ism.rs).
 
 // Must match `GpuVpl` in src/render/indirect.rs.
 struct Vpl {
@@ -13,7 +14,8 @@ struct Vpl {
     bitangent: vec4<f32>,
     // rgb: weighted power (P · weight)
     power: vec4<f32>,
-    // atlas uv origins of the faces: (f0, f1), (f2, f3), (f4, unused)
+    // atlas uv origins of the faces: (f0, f1), (f2, f3), (f4, ISM); ISM:
+    // (0, unused) for a hemicube, (1, map index) for an imperfect map
     tiles: array<vec4<f32>, 3>,
 }
 
@@ -121,12 +123,43 @@ fn vpl_shadow(v: Vpl, x: vec3<f32>, surface: u32, margin: f32, face_uv: vec4<f32
     return vec2<f32>(vis, undecided);
 }
 
+// Visibility of `x` (the receiver, already offset along its normal) from
+// VPL `v` through its imperfect shadow map: bilinear over 2×2 texels of the
+// hole-filled paraboloid map, each lit if `x` is no farther than its
+// distance plus `bias`. `ism`: (map side R, u32 per map, _, frame tag).
+// A texel of another frame is a hole left after pull-push: the map is
+// empty, lit.
+fn ism_shadow(v: Vpl, x: vec3<f32>, ism: vec4<f32>, bias: f32) -> f32 {
+    let d = x - v.position.xyz;
+    let dist = length(d);
+    let l = vec3<f32>(dot(d, v.tangent.xyz), dot(d, v.bitangent.xyz), dot(d, v.normal.xyz)) / dist;
+    if (l.z <= 0.0) {
+        return 1.0;
+    }
+    let r = u32(ism.x);
+    let base = u32(v.tiles[2].w) * u32(ism.y);
+    let p = clamp(paraboloid(l) * ism.x - 0.5, vec2<f32>(0.0), vec2<f32>(ism.x - 1.0));
+    let t0 = vec2<u32>(p);
+    let t1 = min(t0 + 1u, vec2<u32>(r - 1u));
+    let w = p - vec2<f32>(t0);
+    let e = vec4<u32>(ism_maps[base + t0.y * r + t0.x], ism_maps[base + t0.y * r + t1.x],
+                      ism_maps[base + t1.y * r + t0.x], ism_maps[base + t1.y * r + t1.x]);
+    let weights = vec4<f32>((1.0 - w.x) * (1.0 - w.y), w.x * (1.0 - w.y), (1.0 - w.x) * w.y, w.x * w.y);
+    var vis = 0.0;
+    for (var k = 0; k < 4; k++) {
+        let hole = (e[k] >> 24u) != u32(ism.w);
+        let lit = hole || dist <= ism_distance(e[k]) + bias;
+        vis += select(0.0, weights[k], lit);
+    }
+    return vis;
+}
+
 // One VPL's term at receiver `x` (normal `n`, surface id `surface`):
 // (G clamped to `sh.g_max`, the shadow map's visibility, 1 if undecided),
 // or G = 0 where either side faces away. `texel_angle`: the angle of one
-// hemicube texel; `face_uv` and `near` as the chunk header holds them.
+// hemicube texel; `face_uv`, `near` and `ism` as the chunk header holds them.
 fn vpl_term(v: Vpl, x: vec3<f32>, n: vec3<f32>, surface: u32, shadows: bool,
-            texel_angle: f32, face_uv: vec4<f32>, near: f32) -> vec3<f32> {
+            texel_angle: f32, face_uv: vec4<f32>, near: f32, ism: vec4<f32>) -> vec3<f32> {
     let d = x - v.position.xyz;
     let d2 = dot(d, d);
     let inv = inverseSqrt(max(d2, 1e-30));
@@ -146,6 +179,15 @@ fn vpl_term(v: Vpl, x: vec3<f32>, n: vec3<f32>, surface: u32, shadows: bool,
     // stands off by offset / cos along the ray, and a texel's sample is up
     // to one texel off: the depth band in which its own or a coplanar
     // surface shows.
+    if (v.tiles[2].z > 0.5) {
+        // An imperfect map: its texel spans up to 4/R radians, and its
+        // depths err by up to `ism.z` (point spacings) on a surface seen
+        // face on, by that over the cosine at a slant.
+        let texel = 4.0 / ism.x * d2 * inv;
+        let offset = sh.normal_offset * texel;
+        let bias = max(texel, ism.z) / max(cos_x, 0.3);
+        return vec3<f32>(g, ism_shadow(v, x + n * offset, ism, bias), 0.0);
+    }
     let texel = texel_angle * d2 * inv;
     let offset = sh.normal_offset * texel;
     let margin = 2.0 * max(offset, texel) / max(cos_x, 0.3);

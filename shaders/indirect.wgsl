@@ -36,7 +36,10 @@ struct Chunk {
     // z: angle of one texel, w: how far exact shadow rays start off the
     // receiver
     view: vec4<f32>,
-    pad: array<vec4<f32>, 5>,
+    // imperfect shadow maps: x: map side R, y: u32 per map, z: depth bias
+    // (world units, before the receiver's cosine), w: the frame's tag
+    ism: vec4<f32>,
+    pad: array<vec4<f32>, 4>,
     vpls: array<Vpl, VPL_CHUNK>,
 }
 
@@ -52,6 +55,7 @@ struct Chunk {
 @group(0) @binding(9) var atlas_gather: sampler;
 @group(0) @binding(10) var<storage, read> planes: array<vec4<f32>>;
 @group(0) @binding(11) var<storage, read> split: array<GPixel>;
+@group(0) @binding(12) var<storage, read> ism_maps: array<u32>;
 
 // One dispatch per chunk over the pixels of its subset: invocation (u, v)
 // is pixel (u K + sx, v K + sy), (sx, sy) the subset's place in the K×K
@@ -89,7 +93,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let count = chunk.header.x;
         for (var j = 0u; j < count; j++) {
             let v = chunk.vpls[j];
-            let t = vpl_term(v, x, n, surface, SHADOWS, chunk.view.z, chunk.face_uv, chunk.view.x);
+            let t = vpl_term(v, x, n, surface, SHADOWS, chunk.view.z, chunk.face_uv, chunk.view.x, chunk.ism);
             var vis = t.y;
             if (EXACT_EDGES && t.z > 0.0) {
                 if (recorded < sh.edge_slots - 1u) {

@@ -110,6 +110,10 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                 } else {
                     ui.label(format!("kept {:.1} %", 100.0 * s.kept));
                 }
+                ui.label(format!(
+                    "shadows: {} ({} exact, {} imperfect)",
+                    s.shadows, s.exact_vpls, s.ism_vpls
+                ));
                 ui.label(format!("frame {:.1} ms on the render thread", f.wall_ms));
                 egui::Grid::new("stages").striped(true).show(ui, |ui| {
                     for (k, v) in &s.cpu_ms {
@@ -146,6 +150,20 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
 /// The renderer options besides sampler, VPL count and clamp, each over
 /// its range in [`Settings`].
 fn renderer(ui: &mut egui::Ui, s: &mut Settings) {
+    use crate::render::settings::Visibility;
+    ui.horizontal(|ui| {
+        ui.label("shadows").on_hover_text(
+            "exact: hemicubes from every triangle; ism: imperfect maps from points (fast on big scenes, leaks near occluders); hybrid: exact for the most important VPLs; auto: by the scene's size",
+        );
+        for v in [Visibility::Auto, Visibility::Exact, Visibility::Ism, Visibility::Hybrid] {
+            ui.radio_value(&mut s.visibility, v, v.name());
+        }
+    });
+    ui.add(
+        egui::Slider::new(&mut s.ism_points, Settings::ISM_POINTS)
+            .logarithmic(true)
+            .text("ISM points per VPL"),
+    );
     let mh = s.sampler == SamplerKind::Mh;
     ui.add_enabled(
         mh,

@@ -16,7 +16,9 @@ use std::path::PathBuf;
     about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.",
     long_about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.\n\n\
         SCENE is a .gltf/.glb file or the name of a built-in scene: cornell_box, \
-        cornell_box_animated, furnace, two_rooms, corridor, tiny_lamp.\n\n\
+        cornell_box_animated, furnace, two_rooms, corridor, tiny_lamp, and the large \
+        hall_coarse (834 triangles), hall (100 382) and terrain (999 700), generated when \
+        loaded.\n\n\
         With no command, bounce opens the window on the built-in Cornell box when a display \
         is present (DISPLAY or WAYLAND_DISPLAY set; the same as `bounce view`), and otherwise \
         renders it headless (the same as `bounce render`)."
@@ -213,7 +215,13 @@ pub struct RendererArgs {
     /// Geometry-term clamp, in units of 1/diagonal² of the scene bounds; 0 = off (unbiased).
     #[arg(long, default_value_t = Settings::default().clamp, allow_negative_numbers = true)]
     pub clamp: f32,
-    /// Hemicube face size of each VPL's shadow map, in texels (4 to 4096).
+    /// VPL shadows: exact hemicubes (cost VPLs × triangles), ism (imperfect shadow maps from a point set, cost independent of the triangle count; leaks near occluders), hybrid (exact for the VPLs most important to the view, ism for the rest), or auto (exact up to 500 triangles, ism above).
+    #[arg(long, value_enum, default_value_t = Settings::default().visibility)]
+    pub shadows: crate::render::settings::Visibility,
+    /// Points each VPL's imperfect shadow map splats (64 to 1048576).
+    #[arg(long, default_value_t = Settings::default().ism_points)]
+    pub ism_points: u32,
+    /// Face size of each VPL's shadow map in texels: the hemicube's (4 to 4096), or the imperfect map's side (rounded up to a power of two, at most 256).
     #[arg(long, default_value_t = Settings::default().vpl_shadow_res)]
     pub shadow_res: u32,
     /// Cube face size of each punctual light's shadow map, in texels (4 to 4096).
@@ -310,6 +318,8 @@ impl RendererArgs {
             seed: self.seed,
             accumulate,
             shadows: true,
+            visibility: self.shadows,
+            ism_points: self.ism_points,
             exact_edges: self.exact_edges == Switch::On,
             compensate: self.compensate == Switch::On,
             interleave: self.interleave,

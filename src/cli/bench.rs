@@ -38,6 +38,9 @@ pub struct BenchArgs {
     /// Interleaving factors K to sweep (comma-separated; 1, 2, 3, 4 or 8).
     #[arg(long, value_delimiter = ',', default_values_t = [Settings::default().interleave])]
     interleave: Vec<u32>,
+    /// VPL shadows (see `bounce render --help`).
+    #[arg(long, value_enum, default_value_t = Settings::default().visibility)]
+    shadows: crate::render::settings::Visibility,
     /// Frames per run (scene time i/FPS).
     #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(2..=super::args::MAX_FRAMES))]
     frames: u32,
@@ -158,6 +161,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 sampler,
                 seed,
                 interleave: k,
+                visibility: a.shadows,
                 ..Settings::default()
             };
             let mut r = Renderer::new(gpu, &scene, &world0, s)?;

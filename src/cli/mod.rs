@@ -171,3 +171,15 @@ fn progress_bar(len: u64, what: &str, unit: &str) -> ProgressBar {
 fn png_beside(exr: &Path) -> PathBuf {
     exr.with_extension("png")
 }
+
+/// The `note:` line that says where VPL shadows come from, `auto` resolved.
+pub fn shadows_note(r: &crate::render::Renderer, triangles: usize) -> String {
+    use crate::render::settings::{AUTO_ISM_TRIANGLES, Visibility};
+    let used = r.visibility().name();
+    match r.settings().visibility {
+        Visibility::Auto => format!(
+            "note: shadows: {used} (--shadows auto: exact up to {AUTO_ISM_TRIANGLES} triangles, ism above; this scene has {triangles})"
+        ),
+        _ => format!("note: shadows: {used}"),
+    }
+}

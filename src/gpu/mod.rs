@@ -308,6 +308,20 @@ pub fn compute_pipeline_with(
     entries: &[wgpu::BindGroupLayoutEntry],
     constants: &[(&str, f64)],
 ) -> Result<(wgpu::ComputePipeline, wgpu::BindGroupLayout), GpuError> {
+    let (mut pipelines, bgl) = compute_pipelines(gpu, label, source, entries, constants, &["main"])?;
+    Ok((pipelines.remove(0), bgl))
+}
+
+/// One compute pipeline per entry point of one module, all on one bind
+/// group layout.
+pub fn compute_pipelines(
+    gpu: &Gpu,
+    label: &str,
+    source: &str,
+    entries: &[wgpu::BindGroupLayoutEntry],
+    constants: &[(&str, f64)],
+    entry_points: &[&str],
+) -> Result<(Vec<wgpu::ComputePipeline>, wgpu::BindGroupLayout), GpuError> {
     let module = gpu.shader(label, source)?;
     let bgl = gpu
         .device
@@ -322,20 +336,24 @@ pub fn compute_pipeline_with(
             bind_group_layouts: &[Some(&bgl)],
             immediate_size: 0,
         });
-    let pipeline = gpu
-        .device
-        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some(label),
-            layout: Some(&layout),
-            module: &module,
-            entry_point: Some("main"),
-            compilation_options: wgpu::PipelineCompilationOptions {
-                constants,
-                ..Default::default()
-            },
-            cache: None,
-        });
-    Ok((pipeline, bgl))
+    let pipelines = entry_points
+        .iter()
+        .map(|entry| {
+            gpu.device
+                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&layout),
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants,
+                        ..Default::default()
+                    },
+                    cache: None,
+                })
+        })
+        .collect();
+    Ok((pipelines, bgl))
 }
 
 /// Binds buffers, views and samplers in order, as bindings 0, 1, 2, …

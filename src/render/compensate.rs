@@ -247,7 +247,7 @@ impl CompensatePass {
         self.points(gpu, t);
         let p = self.points.as_ref().expect("made above");
         let key = t.generation
-            ^ (shadow.generation << 16)
+            ^ (l.generation() << 16)
             ^ (indirect.generation() << 32)
             ^ (self.emitter_generation << 48);
         let [first, later, gather] = &mut self.bind_groups;

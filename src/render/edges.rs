@@ -23,6 +23,7 @@ use wgpu::ShaderStages as S;
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
     include_str!("../../shaders/bvh.wgsl"),
+    include_str!("../../shaders/paraboloid.wgsl"),
     include_str!("../../shaders/hemicube.wgsl"),
     include_str!("../../shaders/edges.wgsl")
 );
@@ -69,6 +70,7 @@ impl EdgesPass {
             ]
             .into_iter()
             .chain(hemicube_layout(9))
+            .chain([storage(12, true, S::COMPUTE)])
             .collect::<Vec<_>>(),
             &[("CHUNK", chunk as f64)],
         )?;
@@ -87,7 +89,7 @@ impl EdgesPass {
         timer: &mut Timer,
     ) {
         let (gpu, t, shadow) = (l.gpu, l.targets, l.shadow);
-        let key = t.generation ^ (indirect.generation() << 24) ^ (shadow.generation << 48);
+        let key = t.generation ^ (indirect.generation() << 24) ^ (l.generation() << 48);
         let bgl = &self.bgl;
         let bg = self.bind_group.get(key, || {
             let mut res = vec![
@@ -102,6 +104,7 @@ impl EdgesPass {
                 Res::View(&shadow.atlas_view),
             ];
             res.extend(hemicube_resources(l));
+            res.push(Res::Buf(&l.ism.maps));
             bind_group(gpu, "edges", bgl, &res)
         });
         image_pass(encoder, timer, "edges", (&self.pipeline, bg), &[], t.size);

@@ -17,12 +17,14 @@ use crate::gpu::timer::Timer;
 use crate::gpu::{
     CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline_with, image_pass,
 };
+use super::ism::IsmLayout;
 use glam::Vec3;
 use wgpu::ShaderStages as S;
 
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
     include_str!("../../shaders/lookup.wgsl"),
+    include_str!("../../shaders/paraboloid.wgsl"),
     include_str!("../../shaders/hemicube.wgsl"),
     include_str!("../../shaders/indirect.wgsl")
 );
@@ -65,8 +67,21 @@ pub struct GpuVpl {
     pub tiles: [[f32; 4]; 3],
 }
 
+/// Where a VPL's shadows come from.
+#[derive(Clone, Copy, Debug)]
+pub enum VplShadow<'a> {
+    /// Its hemicube's five tiles in the atlas (`shadow.rs`).
+    Hemicube(&'a [[f32; 2]; 5]),
+    /// Its imperfect shadow map, by index (`ism.rs`).
+    Ism(u32),
+}
+
 impl GpuVpl {
-    pub fn new(f: &VplFrame, power: Vec3, tiles: &[[f32; 2]; 5]) -> Self {
+    pub fn new(f: &VplFrame, power: Vec3, shadow: VplShadow) -> Self {
+        let (tiles, ism) = match shadow {
+            VplShadow::Hemicube(t) => (*t, [0.0, 0.0]),
+            VplShadow::Ism(i) => ([[0.0; 2]; 5], [1.0, i as f32]),
+        };
         let p = if power.is_finite() { power } else { Vec3::ZERO };
         Self {
             position: f.eye.extend(0.0).to_array(),
@@ -77,7 +92,7 @@ impl GpuVpl {
             tiles: [
                 [tiles[0][0], tiles[0][1], tiles[1][0], tiles[1][1]],
                 [tiles[2][0], tiles[2][1], tiles[3][0], tiles[3][1]],
-                [tiles[4][0], tiles[4][1], 0.0, 0.0],
+                [tiles[4][0], tiles[4][1], ism[0], ism[1]],
             ],
         }
     }
@@ -94,7 +109,8 @@ struct ChunkHeader {
     header: [u32; 4],
     face_uv: [f32; 4],
     view: [f32; 4],
-    pad: [[f32; 4]; 5],
+    ism: [f32; 4],
+    pad: [[f32; 4]; 4],
 }
 const HEADER_SIZE: usize = VPL_SIZE;
 const _: () = assert!(std::mem::size_of::<ChunkHeader>() == HEADER_SIZE);
@@ -217,7 +233,7 @@ impl IndirectPass {
                     storage(7, false, S::COMPUTE),
                 ],
                 hemicube_layout(8),
-                vec![storage(11, true, S::COMPUTE)],
+                vec![storage(11, true, S::COMPUTE), storage(12, true, S::COMPUTE)],
             ]
             .concat(),
             &[
@@ -284,6 +300,7 @@ impl IndirectPass {
         subset: &[u32],
         k: u32,
         layout: &Layout,
+        ism: &IsmLayout,
         ray_offset: f32,
     ) {
         let k2 = (k * k) as usize;
@@ -325,7 +342,8 @@ impl IndirectPass {
                         2.0 / layout.vpl_res.max(1) as f32,
                         ray_offset,
                     ],
-                    pad: [[0.0; 4]; 5],
+                    ism: ism.header(),
+                    pad: [[0.0; 4]; 4],
                 };
                 data.extend_from_slice(bytemuck::bytes_of(&header));
                 data.extend_from_slice(bytemuck::cast_slice(part));
@@ -346,7 +364,7 @@ impl IndirectPass {
     }
 
     pub fn encode(&mut self, l: &Lookup, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
-        let (gpu, t, shadow) = (l.gpu, l.targets, l.shadow);
+        let (gpu, t) = (l.gpu, l.targets);
         // The deinterleaved copy: K² sub-images of ceil(W/K) × ceil(H/K)
         // pixels (more than W × H where K does not divide the size),
         // remade for new targets or a new K.
@@ -378,7 +396,7 @@ impl IndirectPass {
             });
             image_pass(encoder, timer, "split", (&sp.pipeline, bg), &[], t.size);
         }
-        let key = shadow.generation ^ (t.generation << 20) ^ (self.generation << 40);
+        let key = l.generation() ^ (t.generation << 20) ^ (self.generation << 40);
         let split = match &self.split {
             Some(Split {
                 gbuf: Some((_, b)), ..
@@ -419,6 +437,7 @@ pub fn resources<'a>(
     ]);
     res.extend(hemicube_resources(l));
     res.push(Res::Buf(split));
+    res.push(Res::Buf(&l.ism.maps));
     res
 }
 

@@ -5,7 +5,8 @@
 //! 2. **upload** (`prepare.rs`): VPL frames, shadow views, lights and the
 //!    camera and shading uniforms;
 //! 3. **encoding**, one call per pass in its own file: G-buffer
-//!    (`gbuffer.rs`), shadow atlas (`shadow.rs`), punctual direct light
+//!    (`gbuffer.rs`), shadow atlas (`shadow.rs`) and imperfect shadow
+//!    maps (`ism.rs`), punctual direct light
 //!    (`direct.rs`), the VPL sum over each pixel's interleaving subset
 //!    (`indirect.rs`), exact rays where shadow maps are undecided
 //!    (`edges.rs`), the clamp's bias compensation (`compensate.rs`), and
@@ -22,6 +23,7 @@ pub mod edges;
 pub mod filter;
 pub mod gbuffer;
 pub mod indirect;
+pub mod ism;
 pub mod prepare;
 pub mod present;
 pub mod projection;
@@ -52,6 +54,7 @@ pub fn shaders() -> Vec<(&'static str, String)> {
         ("gbuffer", gbuffer::RASTER_SOURCE.to_string()),
         ("resolve", gbuffer::RESOLVE_SOURCE.to_string()),
         ("shadow", shadow::SOURCE.to_string()),
+        ("ism", ism::SOURCE.to_string()),
         ("direct", direct::SOURCE.to_string()),
         (
             "indirect",
@@ -80,6 +83,8 @@ pub const LAYOUTS: &[(&str, &str, usize)] = &[
         indirect::chunk_size(indirect::DEFAULT_CHUNK),
     ),
     ("edges", "BvhNode", scene::BVH_NODE_SIZE),
+    ("ism", "Ism", ism::UNIFORM_SIZE),
+    ("ism", "IsmVpl", ism::VPL_SIZE),
     ("compensate", "Compensation", compensate::UNIFORM_SIZE),
     ("compensate", "Light", prepare::LIGHT_SIZE),
     ("resolve", "Material", scene::MATERIAL_SIZE),
@@ -117,6 +122,7 @@ pub struct Renderer {
     gpu_bvh: GpuBvh,
     gbuffer: gbuffer::GBufferPass,
     shadow: ShadowPass,
+    ism: ism::IsmPass,
     direct: direct::DirectPass,
     indirect: indirect::IndirectPass,
     edges: edges::EdgesPass,
@@ -131,6 +137,8 @@ pub struct Renderer {
     /// sequence replays exactly after a reset.
     frames: u64,
     diag: f32,
+    /// This frame's VPLs with exact hemicubes.
+    exact_vpls: usize,
 }
 
 impl Renderer {
@@ -145,6 +153,7 @@ impl Renderer {
         let targets = Targets::new(&gpu, settings.width, settings.height, world.lights.len())?;
         let gbuffer = gbuffer::GBufferPass::new(&gpu, &gscene, &targets)?;
         let shadow = ShadowPass::new(&gpu, &gscene)?;
+        let ism = ism::IsmPass::new(&gpu)?;
         let direct = direct::DirectPass::new(&gpu)?;
         let indirect = indirect::IndirectPass::new(
             &gpu,
@@ -165,6 +174,7 @@ impl Renderer {
             scene: gscene,
             gbuffer,
             shadow,
+            ism,
             direct,
             indirect,
             edges,
@@ -174,6 +184,7 @@ impl Renderer {
             timer,
             settings,
             frames: 0,
+            exact_vpls: 0,
         })
     }
 
@@ -207,6 +218,9 @@ impl Renderer {
             // starts its generations again, so its bind group must go too.
             self.edges = edges::EdgesPass::new(&self.gpu, self.indirect.chunk())?;
             self.compensate = None;
+            self.reset();
+        }
+        if (s.visibility, s.ism_points) != (self.settings.visibility, self.settings.ism_points) {
             self.reset();
         }
         if s.compensate != self.settings.compensate {
@@ -270,6 +284,47 @@ impl Renderer {
         }
     }
 
+    /// Where this renderer's VPL shadows come from: the setting, with
+    /// `auto` resolved for the scene's triangle count.
+    pub fn visibility(&self) -> settings::Visibility {
+        self.settings
+            .visibility
+            .resolve(self.scene.triangle_count as usize)
+    }
+
+    /// GPU memory the shadow stage holds: the hemicube atlas (depth and
+    /// ids, 8 bytes a texel) and the imperfect maps with their points.
+    pub fn shadow_memory(&self) -> u64 {
+        let (w, h) = self.shadow.atlas_size();
+        w as u64 * h as u64 * 8 + self.ism.memory()
+    }
+
+    /// Wall-clock ms of the last frame's shadow stage (hemicubes and
+    /// imperfect maps) run again on its own and waited for: the benchmarks'
+    /// measure, since lavapipe's timestamps miss most of the ISM splat.
+    pub fn time_shadow_stage(&mut self) -> Result<f64, RenderError> {
+        self.gpu.wait()?;
+        let start = Instant::now();
+        self.timer.begin_frame();
+        let mut enc = self.gpu.device.create_command_encoder(&Default::default());
+        self.shadow.encode(&mut enc, &self.scene, &mut self.timer);
+        self.ism.encode(&mut enc, &self.scene, &self.gpu, &mut self.timer);
+        self.gpu.queue.submit([enc.finish()]);
+        self.gpu.wait()?;
+        Ok(start.elapsed().as_secs_f64() * 1e3)
+    }
+
+    /// GPU memory the scene's buffers hold: triangle soup, shading
+    /// records, surface planes and the BVH.
+    pub fn scene_memory(&self) -> u64 {
+        self.scene.memory() + self.gpu_bvh.memory()
+    }
+
+    /// The imperfect maps' point positions as the GPU last placed them.
+    pub fn ism_points(&self) -> Result<Vec<Vec3>, RenderError> {
+        Ok(self.ism.read_points(&self.gpu)?)
+    }
+
     fn g_max(&self, clamp: f32) -> f32 {
         clamp / (self.diag * self.diag)
     }
@@ -288,6 +343,7 @@ impl Renderer {
         if self.scene.update(&self.gpu, world) {
             self.bvh.refit(&world.triangles);
             self.gpu_bvh.update(&self.gpu, &self.bvh);
+            self.ism.geometry_moved();
             if let Some(c) = &mut self.compensate {
                 c.update_emitters(&self.gpu, world);
             }
@@ -301,8 +357,8 @@ impl Renderer {
             )?);
         }
         laps.lap("geometry");
-        let sel = self.select(world, camera, &mut laps);
-        let eyes = self.upload(world, camera, &sel)?;
+        let (sel, importance) = self.select(world, camera, &mut laps);
+        let eyes = self.upload(world, camera, &sel, &importance)?;
         laps.lap("upload");
         self.encode();
         let image = self.readback()?;
@@ -311,6 +367,7 @@ impl Renderer {
         self.frames += 1;
         let mut warnings = std::mem::take(&mut self.scene.warnings);
         warnings.append(&mut self.shadow.warnings);
+        warnings.append(&mut self.ism.warnings);
         let s = &self.settings;
         Ok(Output {
             image,
@@ -325,12 +382,16 @@ impl Renderer {
                 vpls: sel.chosen.len(),
                 acceptance: sel.acceptance,
                 kept: sel.kept,
+                exact_vpls: self.exact_vpls,
+                ism_vpls: sel.chosen.len() - self.exact_vpls,
+                shadows: self.visibility().name(),
             },
         })
     }
 
-    /// CPU preparation: photons, importance and selection.
-    fn select(&mut self, world: &World, camera: &Camera, laps: &mut Laps) -> Selection {
+    /// CPU preparation: photons, importance and selection. Returns the
+    /// selection and each chosen VPL's importance to the view.
+    fn select(&mut self, world: &World, camera: &Camera, laps: &mut Laps) -> (Selection, Vec<f64>) {
         let s = &self.settings;
         let m = s.paths();
         let first_path = if s.accumulate {
@@ -369,7 +430,8 @@ impl Renderer {
             s.accumulate,
         );
         laps.lap("selection");
-        sel
+        let chosen = sel.chosen.iter().map(|c| imp[c.candidate]).collect();
+        (sel, chosen)
     }
 
     /// Upload: VPLs, shadow views, lights and uniforms. Returns the VPLs'
@@ -379,13 +441,32 @@ impl Renderer {
         world: &World,
         camera: &Camera,
         sel: &Selection,
+        importance: &[f64],
     ) -> Result<Vec<Vec3>, RenderError> {
+        let visibility = self.visibility();
         let (gpu, s, t) = (&self.gpu, &self.settings, &self.targets);
         let frames = prepare::vpl_frames(sel, world.ray_offset());
+        let exact = prepare::exact_shadows(visibility, importance);
+        let pick = |want: bool| -> Vec<usize> { (0..frames.len()).filter(|&i| exact[i] == want).collect() };
+        let (hemicubes, imperfect) = (pick(true), pick(false));
+        self.exact_vpls = hemicubes.len();
+        let exact_frames: Vec<_> = hemicubes.iter().map(|&i| frames[i]).collect();
+        let ism_vpls: Vec<_> = imperfect
+            .iter()
+            .map(|&i| (frames[i], sel.chosen[i].slot))
+            .collect();
+        let ism = self.ism.prepare(
+            gpu,
+            &world.triangles,
+            &ism_vpls,
+            s.vpl_shadow_res,
+            s.ism_points as usize,
+            s.seed,
+        );
         let layout = self.shadow.prepare(
             gpu,
             &self.scene,
-            &frames,
+            &exact_frames,
             &world.lights,
             world.bounding_sphere(),
             (s.vpl_shadow_res, s.light_shadow_res),
@@ -399,9 +480,20 @@ impl Renderer {
         } else {
             0
         };
-        let (vpls, subsets) = prepare::gpu_vpls(sel, &frames, &layout, (k, rotation));
+        let mut shadows = Vec::with_capacity(frames.len());
+        let (mut h, mut m) = (0, 0);
+        for &e in &exact {
+            if e {
+                shadows.push(indirect::VplShadow::Hemicube(&layout.vpl_tiles[h]));
+                h += 1;
+            } else {
+                shadows.push(indirect::VplShadow::Ism(m));
+                m += 1;
+            }
+        }
+        let (vpls, subsets) = prepare::gpu_vpls(sel, &frames, &shadows, (k, rotation));
         self.indirect
-            .prepare(gpu, &vpls, &subsets, k, &layout, world.ray_offset());
+            .prepare(gpu, &vpls, &subsets, k, &layout, &ism, world.ray_offset());
         prepare::upload_lights(gpu, t, world, &layout);
         let g_max = self.g_max(s.clamp);
         if let Some(c) = &mut self.compensate {
@@ -469,12 +561,14 @@ impl Renderer {
             });
         self.gbuffer.encode(&mut enc, &self.scene, &mut self.timer);
         self.shadow.encode(&mut enc, &self.scene, &mut self.timer);
+        self.ism.encode(&mut enc, &self.scene, gpu, &mut self.timer);
         let lookup = shadow::Lookup {
             gpu,
             targets: t,
             shadow: &self.shadow,
             bvh: &self.gpu_bvh,
             planes: &self.scene.planes,
+            ism: &self.ism,
         };
         self.direct.encode(&lookup, &mut enc, &mut self.timer);
         self.indirect.encode(&lookup, &mut enc, &mut self.timer);

@@ -2,7 +2,8 @@
 //! frames, shadow views, light records and the camera and shading uniforms
 //! in the GPU buffers every pass shares ([`Targets`]).
 
-use super::indirect::GpuVpl;
+use super::indirect::{GpuVpl, VplShadow};
+use super::settings::{HYBRID_EXACT_SHARE, Visibility};
 use super::projection;
 use super::shadow::{Layout, VplFrame};
 use crate::gpu::{Gpu, GpuError};
@@ -162,6 +163,28 @@ pub fn vpl_frames(sel: &Selection, offset: f32) -> Vec<VplFrame> {
         .collect()
 }
 
+/// Which VPLs get exact hemicubes (the rest imperfect maps), from each
+/// one's importance to the view: all for `exact`, none for `ism`, and for
+/// `hybrid` the [`HYBRID_EXACT_SHARE`] with the most importance (ties by
+/// order). `auto` must be resolved first.
+pub fn exact_shadows(visibility: Visibility, importance: &[f64]) -> Vec<bool> {
+    let n = importance.len();
+    match visibility {
+        Visibility::Exact | Visibility::Auto => vec![true; n],
+        Visibility::Ism => vec![false; n],
+        Visibility::Hybrid => {
+            let m = ((n as f64 * HYBRID_EXACT_SHARE).ceil() as usize).min(n);
+            let mut order: Vec<usize> = (0..n).collect();
+            order.sort_by(|&a, &b| importance[b].total_cmp(&importance[a]).then(a.cmp(&b)));
+            let mut exact = vec![false; n];
+            for &i in &order[..m] {
+                exact[i] = true;
+            }
+            exact
+        }
+    }
+}
+
 /// The interleaving subset of the VPL in `slot`: slots go round the K²
 /// subsets, turned by `rotation`. Slot i of the stratified and MH samplers
 /// starts in stratum i of the selection distribution, so each subset takes
@@ -181,7 +204,7 @@ pub fn subset(slot: usize, k: u32, rotation: u32) -> u32 {
 pub fn gpu_vpls(
     sel: &Selection,
     frames: &[VplFrame],
-    layout: &Layout,
+    shadows: &[VplShadow],
     (k, rotation): (u32, u32),
 ) -> (Vec<GpuVpl>, Vec<u32>) {
     let subsets: Vec<u32> = sel
@@ -198,12 +221,12 @@ pub fn gpu_vpls(
         .chosen
         .iter()
         .zip(frames)
-        .zip(&layout.vpl_tiles)
+        .zip(shadows)
         .zip(&subsets)
-        .map(|(((c, f), tiles), &s)| {
+        .map(|(((c, f), &shadow), &s)| {
             let weight = n / sizes[s as usize] as f32;
             let power = sel.pool.candidates[c.candidate].power * (c.weight as f32 * weight);
-            GpuVpl::new(f, power, tiles)
+            GpuVpl::new(f, power, shadow)
         })
         .collect();
     (vpls, subsets)

@@ -50,6 +50,16 @@ fn wrap_code(w: Wrap) -> i32 {
 }
 
 impl GpuScene {
+    /// Bytes of its buffers and textures (textures as RGBA8 layers).
+    pub fn memory(&self) -> u64 {
+        let t = &self.textures;
+        self.vertices.size()
+            + self.triangles.size()
+            + self.materials.size()
+            + self.planes.size()
+            + t.width() as u64 * t.height() as u64 * t.depth_or_array_layers() as u64 * 4
+    }
+
     pub fn new(gpu: &Gpu, scene: &Scene, world: &World) -> Result<Self, GpuError> {
         let limits = gpu.limits();
         let n = world.triangles.len();
@@ -64,10 +74,11 @@ impl GpuScene {
                     .min(limits.max_buffer_size)
             )));
         }
+        // Storage too: the imperfect shadow maps place their points from it.
         let vertices = gpu.buffer(
             "vertices",
             vsize,
-            wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+            wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         );
         let triangles = gpu.buffer(
             "triangles",
@@ -206,52 +217,82 @@ impl GpuScene {
         Ok(s)
     }
 
-    /// Uploads the world's triangles if they changed since the last upload.
-    /// Returns true if they did.
+    /// Uploads the world's triangles that changed since the last upload
+    /// (runs of consecutive changed triangles, so an animated node's
+    /// triangles and not the whole scene's). Returns true if any did.
     pub fn update(&mut self, gpu: &Gpu, world: &World) -> bool {
-        if self.uploaded == world.triangles {
-            return false;
-        }
         assert_eq!(
             world.triangles.len(),
             self.triangle_count as usize,
             "the scene's triangle count is fixed"
         );
-        gpu.queue
-            .write_buffer(&self.vertices, 0, bytemuck::cast_slice(&world.triangles));
-        let mut data: Vec<Vec4> = Vec::with_capacity(world.triangles.len() * 7);
-        for ((t, s), &id) in world
-            .triangles
-            .iter()
-            .zip(&world.shading)
-            .zip(&self.surfaces)
-        {
-            let m = f32::from_bits(s.material);
-            data.push(t[0].extend(m));
-            data.push(t[1].extend(s.uvs[0].x));
-            data.push(t[2].extend(s.uvs[0].y));
-            data.push(s.normals[0].extend(s.uvs[1].x));
-            data.push(s.normals[1].extend(s.uvs[1].y));
-            data.push(s.normals[2].extend(s.uvs[2].x));
-            data.push(Vec4::new(s.uvs[2].y, f32::from_bits(id), 0.0, 0.0));
+        let fresh = self.uploaded.len() != world.triangles.len();
+        if fresh {
+            self.uploaded = vec![[glam::Vec3::NAN; 3]; world.triangles.len()];
         }
-        if !data.is_empty() {
-            gpu.queue
-                .write_buffer(&self.triangles, 0, bytemuck::cast_slice(&data));
+        let runs = changed_runs(&self.uploaded, &world.triangles);
+        if runs.is_empty() {
+            return false;
         }
-        let mut planes = vec![Vec4::ZERO; self.planes.size() as usize / 16];
-        for (t, &id) in world.triangles.iter().zip(&self.surfaces) {
-            let p = &mut planes[id as usize];
-            if *p == Vec4::ZERO {
-                let n = crate::trace::geometric_normal(t);
-                *p = n.extend(n.dot(t[0]));
+        let mut planes: Vec<(u32, Vec4)> = Vec::new();
+        for &(a, b) in &runs {
+            let tris = &world.triangles[a..b];
+            gpu.queue.write_buffer(
+                &self.vertices,
+                (a * 36) as u64,
+                bytemuck::cast_slice(tris),
+            );
+            let mut data: Vec<Vec4> = Vec::with_capacity(tris.len() * 7);
+            for ((t, s), &id) in tris
+                .iter()
+                .zip(&world.shading[a..b])
+                .zip(&self.surfaces[a..b])
+            {
+                let m = f32::from_bits(s.material);
+                data.push(t[0].extend(m));
+                data.push(t[1].extend(s.uvs[0].x));
+                data.push(t[2].extend(s.uvs[0].y));
+                data.push(s.normals[0].extend(s.uvs[1].x));
+                data.push(s.normals[1].extend(s.uvs[1].y));
+                data.push(s.normals[2].extend(s.uvs[2].x));
+                data.push(Vec4::new(s.uvs[2].y, f32::from_bits(id), 0.0, 0.0));
+                if planes.last().is_none_or(|&(last, _)| last != id) {
+                    let n = crate::trace::geometric_normal(t);
+                    planes.push((id, n.extend(n.dot(t[0]))));
+                }
             }
+            gpu.queue
+                .write_buffer(&self.triangles, (a * 7 * 16) as u64, bytemuck::cast_slice(&data));
+            self.uploaded[a..b].copy_from_slice(tris);
         }
-        gpu.queue
-            .write_buffer(&self.planes, 0, bytemuck::cast_slice(&planes));
-        self.uploaded = world.triangles.clone();
+        // A surface's plane from its first changed triangle (a surface's
+        // triangles are consecutive and move together).
+        planes.dedup_by_key(|p| p.0);
+        for (id, p) in planes {
+            gpu.queue
+                .write_buffer(&self.planes, id as u64 * 16, bytemuck::bytes_of(&p));
+        }
         true
     }
+}
+
+/// The runs `[a, b)` where `new` differs from `old` (bit for bit).
+fn changed_runs(old: &[[glam::Vec3; 3]], new: &[[glam::Vec3; 3]]) -> Vec<(usize, usize)> {
+    let same = |i: usize| bytemuck::bytes_of(&old[i]) == bytemuck::bytes_of(&new[i]);
+    let mut runs = Vec::new();
+    let mut i = 0;
+    while i < new.len() {
+        if same(i) {
+            i += 1;
+            continue;
+        }
+        let a = i;
+        while i < new.len() && !same(i) {
+            i += 1;
+        }
+        runs.push((a, i));
+    }
+    runs
 }
 
 /// Groups triangles into planar surfaces: two triangles share a surface if
@@ -318,6 +359,11 @@ pub const BVH_NODE_SIZE: usize = 32;
 const _: () = assert!(std::mem::size_of::<[f32; 8]>() == BVH_NODE_SIZE);
 
 impl GpuBvh {
+    /// Bytes of its buffers.
+    pub fn memory(&self) -> u64 {
+        self.nodes.size() + self.tris.size()
+    }
+
     pub fn new(gpu: &Gpu, bvh: &Bvh) -> Self {
         let (nodes, tris) = Self::data(bvh);
         let usage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;

@@ -36,6 +36,11 @@ pub struct Settings {
     pub accumulate: bool,
     /// VPL shadows; off only to benchmark the unshadowed roof.
     pub shadows: bool,
+    /// How VPL shadows are found: exact hemicubes, imperfect shadow maps,
+    /// both (`hybrid`), or chosen by the scene's size (`auto`).
+    pub visibility: Visibility,
+    /// Points each VPL's imperfect shadow map splats.
+    pub ism_points: u32,
     /// Trace an exact ray where a VPL's shadow map is undecided (its
     /// comparison footprint straddles an occluder's edge).
     pub exact_edges: bool,
@@ -81,6 +86,8 @@ impl Default for Settings {
             seed: 0,
             accumulate: false,
             shadows: true,
+            visibility: Visibility::Auto,
+            ism_points: super::ism::DEFAULT_POINTS,
             exact_edges: true,
             compensate: true,
             interleave: DEFAULT_INTERLEAVE,
@@ -106,6 +113,55 @@ pub fn effective_interleave(k: u32, vpls: usize) -> u32 {
         .unwrap_or(1)
 }
 
+/// Where VPL shadows come from (`--shadows`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Visibility {
+    /// `exact` up to [`AUTO_ISM_TRIANGLES`] triangles, `ism` above.
+    #[default]
+    Auto,
+    /// A hemicube per VPL, rasterised from every triangle (cost VPLs ×
+    /// triangles), with exact rays where a map is undecided.
+    Exact,
+    /// An imperfect shadow map per VPL, splatted from a point set (cost
+    /// VPLs × points, whatever the triangle count).
+    Ism,
+    /// Exact hemicubes for the [`HYBRID_EXACT_SHARE`] of VPLs with the most
+    /// importance to the view, imperfect maps for the rest.
+    Hybrid,
+}
+
+/// Above this many triangles `auto` uses imperfect shadow maps. Measured
+/// on lavapipe at 256², 1024 VPLs (README, Scalable visibility): the whole
+/// frame costs the same both ways at about 110 triangles (exact hemicubes
+/// add their edge rays), the shadow stage alone at about 750; 500 keeps
+/// exact's accuracy (no leaks) on rooms of a few hundred triangles, at
+/// most 1.4× the maps' frame time.
+pub const AUTO_ISM_TRIANGLES: usize = 500;
+
+/// The share of VPLs `hybrid` gives exact hemicubes (README, Scalable
+/// visibility).
+pub const HYBRID_EXACT_SHARE: f64 = 0.125;
+
+impl Visibility {
+    /// What `auto` means for a scene of `triangles`; the others as they are.
+    pub fn resolve(self, triangles: usize) -> Self {
+        match self {
+            Self::Auto if triangles > AUTO_ISM_TRIANGLES => Self::Ism,
+            Self::Auto => Self::Exact,
+            v => v,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Exact => "exact",
+            Self::Ism => "ism",
+            Self::Hybrid => "hybrid",
+        }
+    }
+}
+
 /// The default geometry-term clamp (also what importance uses when the
 /// clamp is off, so that selection never chases singular VPLs).
 pub const DEFAULT_CLAMP: f32 = 100.0;
@@ -118,6 +174,8 @@ impl Settings {
     pub const PATHS: RangeInclusive<usize> = 1..=1 << 24;
     /// Shadow-map face sizes, texels.
     pub const SHADOW_RES: RangeInclusive<u32> = 4..=4096;
+    /// Points per imperfect shadow map.
+    pub const ISM_POINTS: RangeInclusive<u32> = 64..=1 << 20;
     /// Camera rays for importance.
     pub const VIEW_POINTS: RangeInclusive<usize> = 1..=1 << 16;
     /// Shadow-lookup normal offset, texels.
@@ -163,6 +221,7 @@ impl Settings {
             &Self::SHADOW_RES,
         )?;
         within("--view-points", self.view_points, &Self::VIEW_POINTS)?;
+        within("--ism-points", self.ism_points, &Self::ISM_POINTS)?;
         within("--normal-offset", self.normal_offset, &Self::NORMAL_OFFSET)?;
         if !Self::CLAMP.contains(&self.clamp) {
             return err(

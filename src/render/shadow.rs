@@ -165,6 +165,15 @@ pub struct Lookup<'a> {
     pub bvh: &'a super::scene::GpuBvh,
     /// The scene's surface planes (`GpuScene::planes`).
     pub planes: &'a wgpu::Buffer,
+    /// The imperfect shadow maps.
+    pub ism: &'a super::ism::IsmPass,
+}
+
+impl Lookup<'_> {
+    /// Changes whenever a shadow resource is replaced (bind groups follow).
+    pub fn generation(&self) -> u64 {
+        self.shadow.generation ^ (self.ism.generation << 32)
+    }
 }
 
 pub fn lookup_resources<'a>(t: &'a super::Targets, shadow: &'a ShadowPass) -> Vec<Res<'a>> {

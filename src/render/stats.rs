@@ -17,6 +17,11 @@ pub struct FrameStats {
     pub vpls: usize,
     pub acceptance: f64,
     pub kept: f64,
+    /// VPLs whose shadows came from exact hemicubes and from imperfect maps.
+    pub exact_vpls: usize,
+    pub ism_vpls: usize,
+    /// The shadow mode used (`auto` resolved).
+    pub shadows: &'static str,
 }
 
 impl FrameStats {

@@ -6,7 +6,7 @@ use glam::{Quat, Vec3};
 use serde_json::json;
 
 /// The inside faces of the axis-aligned box `lo`..`hi`, facing `inside`.
-fn box_faces(b: &mut Builder, lo: Vec3, hi: Vec3, inside: Vec3, skip: &[(usize, bool)]) {
+pub(super) fn box_faces(b: &mut Builder, lo: Vec3, hi: Vec3, inside: Vec3, skip: &[(usize, bool)]) {
     for axis in 0..3 {
         for (side, at) in [(false, lo[axis]), (true, hi[axis])] {
             if skip.contains(&(axis, side)) {
@@ -34,7 +34,7 @@ fn box_faces(b: &mut Builder, lo: Vec3, hi: Vec3, inside: Vec3, skip: &[(usize, 
 }
 
 /// A horizontal square of half-size `half` centred on `c`, facing down.
-fn lamp_facing_down(b: &mut Builder, c: Vec3, half: f32) {
+pub(super) fn lamp_facing_down(b: &mut Builder, c: Vec3, half: f32) {
     let at = |dx: f32, dz: f32| Vec3::new(c.x + dx, c.y, c.z + dz);
     b.quad(
         [

@@ -3,9 +3,11 @@
 //! `scenes/`; a test checks that the committed files match this code.
 
 mod bias;
+mod large;
 mod rooms;
 
 pub use bias::{corridor, lamp_in_corner, tiny_lamp};
+pub use large::{hall, hall_coarse, terrain};
 pub use rooms::{two_rooms, two_rooms_door};
 
 use base64::Engine;
@@ -22,6 +24,11 @@ pub const BUILTIN: &[&str] = &[
     "tiny_lamp",
 ];
 
+/// Built-in scenes too large to commit, generated when loaded: `hall`
+/// (about 10⁵ triangles) and `terrain` (about 10⁶), with `hall_coarse`
+/// (about 10³) beside them for the scaling measurements.
+pub const GENERATED: &[&str] = &["hall_coarse", "hall", "terrain"];
+
 /// The glTF text of a built-in scene.
 pub fn builtin(name: &str) -> Option<String> {
     match name {
@@ -31,6 +38,9 @@ pub fn builtin(name: &str) -> Option<String> {
         "two_rooms" => Some(two_rooms_door()),
         "corridor" => Some(corridor()),
         "tiny_lamp" => Some(tiny_lamp()),
+        "hall" => Some(hall()),
+        "hall_coarse" => Some(hall_coarse()),
+        "terrain" => Some(terrain()),
         _ => None,
     }
 }

@@ -44,7 +44,7 @@ pub enum LoadError {
          please file it as a bounce bug"
     )]
     Internal { path: PathBuf, message: String },
-    #[error("no scene file '{0}', and no built-in scene of that name (built-ins: {built_ins})", built_ins = super::generate::BUILTIN.join(", "))]
+    #[error("no scene file '{0}', and no built-in scene of that name (built-ins: {built_ins})", built_ins = [super::generate::BUILTIN, super::generate::GENERATED].concat().join(", "))]
     NotFound(String),
 }
 

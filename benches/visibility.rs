@@ -1,0 +1,251 @@
+//! Scalable visibility: `cargo bench --bench visibility [-- --quick]
+//! [--only cost|stages|error] [--out DIR] [--force]`.
+//!
+//! 1. **cost**: shadow-stage ms (hemicube raster + ISM splat + pull-push,
+//!    run again alone and waited for: lavapipe's timestamps miss most of
+//!    the splat) and whole-frame ms (wall clock), for `--shadows exact|ism|hybrid` and what
+//!    `auto` picks, at N ∈ {256, 1024, 4096} VPLs, 256², on `cornell_box`
+//!    (32 triangles), `hall_coarse` (834), `hall` (100 382) and `terrain`
+//!    (999 700); with the shadow stage's GPU memory. Exact hemicubes on the
+//!    large scenes at large N take minutes a frame on lavapipe: those rows
+//!    are extrapolated from N = 256 (cost ∝ N) and marked "est.".
+//! 2. **stages**: the rest of the frame per scene size: load + BVH build,
+//!    photons, importance, G-buffer, and the per-frame geometry update.
+//! 3. **error**: relMSE and energy against `bounce reference` (1024 spp,
+//!    64²) for each mode, one frame and 32 accumulated, on the Cornell box
+//!    and the hall.
+//!
+//! Prints Markdown tables and writes them to `DIR/report.md` (default
+//! `out/bench-visibility`, kept unless `--force`; written atomically).
+
+use bounce::frame::Frame;
+use bounce::render::settings::Visibility;
+use bounce::render::{Renderer, Settings};
+use bounce::scene::{World, open};
+use bounce::trace::Bvh;
+use std::fmt::Write;
+use std::time::Instant;
+
+fn arg(name: &str) -> Option<String> {
+    let args: Vec<String> = std::env::args().collect();
+    let i = args.iter().position(|a| a == name)?;
+    args.get(i + 1).cloned()
+}
+
+struct Timing {
+    shadow_ms: f64,
+    frame_ms: f64,
+    memory_mb: f64,
+}
+
+/// Renders `frames` frames; the last two frames' mean shadow-stage and
+/// whole-frame ms.
+fn time(world: &World, scene: &bounce::scene::Scene, s: Settings, frames: usize) -> Timing {
+    let gpu = bounce::gpu::Gpu::new().expect("a GPU adapter");
+    let mut r = Renderer::new(gpu, scene, world, s).expect("renderer");
+    let cam = world.camera(None);
+    let (mut shadow, mut total, mut n) = (0.0, 0.0, 0);
+    for f in 0..frames {
+        let t = Instant::now();
+        let out = r.render(world, &cam).expect("frame");
+        let wall = t.elapsed().as_secs_f64() * 1e3;
+        if f + 2 >= frames {
+            drop(out);
+            shadow += r.time_shadow_stage().expect("shadow stage");
+            total += wall;
+            n += 1;
+        }
+    }
+    Timing {
+        shadow_ms: shadow / n as f64,
+        frame_ms: total / n as f64,
+        memory_mb: r.shadow_memory() as f64 / 1048576.0,
+    }
+}
+
+fn settings(size: u32, vpls: usize, v: Visibility) -> Settings {
+    Settings {
+        width: size,
+        height: size,
+        vpls,
+        visibility: v,
+        ..Default::default()
+    }
+}
+
+fn cost(report: &mut String, quick: bool) {
+    let scenes = ["cornell_box", "hall_coarse", "hall", "terrain"];
+    let ns: &[usize] = if quick { &[256] } else { &[256, 1024, 4096] };
+    let modes = [Visibility::Exact, Visibility::Ism, Visibility::Hybrid];
+    writeln!(report, "\n### Shadow stage and frame, 256², ms (GPU memory of the shadow stage, MB)\n").unwrap();
+    writeln!(report, "| scene | triangles | N | auto → | exact shadow / frame | ism shadow / frame | hybrid shadow / frame |").unwrap();
+    writeln!(report, "|---|---|---|---|---|---|---|").unwrap();
+    for name in scenes {
+        let scene = open(name).expect("built-in scene");
+        let world = scene.world(0.0);
+        let tris = world.triangles.len();
+        let mut base: Vec<Option<Timing>> = vec![None, None, None];
+        for &n in ns {
+            let mut cells = Vec::new();
+            for (m, &mode) in modes.iter().enumerate() {
+                // Exact hemicubes over 10⁵+ triangles: extrapolate past N = 256.
+                let slow = mode != Visibility::Ism && tris > 50_000;
+                let cell = if slow && (n > 256 || tris > 500_000) {
+                    match &base[m] {
+                        Some(b) => format!(
+                            "{:.0} / {:.0} (est.)",
+                            b.shadow_ms * n as f64 / 256.0,
+                            b.frame_ms * n as f64 / 256.0
+                        ),
+                        None => "— (minutes a frame)".into(),
+                    }
+                } else {
+                    let t = time(&world, &scene, settings(256, n, mode), 3);
+                    let c = format!("{:.0} / {:.0} ({:.0})", t.shadow_ms, t.frame_ms, t.memory_mb);
+                    if n == 256 {
+                        base[m] = Some(t);
+                    }
+                    c
+                };
+                eprintln!("{name} N={n} {}: {cell}", mode.name());
+                cells.push(cell);
+            }
+            let auto = Visibility::Auto.resolve(tris).name();
+            writeln!(report, "| {name} | {tris} | {n} | {auto} | {} | {} | {} |", cells[0], cells[1], cells[2]).unwrap();
+        }
+    }
+}
+
+fn stages(report: &mut String) {
+    writeln!(report, "\n### The rest of the frame by scene size (256², 1024 VPLs, ism), ms\n").unwrap();
+    writeln!(report, "| scene | triangles | load | BVH build | photons | importance | G-buffer | geometry update (animated) | GPU memory: scene + shadows, MB |").unwrap();
+    writeln!(report, "|---|---|---|---|---|---|---|---|---|").unwrap();
+    for name in ["hall_coarse", "hall", "terrain"] {
+        let t = Instant::now();
+        let scene = open(name).expect("built-in scene");
+        let world = scene.world(0.0);
+        let load = t.elapsed().as_secs_f64() * 1e3;
+        let t = Instant::now();
+        let bvh = Bvh::build(&world.triangles);
+        let build = t.elapsed().as_secs_f64() * 1e3;
+        drop(bvh);
+        let gpu = bounce::gpu::Gpu::new().expect("a GPU adapter");
+        let mut r = Renderer::new(gpu, &scene, &world, settings(256, 1024, Visibility::Ism)).expect("renderer");
+        let cam = world.camera(None);
+        let mut last = None;
+        for _ in 0..3 {
+            last = Some(r.render(&world, &cam).expect("frame").stats);
+        }
+        let s = last.expect("three frames");
+        let get = |list: &[(&str, f64)], keys: &[&str]| -> f64 {
+            list.iter().filter(|(k, _)| keys.contains(k)).map(|(_, v)| v).sum()
+        };
+        // A moved world: every triangle shifted, as an animated node would.
+        let mut moved = world.clone();
+        for t in &mut moved.triangles {
+            for v in t.iter_mut() {
+                v.x += 1e-3;
+            }
+        }
+        let t = Instant::now();
+        r.render(&moved, &cam).expect("frame");
+        let update = t.elapsed().as_secs_f64() * 1e3 - s.total_ms;
+        writeln!(
+            report,
+            "| {name} | {} | {load:.0} | {build:.0} | {:.1} | {:.1} | {:.1} | {update:.0} | {:.0} + {:.0} |",
+            world.triangles.len(),
+            get(&s.cpu_ms, &["photons"]),
+            get(&s.cpu_ms, &["importance"]),
+            get(&s.gpu_ms, &["gbuffer", "resolve"]),
+            r.scene_memory() as f64 / 1048576.0,
+            r.shadow_memory() as f64 / 1048576.0,
+        )
+        .unwrap();
+        eprintln!("{name}: stages done");
+    }
+}
+
+fn rel_mse(a: &Frame, r: &Frame) -> (f64, f64) {
+    let l = |p: glam::Vec3| (p.x + p.y + p.z) as f64 / 3.0;
+    let (mut e, mut sa, mut sr) = (0.0, 0.0, 0.0);
+    for (p, q) in a.pixels.iter().zip(&r.pixels) {
+        let (x, y) = (l(*p), l(*q));
+        e += (x - y) * (x - y) / (y * y + 1e-2);
+        sa += x;
+        sr += y;
+    }
+    (e / a.pixels.len() as f64, sa / sr)
+}
+
+fn error(report: &mut String, quick: bool) {
+    writeln!(report, "\n### Error against the reference (64², 1024 spp; 1024 VPLs): relMSE (energy ratio)\n").unwrap();
+    writeln!(report, "| scene | mode | one frame | 32 frames accumulated |").unwrap();
+    writeln!(report, "|---|---|---|---|").unwrap();
+    let frames = if quick { 8 } else { 32 };
+    for name in ["cornell_box", "hall"] {
+        let scene = open(name).expect("built-in scene");
+        let world = scene.world(0.0);
+        let bvh = Bvh::build(&world.triangles);
+        let rs = bounce::reference::Settings {
+            width: 64,
+            height: 64,
+            spp: if quick { 256 } else { 1024 },
+            ..Default::default()
+        };
+        let reference = bounce::reference::render(&world, &bvh, &rs, &|| {}).expect("reference");
+        for mode in [Visibility::Exact, Visibility::Ism, Visibility::Hybrid] {
+            if name == "hall" && mode != Visibility::Ism && quick {
+                continue;
+            }
+            let mut cells = Vec::new();
+            for acc in [false, true] {
+                let gpu = bounce::gpu::Gpu::new().expect("a GPU adapter");
+                let s = Settings {
+                    accumulate: acc,
+                    ..settings(64, 1024, mode)
+                };
+                let mut r = Renderer::new(gpu, &scene, &world, s).expect("renderer");
+                let cam = world.camera(None);
+                let mut img = None;
+                for _ in 0..if acc { frames } else { 1 } {
+                    img = Some(r.render(&world, &cam).expect("frame").image);
+                }
+                let (e, ratio) = rel_mse(&img.expect("a frame"), &reference);
+                cells.push(format!("{e:.4} ({ratio:.3})"));
+            }
+            eprintln!("{name} {}: {cells:?}", mode.name());
+            writeln!(report, "| {name} | {} | {} | {} |", mode.name(), cells[0], cells[1]).unwrap();
+        }
+    }
+}
+
+fn main() {
+    let quick = std::env::args().any(|a| a == "--quick");
+    let force = std::env::args().any(|a| a == "--force");
+    let only = arg("--only");
+    let dir = std::path::PathBuf::from(arg("--out").unwrap_or("out/bench-visibility".into()));
+    let path = dir.join("report.md");
+    if path.exists() && !force {
+        eprintln!("error: {} exists; give --force to overwrite it", path.display());
+        std::process::exit(1);
+    }
+    let gpu = bounce::gpu::Gpu::new().expect("a GPU adapter");
+    let mut report = format!("## Scalable visibility on {}\n", gpu.describe());
+    drop(gpu);
+    let run = |part: &str| only.as_deref().is_none_or(|o| o == part);
+    if run("cost") {
+        cost(&mut report, quick);
+    }
+    if run("stages") {
+        stages(&mut report);
+    }
+    if run("error") {
+        error(&mut report, quick);
+    }
+    println!("{report}");
+    std::fs::create_dir_all(&dir).expect("output folder");
+    let tmp = dir.join(".report.md.tmp");
+    std::fs::write(&tmp, &report).expect("write report");
+    std::fs::rename(&tmp, &path).expect("move report into place");
+    eprintln!("wrote {}", path.display());
+}

@@ -1,0 +1,484 @@
+//! Imperfect shadow maps (Ritschel et al., SIGGRAPH Asia 2008): visibility
+//! for many VPLs at a cost that does not grow with the triangle count.
+//!
+//! - **Points**, once per scene: `P` samples uniform by area over every
+//!   triangle, kept as (triangle, barycentrics), so that animated nodes
+//!   carry their points along: the `place` dispatch recomputes the world
+//!   positions from the triangle buffer whenever the geometry moved.
+//! - **Subsets:** the VPL in slot i splats `S` consecutive points starting
+//!   at a hash of i (the samples are independent, so any run of them is a
+//!   uniform sample). A slot keeps its subset from frame to frame, so an MH
+//!   chain that keeps its VPL keeps its map exactly.
+//! - **Maps:** a paraboloid map of R² texels per VPL over its hemisphere,
+//!   all VPLs in one `splat` dispatch (atomicMax of the inverted distance
+//!   bits keeps the nearest point per texel), then pull-push: `pull` builds
+//!   the pyramid (each coarser texel the mean of its children that hold a
+//!   point), `push` fills every hole from its parent, coarse to fine.
+//! - **Lookup** (`ism_shadow` in `shaders/hemicube.wgsl`): 2×2 texels,
+//!   bilinear, each lit if the receiver is no farther than its distance
+//!   plus a bias of [`BIAS`] point spacings (sqrt(area / S)) over the
+//!   receiver's cosine.
+//!
+//! Known artefacts, as in the paper: light leaks where an occluder is near
+//! the VPL or thinner than the point spacing, and contact shadows are lost
+//! within the bias. `hybrid` gives the most important VPLs exact hemicubes
+//! (`shadow.rs`).
+
+use super::scene::GpuScene;
+use super::shadow::VplFrame;
+use crate::gpu::layout::*;
+use crate::gpu::timer::Timer;
+use crate::gpu::{CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipelines};
+use crate::sampling::{self, Distribution, uniform2};
+use glam::{Vec2, Vec3};
+use wgpu::ShaderStages as S;
+
+pub const SOURCE: &str = concat!(
+    include_str!("../../shaders/paraboloid.wgsl"),
+    include_str!("../../shaders/ism.wgsl")
+);
+
+/// Points each VPL splats, by default (the paper's 8 k).
+pub const DEFAULT_POINTS: u32 = 8192;
+/// The point set holds this many subsets' worth of points (capped at
+/// [`MAX_POINTS`]): two VPLs share 1/64 of their points on average.
+const SUBSETS: usize = 64;
+/// At most 4 M points (128 MB with their positions).
+const MAX_POINTS: usize = 1 << 22;
+/// Largest map side: 256² texels (a 4096-VPL set of 64² maps is 89 MB).
+pub const MAX_RES: u32 = 256;
+/// Depth bias, in point spacings sqrt(area / S), divided by the receiver's
+/// cosine: the depth a hole-filled texel may err by on the receiver's own
+/// surface. Measured on the Cornell box (README, Scalable visibility):
+/// below 1 acne darkens open floor, above 2 contact shadows fade.
+pub const BIAS: f32 = 1.0;
+
+const WORKGROUP: u32 = 64;
+const UNIFORM_STRIDE: u64 = 256;
+/// Uniform slots: the splat's, then one per pull and one per push level.
+const SLOTS: u64 = 1 + 2 * 9;
+
+/// Must match `Ism` in `shaders/ism.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct IsmU {
+    counts: [u32; 4],
+    level: [u32; 4],
+    frame: [u32; 4],
+    pad: [[u32; 4]; 13],
+}
+pub const UNIFORM_SIZE: usize = UNIFORM_STRIDE as usize;
+const _: () = assert!(std::mem::size_of::<IsmU>() == UNIFORM_SIZE);
+
+/// Must match `IsmVpl` in `shaders/ism.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct IsmVpl {
+    eye: [f32; 4],
+    normal: [f32; 4],
+    tangent: [f32; 4],
+    bitangent: [f32; 4],
+}
+pub const VPL_SIZE: usize = 64;
+const _: () = assert!(std::mem::size_of::<IsmVpl>() == VPL_SIZE);
+
+/// A point sample on triangle `tri`: `(1 − b1 − b2) v0 + b1 v1 + b2 v2`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Point {
+    pub tri: u32,
+    pub b: Vec2,
+}
+
+impl Point {
+    pub fn position(&self, triangles: &[[Vec3; 3]]) -> Vec3 {
+        let [a, b, c] = triangles[self.tri as usize];
+        a + self.b.x * (b - a) + self.b.y * (c - a)
+    }
+}
+
+/// `count` independent points uniform by area over `triangles`, seeded.
+pub fn sample_points(triangles: &[[Vec3; 3]], count: usize, seed: u64) -> Vec<Point> {
+    let areas = Distribution::new(triangles.iter().map(|t| area(t) as f64));
+    let mut rng = sampling::stream(seed ^ SALT, 0);
+    (0..count)
+        .filter_map(|_| {
+            let u = sampling::uniform(&mut rng);
+            let b = sampling::uniform_triangle(uniform2(&mut rng));
+            let (tri, _) = areas.sample(u)?;
+            Some(Point { tri: tri as u32, b })
+        })
+        .collect()
+}
+
+/// Points in the set for subsets of `per_vpl`.
+pub fn point_set_size(per_vpl: usize) -> usize {
+    (per_vpl * SUBSETS).clamp(per_vpl, MAX_POINTS.max(per_vpl))
+}
+
+/// "ism_pnts": the point set's stream.
+const SALT: u64 = 0x6973_6d5f_706e_7473;
+
+fn area(t: &[Vec3; 3]) -> f32 {
+    0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length()
+}
+
+/// The first point of slot `slot`'s subset in a set of `total`.
+pub fn subset_start(slot: usize, total: usize) -> u32 {
+    (sampling::mix64(slot as u64 ^ SALT) % total.max(1) as u64) as u32
+}
+
+/// What the lookups need: the map side, texels per VPL and the depth bias
+/// length (`Chunk.ism` in `shaders/indirect.wgsl`).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct IsmLayout {
+    pub res: u32,
+    pub stride: u32,
+    pub bias: f32,
+    /// This frame's tag (`shaders/ism.wgsl`), 1 to 255.
+    pub tag: u32,
+}
+
+impl IsmLayout {
+    pub fn header(&self) -> [f32; 4] {
+        [self.res as f32, self.stride as f32, self.bias, self.tag as f32]
+    }
+}
+
+/// Each level's (side, first texel) for a map of side `res` (a power of two).
+fn levels(res: u32) -> (Vec<(u32, u32)>, u32) {
+    let mut out = Vec::new();
+    let (mut r, mut first) = (res, 0u32);
+    loop {
+        out.push((r, first));
+        first += r * r;
+        if r == 1 {
+            break;
+        }
+        r /= 2;
+    }
+    (out, first)
+}
+
+pub struct IsmPass {
+    place: wgpu::ComputePipeline,
+    clear: wgpu::ComputePipeline,
+    splat: wgpu::ComputePipeline,
+    pull: wgpu::ComputePipeline,
+    push: wgpu::ComputePipeline,
+    bgl: wgpu::BindGroupLayout,
+    bind_group: CachedBindGroup,
+    uniforms: wgpu::Buffer,
+    /// Every map's pyramid, `stride` u32 per VPL.
+    pub maps: wgpu::Buffer,
+    vpls: wgpu::Buffer,
+    samples: wgpu::Buffer,
+    points: wgpu::Buffer,
+    /// Points in the set and the subset size they were sampled for.
+    point_count: usize,
+    per_vpl: usize,
+    seed: u64,
+    /// Mean spacing of one subset's points, sqrt(area / S).
+    spacing: f32,
+    /// Positions must be recomputed (new points or moved geometry).
+    stale: bool,
+    /// This frame: VPLs with a map, the map side, its levels.
+    count: u32,
+    /// Frames since the maps were last cleared (the tag is 1 + this).
+    since_clear: u32,
+    layout: IsmLayout,
+    levels: Vec<(u32, u32)>,
+    max_binding: u64,
+    warned: bool,
+    /// Bumped whenever a bound buffer is replaced.
+    pub generation: u64,
+    /// Warnings not yet handed to the caller.
+    pub warnings: Vec<String>,
+}
+
+impl IsmPass {
+    pub fn new(gpu: &Gpu) -> Result<Self, GpuError> {
+        let (p, bgl) = compute_pipelines(
+            gpu,
+            "ism",
+            SOURCE,
+            &[
+                uniform(0, true, S::COMPUTE),
+                storage(1, false, S::COMPUTE),
+                storage(2, true, S::COMPUTE),
+                storage(3, false, S::COMPUTE),
+                storage(4, true, S::COMPUTE),
+                storage(5, true, S::COMPUTE),
+            ],
+            &[],
+            &["place", "clear", "splat", "pull", "push"],
+        )?;
+        let [place, clear, splat, pull, push]: [wgpu::ComputePipeline; 5] =
+            p.try_into().expect("five entry points");
+        let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
+        let limits = gpu.limits();
+        Ok(Self {
+            place,
+            clear,
+            splat,
+            pull,
+            push,
+            bgl,
+            bind_group: CachedBindGroup::default(),
+            uniforms: gpu.buffer(
+                "ism uniforms",
+                SLOTS * UNIFORM_STRIDE,
+                wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            ),
+            maps: gpu.buffer("ism maps", 16, storage),
+            vpls: gpu.buffer("ism vpls", VPL_SIZE as u64, storage),
+            samples: gpu.buffer("ism samples", 16, storage),
+            points: gpu.buffer(
+                "ism points",
+                16,
+                storage | wgpu::BufferUsages::COPY_SRC,
+            ),
+            point_count: 0,
+            per_vpl: 0,
+            seed: 0,
+            spacing: 0.0,
+            stale: true,
+            count: 0,
+            since_clear: 0,
+            layout: IsmLayout::default(),
+            levels: Vec::new(),
+            max_binding: limits
+                .max_storage_buffer_binding_size
+                .min(limits.max_buffer_size),
+            warned: false,
+            generation: 0,
+            warnings: Vec::new(),
+        })
+    }
+
+    /// The geometry moved: the points follow on the next frame.
+    pub fn geometry_moved(&mut self) {
+        self.stale = true;
+    }
+
+    /// Samples the point set for subsets of `per_vpl` points, if it has not
+    /// been sampled for that size.
+    fn ensure_points(&mut self, gpu: &Gpu, triangles: &[[Vec3; 3]], per_vpl: usize, seed: u64) {
+        if (self.per_vpl, self.seed) == (per_vpl, seed) && self.point_count > 0 {
+            return;
+        }
+        self.seed = seed;
+        let pts = sample_points(triangles, point_set_size(per_vpl), seed);
+        let data: Vec<[u32; 4]> = pts
+            .iter()
+            .map(|p| [p.tri, p.b.x.to_bits(), p.b.y.to_bits(), 0])
+            .collect();
+        let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
+        let n = data.len().max(1) as u64;
+        self.samples = gpu.buffer("ism samples", n * 16, storage);
+        self.points = gpu.buffer(
+            "ism points",
+            n * 16,
+            storage | wgpu::BufferUsages::COPY_SRC,
+        );
+        if !data.is_empty() {
+            gpu.queue
+                .write_buffer(&self.samples, 0, bytemuck::cast_slice(&data));
+        }
+        self.point_count = data.len();
+        self.per_vpl = per_vpl;
+        let a: f64 = triangles.iter().map(|t| area(t) as f64).sum();
+        self.spacing = (a / per_vpl.max(1) as f64).sqrt() as f32;
+        self.stale = true;
+        self.generation += 1;
+    }
+
+    /// Lays out this frame's maps: one per `(frame, slot)`, side `res`
+    /// (rounded up to a power of two, at most [`MAX_RES`], smaller if the
+    /// adapter cannot hold them), `per_vpl` points each.
+    pub fn prepare(
+        &mut self,
+        gpu: &Gpu,
+        triangles: &[[Vec3; 3]],
+        vpls: &[(VplFrame, usize)],
+        res: u32,
+        per_vpl: usize,
+        seed: u64,
+    ) -> IsmLayout {
+        self.count = vpls.len() as u32;
+        if vpls.is_empty() {
+            return self.layout;
+        }
+        self.ensure_points(gpu, triangles, per_vpl, seed);
+        let mut res = res.next_power_of_two().clamp(4, MAX_RES);
+        let (mut levels, mut stride) = self::levels(res);
+        while res > 4 && vpls.len() as u64 * stride as u64 * 4 > self.max_binding {
+            res /= 2;
+            (levels, stride) = self::levels(res);
+            if !self.warned {
+                self.warnings.push(format!(
+                    "{} imperfect shadow maps do not fit the adapter; reduced to {res}² texels",
+                    vpls.len()
+                ));
+                self.warned = true;
+            }
+        }
+        let bytes = vpls.len() as u64 * stride as u64 * 4;
+        // New maps hold zeros, which no frame's tag matches.
+        self.since_clear = (self.since_clear + 1) % 255;
+        if self.maps.size() < bytes {
+            self.maps = gpu.buffer(
+                "ism maps",
+                bytes.next_power_of_two().min(self.max_binding).max(bytes),
+                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            );
+            self.generation += 1;
+            self.since_clear = 0;
+        }
+        if self.vpls.size() < (vpls.len() * VPL_SIZE) as u64 {
+            self.vpls = gpu.buffer(
+                "ism vpls",
+                (vpls.len().next_power_of_two() * VPL_SIZE) as u64,
+                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            );
+            self.generation += 1;
+        }
+        let records: Vec<IsmVpl> = vpls
+            .iter()
+            .map(|(f, slot)| {
+                let first = subset_start(*slot, self.point_count);
+                IsmVpl {
+                    eye: [f.eye.x, f.eye.y, f.eye.z, f32::from_bits(first)],
+                    normal: f.n.extend(0.0).to_array(),
+                    tangent: f.t.extend(0.0).to_array(),
+                    bitangent: f.b.extend(0.0).to_array(),
+                }
+            })
+            .collect();
+        gpu.queue
+            .write_buffer(&self.vpls, 0, bytemuck::cast_slice(&records));
+        let counts = [
+            self.count,
+            self.per_vpl.min(self.point_count) as u32,
+            self.point_count as u32,
+            res,
+        ];
+        let tag = 1 + self.since_clear;
+        let slot = |level| IsmU {
+            counts,
+            level,
+            frame: [tag, 0, 0, 0],
+            ..Default::default()
+        };
+        let mut slots = vec![slot([0, 0, 0, stride])];
+        for w in levels.windows(2) {
+            let ((_, fine), (size, coarse)) = (w[0], w[1]);
+            slots.push(slot([size, coarse, fine, stride]));
+        }
+        for w in levels.windows(2).rev() {
+            let ((size, fine), (_, coarse)) = (w[0], w[1]);
+            slots.push(slot([size, fine, coarse, stride]));
+        }
+        gpu.queue
+            .write_buffer(&self.uniforms, 0, bytemuck::cast_slice(&slots));
+        self.levels = levels;
+        self.layout = IsmLayout {
+            res,
+            stride,
+            bias: BIAS * self.spacing,
+            tag,
+        };
+        self.layout
+    }
+
+    /// Bytes of GPU memory the maps, points and records take.
+    pub fn memory(&self) -> u64 {
+        self.maps.size() + self.vpls.size() + self.samples.size() + self.points.size()
+    }
+
+    /// This frame's maps: place the points if stale, clear if the tag wrapped, splat, pull, push.
+    pub fn encode(&mut self, encoder: &mut wgpu::CommandEncoder, scene: &GpuScene, gpu: &Gpu, timer: &mut Timer) {
+        if self.count == 0 {
+            return;
+        }
+        let n = self.count;
+        let (bgl, uniforms, maps, vpls, points, samples) = (
+            &self.bgl,
+            &self.uniforms,
+            &self.maps,
+            &self.vpls,
+            &self.points,
+            &self.samples,
+        );
+        let bg = self.bind_group.get(self.generation, || {
+            bind_group(
+                gpu,
+                "ism",
+                bgl,
+                &[
+                    Res::BufSized(uniforms, UNIFORM_STRIDE),
+                    Res::Buf(maps),
+                    Res::Buf(vpls),
+                    Res::Buf(points),
+                    Res::Buf(samples),
+                    Res::Buf(&scene.vertices),
+                ],
+            )
+        });
+        // Two passes, each timed: lavapipe's timestamps miss most of a
+        // splat that shares its pass with the pull-push dispatches.
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("ism splat"),
+            timestamp_writes: timer.compute("ism splat"),
+        });
+        let groups = |items: u32| items.div_ceil(WORKGROUP);
+        if self.stale && self.point_count > 0 {
+            let g = groups(self.point_count as u32);
+            pass.set_pipeline(&self.place);
+            pass.set_bind_group(0, bg, &[0]);
+            pass.dispatch_workgroups(g.min(65535), g.div_ceil(65535), 1);
+            self.stale = false;
+        }
+        if self.layout.tag == 1 {
+            // The tag wrapped: values 255 frames old would match again.
+            let g = groups(n * self.layout.stride);
+            pass.set_pipeline(&self.clear);
+            pass.set_bind_group(0, bg, &[0]);
+            pass.dispatch_workgroups(g.min(65535), g.div_ceil(65535), 1);
+        }
+        pass.set_pipeline(&self.splat);
+        pass.set_bind_group(0, bg, &[0]);
+        pass.dispatch_workgroups(groups(self.per_vpl.min(self.point_count) as u32), n, 1);
+        drop(pass);
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("ism pull-push"),
+            timestamp_writes: timer.compute("ism pull-push"),
+        });
+        let steps = self.levels.len() - 1;
+        pass.set_pipeline(&self.pull);
+        for (k, &(size, _)) in self.levels[1..].iter().enumerate() {
+            pass.set_bind_group(0, bg, &[((1 + k) as u64 * UNIFORM_STRIDE) as u32]);
+            pass.dispatch_workgroups(groups(size * size), n, 1);
+        }
+        pass.set_pipeline(&self.push);
+        for (k, &(size, _)) in self.levels[..steps].iter().rev().enumerate() {
+            pass.set_bind_group(0, bg, &[((1 + steps + k) as u64 * UNIFORM_STRIDE) as u32]);
+            pass.dispatch_workgroups(groups(size * size), n, 1);
+        }
+    }
+
+    /// The points' world positions as the GPU placed them (for tests).
+    pub fn read_points(&self, gpu: &Gpu) -> Result<Vec<Vec3>, GpuError> {
+        let staging = gpu.buffer(
+            "ism points readback",
+            self.points.size(),
+            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        );
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(&self.points, 0, &staging, 0, self.points.size());
+        gpu.queue.submit([enc.finish()]);
+        let data = gpu.read_buffer(&staging)?;
+        let p: &[[f32; 4]] = bytemuck::cast_slice(&data);
+        Ok(p.iter().take(self.point_count).map(|q| Vec3::new(q[0], q[1], q[2])).collect())
+    }
+
+}
