@@ -15,7 +15,8 @@ struct Vpl {
     // rgb: weighted power (P · weight)
     power: vec4<f32>,
     // atlas uv origins of the faces: (f0, f1), (f2, f3), (f4, ISM); ISM:
-    // (0, unused) for a hemicube, (1, map index) for an imperfect map
+    // (0, unused) for a hemicube, (1, map index) for an imperfect map, (2,
+    // map index) for one whose undecided lookups ask for exact rays
     tiles: array<vec4<f32>, 3>,
 }
 
@@ -129,12 +130,12 @@ fn vpl_shadow(v: Vpl, x: vec3<f32>, surface: u32, margin: f32, face_uv: vec4<f32
 // distance plus `bias`. `ism`: (map side R, u32 per map, _, frame tag).
 // A texel of another frame is a hole left after pull-push: the map is
 // empty, lit.
-fn ism_shadow(v: Vpl, x: vec3<f32>, ism: vec4<f32>, bias: f32) -> f32 {
+fn ism_shadow(v: Vpl, x: vec3<f32>, ism: vec4<f32>, bias: f32) -> vec2<f32> {
     let d = x - v.position.xyz;
     let dist = length(d);
     let l = vec3<f32>(dot(d, v.tangent.xyz), dot(d, v.bitangent.xyz), dot(d, v.normal.xyz)) / dist;
     if (l.z <= 0.0) {
-        return 1.0;
+        return vec2<f32>(1.0, 0.0);
     }
     let r = u32(ism.x);
     let base = u32(v.tiles[2].w) * u32(ism.y);
@@ -146,12 +147,28 @@ fn ism_shadow(v: Vpl, x: vec3<f32>, ism: vec4<f32>, bias: f32) -> f32 {
                       ism_maps[base + t1.y * r + t0.x], ism_maps[base + t1.y * r + t1.x]);
     let weights = vec4<f32>((1.0 - w.x) * (1.0 - w.y), w.x * (1.0 - w.y), (1.0 - w.x) * w.y, w.x * w.y);
     var vis = 0.0;
+    var lit_texels = 0u;
     for (var k = 0; k < 4; k++) {
         let hole = (e[k] >> 24u) != u32(ism.w);
         let lit = hole || dist <= ism_distance(e[k]) + bias;
         vis += select(0.0, weights[k], lit);
+        lit_texels += u32(lit);
     }
-    return vis;
+    // Lit and shadowed texels side by side: an occluder's edge, or a gap
+    // between a near surface's points that shows what lies behind it (a
+    // thin wall's points are sparse). So is a footprint whose 4×4-texel
+    // block, pulled towards its nearest points (level 2 of the pyramid),
+    // decides otherwise: a gap wider than the footprint. Undecided: the
+    // edges pass traces it.
+    var mixed = lit_texels > 0u && lit_texels < 4u;
+    if (!mixed && r >= 8u) {
+        let r2 = r / 4u;
+        let t2 = min(vec2<u32>(paraboloid(l) * f32(r2)), vec2<u32>(r2 - 1u));
+        let e2 = ism_maps[base + r * r + (r / 2u) * (r / 2u) + t2.y * r2 + t2.x];
+        let lit2 = (e2 >> 24u) != u32(ism.w) || dist <= ism_distance(e2) + bias;
+        mixed = lit2 != (lit_texels == 4u);
+    }
+    return vec2<f32>(vis, f32(mixed));
 }
 
 // One VPL's term at receiver `x` (normal `n`, surface id `surface`):
@@ -186,7 +203,8 @@ fn vpl_term(v: Vpl, x: vec3<f32>, n: vec3<f32>, surface: u32, shadows: bool,
         let texel = 4.0 / ism.x * d2 * inv;
         let offset = sh.normal_offset * texel;
         let bias = max(texel, ism.z) / max(cos_x, 0.3);
-        return vec3<f32>(g, ism_shadow(v, x + n * offset, ism, bias), 0.0);
+        let s = ism_shadow(v, x + n * offset, ism, bias);
+        return vec3<f32>(g, s.x, s.y * f32(v.tiles[2].z > 1.5));
     }
     let texel = texel_angle * d2 * inv;
     let offset = sh.normal_offset * texel;

@@ -6,6 +6,7 @@ mod common;
 use bounce::frame::Frame;
 use bounce::gpu::Gpu;
 use bounce::metrics;
+use bounce::render::settings::Visibility;
 use bounce::render::{Renderer, Settings};
 use bounce::scene::generate::Builder;
 use bounce::scene::{Scene, World, open};
@@ -473,16 +474,33 @@ fn hard_cases_render_finite_images() {
 
 // ---- hard cases: thin walls and contact ----------------------------------------
 
-/// `frames` accumulated frames (clamp off) of camera `camera`, `w`×`h`.
+/// `frames` accumulated frames (clamp off) of camera `camera`, `w`×`h`,
+/// with the default shadows.
 fn accumulate_view(
+    scene: &Scene,
+    camera: usize,
+    size: (u32, u32),
+    vpls: usize,
+    frames: u32,
+) -> Frame {
+    accumulate_view_with(scene, camera, size, vpls, frames, Visibility::Auto)
+}
+
+/// [`accumulate_view`] with VPL shadows from `shadows`.
+fn accumulate_view_with(
     scene: &Scene,
     camera: usize,
     (w, h): (u32, u32),
     vpls: usize,
     frames: u32,
+    shadows: Visibility,
 ) -> Frame {
     let world = scene.world(0.0);
-    let mut r = renderer(scene, &world, accumulating((w, h), vpls));
+    let s = Settings {
+        visibility: shadows,
+        ..accumulating((w, h), vpls)
+    };
+    let mut r = renderer(scene, &world, s);
     let cam = world.camera(Some(camera));
     let mut img = None;
     for _ in 0..frames {
@@ -597,23 +615,41 @@ fn far_from_the_origin_renders_the_same_image() {
 /// (`exact_edges: false`: reversed Z, no edge rays) gives 4.6·10⁻⁴ and
 /// 3.3·10⁻², and the standard-Z map with its depth bias (before issue 11)
 /// 5.4·10⁻³ and 0.31 at 128×96 (`examples/hard_cases.rs`): both fail.
+/// The dark room's bounds per shadow mode: (mode, mean, max), as fractions
+/// of the lit room's mean. Only exact hemicubes hold a 1 mm wall; the
+/// imperfect maps' bounds are their measured leaks with a margin, so that
+/// they cannot grow unnoticed: ism 4.1·10⁻² and 0.67 (the wall's sparse
+/// points let room B's points show through, and within the depth bias
+/// behind the wall a receiver is lit); hybrid 7.6·10⁻³ and 0.51 (its
+/// undecided lookups' exact rays close most gaps). Mutation check: hybrid
+/// without those rays leaks like ism (4.1·10⁻²) and fails its bound.
+const LEAK_BOUNDS: [(Visibility, f64, f64); 3] = [
+    (Visibility::Exact, 1e-4, 1e-3),
+    (Visibility::Hybrid, 1.2e-2, 0.8),
+    (Visibility::Ism, 6e-2, 0.9),
+];
+
 #[test]
 fn a_thin_wall_keeps_the_dark_room_dark() {
     let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
     let scene = scene_from(&bounce::scene::generate::two_rooms(0.001, false));
     let lit = reference_view(&scene, 1, (32, 24), 32).mean();
     assert!(lit > 0.01, "the lit room is dark: {lit}");
-    let img = accumulate_view(&scene, 0, (64, 48), 128, 8);
-    let max = img
-        .pixels
-        .iter()
-        .map(|p| p.max_element())
-        .fold(0.0f32, f32::max) as f64;
-    let (mean, max) = (img.mean() / lit, max / lit);
-    assert!(
-        mean <= 1e-4 && max <= 1e-3,
-        "light leaks through the 1 mm wall: mean {mean:.2e}, max {max:.2e} of the lit room's mean"
-    );
+    for (shadows, max_mean, max_max) in LEAK_BOUNDS {
+        let img = accumulate_view_with(&scene, 0, (64, 48), 128, 8, shadows);
+        let max = img
+            .pixels
+            .iter()
+            .map(|p| p.max_element())
+            .fold(0.0f32, f32::max) as f64;
+        let (mean, max) = (img.mean() / lit, max / lit);
+        eprintln!("{}: mean {mean:.2e}, max {max:.2e}", shadows.name());
+        assert!(
+            mean <= max_mean && max <= max_max,
+            "{}: light leaks through the 1 mm wall: mean {mean:.2e}, max {max:.2e} of the lit room's mean",
+            shadows.name()
+        );
+    }
 }
 
 /// The same two rooms, room B lit too by a dim window: against the
@@ -626,27 +662,37 @@ fn a_thin_wall_keeps_the_dark_room_dark() {
 /// A's light floods room B (mean ratio 1.53, red 1.62) and this fails. The
 /// map alone passes here: its seam leak is below this view's resolution
 /// next to B's own light; the dark-room test above is the one that
-/// catches it.
+/// catches it. Per `--shadows` mode (mode, ratio tolerance, SMAPE, relMSE):
+/// exact as above; hybrid measured 1.038 and red 1.049 (SMAPE 0.031,
+/// relMSE 0.010), within 6 %; ism leaks, 1.153 and red 1.189 (SMAPE
+/// 0.079, relMSE 0.048): its bounds are those figures with a margin.
 #[test]
 fn a_thin_wall_lit_from_both_sides_matches_the_reference() {
     let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
     let scene = scene_from(&bounce::scene::generate::two_rooms(0.001, true));
     let size = (32, 24);
     let truth = reference_view(&scene, 0, size, 2048);
-    let img = accumulate_view(&scene, 0, size, 256, 64);
-    let red = |f: &Frame| f.pixels.iter().map(|p| p.x as f64).sum::<f64>();
-    let (sm, e) = (
-        metrics::smape(&img, &truth).unwrap(),
-        metrics::relmse(&img, &truth).unwrap(),
-    );
-    let (ratio, red_ratio) = (img.mean() / truth.mean(), red(&img) / red(&truth));
-    eprintln!("SMAPE {sm:.4}, relMSE {e:.4}, mean ratio {ratio:.4}, red ratio {red_ratio:.4}");
-    assert!(sm < 0.06 && e < 0.02, "SMAPE {sm:.4}, relMSE {e:.4}");
-    assert!((ratio - 1.0).abs() < 0.03, "mean ratio {ratio:.4}");
-    assert!(
-        (red_ratio - 1.0).abs() < 0.03,
-        "red-channel ratio {red_ratio:.4} (leak off the red wall)"
-    );
+    for (shadows, tolerance, max_smape, max_relmse) in [
+        (Visibility::Exact, 0.03, 0.06, 0.02),
+        (Visibility::Hybrid, 0.06, 0.06, 0.02),
+        (Visibility::Ism, 0.25, 0.12, 0.07),
+    ] {
+        let img = accumulate_view_with(&scene, 0, size, 256, 64, shadows);
+        let red = |f: &Frame| f.pixels.iter().map(|p| p.x as f64).sum::<f64>();
+        let (sm, e) = (
+            metrics::smape(&img, &truth).unwrap(),
+            metrics::relmse(&img, &truth).unwrap(),
+        );
+        let (ratio, red_ratio) = (img.mean() / truth.mean(), red(&img) / red(&truth));
+        let m = shadows.name();
+        eprintln!("{m}: SMAPE {sm:.4}, relMSE {e:.4}, mean ratio {ratio:.4}, red ratio {red_ratio:.4}");
+        assert!(sm < max_smape && e < max_relmse, "{m}: SMAPE {sm:.4}, relMSE {e:.4}");
+        assert!((ratio - 1.0).abs() < tolerance, "{m}: mean ratio {ratio:.4}");
+        assert!(
+            (red_ratio - 1.0).abs() < tolerance,
+            "{m}: red-channel ratio {red_ratio:.4} (leak off the red wall)"
+        );
+    }
 }
 
 /// Contact shadows stay tight: on the Cornell box, the error in the band of
@@ -657,7 +703,11 @@ fn a_thin_wall_lit_from_both_sides_matches_the_reference() {
 /// (lavapipe); the bound is that value. Now: 0.0125 (the shadow map alone,
 /// `exact_edges: false`: 0.0230). Mutation check: a receiver offset of 8
 /// texels instead of 1 lifts receivers over the blocks' feet
-/// (peter-panning): relMSE 0.289, so this test fails.
+/// (peter-panning): relMSE 0.289, so this test fails. Per `--shadows`
+/// mode: hybrid measured 0.0133 and holds the same bound; ism 0.0360 (its
+/// depth bias of a texel footprint or a point spacing hides contact),
+/// bounded at 0.05. Mutation check: hybrid without its exact rays at
+/// undecided lookups measures 0.031 and fails.
 #[test]
 fn contact_shadows_stay_tight() {
     let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
@@ -665,17 +715,24 @@ fn contact_shadows_stay_tight() {
     let world = scene.world(0.0);
     let size = (64, 64);
     let truth = reference_view(&scene, 0, size, 1024);
-    let img = accumulate_view(&scene, 0, size, 256, 32);
     let band = metrics::contact_band(&world, &world.camera(None), size, 0.02);
     let pixels = band.iter().filter(|&&b| b).count();
     assert!(pixels > 50, "the band has {pixels} pixels");
-    let e = metrics::relmse_masked(&img, &truth, &band).unwrap();
-    eprintln!("contact band: {pixels} pixels, relMSE {e:.4}");
     const BEFORE: f64 = 0.0181;
-    assert!(
-        e <= BEFORE,
-        "relMSE {e:.4} in the contact band, above {BEFORE} before issue 11"
-    );
+    for (shadows, bound) in [
+        (Visibility::Exact, BEFORE),
+        (Visibility::Hybrid, BEFORE),
+        (Visibility::Ism, 0.05),
+    ] {
+        let img = accumulate_view_with(&scene, 0, size, 256, 32, shadows);
+        let e = metrics::relmse_masked(&img, &truth, &band).unwrap();
+        eprintln!("{}: contact band: {pixels} pixels, relMSE {e:.4}", shadows.name());
+        assert!(
+            e <= bound,
+            "{}: relMSE {e:.4} in the contact band, above {bound}",
+            shadows.name()
+        );
+    }
 }
 
 // ---- interleaving -----------------------------------------------------------

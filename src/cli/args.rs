@@ -215,7 +215,7 @@ pub struct RendererArgs {
     /// Geometry-term clamp, in units of 1/diagonal² of the scene bounds; 0 = off (unbiased).
     #[arg(long, default_value_t = Settings::default().clamp, allow_negative_numbers = true)]
     pub clamp: f32,
-    /// VPL shadows: exact hemicubes (cost VPLs × triangles), ism (imperfect shadow maps from a point set, cost independent of the triangle count; leaks near occluders), hybrid (exact for the VPLs most important to the view, ism for the rest), or auto (exact up to 500 triangles, ism above).
+    /// VPL shadows: exact hemicubes (cost VPLs × triangles), ism (imperfect shadow maps from a point set, cost independent of the triangle count; leaks near occluders), hybrid (exact for the VPLs most important to the view, ism for the rest with exact rays where a map is undecided: far fewer leaks, slower), or auto (exact up to 500 triangles, ism above).
     #[arg(long, value_enum, default_value_t = Settings::default().visibility)]
     pub shadows: crate::render::settings::Visibility,
     /// Points each VPL's imperfect shadow map splats (64 to 1048576).

@@ -72,15 +72,16 @@ pub struct GpuVpl {
 pub enum VplShadow<'a> {
     /// Its hemicube's five tiles in the atlas (`shadow.rs`).
     Hemicube(&'a [[f32; 2]; 5]),
-    /// Its imperfect shadow map, by index (`ism.rs`).
-    Ism(u32),
+    /// Its imperfect shadow map, by index (`ism.rs`), and whether lookups
+    /// the map cannot decide ask for exact rays (`hybrid`).
+    Ism(u32, bool),
 }
 
 impl GpuVpl {
     pub fn new(f: &VplFrame, power: Vec3, shadow: VplShadow) -> Self {
         let (tiles, ism) = match shadow {
             VplShadow::Hemicube(t) => (*t, [0.0, 0.0]),
-            VplShadow::Ism(i) => ([[0.0; 2]; 5], [1.0, i as f32]),
+            VplShadow::Ism(i, rays) => ([[0.0; 2]; 5], [if rays { 2.0 } else { 1.0 }, i as f32]),
         };
         let p = if power.is_finite() { power } else { Vec3::ZERO };
         Self {

@@ -487,7 +487,9 @@ impl Renderer {
                 shadows.push(indirect::VplShadow::Hemicube(&layout.vpl_tiles[h]));
                 h += 1;
             } else {
-                shadows.push(indirect::VplShadow::Ism(m));
+                // Under hybrid, the maps' undecided lookups get exact rays.
+                let rays = visibility == settings::Visibility::Hybrid;
+                shadows.push(indirect::VplShadow::Ism(m, rays));
                 m += 1;
             }
         }

@@ -126,7 +126,8 @@ pub enum Visibility {
     /// VPLs × points, whatever the triangle count).
     Ism,
     /// Exact hemicubes for the [`HYBRID_EXACT_SHARE`] of VPLs with the most
-    /// importance to the view, imperfect maps for the rest.
+    /// importance to the view, imperfect maps for the rest, and exact rays
+    /// where a map cannot decide (lit and shadowed texels side by side).
     Hybrid,
 }
 
