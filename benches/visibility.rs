@@ -5,15 +5,16 @@
 //!    run again alone and waited for: lavapipe's timestamps miss most of
 //!    the splat) and whole-frame ms (wall clock), for `--shadows exact|ism|hybrid` and what
 //!    `auto` picks, at N ∈ {256, 1024, 4096} VPLs, 256², on `cornell_box`
-//!    (32 triangles), `hall_coarse` (834), `hall` (100 382) and `terrain`
+//!    (32 triangles), `hall_coarse` (832), `hall` (100 380) and `terrain`
 //!    (999 700); with the shadow stage's GPU memory. Exact hemicubes on the
 //!    large scenes at large N take minutes a frame on lavapipe: those rows
 //!    are extrapolated from N = 256 (cost ∝ N) and marked "est.".
 //! 2. **stages**: the rest of the frame per scene size: load + BVH build,
 //!    photons, importance, G-buffer, and the per-frame geometry update.
 //! 3. **error**: relMSE and energy against `bounce reference` (1024 spp,
-//!    64²) for each mode, one frame and 32 accumulated, on the Cornell box
-//!    and the hall.
+//!    64²) for each mode, one frame and accumulated, on the Cornell box
+//!    (1024 VPLs, 32 frames) and the hall (256 VPLs, 16 frames; exact one
+//!    frame only, 12 s a frame there).
 //!
 //! Prints Markdown tables and writes them to `DIR/report.md` (default
 //! `out/bench-visibility`, kept unless `--force`; written atomically).
@@ -77,7 +78,11 @@ fn cost(report: &mut String, quick: bool) {
     let scenes = ["cornell_box", "hall_coarse", "hall", "terrain"];
     let ns: &[usize] = if quick { &[256] } else { &[256, 1024, 4096] };
     let modes = [Visibility::Exact, Visibility::Ism, Visibility::Hybrid];
-    writeln!(report, "\n### Shadow stage and frame, 256², ms (GPU memory of the shadow stage, MB)\n").unwrap();
+    writeln!(
+        report,
+        "\n### Shadow stage and frame, 256², ms (GPU memory of the shadow stage, MB)\n"
+    )
+    .unwrap();
     writeln!(report, "| scene | triangles | N | auto → | exact shadow / frame | ism shadow / frame | hybrid shadow / frame |").unwrap();
     writeln!(report, "|---|---|---|---|---|---|---|").unwrap();
     for name in scenes {
@@ -101,7 +106,10 @@ fn cost(report: &mut String, quick: bool) {
                     }
                 } else {
                     let t = time(&world, &scene, settings(256, n, mode), 3);
-                    let c = format!("{:.0} / {:.0} ({:.0})", t.shadow_ms, t.frame_ms, t.memory_mb);
+                    let c = format!(
+                        "{:.0} / {:.0} ({:.0})",
+                        t.shadow_ms, t.frame_ms, t.memory_mb
+                    );
                     if n == 256 {
                         base[m] = Some(t);
                     }
@@ -111,14 +119,23 @@ fn cost(report: &mut String, quick: bool) {
                 cells.push(cell);
             }
             let auto = Visibility::Auto.resolve(tris).name();
-            writeln!(report, "| {name} | {tris} | {n} | {auto} | {} | {} | {} |", cells[0], cells[1], cells[2]).unwrap();
+            writeln!(
+                report,
+                "| {name} | {tris} | {n} | {auto} | {} | {} | {} |",
+                cells[0], cells[1], cells[2]
+            )
+            .unwrap();
         }
     }
 }
 
 fn stages(report: &mut String) {
-    writeln!(report, "\n### The rest of the frame by scene size (256², 1024 VPLs, ism), ms\n").unwrap();
-    writeln!(report, "| scene | triangles | load | BVH build | photons | importance | G-buffer | geometry update (animated) | GPU memory: scene + shadows, MB |").unwrap();
+    writeln!(
+        report,
+        "\n### The rest of the frame by scene size (256², 1024 VPLs, ism), ms\n"
+    )
+    .unwrap();
+    writeln!(report, "| scene | triangles | load | BVH build | photons | importance | G-buffer | geometry update, 1 % moved | GPU memory: scene + shadows, MB |").unwrap();
     writeln!(report, "|---|---|---|---|---|---|---|---|---|").unwrap();
     for name in ["hall_coarse", "hall", "terrain"] {
         let t = Instant::now();
@@ -130,7 +147,8 @@ fn stages(report: &mut String) {
         let build = t.elapsed().as_secs_f64() * 1e3;
         drop(bvh);
         let gpu = bounce::gpu::Gpu::new().expect("a GPU adapter");
-        let mut r = Renderer::new(gpu, &scene, &world, settings(256, 1024, Visibility::Ism)).expect("renderer");
+        let mut r = Renderer::new(gpu, &scene, &world, settings(256, 1024, Visibility::Ism))
+            .expect("renderer");
         let cam = world.camera(None);
         let mut last = None;
         for _ in 0..3 {
@@ -138,11 +156,16 @@ fn stages(report: &mut String) {
         }
         let s = last.expect("three frames");
         let get = |list: &[(&str, f64)], keys: &[&str]| -> f64 {
-            list.iter().filter(|(k, _)| keys.contains(k)).map(|(_, v)| v).sum()
+            list.iter()
+                .filter(|(k, _)| keys.contains(k))
+                .map(|(_, v)| v)
+                .sum()
         };
-        // A moved world: every triangle shifted, as an animated node would.
+        // A moved world: 1 % of the triangles shifted, as an animated
+        // node's would be.
         let mut moved = world.clone();
-        for t in &mut moved.triangles {
+        let n = moved.triangles.len();
+        for t in &mut moved.triangles[..n / 100] {
             for v in t.iter_mut() {
                 v.x += 1e-3;
             }
@@ -178,11 +201,32 @@ fn rel_mse(a: &Frame, r: &Frame) -> (f64, f64) {
 }
 
 fn error(report: &mut String, quick: bool) {
-    writeln!(report, "\n### Error against the reference (64², 1024 spp; 1024 VPLs): relMSE (energy ratio)\n").unwrap();
-    writeln!(report, "| scene | mode | one frame | 32 frames accumulated |").unwrap();
-    writeln!(report, "|---|---|---|---|").unwrap();
+    writeln!(
+        report,
+        "\n### Error against the reference (64², 1024 spp): relMSE (energy ratio)\n"
+    )
+    .unwrap();
+    writeln!(report, "| scene | VPLs | mode | one frame | accumulated |").unwrap();
+    writeln!(report, "|---|---|---|---|---|").unwrap();
+    // (scene, VPLs, accumulated frames, modes with accumulation): exact
+    // hemicubes over the hall's 10⁵ triangles take 12 s a frame at 256
+    // VPLs, so it is measured on one frame only.
     let frames = if quick { 8 } else { 32 };
-    for name in ["cornell_box", "hall"] {
+    let runs = [
+        (
+            "cornell_box",
+            1024,
+            frames,
+            &[Visibility::Exact, Visibility::Ism, Visibility::Hybrid][..],
+        ),
+        (
+            "hall",
+            256,
+            frames / 2,
+            &[Visibility::Ism, Visibility::Hybrid][..],
+        ),
+    ];
+    for (name, vpls, frames, accumulated) in runs {
         let scene = open(name).expect("built-in scene");
         let world = scene.world(0.0);
         let bvh = Bvh::build(&world.triangles);
@@ -194,15 +238,16 @@ fn error(report: &mut String, quick: bool) {
         };
         let reference = bounce::reference::render(&world, &bvh, &rs, &|| {}).expect("reference");
         for mode in [Visibility::Exact, Visibility::Ism, Visibility::Hybrid] {
-            if name == "hall" && mode != Visibility::Ism && quick {
-                continue;
-            }
             let mut cells = Vec::new();
             for acc in [false, true] {
+                if acc && !accumulated.contains(&mode) {
+                    cells.push("—".to_string());
+                    continue;
+                }
                 let gpu = bounce::gpu::Gpu::new().expect("a GPU adapter");
                 let s = Settings {
                     accumulate: acc,
-                    ..settings(64, 1024, mode)
+                    ..settings(64, vpls, mode)
                 };
                 let mut r = Renderer::new(gpu, &scene, &world, s).expect("renderer");
                 let cam = world.camera(None);
@@ -214,7 +259,14 @@ fn error(report: &mut String, quick: bool) {
                 cells.push(format!("{e:.4} ({ratio:.3})"));
             }
             eprintln!("{name} {}: {cells:?}", mode.name());
-            writeln!(report, "| {name} | {} | {} | {} |", mode.name(), cells[0], cells[1]).unwrap();
+            writeln!(
+                report,
+                "| {name} | {vpls} | {} | {} | {} ({frames} frames) |",
+                mode.name(),
+                cells[0],
+                cells[1]
+            )
+            .unwrap();
         }
     }
 }
@@ -226,7 +278,10 @@ fn main() {
     let dir = std::path::PathBuf::from(arg("--out").unwrap_or("out/bench-visibility".into()));
     let path = dir.join("report.md");
     if path.exists() && !force {
-        eprintln!("error: {} exists; give --force to overwrite it", path.display());
+        eprintln!(
+            "error: {} exists; give --force to overwrite it",
+            path.display()
+        );
         std::process::exit(1);
     }
     let gpu = bounce::gpu::Gpu::new().expect("a GPU adapter");

@@ -34,16 +34,24 @@ fn renderer(scene: &Scene, s: Settings) -> Renderer {
 #[test]
 fn points_are_sampled_by_area() {
     let quad = |o: Vec3, s: f32| {
-        let (a, b, c, d) = (o, o + Vec3::X * s, o + Vec3::new(s, 0.0, s), o + Vec3::Z * s);
+        let (a, b, c, d) = (
+            o,
+            o + Vec3::X * s,
+            o + Vec3::new(s, 0.0, s),
+            o + Vec3::Z * s,
+        );
         [[a, b, c], [a, c, d]]
     };
-    let tris: Vec<[Vec3; 3]> = [quad(Vec3::ZERO, 1.0), quad(Vec3::new(5.0, 0.0, 0.0), 2.0)]
-        .concat();
+    let tris: Vec<[Vec3; 3]> =
+        [quad(Vec3::ZERO, 1.0), quad(Vec3::new(5.0, 0.0, 0.0), 2.0)].concat();
     let pts = sample_points(&tris, 200_000, 3);
     assert_eq!(pts.len(), 200_000);
     let large = pts.iter().filter(|p| p.tri >= 2).count() as f64 / pts.len() as f64;
     eprintln!("share on the 4 m² quad: {large:.4}");
-    assert!((large - 0.8).abs() < 0.005, "share on the large quad {large:.4}, not 0.8");
+    assert!(
+        (large - 0.8).abs() < 0.005,
+        "share on the large quad {large:.4}, not 0.8"
+    );
     // Every point lies on its triangle.
     for p in &pts[..1000] {
         assert!(p.b.x >= 0.0 && p.b.y >= 0.0 && p.b.x + p.b.y <= 1.0 + 1e-6);
@@ -85,14 +93,24 @@ fn animated_nodes_move_their_points() {
             .zip(&cpu)
             .map(|(a, b)| a.distance(*b))
             .fold(0.0f32, f32::max);
-        assert!(worst < 1e-5, "at t = {t}: GPU points up to {worst} m off the CPU's");
+        assert!(
+            worst < 1e-5,
+            "at t = {t}: GPU points up to {worst} m off the CPU's"
+        );
         if let Some(b) = &before {
-            moved = gpu.iter().zip(b).filter(|(a, b)| a.distance(**b) > 1e-3).count();
+            moved = gpu
+                .iter()
+                .zip(b)
+                .filter(|(a, b)| a.distance(**b) > 1e-3)
+                .count();
         }
         before = Some(gpu);
     }
     eprintln!("points moved: {moved}");
-    assert!(moved > 100, "only {moved} points moved with the animated nodes");
+    assert!(
+        moved > 100,
+        "only {moved} points moved with the animated nodes"
+    );
 }
 
 fn accumulated(scene: &Scene, v: Visibility, points: u32, size: (u32, u32)) -> Frame {
@@ -157,7 +175,11 @@ fn ism_accumulates_close_to_the_reference() {
         .collect();
     lum.sort_by(|a, b| a.0.total_cmp(&b.0));
     let dark: Vec<usize> = lum[..lum.len() / 5].iter().map(|&(_, i)| i).collect();
-    let sum = |f: &Frame| dark.iter().map(|&i| f.pixels[i].element_sum() as f64).sum::<f64>();
+    let sum = |f: &Frame| {
+        dark.iter()
+            .map(|&i| f.pixels[i].element_sum() as f64)
+            .sum::<f64>()
+    };
     for (points, max_rel, max_dark) in [(8192, 1.5, f64::INFINITY), (2048, 2.2, 1.25)] {
         let ism = accumulated(&scene, Visibility::Ism, points, size);
         let e = metrics::relmse(&ism, &truth).unwrap();
@@ -169,8 +191,14 @@ fn ism_accumulates_close_to_the_reference() {
             exact.mean() / truth.mean(),
             sum(&exact) / sum(&truth)
         );
-        assert!(e <= max_rel * e_exact, "{points} points: relMSE {e:.4}, exact {e_exact:.4}");
-        assert!(dark_ratio <= max_dark, "{points} points: dark region {dark_ratio:.3}");
+        assert!(
+            e <= max_rel * e_exact,
+            "{points} points: relMSE {e:.4}, exact {e_exact:.4}"
+        );
+        assert!(
+            dark_ratio <= max_dark,
+            "{points} points: dark region {dark_ratio:.3}"
+        );
         if points == 8192 {
             assert!((ratio - 1.0).abs() < 0.025, "mean ratio {ratio:.3}");
         }

@@ -622,7 +622,7 @@ fn far_from_the_origin_renders_the_same_image() {
 /// points let room B's points show through, and within the depth bias
 /// behind the wall a receiver is lit); hybrid 7.6·10⁻³ and 0.51 (its
 /// undecided lookups' exact rays close most gaps). Mutation check: hybrid
-/// without those rays leaks like ism (4.1·10⁻²) and fails its bound.
+/// without those rays leaks 3.0·10⁻² and fails its bound.
 const LEAK_BOUNDS: [(Visibility, f64, f64); 3] = [
     (Visibility::Exact, 1e-4, 1e-3),
     (Visibility::Hybrid, 1.2e-2, 0.8),
@@ -685,9 +685,17 @@ fn a_thin_wall_lit_from_both_sides_matches_the_reference() {
         );
         let (ratio, red_ratio) = (img.mean() / truth.mean(), red(&img) / red(&truth));
         let m = shadows.name();
-        eprintln!("{m}: SMAPE {sm:.4}, relMSE {e:.4}, mean ratio {ratio:.4}, red ratio {red_ratio:.4}");
-        assert!(sm < max_smape && e < max_relmse, "{m}: SMAPE {sm:.4}, relMSE {e:.4}");
-        assert!((ratio - 1.0).abs() < tolerance, "{m}: mean ratio {ratio:.4}");
+        eprintln!(
+            "{m}: SMAPE {sm:.4}, relMSE {e:.4}, mean ratio {ratio:.4}, red ratio {red_ratio:.4}"
+        );
+        assert!(
+            sm < max_smape && e < max_relmse,
+            "{m}: SMAPE {sm:.4}, relMSE {e:.4}"
+        );
+        assert!(
+            (ratio - 1.0).abs() < tolerance,
+            "{m}: mean ratio {ratio:.4}"
+        );
         assert!(
             (red_ratio - 1.0).abs() < tolerance,
             "{m}: red-channel ratio {red_ratio:.4} (leak off the red wall)"
@@ -726,7 +734,10 @@ fn contact_shadows_stay_tight() {
     ] {
         let img = accumulate_view_with(&scene, 0, size, 256, 32, shadows);
         let e = metrics::relmse_masked(&img, &truth, &band).unwrap();
-        eprintln!("{}: contact band: {pixels} pixels, relMSE {e:.4}", shadows.name());
+        eprintln!(
+            "{}: contact band: {pixels} pixels, relMSE {e:.4}",
+            shadows.name()
+        );
         assert!(
             e <= bound,
             "{}: relMSE {e:.4} in the contact band, above {bound}",

@@ -17,7 +17,7 @@ use std::path::PathBuf;
     long_about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.\n\n\
         SCENE is a .gltf/.glb file or the name of a built-in scene: cornell_box, \
         cornell_box_animated, furnace, two_rooms, corridor, tiny_lamp, and the large \
-        hall_coarse (834 triangles), hall (100 382) and terrain (999 700), generated when \
+        hall_coarse (832 triangles), hall (100 380) and terrain (999 700), generated when \
         loaded.\n\n\
         With no command, bounce opens the window on the built-in Cornell box when a display \
         is present (DISPLAY or WAYLAND_DISPLAY set; the same as `bounce view`), and otherwise \

@@ -308,7 +308,8 @@ pub fn compute_pipeline_with(
     entries: &[wgpu::BindGroupLayoutEntry],
     constants: &[(&str, f64)],
 ) -> Result<(wgpu::ComputePipeline, wgpu::BindGroupLayout), GpuError> {
-    let (mut pipelines, bgl) = compute_pipelines(gpu, label, source, entries, constants, &["main"])?;
+    let (mut pipelines, bgl) =
+        compute_pipelines(gpu, label, source, entries, constants, &["main"])?;
     Ok((pipelines.remove(0), bgl))
 }
 

@@ -9,6 +9,7 @@
 //! are grouped by subset, each subset in chunks of its own, and a chunk's
 //! dispatch covers only its subset's pixels (every K-th pixel in x and y).
 
+use super::ism::IsmLayout;
 use super::shadow::{
     Layout, Lookup, VplFrame, hemicube_layout, hemicube_resources, lookup_layout, lookup_resources,
 };
@@ -17,7 +18,6 @@ use crate::gpu::timer::Timer;
 use crate::gpu::{
     CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline_with, image_pass,
 };
-use super::ism::IsmLayout;
 use glam::Vec3;
 use wgpu::ShaderStages as S;
 
@@ -300,8 +300,7 @@ impl IndirectPass {
         vpls: &[GpuVpl],
         subset: &[u32],
         k: u32,
-        layout: &Layout,
-        ism: &IsmLayout,
+        (layout, ism): (&Layout, &IsmLayout),
         ray_offset: f32,
     ) {
         let k2 = (k * k) as usize;

@@ -140,7 +140,12 @@ pub struct IsmLayout {
 
 impl IsmLayout {
     pub fn header(&self) -> [f32; 4] {
-        [self.res as f32, self.stride as f32, self.bias, self.tag as f32]
+        [
+            self.res as f32,
+            self.stride as f32,
+            self.bias,
+            self.tag as f32,
+        ]
     }
 }
 
@@ -232,11 +237,7 @@ impl IsmPass {
             maps: gpu.buffer("ism maps", 16, storage),
             vpls: gpu.buffer("ism vpls", VPL_SIZE as u64, storage),
             samples: gpu.buffer("ism samples", 16, storage),
-            points: gpu.buffer(
-                "ism points",
-                16,
-                storage | wgpu::BufferUsages::COPY_SRC,
-            ),
+            points: gpu.buffer("ism points", 16, storage | wgpu::BufferUsages::COPY_SRC),
             point_count: 0,
             per_vpl: 0,
             seed: 0,
@@ -275,11 +276,7 @@ impl IsmPass {
         let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
         let n = data.len().max(1) as u64;
         self.samples = gpu.buffer("ism samples", n * 16, storage);
-        self.points = gpu.buffer(
-            "ism points",
-            n * 16,
-            storage | wgpu::BufferUsages::COPY_SRC,
-        );
+        self.points = gpu.buffer("ism points", n * 16, storage | wgpu::BufferUsages::COPY_SRC);
         if !data.is_empty() {
             gpu.queue
                 .write_buffer(&self.samples, 0, bytemuck::cast_slice(&data));
@@ -396,7 +393,13 @@ impl IsmPass {
     }
 
     /// This frame's maps: place the points if stale, clear if the tag wrapped, splat, pull, push.
-    pub fn encode(&mut self, encoder: &mut wgpu::CommandEncoder, scene: &GpuScene, gpu: &Gpu, timer: &mut Timer) {
+    pub fn encode(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        scene: &GpuScene,
+        gpu: &Gpu,
+        timer: &mut Timer,
+    ) {
         if self.count == 0 {
             return;
         }
@@ -478,7 +481,9 @@ impl IsmPass {
         gpu.queue.submit([enc.finish()]);
         let data = gpu.read_buffer(&staging)?;
         let p: &[[f32; 4]] = bytemuck::cast_slice(&data);
-        Ok(p.iter().take(self.point_count).map(|q| Vec3::new(q[0], q[1], q[2])).collect())
+        Ok(p.iter()
+            .take(self.point_count)
+            .map(|q| Vec3::new(q[0], q[1], q[2]))
+            .collect())
     }
-
 }

@@ -308,7 +308,8 @@ impl Renderer {
         self.timer.begin_frame();
         let mut enc = self.gpu.device.create_command_encoder(&Default::default());
         self.shadow.encode(&mut enc, &self.scene, &mut self.timer);
-        self.ism.encode(&mut enc, &self.scene, &self.gpu, &mut self.timer);
+        self.ism
+            .encode(&mut enc, &self.scene, &self.gpu, &mut self.timer);
         self.gpu.queue.submit([enc.finish()]);
         self.gpu.wait()?;
         Ok(start.elapsed().as_secs_f64() * 1e3)
@@ -447,7 +448,9 @@ impl Renderer {
         let (gpu, s, t) = (&self.gpu, &self.settings, &self.targets);
         let frames = prepare::vpl_frames(sel, world.ray_offset());
         let exact = prepare::exact_shadows(visibility, importance);
-        let pick = |want: bool| -> Vec<usize> { (0..frames.len()).filter(|&i| exact[i] == want).collect() };
+        let pick = |want: bool| -> Vec<usize> {
+            (0..frames.len()).filter(|&i| exact[i] == want).collect()
+        };
         let (hemicubes, imperfect) = (pick(true), pick(false));
         self.exact_vpls = hemicubes.len();
         let exact_frames: Vec<_> = hemicubes.iter().map(|&i| frames[i]).collect();
@@ -495,7 +498,7 @@ impl Renderer {
         }
         let (vpls, subsets) = prepare::gpu_vpls(sel, &frames, &shadows, (k, rotation));
         self.indirect
-            .prepare(gpu, &vpls, &subsets, k, &layout, &ism, world.ray_offset());
+            .prepare(gpu, &vpls, &subsets, k, (&layout, &ism), world.ray_offset());
         prepare::upload_lights(gpu, t, world, &layout);
         let g_max = self.g_max(s.clamp);
         if let Some(c) = &mut self.compensate {

@@ -3,8 +3,8 @@
 //! in the GPU buffers every pass shares ([`Targets`]).
 
 use super::indirect::{GpuVpl, VplShadow};
-use super::settings::{HYBRID_EXACT_SHARE, Visibility};
 use super::projection;
+use super::settings::{HYBRID_EXACT_SHARE, Visibility};
 use super::shadow::{Layout, VplFrame};
 use crate::gpu::{Gpu, GpuError};
 use crate::sampling;

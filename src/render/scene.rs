@@ -237,11 +237,8 @@ impl GpuScene {
         let mut planes: Vec<(u32, Vec4)> = Vec::new();
         for &(a, b) in &runs {
             let tris = &world.triangles[a..b];
-            gpu.queue.write_buffer(
-                &self.vertices,
-                (a * 36) as u64,
-                bytemuck::cast_slice(tris),
-            );
+            gpu.queue
+                .write_buffer(&self.vertices, (a * 36) as u64, bytemuck::cast_slice(tris));
             let mut data: Vec<Vec4> = Vec::with_capacity(tris.len() * 7);
             for ((t, s), &id) in tris
                 .iter()
@@ -261,8 +258,11 @@ impl GpuScene {
                     planes.push((id, n.extend(n.dot(t[0]))));
                 }
             }
-            gpu.queue
-                .write_buffer(&self.triangles, (a * 7 * 16) as u64, bytemuck::cast_slice(&data));
+            gpu.queue.write_buffer(
+                &self.triangles,
+                (a * 7 * 16) as u64,
+                bytemuck::cast_slice(&data),
+            );
             self.uploaded[a..b].copy_from_slice(tris);
         }
         // A surface's plane from its first changed triangle (a surface's

@@ -22,7 +22,11 @@ fn look(b: &mut Builder, yfov_deg: f32, eye: Vec3, at: Vec3) -> usize {
 fn column(b: &mut Builder, base: Vec3, radius: f32, height: f32, segments: u32, rings: u32) {
     let at = |s: u32, r: u32| {
         let a = std::f32::consts::TAU * s as f32 / segments as f32;
-        base + Vec3::new(radius * a.cos(), height * r as f32 / rings as f32, radius * a.sin())
+        base + Vec3::new(
+            radius * a.cos(),
+            height * r as f32 / rings as f32,
+            radius * a.sin(),
+        )
     };
     for r in 0..rings {
         for s in 0..segments {
@@ -39,12 +43,22 @@ fn column(b: &mut Builder, base: Vec3, radius: f32, height: f32, segments: u32, 
 fn cuboid(b: &mut Builder, lo: Vec3, hi: Vec3) {
     let v = Vec3::new;
     b.block(
-        [v(lo.x, lo.y, lo.z), v(hi.x, lo.y, lo.z), v(hi.x, lo.y, hi.z), v(lo.x, lo.y, hi.z)],
-        [v(lo.x, hi.y, lo.z), v(hi.x, hi.y, lo.z), v(hi.x, hi.y, hi.z), v(lo.x, hi.y, hi.z)],
+        [
+            v(lo.x, lo.y, lo.z),
+            v(hi.x, lo.y, lo.z),
+            v(hi.x, lo.y, hi.z),
+            v(lo.x, lo.y, hi.z),
+        ],
+        [
+            v(lo.x, hi.y, lo.z),
+            v(hi.x, hi.y, lo.z),
+            v(hi.x, hi.y, hi.z),
+            v(lo.x, hi.y, hi.z),
+        ],
     );
 }
 
-/// Built-in `hall` (100 382 triangles): a 24 × 8 × 14 m hall with two
+/// Built-in `hall` (100 380 triangles): a 24 × 8 × 14 m hall with two
 /// rows of eight finely tessellated columns (6144 triangles each), a 6 × 3 m
 /// skylight of radiance 12 under louvres that stripe its light across the
 /// floor, and two walls of shelves with 180 small boxes.
@@ -88,14 +102,20 @@ fn hall_with(segments: u32, rings: u32, boxes: u32) -> String {
             cuboid(&mut b, v(3.0, y, z0), v(21.0, y + 0.04, z1));
             for k in 0..boxes {
                 let x = 3.2 + 18.0 / boxes as f32 * k as f32;
-                let (w, h) = (0.15 + 0.1 * ((k * 7 + level) % 3) as f32, 0.1 + 0.08 * ((k * 5 + level) % 4) as f32);
-                cuboid(&mut b, v(x, y + 0.04, z0 + 0.1), v(x + w, y + 0.04 + h, z0 + 0.1 + w));
+                let (w, h) = (
+                    0.15 + 0.1 * ((k * 7 + level) % 3) as f32,
+                    0.1 + 0.08 * ((k * 5 + level) % 4) as f32,
+                );
+                cuboid(
+                    &mut b,
+                    v(x, y + 0.04, z0 + 0.1),
+                    v(x + w, y + 0.04 + h, z0 + 0.1 + w),
+                );
             }
         }
     }
     let shelves = b.finish_mesh(wood);
-    lamp_facing_down(&mut b, v(12.0, 7.99, 7.0), 1.5);
-    // Stretch the 3 m square lamp to 6 × 3 m: two of them side by side.
+    // The 6 × 3 m skylight: two 3 m squares side by side.
     lamp_facing_down(&mut b, v(10.5, 7.99, 7.0), 1.5);
     lamp_facing_down(&mut b, v(13.5, 7.99, 7.0), 1.5);
     let light = b.finish_mesh(sky);
@@ -121,11 +141,15 @@ pub fn terrain() -> String {
     let size = 200.0f32;
     let height = |x: f32, z: f32| {
         let (u, w) = (x / size * 6.0, z / size * 6.0);
-        8.0 * (u.sin() * w.cos()) + 3.0 * ((2.3 * u + 1.1).sin() * (1.7 * w).sin())
+        8.0 * (u.sin() * w.cos())
+            + 3.0 * ((2.3 * u + 1.1).sin() * (1.7 * w).sin())
             + 0.8 * ((7.1 * u).sin() + (6.3 * w + 0.5).cos())
     };
     let at = |i: u32, j: u32| {
-        let (x, z) = (size * i as f32 / (n - 1) as f32 - 0.5 * size, size * j as f32 / (n - 1) as f32 - 0.5 * size);
+        let (x, z) = (
+            size * i as f32 / (n - 1) as f32 - 0.5 * size,
+            size * j as f32 / (n - 1) as f32 - 0.5 * size,
+        );
         Vec3::new(x, height(x, z), z)
     };
     for j in 0..n - 1 {
@@ -138,7 +162,12 @@ pub fn terrain() -> String {
     let land = b.finish_mesh(ground);
     lamp_facing_down(&mut b, Vec3::new(0.0, 60.0, 0.0), 60.0);
     let light = b.finish_mesh(sky);
-    let camera = look(&mut b, 60.0, Vec3::new(-60.0, 25.0, -60.0), Vec3::new(0.0, 0.0, 0.0));
+    let camera = look(
+        &mut b,
+        60.0,
+        Vec3::new(-60.0, 25.0, -60.0),
+        Vec3::new(0.0, 0.0, 0.0),
+    );
     let roots = vec![
         b.node(json!({ "name": "terrain", "mesh": land })),
         b.node(json!({ "name": "sky panel", "mesh": light })),
