@@ -448,16 +448,8 @@ impl Renderer {
         let (gpu, s, t) = (&self.gpu, &self.settings, &self.targets);
         let frames = prepare::vpl_frames(sel, world.ray_offset());
         let exact = prepare::exact_shadows(visibility, importance);
-        let pick = |want: bool| -> Vec<usize> {
-            (0..frames.len()).filter(|&i| exact[i] == want).collect()
-        };
-        let (hemicubes, imperfect) = (pick(true), pick(false));
-        self.exact_vpls = hemicubes.len();
-        let exact_frames: Vec<_> = hemicubes.iter().map(|&i| frames[i]).collect();
-        let ism_vpls: Vec<_> = imperfect
-            .iter()
-            .map(|&i| (frames[i], sel.chosen[i].slot))
-            .collect();
+        let (exact_frames, ism_vpls) = prepare::split_frames(sel, &frames, &exact);
+        self.exact_vpls = exact_frames.len();
         let ism = self.ism.prepare(
             gpu,
             &world.triangles,
@@ -483,19 +475,8 @@ impl Renderer {
         } else {
             0
         };
-        let mut shadows = Vec::with_capacity(frames.len());
-        let (mut h, mut m) = (0, 0);
-        for &e in &exact {
-            if e {
-                shadows.push(indirect::VplShadow::Hemicube(&layout.vpl_tiles[h]));
-                h += 1;
-            } else {
-                // Under hybrid, the maps' undecided lookups get exact rays.
-                let rays = visibility == settings::Visibility::Hybrid;
-                shadows.push(indirect::VplShadow::Ism(m, rays));
-                m += 1;
-            }
-        }
+        let rays = visibility == settings::Visibility::Hybrid;
+        let shadows = prepare::vpl_shadows(&exact, &layout, rays);
         let (vpls, subsets) = prepare::gpu_vpls(sel, &frames, &shadows, (k, rotation));
         self.indirect
             .prepare(gpu, &vpls, &subsets, k, (&layout, &ism), world.ray_offset());

@@ -185,6 +185,44 @@ pub fn exact_shadows(visibility: Visibility, importance: &[f64]) -> Vec<bool> {
     }
 }
 
+/// The frames of the VPLs with exact hemicubes (in order), and those of
+/// the rest with their slots (for their imperfect maps' point subsets).
+pub fn split_frames(
+    sel: &Selection,
+    frames: &[VplFrame],
+    exact: &[bool],
+) -> (Vec<VplFrame>, Vec<(VplFrame, usize)>) {
+    let mut hemicubes = Vec::new();
+    let mut maps = Vec::new();
+    for ((f, c), &e) in frames.iter().zip(&sel.chosen).zip(exact) {
+        if e {
+            hemicubes.push(*f);
+        } else {
+            maps.push((*f, c.slot));
+        }
+    }
+    (hemicubes, maps)
+}
+
+/// Each VPL's shadow source: its hemicube's tiles in `layout` or its
+/// imperfect map, numbered in order; `rays`: the maps' undecided lookups
+/// ask for exact rays (`hybrid`).
+pub fn vpl_shadows<'a>(exact: &[bool], layout: &'a Layout, rays: bool) -> Vec<VplShadow<'a>> {
+    let (mut h, mut m) = (0, 0);
+    exact
+        .iter()
+        .map(|&e| {
+            if e {
+                h += 1;
+                VplShadow::Hemicube(&layout.vpl_tiles[h - 1])
+            } else {
+                m += 1;
+                VplShadow::Ism(m - 1, rays)
+            }
+        })
+        .collect()
+}
+
 /// The interleaving subset of the VPL in `slot`: slots go round the K²
 /// subsets, turned by `rotation`. Slot i of the stratified and MH samplers
 /// starts in stratum i of the selection distribution, so each subset takes
