@@ -112,14 +112,26 @@ fn splat(@builtin(global_invocation_id) id: vec3<u32>) {
 // box: relMSE 0.0185 against 0.0221 for the plain mean).
 const NEAR_SHARE: f32 = 1.1;
 
-@compute @workgroup_size(64)
-fn pull(@builtin(global_invocation_id) id: vec3<u32>) {
+// Invocation `id` of a pull or push dispatch (x over the level's texels,
+// y over the maps): (texel x, texel y, the map's first texel), or x =
+// 0xffffffff past the level or the last map.
+fn level_texel(id: vec3<u32>) -> vec3<u32> {
     let r = ism.level.x;
     if (id.x >= r * r || id.y >= ism.counts.x) {
+        return vec3<u32>(0xffffffffu, 0u, 0u);
+    }
+    return vec3<u32>(id.x % r, id.x / r, id.y * ism.level.w);
+}
+
+@compute @workgroup_size(64)
+fn pull(@builtin(global_invocation_id) id: vec3<u32>) {
+    let t = level_texel(id);
+    if (t.x == 0xffffffffu) {
         return;
     }
-    let base = id.y * ism.level.w;
-    let c = vec2<u32>(id.x % r, id.x / r);
+    let r = ism.level.x;
+    let base = t.z;
+    let c = t.xy;
     var d = vec4<f32>(-1.0);
     var nearest = 3e38;
     for (var k = 0u; k < 4u; k++) {
@@ -148,12 +160,13 @@ fn pull(@builtin(global_invocation_id) id: vec3<u32>) {
 // Push: each hole of the finer level takes its parent's distance.
 @compute @workgroup_size(64)
 fn push(@builtin(global_invocation_id) id: vec3<u32>) {
-    let r = ism.level.x;
-    if (id.x >= r * r || id.y >= ism.counts.x) {
+    let t = level_texel(id);
+    if (t.x == 0xffffffffu) {
         return;
     }
-    let base = id.y * ism.level.w;
-    let f = vec2<u32>(id.x % r, id.x / r);
+    let r = ism.level.x;
+    let base = t.z;
+    let f = t.xy;
     let i = base + ism.level.y + f.y * r + f.x;
     if (!current(atomicLoad(&maps[i]))) {
         let c = f / 2u;

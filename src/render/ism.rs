@@ -178,10 +178,10 @@ pub struct IsmPass {
     vpls: wgpu::Buffer,
     samples: wgpu::Buffer,
     points: wgpu::Buffer,
-    /// Points in the set and the subset size they were sampled for.
+    /// Points in the set, and the (subset size, seed) they were sampled
+    /// for (None: not yet sampled).
     point_count: usize,
-    per_vpl: usize,
-    seed: u64,
+    sampled: Option<(usize, u64)>,
     /// Mean spacing of one subset's points, sqrt(area / S).
     spacing: f32,
     /// Positions must be recomputed (new points or moved geometry).
@@ -239,8 +239,7 @@ impl IsmPass {
             samples: gpu.buffer("ism samples", 16, storage),
             points: gpu.buffer("ism points", 16, storage | wgpu::BufferUsages::COPY_SRC),
             point_count: 0,
-            per_vpl: 0,
-            seed: 0,
+            sampled: None,
             spacing: 0.0,
             stale: true,
             count: 0,
@@ -256,6 +255,11 @@ impl IsmPass {
         })
     }
 
+    /// Points each map splats: the subset size, at most the whole set.
+    fn subset(&self) -> usize {
+        self.sampled.map_or(0, |(s, _)| s).min(self.point_count)
+    }
+
     /// The geometry moved: the points follow on the next frame.
     pub fn geometry_moved(&mut self) {
         self.stale = true;
@@ -264,10 +268,12 @@ impl IsmPass {
     /// Samples the point set for subsets of `per_vpl` points, if it has not
     /// been sampled for that size.
     fn ensure_points(&mut self, gpu: &Gpu, triangles: &[[Vec3; 3]], per_vpl: usize, seed: u64) {
-        if (self.per_vpl, self.seed) == (per_vpl, seed) && self.point_count > 0 {
+        // A scene without triangles has no points, and is not resampled
+        // every frame for it.
+        if self.sampled == Some((per_vpl, seed)) {
             return;
         }
-        self.seed = seed;
+        self.sampled = Some((per_vpl, seed));
         let pts = sample_points(triangles, point_set_size(per_vpl), seed);
         let data: Vec<[u32; 4]> = pts
             .iter()
@@ -282,7 +288,6 @@ impl IsmPass {
                 .write_buffer(&self.samples, 0, bytemuck::cast_slice(&data));
         }
         self.point_count = data.len();
-        self.per_vpl = per_vpl;
         let a: f64 = triangles.iter().map(|t| area(t) as f64).sum();
         self.spacing = (a / per_vpl.max(1) as f64).sqrt() as f32;
         self.stale = true;
@@ -355,7 +360,7 @@ impl IsmPass {
             .write_buffer(&self.vpls, 0, bytemuck::cast_slice(&records));
         let counts = [
             self.count,
-            self.per_vpl.min(self.point_count) as u32,
+            self.subset() as u32,
             self.point_count as u32,
             res,
         ];
@@ -412,6 +417,7 @@ impl IsmPass {
             &self.points,
             &self.samples,
         );
+        let subset = self.subset() as u32;
         let bg = self.bind_group.get(self.generation, || {
             bind_group(
                 gpu,
@@ -450,7 +456,7 @@ impl IsmPass {
         }
         pass.set_pipeline(&self.splat);
         pass.set_bind_group(0, bg, &[0]);
-        pass.dispatch_workgroups(groups(self.per_vpl.min(self.point_count) as u32), n, 1);
+        pass.dispatch_workgroups(groups(subset), n, 1);
         drop(pass);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("ism pull-push"),
