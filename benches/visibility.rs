@@ -143,7 +143,7 @@ fn stages(report: &mut String) {
         let world = scene.world(0.0);
         let load = t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
-        let bvh = Bvh::build(&world.triangles);
+        let bvh = Bvh::for_world(&world);
         let build = t.elapsed().as_secs_f64() * 1e3;
         drop(bvh);
         let gpu = bounce::gpu::Gpu::new().expect("a GPU adapter");
@@ -229,7 +229,7 @@ fn error(report: &mut String, quick: bool) {
     for (name, vpls, frames, accumulated) in runs {
         let scene = open(name).expect("built-in scene");
         let world = scene.world(0.0);
-        let bvh = Bvh::build(&world.triangles);
+        let bvh = Bvh::for_world(&world);
         let rs = bounce::reference::Settings {
             width: 64,
             height: 64,

@@ -44,7 +44,7 @@ fn main() -> anyhow::Result<()> {
                 if case == "camera" {
                     cam.position += glam::Vec3::new(0.004, 0.002, 0.0) * f as f32;
                 }
-                let bvh = Bvh::build(&world.triangles);
+                let bvh = Bvh::for_world(&world);
                 let em = Emitters::new(&world);
                 let pool = photons::shoot(&world, &bvh, &em, 4 * n, seed, 0);
                 let vp = importance::view_points(&world, &bvh, &cam, size, size, 256);

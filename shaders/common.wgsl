@@ -2,13 +2,23 @@
 // build time (see src/render/).
 
 // Must match `CameraU` in src/render/prepare.rs.
+// vec4s per scene triangle in `tris`. Must match `TRI_VEC4` in
+// src/render/scene.rs.
+const TRI_STRIDE: u32 = 8u;
+
 struct Camera {
     view_proj: mat4x4<f32>,
     // xyz: position
     position: vec4<f32>,
     // x, y: image size in pixels
     size: vec4<f32>,
+    // The inverse of view_proj, for the directions of pixels that miss.
+    inv_view_proj: mat4x4<f32>,
+    // The sky's zenith and horizon radiance (rgb; all 0 without a sky).
+    sky_zenith: vec4<f32>,
+    sky_horizon: vec4<f32>,
 }
+
 
 // One shadow view (a cube face, a hemicube half-face or an orthographic map).
 // Must match `GpuView` in src/render/shadow.rs.

@@ -107,7 +107,7 @@ fn emitted_residual(x: vec3<f32>, n: vec3<f32>, state: ptr<function, u32>) -> ve
     let su = sqrt(u1);
     let b1 = 1.0 - su;
     let b2 = u2 * su;
-    let t = tri * 7u;
+    let t = tri * TRI_STRIDE;
     let p0 = tris[t].xyz;
     let p1 = tris[t + 1u].xyz;
     let p2 = tris[t + 2u].xyz;

@@ -19,7 +19,8 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let i = u32(pi);
     let px = gbuf[i];
     if (px.position.w == 0.0) {
-        direct[i] = vec4<f32>(0.0);
+        // Background: the sky (resolve.wgsl), or black.
+        direct[i] = vec4<f32>(px.emission.rgb, 0.0);
         return;
     }
     let x = px.position.xyz;

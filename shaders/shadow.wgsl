@@ -1,26 +1,39 @@
 // Shadow atlas: depth of the scene from one shadow view per draw (reversed
 // Z), and the id of the surface seen (`surfaces` in src/render/scene.rs).
 // The view is bound with a dynamic offset; the viewport and scissor select
-// its tile.
+// its tile. Alpha-tested triangles discard their holes.
 
 @group(0) @binding(0) var<uniform> view: View;
-// The scene's triangles, 7 vec4 each; the surface id is the bits of [6].y.
+// The scene's triangles, TRI_STRIDE vec4 each; the surface id is the bits of [6].y.
 @group(0) @binding(1) var<storage, read> tris: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> materials: array<Material>;
+@group(0) @binding(3) var textures: texture_2d_array<f32>;
+@group(0) @binding(4) var tex_sampler: sampler;
 
 struct VOut {
     @builtin(position) clip: vec4<f32>,
     @location(0) @interpolate(flat) surface: u32,
+    @location(1) bary: vec2<f32>,
+    // Triangle + 1 if alpha-tested, else 0.
+    @location(2) @interpolate(flat) masked: u32,
 }
 
 @vertex
 fn vs(@location(0) pos: vec3<f32>, @builtin(vertex_index) vi: u32) -> VOut {
     var out: VOut;
     out.clip = view.view_proj * vec4<f32>(pos, 1.0);
-    out.surface = bitcast<u32>(tris[(vi / 3u) * 7u + 6u].y);
+    let tri = vi / 3u;
+    out.surface = bitcast<u32>(tris[tri * TRI_STRIDE + 6u].y);
+    let k = vi % 3u;
+    out.bary = vec2<f32>(select(0.0, 1.0, k == 1u), select(0.0, 1.0, k == 2u));
+    out.masked = select(0u, tri + 1u, tri_masked(tri));
     return out;
 }
 
 @fragment
 fn fs(in: VOut) -> @location(0) vec4<u32> {
+    if (in.masked != 0u && is_hole(in.masked - 1u, in.bary.x, in.bary.y)) {
+        discard;
+    }
     return vec4<u32>(in.surface, 0u, 0u, 0u);
 }

@@ -33,6 +33,8 @@ pub mod salt {
     pub const CDF: u64 = 0x6364_665f_7361_6d70;
     /// "compens8": the bias compensation's per-frame key.
     pub const COMPENSATE: u64 = 0x636f_6d70_656e_7338;
+    /// "sky_latt": the sky's directions per accumulated frame.
+    pub const SKY: u64 = 0x736b_795f_6c61_7474;
 }
 
 /// A seeded stream for one-off uses (tests, generators).

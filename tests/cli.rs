@@ -136,8 +136,15 @@ fn unsupported_features_are_reported_in_one_line() {
     let lines: Vec<&str> = e.lines().filter(|l| l.contains("ignored")).collect();
     assert_eq!(lines.len(), 1, "{e}");
     assert!(lines[0].contains("skins"));
-    // No light: a warning, and the render is black but succeeds.
-    assert!(e.contains("no light"));
+    // No light of its own: the default sky and sun, said in one note, and
+    // `info` lists them.
+    assert_eq!(e.matches("added the default").count(), 1, "{e}");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("sky ") && out.contains("sun at azimuth"),
+        "{out}"
+    );
+    // Without the default: a warning, and the render is black but succeeds.
     let o = bounce(
         &[
             "reference",
@@ -148,16 +155,65 @@ fn unsupported_features_are_reported_in_one_line() {
             "1",
             "--out",
             "s.exr",
+            "--no-default-light",
         ],
         &dir,
     );
     assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no light"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("added the default"));
     assert_eq!(
         bounce::frame::Frame::read_exr(&dir.join("s.exr"))
             .unwrap()
             .mean(),
         0.0
     );
+}
+
+/// Every Khronos sample renders non-black out of the box on the GPU, with
+/// the default light's note; a file with its own light (the Cornell box)
+/// gets no default. Fails if the default is not added (the samples have no
+/// light) or the sky does not reach the image.
+#[test]
+fn khronos_samples_are_lit_by_default() {
+    let dir = temp_dir("cli-samples");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(samples_dir()).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "gltf") {
+            continue;
+        }
+        let stem = path.file_stem().unwrap().to_string_lossy().into_owned();
+        let o = bounce(
+            &[
+                "render",
+                path.to_str().unwrap(),
+                "--size",
+                "16x16",
+                "--vpls",
+                "16",
+                "--out",
+                &stem,
+            ],
+            &dir,
+        );
+        assert!(o.status.success(), "{stem}: {}", stderr(&o));
+        assert_eq!(
+            stderr(&o).matches("added the default").count(),
+            1,
+            "{stem}: {}",
+            stderr(&o)
+        );
+        let img =
+            bounce::frame::Frame::read_exr(&dir.join(format!("{stem}/frame_0000.exr"))).unwrap();
+        assert!(img.is_finite() && img.mean() > 0.0, "{stem} renders black");
+        seen += 1;
+    }
+    assert!(seen >= 10, "only {seen} samples");
+    let o = bounce(&["info", "cornell_box"], &dir);
+    assert!(o.status.success());
+    assert!(!stderr(&o).contains("added the default"), "{}", stderr(&o));
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("sky "));
 }
 
 #[test]

@@ -96,7 +96,7 @@ impl Case {
             .map(|i| {
                 let (mut w, c) = self.frame(i);
                 w.cameras = vec![c];
-                let bvh = bounce::trace::Bvh::build(&w.triangles);
+                let bvh = bounce::trace::Bvh::for_world(&w);
                 let s = bounce::reference::Settings {
                     width: SIZE,
                     height: SIZE,

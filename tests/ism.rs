@@ -44,7 +44,7 @@ fn points_are_sampled_by_area() {
     };
     let tris: Vec<[Vec3; 3]> =
         [quad(Vec3::ZERO, 1.0), quad(Vec3::new(5.0, 0.0, 0.0), 2.0)].concat();
-    let pts = sample_points(&tris, 200_000, 3);
+    let pts = sample_points(&tris, 200_000, 3, &|_, _| false);
     assert_eq!(pts.len(), 200_000);
     let large = pts.iter().filter(|p| p.tri >= 2).count() as f64 / pts.len() as f64;
     eprintln!("share on the 4 m² quad: {large:.4}");
@@ -83,10 +83,11 @@ fn animated_nodes_move_their_points() {
         let world = scene.world(t);
         r.render(&world, &world.camera(None)).unwrap();
         let gpu = r.ism_points().unwrap();
-        let cpu: Vec<Vec3> = sample_points(&world.triangles, point_set_size(256), s.seed)
-            .iter()
-            .map(|p| p.position(&world.triangles))
-            .collect();
+        let cpu: Vec<Vec3> =
+            sample_points(&world.triangles, point_set_size(256), s.seed, &|_, _| false)
+                .iter()
+                .map(|p| p.position(&world.triangles))
+                .collect();
         assert_eq!(gpu.len(), cpu.len());
         let worst = gpu
             .iter()

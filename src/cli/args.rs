@@ -60,7 +60,39 @@ pub enum Command {
         /// A .gltf/.glb file or a built-in scene name.
         #[arg(default_value = DEFAULT_SCENE)]
         scene: String,
+        #[command(flatten)]
+        light: LightArgs,
     },
+}
+
+/// Light from outside the file (README, Sky, sun and the default light).
+#[derive(Args, Debug, Clone, Copy, Default)]
+pub struct LightArgs {
+    /// Sky light, added to the file's lights: a uniform radiance R,G,B, or
+    /// ZENITH:HORIZON as R,G,B:R,G,B (a gradient up from the horizon; the
+    /// horizon's colour below it), in W·sr⁻¹·m⁻² like emission. A
+    /// horizontal surface under a uniform sky L receives πL W/m².
+    #[arg(long, value_name = "R,G,B[:R,G,B]")]
+    pub sky: Option<crate::scene::Sky>,
+    /// Sun, a directional light added to the file's lights: AZIMUTH
+    /// (degrees from +Z towards +X), ELEVATION (degrees above the horizon),
+    /// IRRADIANCE (W/m² on a surface facing it), optional colour R,G,B.
+    #[arg(long, value_name = "AZ,EL,IRR[,R,G,B]", allow_hyphen_values = true)]
+    pub sun: Option<crate::scene::Sun>,
+    /// Do not light a file that has no light of its own (it gets a default
+    /// sky and sun otherwise, printed as a note).
+    #[arg(long)]
+    pub no_default_light: bool,
+}
+
+impl LightArgs {
+    pub fn request(&self) -> crate::scene::lighting::Request {
+        crate::scene::lighting::Request {
+            sky: self.sky,
+            sun: self.sun,
+            no_default: self.no_default_light,
+        }
+    }
 }
 
 #[derive(Args, Debug)]
@@ -68,6 +100,8 @@ pub struct ReferenceArgs {
     /// A .gltf/.glb file or a built-in scene name.
     #[arg(default_value = DEFAULT_SCENE)]
     pub scene: String,
+    #[command(flatten)]
+    pub light: LightArgs,
     /// Samples per pixel.
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u32).range(1..=MAX_SPP))]
     pub spp: u32,
@@ -118,6 +152,8 @@ pub struct ViewArgs {
     /// A .gltf/.glb file or a built-in scene name.
     #[arg(default_value = DEFAULT_SCENE)]
     pub scene: String,
+    #[command(flatten)]
+    pub light: LightArgs,
     /// Window size in pixels, WIDTHxHEIGHT.
     #[arg(long, default_value = "960x540", value_parser = frame::parse_size)]
     pub size: (u32, u32),
@@ -162,6 +198,8 @@ pub struct RenderArgs {
     /// A .gltf/.glb file or a built-in scene name.
     #[arg(default_value = DEFAULT_SCENE)]
     pub scene: String,
+    #[command(flatten)]
+    pub light: LightArgs,
     /// Number of frames.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=MAX_FRAMES))]
     pub frames: u32,

@@ -20,6 +20,8 @@ pub struct BenchArgs {
     /// A .gltf/.glb file or a built-in scene name.
     #[arg(default_value = "cornell_box_animated")]
     scene: String,
+    #[command(flatten)]
+    light: super::args::LightArgs,
     /// VPL counts to sweep (comma-separated).
     #[arg(
         long,
@@ -115,7 +117,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             MAX_HELD_BYTES >> 30
         );
     }
-    let scene = super::load_scene(&a.scene)?;
+    let scene = super::load_lit(&a.scene, &a.light)?;
     let times: Vec<f32> = (0..a.frames).map(|i| i as f32 / a.fps).collect();
     let pb = super::progress_bar(
         (times.len() * h as usize) as u64,
@@ -133,7 +135,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let mut refs: Vec<Frame> = Vec::new();
     for &t in &times {
         let world = scene.world(t);
-        let bvh = Bvh::build(&world.triangles);
+        let bvh = Bvh::for_world(&world);
         refs.push(reference::render(&world, &bvh, &rs, &|| pb.inc(1))?);
     }
     pb.finish_and_clear();

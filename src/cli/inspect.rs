@@ -1,6 +1,6 @@
 //! `bounce info`, `compare` and `flicker`: commands that read and report.
 
-use super::{load_scene, warn_if_dark};
+use super::warn_if_dark;
 use crate::frame::{self, Frame};
 use crate::scene;
 use anyhow::{Context as _, Result, bail};
@@ -80,8 +80,8 @@ pub fn compare(test: &Path, reference: &Path) -> Result<()> {
     Ok(())
 }
 
-pub fn info(spec: &str) -> Result<()> {
-    let scene = load_scene(spec)?;
+pub fn info(spec: &str, light: &super::args::LightArgs) -> Result<()> {
+    let scene = super::load_lit(spec, light)?;
     let world = scene.world(0.0);
     let emitters = scene::emitters::Emitters::new(&world);
     println!("scene      {}", scene.name);
@@ -93,7 +93,16 @@ pub fn info(spec: &str) -> Result<()> {
         emitters.count(),
         emitters.power()
     );
-    println!("lights     {} punctual", world.lights.len());
+    let lines = scene.light_lines();
+    match lines.split_first() {
+        None => println!("lights     none"),
+        Some((first, rest)) => {
+            println!("lights     {first}");
+            for l in rest {
+                println!("           {l}");
+            }
+        }
+    }
     println!("cameras    {} perspective", world.cameras.len());
     println!("animation  {:.3} s", scene.duration());
     let (lo, hi) = world.bounds;

@@ -79,7 +79,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Render(a)) => render::run(a),
         Some(Command::Reference(a)) => reference::run(a),
         Some(Command::Compare { test, reference }) => inspect::compare(&test, &reference),
-        Some(Command::Info { scene }) => inspect::info(&scene),
+        Some(Command::Info { scene, light }) => inspect::info(&scene, &light),
         Some(Command::Bench(a)) => bench::run(a),
         Some(Command::Flicker { dir, reference }) => inspect::flicker(&dir, reference.as_deref()),
     }
@@ -126,12 +126,28 @@ pub fn load_scene(spec: &str) -> Result<Scene> {
     Ok(scene)
 }
 
-/// Loads a scene, instances it at time `t` and checks `--camera`.
-fn open_at(spec: &str, t: f32, camera: Option<usize>) -> Result<(Scene, World)> {
+/// Loads a scene and adds the light `--sky`, `--sun` and the default ask
+/// for, printing the note if a default was added.
+pub fn load_lit(spec: &str, light: &args::LightArgs) -> Result<Scene> {
+    let mut scene = load_scene(spec)?;
+    if let Some(note) = scene.apply_lighting(&light.request()) {
+        eprintln!("note: {}: {note}", scene.name);
+    }
+    Ok(scene)
+}
+
+/// Loads a scene with its light, instances it at time `t` and checks
+/// `--camera`.
+fn open_at(
+    spec: &str,
+    light: &args::LightArgs,
+    t: f32,
+    camera: Option<usize>,
+) -> Result<(Scene, World)> {
     if !t.is_finite() {
         bail!("the scene time must be a finite number of seconds");
     }
-    let scene = load_scene(spec)?;
+    let scene = load_lit(spec, light)?;
     let world = scene.world(t);
     warn_if_dark(&scene, &world);
     if let Some(c) = camera
@@ -148,7 +164,7 @@ fn open_at(spec: &str, t: f32, camera: Option<usize>) -> Result<(Scene, World)> 
 fn warn_if_dark(scene: &Scene, world: &World) {
     if !world.has_light() {
         eprintln!(
-            "warning: {}: the scene has no light (no emissive surface, no punctual light); it renders black",
+            "warning: {}: the scene has no light (no emissive surface, no punctual light, no sky or sun); it renders black",
             scene.name
         );
     }

@@ -43,7 +43,7 @@ pub fn run(a: ReferenceArgs) -> Result<()> {
         frame::check_overwrite(e, a.force)?;
         frame::check_overwrite(p, a.force)?;
     }
-    let (scene, world0) = open_at(&a.scene, a.time, a.camera)?;
+    let (scene, world0) = open_at(&a.scene, &a.light, a.time, a.camera)?;
     let (width, height) = a.size;
     let settings = Settings {
         width,
@@ -72,7 +72,7 @@ pub fn run(a: ReferenceArgs) -> Result<()> {
             scene.world(*t)
         };
         triangles = world.triangles.len();
-        let bvh = Bvh::build(&world.triangles);
+        let bvh = Bvh::for_world(&world);
         let img = reference::render(&world, &bvh, &settings, &|| pb.inc(1))?;
         img.write_exr(exr, a.force)?;
         img.write_png(png, a.exposure, a.force)?;

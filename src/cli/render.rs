@@ -36,7 +36,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
         }
     }
     let settings = a.r.settings(a.size, a.accumulate)?;
-    let (scene, world0) = open_at(&a.scene, a.start, a.camera)?;
+    let (scene, world0) = open_at(&a.scene, &a.light, a.start, a.camera)?;
     if a.accumulate && scene.is_animated() && a.frames > 1 {
         eprintln!(
             "warning: --accumulate averages frames; the scene's animation is held at --start"

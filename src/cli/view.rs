@@ -19,7 +19,7 @@ pub fn run(a: ViewArgs) -> Result<()> {
         );
     }
     let settings = a.r.settings(a.size, false)?;
-    let (scene, world) = open_at(&a.scene, a.time, a.camera)?;
+    let (scene, world) = open_at(&a.scene, &a.light, a.time, a.camera)?;
     let opts = crate::app::Options {
         size: a.size,
         scale: a.scale,

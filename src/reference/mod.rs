@@ -3,7 +3,8 @@
 //!
 //! Lambertian surfaces only. At each vertex: emission (front faces only),
 //! next-event estimation towards one area-light point chosen by power and
-//! towards every punctual light, then a cosine-sampled continuation. Area
+//! towards every punctual light (the sun among them), then a cosine-sampled
+//! continuation; a ray that escapes sees the sky. Area
 //! lights combine NEE and BSDF hits with the power heuristic (MIS). Russian
 //! roulette from the fourth vertex keeps infinite-bounce paths unbiased.
 //! Pixels are box-filtered: each sample is uniform over the pixel's area.
@@ -84,7 +85,16 @@ impl<'a> Context<'a> {
         // Solid-angle pdf of the direction sampled at the previous vertex (None: camera).
         let mut prev_pdf: Option<f32> = None;
         let mut depth = 0u32;
-        while let Some(hit) = self.bvh.intersect(&ray, f32::INFINITY) {
+        loop {
+            let Some(hit) = self.bvh.intersect(&ray, f32::INFINITY) else {
+                // Escaped: the sky. Camera rays see it; continuation rays
+                // are cosine-sampled, so this is the sky's estimate by
+                // cosine sampling (no NEE towards it).
+                if let Some(sky) = &world.sky {
+                    l += thr * sky.radiance(ray.dir.normalize());
+                }
+                break;
+            };
             let tri = hit.tri as usize;
             let t = &world.triangles[tri];
             let ng = geometric_normal(t);
@@ -114,7 +124,7 @@ impl<'a> Context<'a> {
             if depth >= max {
                 break;
             }
-            let albedo = world.albedo(tri, uv);
+            let albedo = world.albedo(tri, hit.b);
             if albedo.max_element() <= 0.0 {
                 break;
             }

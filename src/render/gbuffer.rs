@@ -12,7 +12,8 @@ use wgpu::ShaderStages as S;
 
 pub const RASTER_SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
-    include_str!("../../shaders/gbuffer.wgsl")
+    include_str!("../../shaders/gbuffer.wgsl"),
+    include_str!("../../shaders/material.wgsl")
 );
 pub const RESOLVE_SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
@@ -55,7 +56,18 @@ impl GBufferPass {
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("gbuffer raster"),
-                entries: &[uniform(0, false, S::VERTEX)],
+                entries: &[
+                    uniform(0, false, S::VERTEX),
+                    storage(1, true, S::VERTEX_FRAGMENT),
+                    storage(2, true, S::FRAGMENT),
+                    texture(
+                        3,
+                        wgpu::TextureSampleType::Float { filterable: true },
+                        wgpu::TextureViewDimension::D2Array,
+                        S::FRAGMENT,
+                    ),
+                    sampler(4, wgpu::SamplerBindingType::Filtering, S::FRAGMENT),
+                ],
             });
         let raster = position_pipeline(
             gpu,
@@ -66,7 +78,18 @@ impl GBufferPass {
             wgpu::CompareFunction::Less,
             Some(VIS_FORMAT),
         );
-        let raster_bg = bind_group(gpu, "gbuffer raster", &bgl, &[Res::Buf(&targets.camera)]);
+        let raster_bg = bind_group(
+            gpu,
+            "gbuffer raster",
+            &bgl,
+            &[
+                Res::Buf(&targets.camera),
+                Res::Buf(&scene.triangles),
+                Res::Buf(&scene.materials),
+                Res::View(&scene.texture_view),
+                Res::Sampler(&scene.sampler),
+            ],
+        );
 
         let (resolve, rbgl) = compute_pipeline(
             gpu,

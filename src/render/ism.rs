@@ -30,6 +30,7 @@ use crate::gpu::layout::*;
 use crate::gpu::timer::Timer;
 use crate::gpu::{CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipelines};
 use crate::sampling::{self, Distribution, uniform2};
+use crate::scene::World;
 use glam::{Vec2, Vec3};
 use wgpu::ShaderStages as S;
 
@@ -97,7 +98,15 @@ impl Point {
 }
 
 /// `count` independent points uniform by area over `triangles`, seeded.
-pub fn sample_points(triangles: &[[Vec3; 3]], count: usize, seed: u64) -> Vec<Point> {
+///
+/// Points that fall in the holes of alpha-tested surfaces (`hole(tri, b)`)
+/// are dropped: the holes cast no shadow.
+pub fn sample_points(
+    triangles: &[[Vec3; 3]],
+    count: usize,
+    seed: u64,
+    hole: &dyn Fn(u32, Vec2) -> bool,
+) -> Vec<Point> {
     let areas = Distribution::new(triangles.iter().map(|t| area(t) as f64));
     let mut rng = sampling::stream(seed ^ SALT, 0);
     (0..count)
@@ -105,7 +114,7 @@ pub fn sample_points(triangles: &[[Vec3; 3]], count: usize, seed: u64) -> Vec<Po
             let u = sampling::uniform(&mut rng);
             let b = sampling::uniform_triangle(uniform2(&mut rng));
             let (tri, _) = areas.sample(u)?;
-            Some(Point { tri: tri as u32, b })
+            (!hole(tri as u32, b)).then_some(Point { tri: tri as u32, b })
         })
         .collect()
 }
@@ -267,14 +276,15 @@ impl IsmPass {
 
     /// Samples the point set for subsets of `per_vpl` points, if it has not
     /// been sampled for that size.
-    fn ensure_points(&mut self, gpu: &Gpu, triangles: &[[Vec3; 3]], per_vpl: usize, seed: u64) {
+    fn ensure_points(&mut self, gpu: &Gpu, world: &World, per_vpl: usize, seed: u64) {
         // A scene without triangles has no points, and is not resampled
         // every frame for it.
         if self.sampled == Some((per_vpl, seed)) {
             return;
         }
         self.sampled = Some((per_vpl, seed));
-        let pts = sample_points(triangles, point_set_size(per_vpl), seed);
+        let hole = |t: u32, b: Vec2| world.is_hole(t as usize, b);
+        let pts = sample_points(&world.triangles, point_set_size(per_vpl), seed, &hole);
         let data: Vec<[u32; 4]> = pts
             .iter()
             .map(|p| [p.tri, p.b.x.to_bits(), p.b.y.to_bits(), 0])
@@ -288,7 +298,7 @@ impl IsmPass {
                 .write_buffer(&self.samples, 0, bytemuck::cast_slice(&data));
         }
         self.point_count = data.len();
-        let a: f64 = triangles.iter().map(|t| area(t) as f64).sum();
+        let a: f64 = world.triangles.iter().map(|t| area(t) as f64).sum();
         self.spacing = (a / per_vpl.max(1) as f64).sqrt() as f32;
         self.stale = true;
         self.generation += 1;
@@ -300,7 +310,7 @@ impl IsmPass {
     pub fn prepare(
         &mut self,
         gpu: &Gpu,
-        triangles: &[[Vec3; 3]],
+        world: &World,
         vpls: &[(VplFrame, usize)],
         res: u32,
         per_vpl: usize,
@@ -310,7 +320,7 @@ impl IsmPass {
         if vpls.is_empty() {
             return self.layout;
         }
-        self.ensure_points(gpu, triangles, per_vpl, seed);
+        self.ensure_points(gpu, world, per_vpl, seed);
         let mut res = res.next_power_of_two().clamp(4, MAX_RES);
         let (mut levels, mut stride) = self::levels(res);
         while res > 4 && vpls.len() as u64 * stride as u64 * 4 > self.max_binding {

@@ -150,7 +150,8 @@ impl Renderer {
     ) -> Result<Self, RenderError> {
         settings.validate()?;
         let gscene = GpuScene::new(&gpu, scene, world)?;
-        let targets = Targets::new(&gpu, settings.width, settings.height, world.lights.len())?;
+        let lights = prepare::light_count(world);
+        let targets = Targets::new(&gpu, settings.width, settings.height, lights)?;
         let gbuffer = gbuffer::GBufferPass::new(&gpu, &gscene, &targets)?;
         let shadow = ShadowPass::new(&gpu, &gscene)?;
         let ism = ism::IsmPass::new(&gpu)?;
@@ -164,7 +165,7 @@ impl Renderer {
         let edges = edges::EdgesPass::new(&gpu, indirect.chunk())?;
         let filter = filter::FilterPass::new(&gpu)?;
         let timer = Timer::new(&gpu);
-        let bvh = Bvh::build(&world.triangles);
+        let bvh = Bvh::for_world(&world);
         Ok(Self {
             vpl: VplStage::new(settings.sampler, settings.seed, settings.mh_rate),
             gpu_bvh: GpuBvh::new(&gpu, &bvh),
@@ -452,17 +453,22 @@ impl Renderer {
         self.exact_vpls = exact_frames.len();
         let ism = self.ism.prepare(
             gpu,
-            &world.triangles,
+            world,
             &ism_vpls,
             s.vpl_shadow_res,
             s.ism_points as usize,
             s.seed,
         );
+        // The sky's directions are drawn afresh every frame when accumulating.
+        let sky_frame = s.accumulate.then_some(self.frames);
+        let mut lights = prepare::frame_lights(world, sky_frame);
+        lights.truncate(t.light_capacity());
+        let sky_lights = lights.len().saturating_sub(world.lights.len());
         let layout = self.shadow.prepare(
             gpu,
             &self.scene,
             &exact_frames,
-            &world.lights,
+            (&lights, sky_lights),
             world.bounding_sphere(),
             (s.vpl_shadow_res, s.light_shadow_res),
         )?;
@@ -480,7 +486,7 @@ impl Renderer {
         let (vpls, subsets) = prepare::gpu_vpls(sel, &frames, &shadows, (k, rotation));
         self.indirect
             .prepare(gpu, &vpls, &subsets, k, (&layout, &ism), world.ray_offset());
-        prepare::upload_lights(gpu, t, world, &layout);
+        prepare::upload_lights(gpu, t, &lights, &layout);
         let g_max = self.g_max(s.clamp);
         if let Some(c) = &mut self.compensate {
             // Still views keep their pattern; accumulating, every frame
@@ -502,12 +508,12 @@ impl Renderer {
         } else {
             glam::Vec2::ZERO
         };
-        prepare::upload_camera(gpu, t, camera, jitter);
+        prepare::upload_camera(gpu, t, camera, jitter, world.sky);
         prepare::upload_shading(
             gpu,
             t,
             &prepare::Shading {
-                lights: world.lights.len(),
+                lights: lights.len(),
                 g_max: if s.clamp > 0.0 {
                     self.g_max(s.clamp)
                 } else {

@@ -8,7 +8,7 @@ use super::settings::{HYBRID_EXACT_SHARE, Visibility};
 use super::shadow::{Layout, VplFrame};
 use crate::gpu::{Gpu, GpuError};
 use crate::sampling;
-use crate::scene::{Camera, World, WorldLightKind};
+use crate::scene::{Camera, Sky, World, WorldLight, WorldLightKind};
 use crate::vpl::stage::Selection;
 use glam::{Mat4, Vec2, Vec3};
 
@@ -43,8 +43,11 @@ pub struct CameraU {
     view_proj: [f32; 16],
     position: [f32; 4],
     size: [f32; 4],
+    inv_view_proj: [f32; 16],
+    sky_zenith: [f32; 4],
+    sky_horizon: [f32; 4],
 }
-pub const CAMERA_SIZE: usize = 96;
+pub const CAMERA_SIZE: usize = 192;
 const _: () = assert!(std::mem::size_of::<CameraU>() == CAMERA_SIZE);
 
 /// Must match `Shading` in `shaders/common.wgsl`.
@@ -270,10 +273,65 @@ pub fn gpu_vpls(
     (vpls, subsets)
 }
 
-/// Uploads the punctual lights with their first shadow view.
-pub fn upload_lights(gpu: &Gpu, t: &Targets, world: &World, layout: &Layout) {
-    let lights: Vec<GpuLight> = world
-        .lights
+/// Directions the sky's direct light on the GPU is gathered from: each a
+/// directional light with its own shadow map (README, Sky, sun and the
+/// default light). The photons sample the sky itself, not these.
+pub const SKY_DIRECTIONS: usize = 32;
+
+/// The lights the GPU shades with: the world's (the sun among them), then
+/// the sky as [`SKY_DIRECTIONS`] directional lights, drawn by the sky's own
+/// sampling density from K strata of its first coordinate (times a golden-
+/// ratio lattice in the second). Each carries `L(ω) / (K p(ω))`, so their
+/// sum estimates ∫ L(ω) cos dω. Without `frame` (a coherent sequence) and
+/// in accumulated frame 0 the strata's midpoints are used, which is exact
+/// for a lone horizontal surface under a uniform sky; in later accumulated
+/// frames each stratum is jittered and the lattice turned (seeded), so that
+/// the running mean converges to the sky's integral.
+pub fn frame_lights(world: &World, frame: Option<u64>) -> Vec<WorldLight> {
+    let mut lights = world.lights.clone();
+    let Some(sky) = &world.sky else {
+        return lights;
+    };
+    let k = SKY_DIRECTIONS;
+    let golden = 0.618_034_f32;
+    let mut rng = match frame {
+        Some(f) if f > 0 => Some(sampling::stream(sampling::salt::SKY, f)),
+        _ => None,
+    };
+    let turn = rng.as_mut().map_or(0.0, |r| sampling::uniform(r));
+    for i in 0..k {
+        let jitter = rng.as_mut().map_or(0.5, |r| sampling::uniform(r));
+        let u = Vec2::new(
+            (i as f32 + jitter) / k as f32,
+            (i as f32 * golden + turn).fract(),
+        );
+        let (w, pdf) = sky.sample(u);
+        let e = sky.radiance(w) / (k as f32 * pdf.max(1e-12));
+        if e.max_element() > 0.0 && e.is_finite() {
+            lights.push(WorldLight {
+                kind: WorldLightKind::Directional,
+                position: Vec3::ZERO,
+                direction: -w,
+                intensity: e,
+            });
+        }
+    }
+    lights
+}
+
+/// The most lights [`frame_lights`] gives for `world`.
+pub fn light_count(world: &World) -> usize {
+    world.lights.len()
+        + if world.sky.is_some() {
+            SKY_DIRECTIONS
+        } else {
+            0
+        }
+}
+
+/// Uploads the lights with their first shadow view.
+pub fn upload_lights(gpu: &Gpu, t: &Targets, lights: &[WorldLight], layout: &Layout) {
+    let lights: Vec<GpuLight> = lights
         .iter()
         .zip(&layout.light_views)
         .map(|(l, &first)| {
@@ -299,8 +357,9 @@ pub fn upload_lights(gpu: &Gpu, t: &Targets, world: &World, layout: &Layout) {
     }
 }
 
-/// Uploads the camera, its projection shifted by `jitter` pixels.
-pub fn upload_camera(gpu: &Gpu, t: &Targets, camera: &Camera, jitter: Vec2) {
+/// Uploads the camera, its projection shifted by `jitter` pixels, and the
+/// sky that pixels which miss the scene see.
+pub fn upload_camera(gpu: &Gpu, t: &Targets, camera: &Camera, jitter: Vec2, sky: Option<Sky>) {
     let (w, h) = t.size;
     let aspect = w as f32 / h as f32;
     let znear = camera.znear.max(1e-6);
@@ -316,10 +375,15 @@ pub fn upload_camera(gpu: &Gpu, t: &Targets, camera: &Camera, jitter: Vec2) {
         0.0,
     )) * proj;
     let view = projection::look_to(camera.position, camera.forward, camera.up);
+    let vp = proj * view;
+    let sky = sky.unwrap_or(Sky::uniform(Vec3::ZERO));
     let cam = CameraU {
-        view_proj: (proj * view).to_cols_array(),
+        view_proj: vp.to_cols_array(),
         position: camera.position.extend(1.0).to_array(),
         size: [w as f32, h as f32, 0.0, 0.0],
+        inv_view_proj: vp.inverse().to_cols_array(),
+        sky_zenith: sky.zenith.extend(0.0).to_array(),
+        sky_horizon: sky.horizon.extend(0.0).to_array(),
     };
     gpu.queue
         .write_buffer(&t.camera, 0, bytemuck::bytes_of(&cam));

@@ -10,7 +10,7 @@ use glam::{Vec2, Vec4};
 /// Layer size of the texture array; larger textures are resampled down.
 pub const MAX_TEXTURE_SIZE: u32 = 1024;
 
-/// Must match `Material` in `shaders/resolve.wgsl`.
+/// Must match `Material` in `shaders/material.wgsl`.
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
 struct GpuMaterial {
@@ -21,10 +21,14 @@ struct GpuMaterial {
 pub const MATERIAL_SIZE: usize = 48;
 const _: () = assert!(std::mem::size_of::<GpuMaterial>() == MATERIAL_SIZE);
 
+/// vec4s per triangle in [`GpuScene::triangles`]. Must match `TRI_STRIDE`
+/// in `shaders/common.wgsl`.
+pub const TRI_VEC4: usize = 8;
+
 pub struct GpuScene {
     /// Triangle-soup positions (3 vertices per triangle).
     pub vertices: wgpu::Buffer,
-    /// 7 vec4 per triangle, see `shaders/resolve.wgsl`.
+    /// [`TRI_VEC4`] vec4 per triangle, see `shaders/resolve.wgsl`.
     pub triangles: wgpu::Buffer,
     pub materials: wgpu::Buffer,
     pub textures: wgpu::Texture,
@@ -64,7 +68,7 @@ impl GpuScene {
         let limits = gpu.limits();
         let n = world.triangles.len();
         let vsize = (n * 36) as u64;
-        let tsize = (n * 7 * 16) as u64;
+        let tsize = (n * TRI_VEC4 * 16) as u64;
         let largest = vsize.max(tsize);
         if largest > limits.max_buffer_size || tsize > limits.max_storage_buffer_binding_size {
             return Err(GpuError::Unsupported(format!(
@@ -134,7 +138,8 @@ impl GpuScene {
                             (crate::frame::linear_to_srgb(v.clamp(0.0, 1.0)) * 255.0 + 0.5) as u8,
                         );
                     }
-                    texels.push(255);
+                    let a = t.sample_alpha_wrapped(uv, Wrap::Clamp, Wrap::Clamp);
+                    texels.push((a.clamp(0.0, 1.0) * 255.0 + 0.5) as u8);
                 }
             }
             gpu.queue.write_texture(
@@ -180,8 +185,9 @@ impl GpuScene {
             .materials
             .iter()
             .map(|m| GpuMaterial {
-                albedo: m.albedo.extend(0.0).to_array(),
-                emission: m.emission.extend(0.0).to_array(),
+                // w: alpha, and the alpha cutoff (0 never cuts).
+                albedo: m.albedo.extend(m.alpha).to_array(),
+                emission: m.emission.extend(m.alpha_cutoff.unwrap_or(0.0)).to_array(),
                 tex: [
                     layer(m.albedo_texture),
                     layer(m.emission_texture),
@@ -239,7 +245,7 @@ impl GpuScene {
             let tris = &world.triangles[a..b];
             gpu.queue
                 .write_buffer(&self.vertices, (a * 36) as u64, bytemuck::cast_slice(tris));
-            let mut data: Vec<Vec4> = Vec::with_capacity(tris.len() * 7);
+            let mut data: Vec<Vec4> = Vec::with_capacity(tris.len() * TRI_VEC4);
             for ((t, s), &id) in tris
                 .iter()
                 .zip(&world.shading[a..b])
@@ -253,6 +259,10 @@ impl GpuScene {
                 data.push(s.normals[1].extend(s.uvs[1].y));
                 data.push(s.normals[2].extend(s.uvs[2].x));
                 data.push(Vec4::new(s.uvs[2].y, f32::from_bits(id), 0.0, 0.0));
+                let masked = u32::from(world.is_masked_material(s.material));
+                data.push(Vec4::from_array(
+                    [s.colors[0], s.colors[1], s.colors[2], masked].map(f32::from_bits),
+                ));
                 if planes.last().is_none_or(|&(last, _)| last != id) {
                     let n = crate::trace::geometric_normal(t);
                     planes.push((id, n.extend(n.dot(t[0]))));
@@ -260,7 +270,7 @@ impl GpuScene {
             }
             gpu.queue.write_buffer(
                 &self.triangles,
-                (a * 7 * 16) as u64,
+                (a * TRI_VEC4 * 16) as u64,
                 bytemuck::cast_slice(&data),
             );
             self.uploaded[a..b].copy_from_slice(tris);

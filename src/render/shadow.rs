@@ -30,7 +30,8 @@ use wgpu::ShaderStages as S;
 
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
-    include_str!("../../shaders/shadow.wgsl")
+    include_str!("../../shaders/shadow.wgsl"),
+    include_str!("../../shaders/material.wgsl")
 );
 
 pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
@@ -217,7 +218,18 @@ impl ShadowPass {
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("shadow"),
-                entries: &[uniform(0, true, S::VERTEX), storage(1, true, S::VERTEX)],
+                entries: &[
+                    uniform(0, true, S::VERTEX),
+                    storage(1, true, S::VERTEX_FRAGMENT),
+                    storage(2, true, S::FRAGMENT),
+                    texture(
+                        3,
+                        wgpu::TextureSampleType::Float { filterable: true },
+                        wgpu::TextureViewDimension::D2Array,
+                        S::FRAGMENT,
+                    ),
+                    sampler(4, wgpu::SamplerBindingType::Filtering, S::FRAGMENT),
+                ],
             });
         // Reversed Z: nearer is larger.
         let pipeline = position_pipeline(
@@ -293,6 +305,9 @@ impl ShadowPass {
         let res = [
             Res::BufSized(views, VIEW_STRIDE),
             Res::Buf(&scene.triangles),
+            Res::Buf(&scene.materials),
+            Res::View(&scene.texture_view),
+            Res::Sampler(&scene.sampler),
         ];
         bind_group(gpu, "shadow", bgl, &res)
     }
@@ -302,7 +317,8 @@ impl ShadowPass {
     }
 
     /// Lays out and uploads this frame's views: 5 per VPL (in VPL order,
-    /// starting at view 0), then each light's. `(centre, radius)` is the
+    /// starting at view 0), then each light's; the last `sky` lights are the
+    /// sky's directions, with maps half the size of a light's cube face. `(centre, radius)` is the
     /// scene's bounding sphere. `vpl_res` is the hemicube
     /// face size in texels, `light_res` a light's cube face size.
     pub fn prepare(
@@ -310,13 +326,15 @@ impl ShadowPass {
         gpu: &Gpu,
         scene: &GpuScene,
         vpls: &[VplFrame],
-        lights: &[WorldLight],
+        (lights, sky): (&[WorldLight], usize),
         (centre, radius): (Vec3, f32),
         (mut vpl_res, light_res): (u32, u32),
     ) -> Result<Layout, GpuError> {
         let near = NEAR * radius;
         let width = self.max_dim.min(4096);
         let light_res = light_res.min(width / 2).max(4);
+        // The sky's many directions share the light: smaller maps each.
+        let sky_res = (light_res / 2).max(4);
         // Shrink the VPL faces until the atlas fits the adapter.
         let (tiles, pos, height) = loop {
             let mut tiles = Vec::new();
@@ -332,8 +350,10 @@ impl ShadowPass {
                     });
                 }
             }
-            for l in lights {
-                let (n, r) = if l.kind == WorldLightKind::Directional {
+            for (i, l) in lights.iter().enumerate() {
+                let (n, r) = if i + sky >= lights.len() {
+                    (1, sky_res)
+                } else if l.kind == WorldLightKind::Directional {
                     (1, 2 * light_res)
                 } else {
                     (6, light_res)
@@ -405,9 +425,14 @@ impl ShadowPass {
             }
         }
         let mut firsts = Vec::with_capacity(lights.len());
-        for l in lights {
+        for (i, l) in lights.iter().enumerate() {
             firsts.push(out.len() as u32);
             if l.kind == WorldLightKind::Directional {
+                let res = if i + sky >= lights.len() {
+                    sky_res
+                } else {
+                    2 * light_res
+                };
                 let d = l.direction.normalize();
                 let up = if d.y.abs() < 0.9 { Vec3::Y } else { Vec3::X };
                 let view = look_to(centre - d * (2.0 * radius), d, up);
@@ -415,7 +440,7 @@ impl ShadowPass {
                     orthographic_reversed(-radius, radius, -radius, radius, 0.0, 4.0 * radius);
                 push(
                     proj * view,
-                    [0.0, 2.0 * radius / (2 * light_res) as f32, 0.0, 0.0],
+                    [0.0, 2.0 * radius / res as f32, 0.0, 0.0],
                     &mut out,
                 );
             } else {

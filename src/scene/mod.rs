@@ -15,11 +15,13 @@
 pub mod animation;
 pub mod emitters;
 pub mod generate;
+pub mod lighting;
 pub mod load;
 pub mod texture;
 
 use animation::{Animation, Trs};
 use glam::{DMat4, DVec3, Mat3, Mat4, Quat, Vec2, Vec3};
+pub use lighting::{Sky, Sun};
 pub use load::{LoadError, load_bytes, load_file, open};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -35,6 +37,12 @@ pub struct Material {
     /// Emitted radiance factor (emissiveFactor × emissiveStrength).
     pub emission: Vec3,
     pub emission_texture: Option<usize>,
+    /// baseColorFactor.a (times the base colour texture's alpha and
+    /// COLOR_0's alpha where those exist).
+    pub alpha: f32,
+    /// `alphaMode: MASK` (or BLEND, read as MASK at 0.5): surfaces whose
+    /// alpha is below the cutoff are holes to every ray and raster.
+    pub alpha_cutoff: Option<f32>,
 }
 
 impl Material {
@@ -44,6 +52,8 @@ impl Material {
         albedo_texture: None,
         emission: Vec3::ZERO,
         emission_texture: None,
+        alpha: 1.0,
+        alpha_cutoff: None,
     };
 
     pub fn is_emissive(&self) -> bool {
@@ -57,9 +67,32 @@ pub struct Primitive {
     pub positions: Vec<Vec3>,
     pub normals: Vec<Vec3>,
     pub uvs: Vec<Vec2>,
+    /// COLOR_0 as linear RGBA packed in 8 bits a channel ([`pack_color`]);
+    /// empty when the primitive has none.
+    pub colors: Vec<u32>,
     pub indices: Vec<[u32; 3]>,
     pub material: usize,
 }
+
+/// Linear RGBA in [0, 1] packed as 8-bit unorm, red in the low byte (the
+/// layout `unpack4x8unorm` reads in WGSL).
+pub fn pack_color(c: glam::Vec4) -> u32 {
+    let b = |x: f32| ((x.clamp(0.0, 1.0) * 255.0 + 0.5) as u32) & 0xff;
+    b(c.x) | (b(c.y) << 8) | (b(c.z) << 16) | (b(c.w) << 24)
+}
+
+/// The inverse of [`pack_color`].
+pub fn unpack_color(c: u32) -> glam::Vec4 {
+    glam::Vec4::new(
+        (c & 0xff) as f32,
+        ((c >> 8) & 0xff) as f32,
+        ((c >> 16) & 0xff) as f32,
+        (c >> 24) as f32,
+    ) / 255.0
+}
+
+/// Opaque white, the colour of a vertex without COLOR_0.
+pub const WHITE: u32 = u32::MAX;
 
 #[derive(Clone, Debug)]
 pub enum Local {
@@ -149,6 +182,10 @@ pub struct Scene {
     pub lights: Vec<PunctualLight>,
     pub cameras: Vec<Perspective>,
     pub animation: Option<Animation>,
+    /// Light from outside the file ([`lighting`]): a sky, and a sun
+    /// appended to the file's lights. Neither moves with the animation.
+    pub sky: Option<Sky>,
+    pub sun: Option<Sun>,
     pub report: LoadReport,
     /// Where the world's origin sits in the file's coordinates (f64): the
     /// centre of the geometry's bounds at time 0. [`Scene::world`] gives
@@ -251,6 +288,28 @@ pub struct TriShading {
     pub normals: [Vec3; 3],
     pub uvs: [Vec2; 3],
     pub material: u32,
+    /// COLOR_0 of each vertex ([`pack_color`]; [`WHITE`] without).
+    pub colors: [u32; 3],
+}
+
+/// Alpha of the point at barycentrics `b` of a triangle with shading `s`:
+/// baseColorFactor.a × base colour texture alpha × COLOR_0 alpha.
+pub fn surface_alpha(materials: &[Material], textures: &[Texture], s: &TriShading, b: Vec2) -> f32 {
+    let m = &materials[s.material as usize];
+    let w = [1.0 - b.x - b.y, b.x, b.y];
+    let a = match m.albedo_texture {
+        Some(t) => {
+            let uv = s.uvs[0] * w[0] + s.uvs[1] * w[1] + s.uvs[2] * w[2];
+            m.alpha * textures[t].sample_alpha(uv)
+        }
+        None => m.alpha,
+    };
+    if s.colors == [WHITE; 3] {
+        return a;
+    }
+    a * (0..3)
+        .map(|i| unpack_color(s.colors[i]).w * w[i])
+        .sum::<f32>()
 }
 
 /// Offset of secondary rays and VPLs off their surface, as a share of the
@@ -266,9 +325,11 @@ pub struct World {
     pub shading: Vec<TriShading>,
     pub materials: Arc<[Material]>,
     pub textures: Arc<[Texture]>,
+    /// The file's punctual lights, then the sun if there is one.
     pub lights: Vec<WorldLight>,
     pub cameras: Vec<Camera>,
     pub bounds: (Vec3, Vec3),
+    pub sky: Option<Sky>,
 }
 
 impl World {
@@ -288,11 +349,49 @@ impl World {
         n.try_normalize().unwrap_or(ng)
     }
 
-    pub fn albedo(&self, tri: usize, uv: Vec2) -> Vec3 {
+    /// COLOR_0 at barycentrics `b` (opaque white without).
+    pub fn vertex_color(&self, tri: usize, b: Vec2) -> glam::Vec4 {
+        let c = self.shading[tri].colors;
+        if c == [WHITE; 3] {
+            return glam::Vec4::ONE;
+        }
+        unpack_color(c[0]) * (1.0 - b.x - b.y) + unpack_color(c[1]) * b.x + unpack_color(c[2]) * b.y
+    }
+
+    /// Albedo at barycentrics `b`: base colour × texture × COLOR_0.
+    pub fn albedo(&self, tri: usize, b: Vec2) -> Vec3 {
         let m = self.material(tri);
-        match m.albedo_texture {
-            Some(t) => m.albedo * self.textures[t].sample(uv),
+        let a = match m.albedo_texture {
+            Some(t) => m.albedo * self.textures[t].sample(self.uv(tri, b)),
             None => m.albedo,
+        };
+        a * self.vertex_color(tri, b).truncate()
+    }
+
+    /// Alpha at barycentrics `b`: baseColorFactor.a × texture alpha ×
+    /// COLOR_0 alpha.
+    pub fn alpha(&self, tri: usize, b: Vec2) -> f32 {
+        surface_alpha(&self.materials, &self.textures, &self.shading[tri], b)
+    }
+
+    /// Whether triangle `tri` is alpha-tested (its material is MASK).
+    pub fn is_masked(&self, tri: usize) -> bool {
+        self.material(tri).alpha_cutoff.is_some()
+    }
+
+    /// Whether material `m` is alpha-tested.
+    pub fn is_masked_material(&self, m: u32) -> bool {
+        self.materials
+            .get(m as usize)
+            .is_some_and(|m| m.alpha_cutoff.is_some())
+    }
+
+    /// Whether the point at barycentrics `b` is a hole: its material is
+    /// MASK and its alpha is below the cutoff.
+    pub fn is_hole(&self, tri: usize, b: Vec2) -> bool {
+        match self.material(tri).alpha_cutoff {
+            Some(c) => self.alpha(tri, b) < c,
+            None => false,
         }
     }
 
@@ -315,6 +414,7 @@ impl World {
 
     pub fn has_light(&self) -> bool {
         !self.lights.is_empty()
+            || self.sky.is_some_and(|s| s.integral().max_element() > 0.0)
             || (0..self.triangles.len()).any(|t| self.mean_emission(t).max_element() > 0.0)
     }
 
@@ -504,10 +604,12 @@ impl Scene {
                         }
                         triangles.push(tri);
                         let uv = |i: usize| prim.uvs.get(i).copied().unwrap_or(Vec2::ZERO);
+                        let col = |i: usize| prim.colors.get(i).copied().unwrap_or(WHITE);
                         shading.push(TriShading {
                             normals: [wn[a], wn[b], wn[c]],
                             uvs: [uv(a), uv(b), uv(c)],
                             material: prim.material as u32,
+                            colors: [col(a), col(b), col(c)],
                         });
                     }
                 }
@@ -550,6 +652,9 @@ impl Scene {
                 });
             }
         }
+        if let Some(sun) = &self.sun {
+            lights.push(sun.light());
+        }
         World {
             triangles,
             shading,
@@ -558,6 +663,7 @@ impl Scene {
             lights,
             cameras,
             bounds: (lo, hi),
+            sky: self.sky,
         }
     }
 }

@@ -19,12 +19,15 @@ impl From<gltf::texture::WrappingMode> for Wrap {
     }
 }
 
-/// A texture decoded to linear RGB (the sRGB transfer function removed).
+/// A texture decoded to linear RGB (the sRGB transfer function removed),
+/// with its alpha channel when it has one that is not all opaque.
 #[derive(Clone, Debug)]
 pub struct Texture {
     pub width: u32,
     pub height: u32,
     pub texels: Vec<Vec3>,
+    /// Linear alpha per texel; empty when the image is opaque.
+    pub alpha: Vec<f32>,
     pub wrap_s: Wrap,
     pub wrap_t: Wrap,
 }
@@ -37,10 +40,21 @@ impl Texture {
             .pixels()
             .map(|p| Vec3::new(p.0[0], p.0[1], p.0[2]).map(crate::frame::srgb_to_linear))
             .collect();
+        let alpha = if img.color().has_alpha() {
+            let a: Vec<f32> = img.to_rgba32f().pixels().map(|p| p.0[3]).collect();
+            if a.iter().all(|&x| x >= 1.0) {
+                Vec::new()
+            } else {
+                a
+            }
+        } else {
+            Vec::new()
+        };
         Self {
             width: rgb.width(),
             height: rgb.height(),
             texels,
+            alpha,
             wrap_s,
             wrap_t,
         }
@@ -65,8 +79,30 @@ impl Texture {
 
     /// Bilinear lookup with the given wrap modes.
     pub fn sample_wrapped(&self, uv: Vec2, ws: Wrap, wt: Wrap) -> Vec3 {
+        self.bilinear(uv, |x, y| self.texel(x, y, ws, wt))
+    }
+
+    /// Bilinear alpha with the texture's wrap modes (1 for an opaque image).
+    pub fn sample_alpha(&self, uv: Vec2) -> f32 {
+        self.sample_alpha_wrapped(uv, self.wrap_s, self.wrap_t)
+    }
+
+    /// Bilinear alpha with the given wrap modes (1 for an opaque image).
+    pub fn sample_alpha_wrapped(&self, uv: Vec2, ws: Wrap, wt: Wrap) -> f32 {
+        if self.alpha.is_empty() {
+            return 1.0;
+        }
+        let a = |x: i64, y: i64| {
+            let x = wrap(x, self.width as i64, ws);
+            let y = wrap(y, self.height as i64, wt);
+            Vec3::splat(self.alpha[(y * self.width as i64 + x) as usize])
+        };
+        self.bilinear(uv, a).x
+    }
+
+    fn bilinear(&self, uv: Vec2, texel: impl Fn(i64, i64) -> Vec3) -> Vec3 {
         if !uv.is_finite() {
-            return self.texel(0, 0, ws, wt);
+            return texel(0, 0);
         }
         let x = uv.x * self.width as f32 - 0.5;
         let y = uv.y * self.height as f32 - 0.5;
@@ -74,12 +110,8 @@ impl Texture {
         let (fx, fy) = (x - x0, y - y0);
         // Clamp far-away coordinates to keep the integer maths in range.
         let (x0, y0) = (x0.clamp(-1e9, 1e9) as i64, y0.clamp(-1e9, 1e9) as i64);
-        let a = self
-            .texel(x0, y0, ws, wt)
-            .lerp(self.texel(x0 + 1, y0, ws, wt), fx);
-        let b = self
-            .texel(x0, y0 + 1, ws, wt)
-            .lerp(self.texel(x0 + 1, y0 + 1, ws, wt), fx);
+        let a = texel(x0, y0).lerp(texel(x0 + 1, y0), fx);
+        let b = texel(x0, y0 + 1).lerp(texel(x0 + 1, y0 + 1), fx);
         a.lerp(b, fy)
     }
 }
@@ -139,6 +171,7 @@ mod tests {
             width: 2,
             height: 1,
             texels: vec![Vec3::ZERO, Vec3::ONE],
+            alpha: Vec::new(),
             wrap_s: Wrap::Clamp,
             wrap_t: Wrap::Clamp,
         };

@@ -2,8 +2,9 @@
 //! flat in depth-first order with both children of a node side by side.
 
 use super::triangle::{RayPrep, intersect_triangle};
-use super::{Hit, Ray};
-use glam::{Vec3, Vec3A};
+use super::{AlphaMask, Hit, Ray};
+use crate::scene::World;
+use glam::{Vec2, Vec3, Vec3A};
 
 const BINS: usize = 16;
 const MAX_LEAF: usize = 4;
@@ -68,6 +69,8 @@ pub struct Bvh {
     tris: Vec<[Vec3; 3]>,
     /// Leaf order → input index.
     prims: Vec<u32>,
+    /// Alpha-tested triangles: a hit on a hole is no hit.
+    mask: Option<std::sync::Arc<AlphaMask>>,
 }
 
 impl Bvh {
@@ -125,7 +128,12 @@ impl Bvh {
             work.push((left, first, mid));
         }
         let tris = prims.iter().map(|&p| triangles[p as usize]).collect();
-        Self { nodes, tris, prims }
+        Self {
+            nodes,
+            tris,
+            prims,
+            mask: None,
+        }
     }
 
     /// Updates the bounds for moved triangles (same count and order as at
@@ -233,11 +241,30 @@ impl Bvh {
         }
     }
 
+    /// The BVH of a world's triangles that sees through its alpha-masked
+    /// surfaces' holes (`alphaMode: MASK`).
+    pub fn for_world(world: &World) -> Self {
+        let mut bvh = Self::build(&world.triangles);
+        bvh.mask = AlphaMask::new(world).map(std::sync::Arc::new);
+        bvh
+    }
+
+    /// Whether the hit at barycentrics `b` of leaf triangle `i` is a hole.
+    #[inline]
+    fn hole(&self, i: u32, b: Vec2) -> bool {
+        self.mask
+            .as_ref()
+            .is_some_and(|m| m.is_hole(self.prims[i as usize], b))
+    }
+
     /// The closest hit with t in (0, t_max).
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<Hit> {
         let mut best = None;
         self.traverse(ray, t_max, false, |i, tri, prep, limit| {
             let (t, b) = intersect_triangle(prep, tri, limit)?;
+            if self.hole(i, b) {
+                return None;
+            }
             best = Some(Hit { t, tri: i, b });
             Some(t)
         });
@@ -250,8 +277,11 @@ impl Bvh {
     /// True if anything lies on the ray with t in (0, t_max).
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
         let mut hit = false;
-        self.traverse(ray, t_max, true, |_, tri, prep, limit| {
-            let (t, _) = intersect_triangle(prep, tri, limit)?;
+        self.traverse(ray, t_max, true, |i, tri, prep, limit| {
+            let (t, b) = intersect_triangle(prep, tri, limit)?;
+            if self.hole(i, b) {
+                return None;
+            }
             hit = true;
             Some(t)
         });

@@ -52,7 +52,7 @@ pub fn view_points(
             if ns.dot(ng_f) < 0.0 {
                 ns = -ns;
             }
-            let albedo = world.albedo(tri, world.uv(tri, hit.b));
+            let albedo = world.albedo(tri, hit.b);
             out.push(ViewPoint {
                 pos: point_on(t, hit.b),
                 normal: ns,

@@ -4,7 +4,7 @@
 //! Path k draws from its own random stream keyed by (seed, k), so in a static
 //! scene candidate (k, bounce) is the same every frame, and when the scene
 //! moves it moves with it. A light is chosen by power (area emitters as one
-//! group, then each punctual light); paths continue by cosine sampling with
+//! group, then each punctual light, then the sky); paths continue by cosine sampling with
 //! Russian roulette on albedo.
 
 use super::{Candidate, Pool, luminance};
@@ -46,6 +46,11 @@ pub fn light_powers(world: &World, emitters: &Emitters) -> (Vec<f64>, f32, Vec3)
             }
             WorldLightKind::Directional => std::f64::consts::PI * (radius as f64).powi(2) * i,
         });
+    }
+    // The sky: every direction's radiance through a disk of the bounding
+    // sphere's cross-section, πR² ∫ L dω.
+    if let Some(sky) = &world.sky {
+        powers.push(std::f64::consts::PI * (radius as f64).powi(2) * luminance(sky.integral()));
     }
     (powers, radius, centre)
 }
@@ -135,6 +140,16 @@ fn trace_path(
         let dir = cosine_hemisphere(s.normal, u_dir);
         let o = surface_origin(&world.triangles[s.tri as usize], s.point, s.normal);
         (o, dir, p0 * PI)
+    } else if li > world.lights.len() {
+        // The sky: a direction ω towards it by its radiance, then a point on
+        // the disk of radius R across ω, beyond the bounding sphere.
+        let Some(sky) = &world.sky else {
+            return out;
+        };
+        let (w, pdf) = sky.sample(u_dir);
+        let o = disk_beyond(lights, -w, u_b);
+        let area = PI * lights.radius * lights.radius;
+        (o, -w, sky.radiance(w) * area / (pdf * p_light))
     } else {
         let l = &world.lights[li - 1];
         match l.kind {
@@ -159,13 +174,8 @@ fn trace_path(
             }
             WorldLightKind::Directional => {
                 let d = l.direction;
-                let (t, b) = sampling::basis(d);
-                let r = lights.radius * u_b.x.sqrt();
-                let phi = TAU * u_b.y;
-                let o =
-                    lights.centre + (t * phi.cos() + b * phi.sin()) * r - d * (2.0 * lights.radius);
                 (
-                    o,
+                    disk_beyond(lights, d, u_b),
                     d,
                     l.intensity * (PI * lights.radius * lights.radius) / p_light,
                 )
@@ -189,7 +199,7 @@ fn trace_path(
             ns = -ns;
         }
         let p = point_on(t, hit.b);
-        let albedo = world.albedo(tri, world.uv(tri, hit.b));
+        let albedo = world.albedo(tri, hit.b);
         if albedo.max_element() <= 0.0 {
             break;
         }
@@ -212,6 +222,16 @@ fn trace_path(
         ray = Ray::new(surface_origin(t, p, ng_f), wi);
     }
     out
+}
+
+/// A uniform point on the disk of the bounding sphere's radius across
+/// direction of travel `d`, two radii back from the centre: where a
+/// parallel beam enters the scene.
+fn disk_beyond(lights: &LightTable, d: Vec3, u: Vec2) -> Vec3 {
+    let (t, b) = sampling::basis(d);
+    let r = lights.radius * u.x.sqrt();
+    let phi = TAU * u.y;
+    lights.centre + (t * phi.cos() + b * phi.sin()) * r - d * (2.0 * lights.radius)
 }
 
 fn uniform_sphere(u: Vec2) -> Vec3 {

@@ -29,7 +29,7 @@ pub fn scene_from(text: &str) -> Scene {
 
 pub fn world_and_bvh(scene: &Scene, t: f32) -> (World, Bvh) {
     let w = scene.world(t);
-    let b = Bvh::build(&w.triangles);
+    let b = Bvh::for_world(&w);
     (w, b)
 }
 

@@ -64,6 +64,12 @@ pub struct Builder {
     /// Triangles of the mesh being built.
     pos: Vec<Vec3>,
     nrm: Vec<Vec3>,
+    /// Their TEXCOORD_0 and COLOR_0, if any quad of the mesh has them.
+    uv: Vec<[f32; 2]>,
+    col: Vec<[f32; 4]>,
+    images: Vec<Value>,
+    textures: Vec<Value>,
+    samplers_tex: Vec<Value>,
 }
 
 impl Builder {
@@ -143,6 +149,59 @@ impl Builder {
         }
     }
 
+    /// A quad as [`Builder::quad`] with texture coordinates and vertex
+    /// colours at its corners (in the order given).
+    pub fn quad_with(
+        &mut self,
+        q: [Vec3; 4],
+        towards: Vec3,
+        uv: [[f32; 2]; 4],
+        col: [[f32; 4]; 4],
+    ) {
+        let newell = |q: &[Vec3; 4]| (0..4).map(|i| q[i].cross(q[(i + 1) % 4])).sum::<Vec3>();
+        let c = q.iter().sum::<Vec3>() / 4.0;
+        let order = if newell(&q).dot(towards - c) < 0.0 {
+            [3, 2, 1, 0]
+        } else {
+            [0, 1, 2, 3]
+        };
+        self.uv.resize(self.pos.len(), [0.0; 2]);
+        self.col.resize(self.pos.len(), [1.0; 4]);
+        self.quad(order.map(|i| q[i]), towards);
+        for t in [[0, 1, 2], [0, 2, 3]] {
+            for i in t {
+                self.uv.push(uv[order[i]]);
+                self.col.push(col[order[i]]);
+            }
+        }
+    }
+
+    /// An embedded PNG texture (nearest-neighbour sampling if `nearest`);
+    /// returns its texture index.
+    pub fn png_texture(&mut self, img: &image::RgbaImage, nearest: bool) -> usize {
+        let mut png = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+            .expect("encoding a PNG in memory succeeds");
+        let uri = format!(
+            "data:image/png;base64,{}",
+            base64::engine::general_purpose::STANDARD.encode(&png)
+        );
+        self.images.push(json!({ "uri": uri }));
+        let filter = if nearest { 9728 } else { 9729 };
+        self.samplers_tex
+            .push(json!({ "magFilter": filter, "minFilter": filter }));
+        self.textures.push(
+            json!({ "source": self.images.len() - 1, "sampler": self.samplers_tex.len() - 1 }),
+        );
+        self.textures.len() - 1
+    }
+
+    /// A material given as glTF JSON.
+    pub fn raw_material(&mut self, m: Value) -> usize {
+        self.materials.push(m);
+        self.materials.len() - 1
+    }
+
     /// A horizontal square of half-size `half` centred on the y axis at
     /// height `y`, facing `towards`.
     pub fn square(&mut self, half: f32, y: f32, towards: Vec3) {
@@ -174,9 +233,22 @@ impl Builder {
     /// Turns the quads added since the last call into a mesh.
     pub fn finish_mesh(&mut self, material: usize) -> usize {
         let (pos, nrm) = (std::mem::take(&mut self.pos), std::mem::take(&mut self.nrm));
+        let (mut uv, mut col) = (std::mem::take(&mut self.uv), std::mem::take(&mut self.col));
         let p = self.accessor_vec3(&pos, Some(34962));
         let n = self.accessor_vec3(&nrm, Some(34962));
-        self.meshes.push(json!({ "primitives": [{ "attributes": { "POSITION": p, "NORMAL": n }, "material": material }] }));
+        let mut attributes = json!({ "POSITION": p, "NORMAL": n });
+        if !uv.is_empty() {
+            uv.resize(pos.len(), [0.0; 2]);
+            col.resize(pos.len(), [1.0; 4]);
+            let view = self.push_data(bytemuck::cast_slice(&uv), Some(34962));
+            self.accessors.push(json!({ "bufferView": view, "componentType": 5126, "count": uv.len(), "type": "VEC2" }));
+            attributes["TEXCOORD_0"] = json!(self.accessors.len() - 1);
+            let view = self.push_data(bytemuck::cast_slice(&col), Some(34962));
+            self.accessors.push(json!({ "bufferView": view, "componentType": 5126, "count": col.len(), "type": "VEC4" }));
+            attributes["COLOR_0"] = json!(self.accessors.len() - 1);
+        }
+        self.meshes
+            .push(json!({ "primitives": [{ "attributes": attributes, "material": material }] }));
         self.meshes.len() - 1
     }
 
@@ -229,6 +301,11 @@ impl Builder {
         }
         if !self.cameras.is_empty() {
             doc["cameras"] = json!(self.cameras);
+        }
+        if !self.textures.is_empty() {
+            doc["images"] = json!(self.images);
+            doc["samplers"] = json!(self.samplers_tex);
+            doc["textures"] = json!(self.textures);
         }
         if !self.lights.is_empty() {
             doc["extensions"] = json!({ "KHR_lights_punctual": { "lights": self.lights } });

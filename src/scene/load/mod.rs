@@ -411,6 +411,8 @@ impl Loader<'_> {
             lights,
             cameras,
             animation,
+            sky: None,
+            sun: None,
             report: self.report,
             anchor: glam::DVec3::ZERO,
         };
@@ -429,9 +431,15 @@ impl Loader<'_> {
         if m.occlusion_texture().is_some() {
             self.report.ignore("occlusion maps");
         }
-        if m.alpha_mode() != gltf::material::AlphaMode::Opaque {
-            self.report.ignore("alpha blending and masking");
-        }
+        let alpha_cutoff = match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => None,
+            gltf::material::AlphaMode::Mask => Some(m.alpha_cutoff().unwrap_or(0.5)),
+            gltf::material::AlphaMode::Blend => {
+                self.report
+                    .ignore("alpha blending (read as alphaMode MASK at 0.5)");
+                Some(0.5)
+            }
+        };
         let bc = Vec4::from_array(pbr.base_color_factor());
         let albedo = bc.truncate();
         let strength = m.emissive_strength().unwrap_or(1.0);
@@ -444,6 +452,11 @@ impl Loader<'_> {
         {
             return Err(self.invalid(format!(
                 "material {label} has a negative or non-finite colour"
+            )));
+        }
+        if !bc.w.is_finite() || alpha_cutoff.is_some_and(|c| !c.is_finite()) {
+            return Err(self.invalid(format!(
+                "material {label} has a non-finite alpha or alphaCutoff"
             )));
         }
         if albedo.max_element() > 1.0 {
@@ -465,6 +478,8 @@ impl Loader<'_> {
             albedo_texture,
             emission,
             emission_texture,
+            alpha: bc.w.clamp(0.0, 1.0),
+            alpha_cutoff,
         })
     }
 

@@ -58,9 +58,6 @@ impl Loader<'_> {
             self.report.ignore("point and line primitives");
             return Ok(None);
         }
-        if prim.get(&gltf::Semantic::Colors(0)).is_some() {
-            self.report.ignore("vertex colours");
-        }
         let Some(pos_acc) = prim.get(&gltf::Semantic::Positions) else {
             self.report.ignore("primitives without POSITION");
             return Ok(None);
@@ -114,6 +111,33 @@ impl Loader<'_> {
                     .ok_or_else(|| self.out_of_range(&what))?
                     .into_f32()
                     .map(Vec2::from_array)
+                    .collect();
+                if v.len() != n {
+                    return Err(self.out_of_range(&what));
+                }
+                v
+            }
+            None => Vec::new(),
+        };
+        let colors: Vec<u32> = match prim.get(&gltf::Semantic::Colors(0)) {
+            Some(acc) => {
+                let dims = acc.dimensions();
+                if !matches!(dims, Dimensions::Vec3 | Dimensions::Vec4) {
+                    return Err(
+                        self.invalid(format!("{what}: COLOR_0 is {dims:?}, not VEC3 or VEC4"))
+                    );
+                }
+                self.check_accessor(
+                    &what,
+                    &acc,
+                    dims,
+                    &[DataType::F32, DataType::U8, DataType::U16],
+                )?;
+                let v: Vec<u32> = reader
+                    .read_colors(0)
+                    .ok_or_else(|| self.out_of_range(&what))?
+                    .into_rgba_f32()
+                    .map(|c| crate::scene::pack_color(glam::Vec4::from_array(c)))
                     .collect();
                 if v.len() != n {
                     return Err(self.out_of_range(&what));
@@ -180,6 +204,7 @@ impl Loader<'_> {
             positions,
             normals: normals.unwrap_or_default(),
             uvs,
+            colors,
             indices,
             material,
         }))
