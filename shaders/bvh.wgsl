@@ -1,6 +1,7 @@
 // Exact shadow rays through the scene's BVH (src/trace/bvh.rs, uploaded by
 // `GpuBvh` in src/render/scene.rs), for the passes that bind `bvh_nodes`
-// and `bvh_tris`.
+// and `bvh_tris`, and include shaders/material.wgsl with its bindings: a
+// hit in the hole of an alpha-tested triangle is no hit.
 
 // Must match `BVH_NODE_SIZE` and `Bvh::flat` in src/trace/bvh.rs.
 struct BvhNode {
@@ -82,6 +83,10 @@ fn bvh_traverse(o: vec3<f32>, d: vec3<f32>, any_hit: bool) -> vec4<f32> {
             for (var k = first; k < first + count; k++) {
                 let h = bvh_hit(k, o, d, reach);
                 if (h.x > 0.0) {
+                    let tri = bitcast<u32>(bvh_tris[3u * k].w);
+                    if (tri_masked(tri) && is_hole(tri, h.y, h.z)) {
+                        continue;
+                    }
                     best = vec4<f32>(h, bvh_tris[3u * k].w);
                     if (any_hit) {
                         return best;

@@ -22,6 +22,11 @@ override CHUNK: u32 = 511u;
 @group(0) @binding(10) var atlas_gather: sampler;
 @group(0) @binding(11) var<storage, read> planes: array<vec4<f32>>;
 @group(0) @binding(12) var<storage, read> ism_maps: array<u32>;
+// The scene's triangles and materials, for alpha-tested hits (bvh.wgsl).
+@group(0) @binding(13) var<storage, read> tris: array<vec4<f32>>;
+@group(0) @binding(14) var<storage, read> materials: array<Material>;
+@group(0) @binding(15) var textures: texture_2d_array<f32>;
+@group(0) @binding(16) var tex_sampler: sampler;
 
 fn vpl(k: u32) -> Vpl {
     return chunks[(k / CHUNK) * (CHUNK + 1u) + 1u + k % CHUNK];

@@ -1,16 +1,24 @@
 // Shadow atlas: depth of the scene from one shadow view per draw (reversed
 // Z), and the id of the surface seen (`surfaces` in src/render/scene.rs).
 // The view is bound with a dynamic offset; the viewport and scissor select
-// its tile. Alpha-tested triangles discard their holes.
+// its tile. A scene with alpha-tested materials uses `vs_masked`/
+// `fs_masked`, which discard the holes (and bind the materials); the plain
+// pair keeps the opaque case as cheap as it was.
 
 @group(0) @binding(0) var<uniform> view: View;
 // The scene's triangles, TRI_STRIDE vec4 each; the surface id is the bits of [6].y.
 @group(0) @binding(1) var<storage, read> tris: array<vec4<f32>>;
+// Bound only for the alpha-testing pipeline (`ShadowPass::new`).
 @group(0) @binding(2) var<storage, read> materials: array<Material>;
 @group(0) @binding(3) var textures: texture_2d_array<f32>;
 @group(0) @binding(4) var tex_sampler: sampler;
 
 struct VOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) @interpolate(flat) surface: u32,
+}
+
+struct VOutMasked {
     @builtin(position) clip: vec4<f32>,
     @location(0) @interpolate(flat) surface: u32,
     @location(1) bary: vec2<f32>,
@@ -22,7 +30,15 @@ struct VOut {
 fn vs(@location(0) pos: vec3<f32>, @builtin(vertex_index) vi: u32) -> VOut {
     var out: VOut;
     out.clip = view.view_proj * vec4<f32>(pos, 1.0);
+    out.surface = bitcast<u32>(tris[(vi / 3u) * TRI_STRIDE + 6u].y);
+    return out;
+}
+
+@vertex
+fn vs_masked(@location(0) pos: vec3<f32>, @builtin(vertex_index) vi: u32) -> VOutMasked {
+    var out: VOutMasked;
     let tri = vi / 3u;
+    out.clip = view.view_proj * vec4<f32>(pos, 1.0);
     out.surface = bitcast<u32>(tris[tri * TRI_STRIDE + 6u].y);
     let k = vi % 3u;
     out.bary = vec2<f32>(select(0.0, 1.0, k == 1u), select(0.0, 1.0, k == 2u));
@@ -32,6 +48,11 @@ fn vs(@location(0) pos: vec3<f32>, @builtin(vertex_index) vi: u32) -> VOut {
 
 @fragment
 fn fs(in: VOut) -> @location(0) vec4<u32> {
+    return vec4<u32>(in.surface, 0u, 0u, 0u);
+}
+
+@fragment
+fn fs_masked(in: VOutMasked) -> @location(0) vec4<u32> {
     if (in.masked != 0u && is_hole(in.masked - 1u, in.bary.x, in.bary.y)) {
         discard;
     }

@@ -6,8 +6,8 @@
 //! - the GPU's sky lights weighted by `L/K` instead of `L/(K p)`: both
 //!   furnaces;
 //! - the sky photons' disk at half the radius (`disk_beyond`), or their
-//!   directions uniform while weighted as drawn by the sky's density: the
-//!   window room;
+//!   directions weighted as if drawn uniformly (no cosine lobe): the window
+//!   room;
 //! - the mask ignored (`is_hole` always false, on the CPU and in
 //!   `shaders/material.wgsl`): the checkerboard;
 //! - COLOR_0 ignored: the vertex-coloured quad.
@@ -138,8 +138,8 @@ fn a_wall_under_a_gradient_sky_matches_the_analytic_irradiance() {
     assert!(err < 0.015, "GPU {g} ≠ {want} ({err})");
 }
 
-/// A closed 2 m room with a 0.8 m skylight, lit only by a uniform sky
-/// through it; the camera inside looks down at the floor and walls.
+/// A closed 2 m room with a 0.8 m skylight, lit only by the sky through
+/// it; the camera inside looks down at the floor and walls.
 fn skylit_room() -> String {
     let mut b = Builder::default();
     let m = b.material("walls", Vec3::splat(0.7), Vec3::ZERO);
@@ -189,7 +189,13 @@ fn skylit_room() -> String {
 /// the rest from sky-photon VPLs) converges to the reference.
 #[test]
 fn a_skylit_room_converges_to_the_reference() {
-    let scene = lit(&skylit_room(), Some(Sky::uniform(Vec3::ONE)), None);
+    // A gradient, so the photons' directions mix both lobes of the sky's
+    // density (a uniform sky draws from the sphere alone).
+    let sky = Sky {
+        zenith: Vec3::splat(1.2),
+        horizon: Vec3::splat(0.3),
+    };
+    let scene = lit(&skylit_room(), Some(sky), None);
     // At 512 spp the reference alone is 0.015 relMSE from one at 2048.
     let r = reference(&scene, 24, 2048);
     let g = accumulate(&scene, 24, 128, 8192, 24);
@@ -217,10 +223,16 @@ fn a_skylit_room_converges_to_the_reference() {
     );
     let ratio = gm / rm;
     assert!(
-        (ratio - 1.0).abs() < 0.04,
+        (ratio - 1.0).abs() < 0.03,
         "GPU mean {gm} vs reference {rm} ({ratio})"
     );
     let e = bounce::metrics::relmse(&g, &r).unwrap();
+    eprintln!(
+        "skylit room: GPU/reference mean {ratio:.4}, relMSE {e:.4}, direct share {:.3}",
+        direct / rm
+    );
+    // Measured: mean 0.990, relMSE 0.013, direct 40 % of the light; the
+    // half-radius disk gives 2.05, uniform-weighted directions 1.46.
     assert!(e < 0.02, "relMSE {e}");
 }
 

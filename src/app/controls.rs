@@ -23,6 +23,9 @@ pub struct Controls {
     pub playing: bool,
     pub overlay: bool,
     pub panel: bool,
+    /// The sun, if the scene has one (`--sun` or the default light): its
+    /// direction is live in the panel.
+    pub sun: Option<crate::scene::Sun>,
 }
 
 impl Controls {
@@ -45,6 +48,7 @@ impl Controls {
             playing,
             overlay: false,
             panel: true,
+            sun: None,
         }
     }
 

@@ -151,6 +151,8 @@ struct Win {
     status: String,
     minimized: bool,
     shots: PathBuf,
+    /// The lights in use, one line each, but the sun (the panel edits it).
+    lights: Vec<String>,
     /// Stage times of every frame shown, for the summary at exit.
     times: crate::render::StageTimes,
     wall_ms: f64,
@@ -210,12 +212,13 @@ impl App {
         let home = world.camera(o.camera);
         let lit = world.has_light();
         let fly = FlyCamera::new(home, world.diagonal());
-        let controls = Controls::new(
+        let mut controls = Controls::new(
             o.settings.clone(),
             o.exposure,
             o.time,
             o.play && self.scene.is_animated(),
         );
+        controls.sun = self.scene.sun;
         let (device, queue) = (gpu.device.clone(), gpu.queue.clone());
         let proxy = self.proxy.clone();
         let worker = Worker::spawn(
@@ -258,6 +261,13 @@ impl App {
             minimized: false,
             shots: o.screenshot_dir.clone(),
             times: Default::default(),
+            lights: {
+                let mut l = self.scene.light_lines();
+                if self.scene.sun.is_some() {
+                    l.pop();
+                }
+                l
+            },
             wall_ms: 0.0,
             shown: 0,
             drawn: 0,
@@ -281,6 +291,7 @@ impl Win {
             time: self.controls.time,
             settings: self.controls.render_settings(self.render_size()),
             cut: self.cuts,
+            sun: self.controls.sun,
         }
     }
 
@@ -379,6 +390,7 @@ impl Win {
             render_fps: self.render.per_s,
             frame: self.frame.as_ref(),
             status: &self.status,
+            lights: &self.lights,
         };
         let controls = &mut self.controls;
         let overlay = controls.overlay;

@@ -15,6 +15,8 @@ pub struct Readout<'a> {
     pub render_fps: f64,
     pub frame: Option<&'a Done>,
     pub status: &'a str,
+    /// The lights in use but the sun, one line each.
+    pub lights: &'a [String],
 }
 
 /// Draws the panel; edits `c` in place. Returns true if "screenshot" was clicked.
@@ -33,6 +35,16 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                 "{:.1} fps display, {:.2} fps render",
                 r.display_fps, r.render_fps
             ));
+            ui.separator();
+            for l in r.lights {
+                ui.label(l);
+            }
+            if let Some(sun) = &mut c.sun {
+                ui.label(sun.to_string());
+                ui.add(egui::Slider::new(&mut sun.azimuth, -180.0..=180.0).text("sun azimuth °"))
+                    .on_hover_text("Degrees from +Z towards +X; a moving light, as the sampler sees it");
+                ui.add(egui::Slider::new(&mut sun.elevation, -10.0..=90.0).text("sun elevation °"));
+            }
             ui.separator();
             ui.horizontal(|ui| {
                 ui.label("sampler");

@@ -12,7 +12,7 @@
 use crate::frame::Frame;
 use crate::gpu::Gpu;
 use crate::render::{FrameStats, Renderer, Settings};
-use crate::scene::{Camera, Scene, World};
+use crate::scene::{Camera, Scene, Sun, World};
 use glam::Vec3;
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
@@ -29,6 +29,8 @@ pub struct Request {
     /// Camera cuts so far: a new value resets the renderer's temporal
     /// history (MH chains), as a jump of the view should.
     pub cut: u64,
+    /// The sun as the panel has it (None: the scene has none).
+    pub sun: Option<Sun>,
 }
 
 /// A finished frame.
@@ -187,6 +189,7 @@ fn run(
         world = scene.world(first.time);
         world_time = first.time;
     }
+    set_sun(scene, &mut world, first.sun);
     let mut renderer =
         Renderer::new(gpu, scene, &world, settings_for(&first, true)).map_err(|e| err(&e))?;
     let mut prev: Option<Request> = None;
@@ -221,6 +224,7 @@ fn run(
             world = scene.world(req.time);
             world_time = req.time;
         }
+        set_sun(scene, &mut world, req.sun);
         let out = renderer.render(&world, &req.camera).map_err(|e| err(&e))?;
         accumulated = out.accumulated;
         let mut st = shared.lock();
@@ -240,6 +244,14 @@ fn run(
         drop(st);
         prev = Some(req);
         notify();
+    }
+}
+
+/// Puts the panel's sun in place of the scene's (the world's last light,
+/// [`Scene::world`]); a moving light, as any other, for the sampler.
+fn set_sun(scene: &Scene, world: &mut World, sun: Option<Sun>) {
+    if let (Some(_), Some(sun), Some(last)) = (scene.sun, sun, world.lights.last_mut()) {
+        *last = sun.light();
     }
 }
 

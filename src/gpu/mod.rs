@@ -431,11 +431,12 @@ pub fn bind_group(
 /// A raster pipeline over the scene's position-only vertex buffer with a
 /// depth test (`compare`, no depth bias), one bind group layout, and an
 /// optional colour target (entry
-/// points `vs` and, with a target, `fs`).
+/// points `vs` and, with a target, `fs`; with `masked`, `vs_masked` and
+/// `fs_masked`, the alpha-testing pair).
 pub fn position_pipeline(
     gpu: &Gpu,
     label: &str,
-    module: &wgpu::ShaderModule,
+    (module, masked): (&wgpu::ShaderModule, bool),
     bgl: &wgpu::BindGroupLayout,
     depth: wgpu::TextureFormat,
     compare: wgpu::CompareFunction,
@@ -459,7 +460,7 @@ pub fn position_pipeline(
             layout: Some(&layout),
             vertex: wgpu::VertexState {
                 module,
-                entry_point: Some("vs"),
+                entry_point: Some(if masked { "vs_masked" } else { "vs" }),
                 compilation_options: Default::default(),
                 buffers: &[Some(wgpu::VertexBufferLayout {
                     array_stride: 12,
@@ -481,7 +482,7 @@ pub fn position_pipeline(
             multisample: Default::default(),
             fragment: color.map(|_| wgpu::FragmentState {
                 module,
-                entry_point: Some("fs"),
+                entry_point: Some(if masked { "fs_masked" } else { "fs" }),
                 compilation_options: Default::default(),
                 targets: &targets,
             }),

@@ -25,7 +25,8 @@ pub const SOURCE: &str = concat!(
     include_str!("../../shaders/bvh.wgsl"),
     include_str!("../../shaders/paraboloid.wgsl"),
     include_str!("../../shaders/hemicube.wgsl"),
-    include_str!("../../shaders/edges.wgsl")
+    include_str!("../../shaders/edges.wgsl"),
+    include_str!("../../shaders/material.wgsl")
 );
 
 /// Bytes the edge buffer may take: 64 MiB.
@@ -70,7 +71,18 @@ impl EdgesPass {
             ]
             .into_iter()
             .chain(hemicube_layout(9))
-            .chain([storage(12, true, S::COMPUTE)])
+            .chain([
+                storage(12, true, S::COMPUTE),
+                storage(13, true, S::COMPUTE),
+                storage(14, true, S::COMPUTE),
+                texture(
+                    15,
+                    wgpu::TextureSampleType::Float { filterable: true },
+                    wgpu::TextureViewDimension::D2Array,
+                    S::COMPUTE,
+                ),
+                sampler(16, wgpu::SamplerBindingType::Filtering, S::COMPUTE),
+            ])
             .collect::<Vec<_>>(),
             &[("CHUNK", chunk as f64)],
         )?;
@@ -104,7 +116,13 @@ impl EdgesPass {
                 Res::View(&shadow.atlas_view),
             ];
             res.extend(hemicube_resources(l));
-            res.push(Res::Buf(&l.ism.maps));
+            res.extend([
+                Res::Buf(&l.ism.maps),
+                Res::Buf(&l.scene.triangles),
+                Res::Buf(&l.scene.materials),
+                Res::View(&l.scene.texture_view),
+                Res::Sampler(&l.scene.sampler),
+            ]);
             bind_group(gpu, "edges", bgl, &res)
         });
         image_pass(encoder, timer, "edges", (&self.pipeline, bg), &[], t.size);

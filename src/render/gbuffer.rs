@@ -72,7 +72,7 @@ impl GBufferPass {
         let raster = position_pipeline(
             gpu,
             "gbuffer raster",
-            &module,
+            (&module, scene.masked),
             &bgl,
             DEPTH_FORMAT,
             wgpu::CompareFunction::Less,

@@ -561,6 +561,7 @@ impl Renderer {
             bvh: &self.gpu_bvh,
             planes: &self.scene.planes,
             ism: &self.ism,
+            scene: &self.scene,
         };
         self.direct.encode(&lookup, &mut enc, &mut self.timer);
         self.indirect.encode(&lookup, &mut enc, &mut self.timer);

@@ -43,6 +43,9 @@ pub struct GpuScene {
     uploaded: Vec<[glam::Vec3; 3]>,
     /// What the upload had to leave out, for the caller to report.
     pub warnings: Vec<String>,
+    /// Whether any triangle is alpha-tested: the raster passes then use
+    /// their alpha-testing entry points (`fs_masked`).
+    pub masked: bool,
 }
 
 fn wrap_code(w: Wrap) -> i32 {
@@ -218,6 +221,7 @@ impl GpuScene {
             surfaces: ids,
             uploaded: Vec::new(),
             warnings,
+            masked: (0..n).any(|t| world.is_masked(t)),
         };
         s.update(gpu, world);
         Ok(s)

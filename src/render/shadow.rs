@@ -168,6 +168,8 @@ pub struct Lookup<'a> {
     pub planes: &'a wgpu::Buffer,
     /// The imperfect shadow maps.
     pub ism: &'a super::ism::IsmPass,
+    /// The scene's triangles, materials and textures (alpha tests).
+    pub scene: &'a super::scene::GpuScene,
 }
 
 impl Lookup<'_> {
@@ -218,6 +220,8 @@ impl ShadowPass {
             .device
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("shadow"),
+                // The materials only where the scene is alpha-tested: the
+                // opaque pipeline binds what it did before masks existed.
                 entries: &[
                     uniform(0, true, S::VERTEX),
                     storage(1, true, S::VERTEX_FRAGMENT),
@@ -229,13 +233,13 @@ impl ShadowPass {
                         S::FRAGMENT,
                     ),
                     sampler(4, wgpu::SamplerBindingType::Filtering, S::FRAGMENT),
-                ],
+                ][..if scene.masked { 5 } else { 2 }],
             });
         // Reversed Z: nearer is larger.
         let pipeline = position_pipeline(
             gpu,
             "shadow",
-            &module,
+            (&module, scene.masked),
             &bgl,
             FORMAT,
             wgpu::CompareFunction::Greater,
@@ -309,7 +313,8 @@ impl ShadowPass {
             Res::View(&scene.texture_view),
             Res::Sampler(&scene.sampler),
         ];
-        bind_group(gpu, "shadow", bgl, &res)
+        let n = if scene.masked { 5 } else { 2 };
+        bind_group(gpu, "shadow", bgl, &res[..n])
     }
 
     pub fn atlas_size(&self) -> (u32, u32) {
