@@ -59,7 +59,7 @@ fn courtyard() -> String {
     );
     let mesh = b.finish_mesh(m);
     let node = b.node(serde_json::json!({ "mesh": mesh }));
-    let look = Quat::from_rotation_y(-0.6) * Quat::from_rotation_x(-0.45);
+    let look = Quat::from_rotation_y(0.7) * Quat::from_rotation_x(-0.4);
     let cam = b.camera(60f32.to_radians(), c(2.5, 2.2, 3.0), look);
     b.finish(&[node, cam])
 }
