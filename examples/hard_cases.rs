@@ -61,7 +61,7 @@ impl Run {
     }
 
     fn reference(&self, world: &World, camera: usize) -> anyhow::Result<Frame> {
-        let bvh = Bvh::for_world(&world);
+        let bvh = Bvh::for_world(world);
         let rs = bounce::reference::Settings {
             width: self.w,
             height: self.h,

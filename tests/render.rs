@@ -761,7 +761,7 @@ fn dark_edge_pixels(
     lit: &Frame,
 ) -> Vec<bool> {
     use bounce::trace::{Bvh, Ray, geometric_normal};
-    let bvh = Bvh::for_world(&world);
+    let bvh = Bvh::for_world(world);
     let hits: Vec<Option<(Vec3, Vec3)>> = (0..w * h)
         .map(|i| {
             let (x, y) = (i % w, i / w);

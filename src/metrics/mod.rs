@@ -82,7 +82,7 @@ pub fn contact_band(
 ) -> Vec<bool> {
     use crate::trace::{Bvh, Ray, geometric_normal};
     use glam::Vec3;
-    let bvh = Bvh::for_world(&world);
+    let bvh = Bvh::for_world(world);
     let mut mask = vec![false; (w * h) as usize];
     for y in 0..h {
         for x in 0..w {

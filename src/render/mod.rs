@@ -165,7 +165,7 @@ impl Renderer {
         let edges = edges::EdgesPass::new(&gpu, indirect.chunk())?;
         let filter = filter::FilterPass::new(&gpu)?;
         let timer = Timer::new(&gpu);
-        let bvh = Bvh::for_world(&world);
+        let bvh = Bvh::for_world(world);
         Ok(Self {
             vpl: VplStage::new(settings.sampler, settings.seed, settings.mh_rate),
             gpu_bvh: GpuBvh::new(&gpu, &bvh),

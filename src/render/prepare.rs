@@ -298,9 +298,9 @@ pub fn frame_lights(world: &World, frame: Option<u64>) -> Vec<WorldLight> {
         Some(f) if f > 0 => Some(sampling::stream(sampling::salt::SKY, f)),
         _ => None,
     };
-    let turn = rng.as_mut().map_or(0.0, |r| sampling::uniform(r));
+    let turn = rng.as_mut().map_or(0.0, sampling::uniform);
     for i in 0..k {
-        let jitter = rng.as_mut().map_or(0.5, |r| sampling::uniform(r));
+        let jitter = rng.as_mut().map_or(0.5, sampling::uniform);
         let u = Vec2::new(
             (i as f32 + jitter) / k as f32,
             (i as f32 * golden + turn).fract(),
