@@ -106,13 +106,7 @@ fn main() -> anyhow::Result<()> {
                     true,
                 )?;
             }
-            let te = bounce::metrics::flicker::temporal_error(&out, Some(&refs))?;
-            let rel: f64 = out
-                .iter()
-                .zip(&refs)
-                .map(|(f, r)| bounce::metrics::relmse(f, r).unwrap())
-                .sum::<f64>()
-                / frames as f64;
+            let (te, rel) = common::te_and_relmse(&out, &refs)?;
             let n = (frames - 1) as f64;
             println!(
                 "| {name} | {} | {te:.5} | {rel:.5} | {:.2} | {:.2} |",

@@ -110,13 +110,7 @@ fn main() -> anyhow::Result<()> {
             let w = world_at(i);
             out.push(r.render(&w, &w.camera(None))?.image);
         }
-        let te = bounce::metrics::flicker::temporal_error(&out, Some(&refs))?;
-        let rel: f64 = out
-            .iter()
-            .zip(&refs)
-            .map(|(f, r)| bounce::metrics::relmse(f, r).unwrap())
-            .sum::<f64>()
-            / frames as f64;
+        let (te, rel) = common::te_and_relmse(&out, &refs)?;
         println!("| {} | {te:.5} | {rel:.5} |", kind.name());
     }
     Ok(())

@@ -9,7 +9,6 @@
 mod common;
 
 use bounce::frame::Frame;
-use bounce::gpu::Gpu;
 use bounce::metrics;
 use bounce::render::{Renderer, Settings};
 use bounce::scene::{Scene, open};
@@ -19,10 +18,7 @@ use std::sync::Mutex;
 static DEVICE: Mutex<()> = Mutex::new(());
 
 fn renderer(scene: &Scene, s: Settings) -> Renderer {
-    let gpu = Gpu::new().unwrap_or_else(|e| {
-        panic!("these tests need a GPU adapter (apt-get install mesa-vulkan-drivers): {e}")
-    });
-    Renderer::new(gpu, scene, &scene.world(0.0), s).expect("renderer")
+    Renderer::new(gpu(), scene, &scene.world(0.0), s).expect("renderer")
 }
 
 fn reference(scene: &Scene, (w, h): (u32, u32), spp: u32, seed: u64) -> Frame {

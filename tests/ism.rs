@@ -8,7 +8,6 @@
 mod common;
 
 use bounce::frame::Frame;
-use bounce::gpu::Gpu;
 use bounce::metrics;
 use bounce::render::ism::{point_set_size, sample_points};
 use bounce::render::settings::Visibility;
@@ -21,10 +20,7 @@ use std::sync::Mutex;
 static DEVICE: Mutex<()> = Mutex::new(());
 
 fn renderer(scene: &Scene, s: Settings) -> Renderer {
-    let gpu = Gpu::new().unwrap_or_else(|e| {
-        panic!("these tests need a GPU adapter (apt-get install mesa-vulkan-drivers): {e}")
-    });
-    Renderer::new(gpu, scene, &scene.world(0.0), s).expect("renderer")
+    Renderer::new(gpu(), scene, &scene.world(0.0), s).expect("renderer")
 }
 
 /// Two quads of 1 m² and 4 m², two triangles each: the share of points on

@@ -15,7 +15,6 @@
 mod common;
 
 use bounce::frame::Frame;
-use bounce::gpu::Gpu;
 use bounce::render::{Renderer, Settings};
 use bounce::scene::generate::Builder;
 use bounce::scene::lighting::Request;
@@ -24,12 +23,6 @@ use common::*;
 use glam::{Quat, Vec3};
 use serde_json::json;
 use std::f32::consts::{FRAC_PI_2, PI};
-
-fn gpu() -> Gpu {
-    Gpu::new().unwrap_or_else(|e| {
-        panic!("these tests need a GPU adapter (apt-get install mesa-vulkan-drivers): {e}")
-    })
-}
 
 fn lit(text: &str, sky: Option<Sky>, sun: Option<Sun>) -> Scene {
     let mut s = scene_from(text);

@@ -4,7 +4,6 @@
 mod common;
 
 use bounce::frame::Frame;
-use bounce::gpu::Gpu;
 use bounce::metrics;
 use bounce::render::settings::Visibility;
 use bounce::render::{Renderer, Settings};
@@ -17,12 +16,6 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 static DEVICE: Mutex<()> = Mutex::new(());
-
-fn gpu() -> Gpu {
-    Gpu::new().unwrap_or_else(|e| {
-        panic!("these tests need a GPU adapter (apt-get install mesa-vulkan-drivers): {e}")
-    })
-}
 
 fn renderer(scene: &Scene, world: &World, s: Settings) -> Renderer {
     Renderer::new(gpu(), scene, world, s).expect("renderer")

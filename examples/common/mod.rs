@@ -1,5 +1,6 @@
 //! What the developer examples share. (Cargo builds only the files directly
 //! in `examples/` as examples; this folder is a module they include.)
+#![allow(dead_code)]
 
 /// The positional `[SIZE] [FRAMES] [VPLS] [REF_SPP]` arguments, each
 /// falling back to its default; a value that does not parse is an error.
@@ -11,6 +12,20 @@ pub fn size_frames_vpls_spp(defaults: [u32; 4]) -> anyhow::Result<[u32; 4]> {
             .map_err(|_| anyhow::anyhow!("argument {} '{s}' is not a whole number", i + 1))?;
     }
     Ok(out)
+}
+
+/// TE of `frames` against the reference sequence `refs`, and their mean
+/// per-frame relMSE.
+pub fn te_and_relmse(
+    frames: &[bounce::frame::Frame],
+    refs: &[bounce::frame::Frame],
+) -> anyhow::Result<(f64, f64)> {
+    let te = bounce::metrics::flicker::temporal_error(frames, Some(refs))?;
+    let mut rel = 0.0;
+    for (f, r) in frames.iter().zip(refs) {
+        rel += bounce::metrics::relmse(f, r)?;
+    }
+    Ok((te, rel / frames.len().max(1) as f64))
 }
 
 /// The reference image of `world` (its first camera), `size`² at `spp`.

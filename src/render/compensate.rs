@@ -131,17 +131,9 @@ impl CompensatePass {
                     storage(9, false, S::COMPUTE),
                     storage(10, true, S::COMPUTE),
                     storage(11, true, S::COMPUTE),
-                    storage(12, true, S::COMPUTE),
-                    storage(13, true, S::COMPUTE),
-                    texture(
-                        14,
-                        wgpu::TextureSampleType::Float { filterable: true },
-                        wgpu::TextureViewDimension::D2Array,
-                        S::COMPUTE,
-                    ),
-                    sampler(15, wgpu::SamplerBindingType::Filtering, S::COMPUTE),
-                    storage(16, true, S::COMPUTE),
                 ],
+                super::scene::material_layout(12, S::COMPUTE, S::COMPUTE).to_vec(),
+                vec![storage(16, true, S::COMPUTE)],
             ]
             .concat(),
             &[("RADIANCE", if RADIANCE { 1.0 } else { 0.0 })],
@@ -263,12 +255,9 @@ impl CompensatePass {
                 Res::Buf(if RADIANCE { &t.direct } else { &t.irradiance }),
                 Res::Buf(&l.bvh.nodes),
                 Res::Buf(&l.bvh.tris),
-                Res::Buf(&scene.triangles),
-                Res::Buf(&scene.materials),
-                Res::View(&scene.texture_view),
-                Res::Sampler(&scene.sampler),
-                Res::Buf(emitters),
             ]);
+            res.extend(scene.material_resources());
+            res.push(Res::Buf(emitters));
             bind_group(gpu, "compensate", step_bgl, &res)
         };
         let first = first.get(key, || make(&t.gbuf));

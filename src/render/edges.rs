@@ -71,18 +71,8 @@ impl EdgesPass {
             ]
             .into_iter()
             .chain(hemicube_layout(9))
-            .chain([
-                storage(12, true, S::COMPUTE),
-                storage(13, true, S::COMPUTE),
-                storage(14, true, S::COMPUTE),
-                texture(
-                    15,
-                    wgpu::TextureSampleType::Float { filterable: true },
-                    wgpu::TextureViewDimension::D2Array,
-                    S::COMPUTE,
-                ),
-                sampler(16, wgpu::SamplerBindingType::Filtering, S::COMPUTE),
-            ])
+            .chain([storage(12, true, S::COMPUTE)])
+            .chain(super::scene::material_layout(13, S::COMPUTE, S::COMPUTE))
             .collect::<Vec<_>>(),
             &[("CHUNK", chunk as f64)],
         )?;
@@ -116,13 +106,8 @@ impl EdgesPass {
                 Res::View(&shadow.atlas_view),
             ];
             res.extend(hemicube_resources(l));
-            res.extend([
-                Res::Buf(&l.ism.maps),
-                Res::Buf(&l.scene.triangles),
-                Res::Buf(&l.scene.materials),
-                Res::View(&l.scene.texture_view),
-                Res::Sampler(&l.scene.sampler),
-            ]);
+            res.push(Res::Buf(&l.ism.maps));
+            res.extend(l.scene.material_resources());
             bind_group(gpu, "edges", bgl, &res)
         });
         image_pass(encoder, timer, "edges", (&self.pipeline, bg), &[], t.size);

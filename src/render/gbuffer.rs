@@ -57,17 +57,10 @@ impl GBufferPass {
             .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
                 label: Some("gbuffer raster"),
                 entries: &[
-                    uniform(0, false, S::VERTEX),
-                    storage(1, true, S::VERTEX_FRAGMENT),
-                    storage(2, true, S::FRAGMENT),
-                    texture(
-                        3,
-                        wgpu::TextureSampleType::Float { filterable: true },
-                        wgpu::TextureViewDimension::D2Array,
-                        S::FRAGMENT,
-                    ),
-                    sampler(4, wgpu::SamplerBindingType::Filtering, S::FRAGMENT),
-                ],
+                    &[uniform(0, false, S::VERTEX)][..],
+                    &super::scene::material_layout(1, S::VERTEX_FRAGMENT, S::FRAGMENT)[..],
+                ]
+                .concat(),
             });
         let raster = position_pipeline(
             gpu,
@@ -78,18 +71,9 @@ impl GBufferPass {
             wgpu::CompareFunction::Less,
             Some(VIS_FORMAT),
         );
-        let raster_bg = bind_group(
-            gpu,
-            "gbuffer raster",
-            &bgl,
-            &[
-                Res::Buf(&targets.camera),
-                Res::Buf(&scene.triangles),
-                Res::Buf(&scene.materials),
-                Res::View(&scene.texture_view),
-                Res::Sampler(&scene.sampler),
-            ],
-        );
+        let mut raster_res = vec![Res::Buf(&targets.camera)];
+        raster_res.extend(scene.material_resources());
+        let raster_bg = bind_group(gpu, "gbuffer raster", &bgl, &raster_res);
 
         let (resolve, rbgl) = compute_pipeline(
             gpu,

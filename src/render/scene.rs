@@ -48,6 +48,29 @@ pub struct GpuScene {
     pub masked: bool,
 }
 
+/// Layout entries for the scene's triangles, materials, textures and their
+/// sampler at bindings `first..first + 4`: `tris`, `materials`, `textures`
+/// and `tex_sampler` of `shaders/material.wgsl`. `tris` is visible to
+/// `tris_stages`, the rest to `stages`.
+pub fn material_layout(
+    first: u32,
+    tris_stages: wgpu::ShaderStages,
+    stages: wgpu::ShaderStages,
+) -> [wgpu::BindGroupLayoutEntry; 4] {
+    use crate::gpu::layout::{sampler, storage, texture};
+    [
+        storage(first, true, tris_stages),
+        storage(first + 1, true, stages),
+        texture(
+            first + 2,
+            wgpu::TextureSampleType::Float { filterable: true },
+            wgpu::TextureViewDimension::D2Array,
+            stages,
+        ),
+        sampler(first + 3, wgpu::SamplerBindingType::Filtering, stages),
+    ]
+}
+
 fn wrap_code(w: Wrap) -> i32 {
     match w {
         Wrap::Repeat => 0,
@@ -65,6 +88,17 @@ impl GpuScene {
             + self.materials.size()
             + self.planes.size()
             + t.width() as u64 * t.height() as u64 * t.depth_or_array_layers() as u64 * 4
+    }
+
+    /// The resources of [`material_layout`], in its order.
+    pub fn material_resources(&self) -> [crate::gpu::Res<'_>; 4] {
+        use crate::gpu::Res;
+        [
+            Res::Buf(&self.triangles),
+            Res::Buf(&self.materials),
+            Res::View(&self.texture_view),
+            Res::Sampler(&self.sampler),
+        ]
     }
 
     pub fn new(gpu: &Gpu, scene: &Scene, world: &World) -> Result<Self, GpuError> {

@@ -223,17 +223,10 @@ impl ShadowPass {
                 // The materials only where the scene is alpha-tested: the
                 // opaque pipeline binds what it did before masks existed.
                 entries: &[
-                    uniform(0, true, S::VERTEX),
-                    storage(1, true, S::VERTEX_FRAGMENT),
-                    storage(2, true, S::FRAGMENT),
-                    texture(
-                        3,
-                        wgpu::TextureSampleType::Float { filterable: true },
-                        wgpu::TextureViewDimension::D2Array,
-                        S::FRAGMENT,
-                    ),
-                    sampler(4, wgpu::SamplerBindingType::Filtering, S::FRAGMENT),
-                ][..if scene.masked { 5 } else { 2 }],
+                    &[uniform(0, true, S::VERTEX)][..],
+                    &super::scene::material_layout(1, S::VERTEX_FRAGMENT, S::FRAGMENT)[..],
+                ]
+                .concat()[..if scene.masked { 5 } else { 2 }],
             });
         // Reversed Z: nearer is larger.
         let pipeline = position_pipeline(
@@ -306,13 +299,8 @@ impl ShadowPass {
         views: &wgpu::Buffer,
         scene: &GpuScene,
     ) -> wgpu::BindGroup {
-        let res = [
-            Res::BufSized(views, VIEW_STRIDE),
-            Res::Buf(&scene.triangles),
-            Res::Buf(&scene.materials),
-            Res::View(&scene.texture_view),
-            Res::Sampler(&scene.sampler),
-        ];
+        let mut res = vec![Res::BufSized(views, VIEW_STRIDE)];
+        res.extend(scene.material_resources());
         let n = if scene.masked { 5 } else { 2 };
         bind_group(gpu, "shadow", bgl, &res[..n])
     }

@@ -16,6 +16,13 @@ pub fn samples_dir() -> PathBuf {
     dir
 }
 
+/// The GPU adapter the GPU tests run on (lavapipe on a CI machine).
+pub fn gpu() -> bounce::gpu::Gpu {
+    bounce::gpu::Gpu::new().unwrap_or_else(|e| {
+        panic!("these tests need a GPU adapter (apt-get install mesa-vulkan-drivers): {e}")
+    })
+}
+
 /// Loads glTF text made in a test.
 pub fn scene_from(text: &str) -> Scene {
     load_bytes(
