@@ -36,15 +36,7 @@ fn lit(text: &str, sky: Option<Sky>, sun: Option<Sun>) -> Scene {
 }
 
 fn reference(scene: &Scene, size: u32, spp: u32) -> Frame {
-    let (w, bvh) = world_and_bvh(scene, 0.0);
-    let s = bounce::reference::Settings {
-        width: size,
-        height: size,
-        spp,
-        seed: 7,
-        ..Default::default()
-    };
-    bounce::reference::render(&w, &bvh, &s, &|| {}).unwrap()
+    reference_square(scene, size, spp, 7)
 }
 
 /// The GPU's running mean over `frames` accumulated frames.

@@ -22,15 +22,7 @@ fn renderer(scene: &Scene, world: &World, s: Settings) -> Renderer {
 }
 
 fn reference(scene: &Scene, size: u32, spp: u32) -> Frame {
-    let (w, bvh) = world_and_bvh(scene, 0.0);
-    let s = bounce::reference::Settings {
-        width: size,
-        height: size,
-        spp,
-        seed: 4242,
-        ..Default::default()
-    };
-    bounce::reference::render(&w, &bvh, &s, &|| {}).unwrap()
+    reference_square(scene, size, spp, 4242)
 }
 
 /// Settings for Keller accumulation at `w`×`h`: clamp off, `vpls` VPLs,

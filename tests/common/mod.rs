@@ -23,6 +23,20 @@ pub fn gpu() -> bounce::gpu::Gpu {
     })
 }
 
+/// The reference image of `scene` at t = 0 from its first camera,
+/// `size`² at `spp`, box-filtered, seeded.
+pub fn reference_square(scene: &Scene, size: u32, spp: u32, seed: u64) -> bounce::frame::Frame {
+    let (w, bvh) = world_and_bvh(scene, 0.0);
+    let s = bounce::reference::Settings {
+        width: size,
+        height: size,
+        spp,
+        seed,
+        ..Default::default()
+    };
+    bounce::reference::render(&w, &bvh, &s, &|| {}).unwrap()
+}
+
 /// Loads glTF text made in a test.
 pub fn scene_from(text: &str) -> Scene {
     load_bytes(
