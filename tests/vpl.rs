@@ -331,3 +331,59 @@ fn vpls_stay_on_their_side_of_a_thin_wall_at_any_offset() {
     assert_eq!(o0, o1, "the eye offset depends on the position");
     assert_eq!(c0, c1, "the candidates depend on the position");
 }
+
+/// Under a fast-moving target, the MH chains' marginals follow p_t exactly
+/// (the maximal coupling, `vpl/mh.rs`): a synthetic pool of 200 candidates
+/// on a line, whose importance bump moves by 20 candidates (more than its
+/// width) a frame. Over 400 seeds, the weighted estimate of the bump's
+/// leading half (where p rose, so where lagging chains are missing) at every
+/// frame matches the exact sum within 2 %. Mutation checks: chains that
+/// leave their state for a fresh draw from p_t instead of the residual
+/// (p_t − p_{t−1})⁺ give 0.855 of it at frame 1; the earlier sampler
+/// (faster proposals where p changed, r = rate + 2·|ln(p_t/p_{t−1})|, and
+/// no coupling) gives 0.187: its chains lag behind the target.
+#[test]
+fn mh_chains_follow_a_moving_target_exactly() {
+    let m = 200;
+    let pool = Pool {
+        candidates: (0..m as u32)
+            .map(|k| vpl::Candidate {
+                pos: Vec3::ZERO,
+                normal: Vec3::Y,
+                power: Vec3::ONE,
+                path: k,
+                bounce: 0,
+            })
+            .collect(),
+        paths: m,
+    };
+    let centre = |t: u64| 40.0 + 20.0 * t as f64;
+    let bump = |t: u64, k: usize| (-((k as f64 - centre(t)) / 8.0).powi(2)).exp();
+    let (n, seeds, frames) = (32, 400, 6u64);
+    let mut est = vec![0.0f64; frames as usize];
+    for seed in 0..seeds {
+        let mut s = vpl::mh::MhSampler::new(seed, vpl::mh::DEFAULT_RATE);
+        for t in 0..frames {
+            let imp: Vec<f64> = (0..m).map(|k| bump(t, k)).collect();
+            let (chosen, _) = vpl::VplSampler::select(&mut s, &pool, &imp, n, t, &|_| true);
+            assert_eq!(chosen.len(), n);
+            est[t as usize] += chosen
+                .iter()
+                .filter(|c| c.candidate as f64 > centre(t))
+                .map(|c| c.weight * imp[c.candidate])
+                .sum::<f64>();
+        }
+    }
+    for t in 0..frames {
+        let exact: f64 = (0..m)
+            .filter(|&k| k as f64 > centre(t))
+            .map(|k| bump(t, k))
+            .sum::<f64>()
+            / m as f64;
+        let e = est[t as usize] / seeds as f64;
+        assert!(
+            (e - exact).abs() < 0.02 * exact,
+            "frame {t}: the chains' estimate of the leading half {e:.5} vs exact {exact:.5}"
+        );
+    }
+}

@@ -16,7 +16,7 @@ use std::path::PathBuf;
     about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.",
     long_about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.\n\n\
         SCENE is a .gltf/.glb file or the name of a built-in scene: cornell_box, \
-        cornell_box_animated, furnace, two_rooms, corridor, tiny_lamp, and the large \
+        cornell_box_animated, cornell_room, furnace, two_rooms, corridor, tiny_lamp, and the large \
         hall_coarse (832 triangles), hall (100 380) and terrain (999 700), generated when \
         loaded.\n\n\
         With no command, bounce opens the window on the built-in Cornell box when a display \
@@ -247,7 +247,7 @@ pub struct RendererArgs {
     /// How VPLs are chosen each frame.
     #[arg(long, value_enum, default_value_t = crate::vpl::SamplerKind::Mh)]
     pub sampler: crate::vpl::SamplerKind,
-    /// MH only: probability that a chain proposes a move each frame, 0 to 1 (lower: steadier, slower to adapt).
+    /// MH only: probability that a chain proposes a move each frame, 0 to 1 (lower: steadier; a still view renews its VPLs more slowly). Chains follow a changing view or scene at any rate.
     #[arg(long, default_value_t = Settings::default().mh_rate, allow_negative_numbers = true)]
     pub mh_rate: f64,
     /// Geometry-term clamp, in units of 1/diagonal² of the scene bounds; 0 = off (unbiased).

@@ -21,7 +21,13 @@ impl VplSampler for CdfSampler {
         let (pool, n, frame) = (input.pool, input.n, input.frame);
         let mut out = Vec::with_capacity(n);
         let Some((_, dist)) = input.target() else {
-            return (out, SamplerStats { acceptance: 1.0 });
+            return (
+                out,
+                SamplerStats {
+                    acceptance: 1.0,
+                    ..Default::default()
+                },
+            );
         };
         let mut rng = sampling::stream(self.seed ^ sampling::salt::CDF, frame);
         for i in 0..n {
@@ -38,7 +44,13 @@ impl VplSampler for CdfSampler {
                 });
             }
         }
-        (out, SamplerStats { acceptance: 1.0 })
+        (
+            out,
+            SamplerStats {
+                acceptance: 1.0,
+                ..Default::default()
+            },
+        )
     }
 
     fn reset(&mut self) {}

@@ -17,47 +17,59 @@
 //!   stay; and p/q ≤ 0.9·(f/Σf)/(0.5/K) + 0.2 is bounded (K lit candidates,
 //!   f/P bounded by the geometry clamp), so q's tails are heavier than p's
 //!   and no chain gets stuck.
-//! - **Laziness.** Each frame a chain proposes with probability
-//!   r(x) = rate + ADAPT·|ln(p_t(x)/p_{t−1}(x))| (capped at 1; `rate`
-//!   defaults to 0.1) and otherwise keeps its state: chains stay where the
-//!   target did not change and adapt where it did. The mixture of "stay" and
-//!   an MH step still leaves p invariant when r enters the acceptance ratio.
+//! - **Following the target** (maximal coupling). When p changes from
+//!   p_{t−1} to p_t (the light, the camera or the geometry moved), a chain
+//!   in state x keeps it with probability min(1, p_t(x)/p_{t−1}(x)) and
+//!   otherwise moves to a draw from the residual (p_t − p_{t−1})⁺, normalised.
+//!   If the chains' marginals summed to N·p_{t−1}, they now sum to N·p_t
+//!   exactly, at every frame, however fast the target moves; and no
+//!   coupling keeps more chains: a share TV(p_{t−1}, p_t) moves, the least
+//!   that the change of p requires. A state whose path no longer reaches
+//!   its bounce, or whose p_t is 0, has keep probability 0. (This replaced
+//!   proposing faster where p changed, r = rate + 2·|ln(p_t/p_{t−1})|: that
+//!   moved more chains and only approached p_t; TE MH/cdf 0.357 against
+//!   0.338 with the coupling, 8 seeds on `cornell_room`.)
+//! - **Laziness.** Then each chain proposes an MH move with probability r,
+//!   the `rate`, and otherwise keeps its state. The coupling already keeps
+//!   the marginals exact, so the rate only sets how fast a still view's VPL
+//!   set renews itself; every move is a jump that costs flicker, so the
+//!   default is low (0.02: TE MH/cdf on `cornell_room` 0.338 at 0.1, 0.278
+//!   at 0.05, 0.247 at 0.02, with per-frame relMSE 0.95, 0.95, 0.92 of
+//!   cdf's; README, Flicker). A state that lights none of the view points
+//!   (shadows included, `importance::lights_any`) proposes every frame
+//!   (r = 1): it spends a VPL on nothing.
 //! - **Acceptance.** A proposing chain moves from x to y ~ q with
-//!   probability min(1, p(y) r(y) q(x) / (p(x) r(x) q(y))), r the proposal
-//!   rate of a state (below).
-//! - **Weights.** 1/(M·N·p(x)) per chain, exact because p is.
-//! - **Invalid states.** A state whose path no longer reaches that bounce,
-//!   or whose p is 0, is replaced at once by a draw from p (stratified by
-//!   chain index as the CDF baseline draws, so a reset starts from the
-//!   baseline's sample). A state that lights none of the view points
-//!   (shadows included, tested by `importance::lights_any`) proposes
-//!   every frame instead of lazily; the rates enter the acceptance ratio,
-//!   min(1, p(y) r(y) q(x) / (p(x) r(x) q(y))), so p stays invariant and the
-//!   estimate unbiased. (Replacing such states outright would not be an MH
-//!   move: it biases the chains towards visible candidates while their
-//!   weights still assume p.)
+//!   probability min(1, p(y) r(y) q(x) / (p(x) r(x) q(y))): with r in the
+//!   ratio the state-dependent laziness still leaves p invariant.
+//! - **Weights.** 1/(M·N·p(x)) per chain, exact because p is. The estimate
+//!   Σ f(x_i)/(N p(x_i)) is unbiased because the chains' marginals sum to
+//!   N·p; each chain need not be distributed as p alone. That lets a reset
+//!   draw chain i from stratum i of p's CDF (the `stratified` sample), and
+//!   the coupling and the p-invariant MH steps keep the sum exact, so a
+//!   low-rate chain set stays close to a stratified sample.
+//! - **Replacing states outright** (an invisible state, say) would not be
+//!   an MH move: it biases the chains towards visible candidates while
+//!   their weights still assume p.
 //! - **Jointly stratified proposals.** Chain i proposes from stratum π(i)
 //!   of q, π a fresh random permutation each frame: each chain's proposal
 //!   is still q, but the accepted moves stay spread out.
-//! - **Per-frame error.** Once mixed, chains whose marginals are all p and
-//!   that move independently are independent draws from p, so the error of
-//!   one frame tends to that of plain inverse-CDF sampling (`cdf`), and MH
-//!   matches it (README). Stratified inverse-CDF draws (`stratified`) avoid
-//!   repeats and clusters and beat independent draws by 10–20 % at N = 128;
-//!   no sampler of independent chains with exact 1/(N·p) weights can match
-//!   that in the steady state. Chains that stay stratified would need strata
-//!   in p-space, and those move with the view (the CDF of p shifts by up to
-//!   0.15 of a stratum per frame with the test's moving camera, measured by
-//!   `examples/sampler_proxy.rs`), so chains that a boundary crosses must
-//!   jump; a version with per-chain p-space strata was tried and was not
-//!   more accurate.
+//! - **Per-frame error.** Chains that have mixed are independent draws
+//!   from p, whose error is plain inverse-CDF sampling's (`cdf`);
+//!   stratified draws (`stratified`) beat that by 10–20 % at N = 128. A
+//!   chain set that started from a stratified draw keeps most of it at a low
+//!   rate, because the coupling moves only the chains that the change of p
+//!   requires. Chains kept stratified for ever would need strata in p-space,
+//!   which move with the view (the CDF of p shifts by up to 0.15 of a stratum
+//!   per frame with the test's moving camera, `examples/sampler_proxy.rs`);
+//!   a version with per-chain p-space strata was tried and was not more
+//!   accurate.
 //! - **Reset** (camera cut, scene reload) re-draws every chain.
 
 use super::{Chosen, Input, Pool, SamplerStats, VplSampler, luminance};
 use crate::sampling::{self, Distribution, uniform};
 
 /// Default probability that a chain proposes a move in a frame.
-pub const DEFAULT_RATE: f64 = 0.1;
+pub const DEFAULT_RATE: f64 = 0.02;
 
 pub struct MhSampler {
     seed: u64,
@@ -68,9 +80,30 @@ pub struct MhSampler {
     prev: Vec<((u32, u32), f64)>,
 }
 
-/// How much faster a chain proposes when the target at its state changed:
-/// r = rate + ADAPT · |ln(p_t / p_{t−1})|.
-pub const ADAPT: f64 = 2.0;
+/// Per-frame event counts of the chains.
+#[derive(Default)]
+struct Counts {
+    proposed: usize,
+    accepted: usize,
+    followed: usize,
+    invalid: usize,
+}
+
+impl Counts {
+    fn stats(&self, n: usize) -> SamplerStats {
+        let share = |v: usize| v as f64 / n.max(1) as f64;
+        SamplerStats {
+            acceptance: if self.proposed > 0 {
+                self.accepted as f64 / self.proposed as f64
+            } else {
+                0.0
+            },
+            moved: share(self.accepted),
+            followed: share(self.followed),
+            invalid: share(self.invalid),
+        }
+    }
+}
 
 impl MhSampler {
     /// `rate`: the probability that a chain proposes a move in a frame.
@@ -129,27 +162,32 @@ impl VplSampler for MhSampler {
         let target = input.target().filter(|_| !proposal.is_empty());
         let Some((p, target)) = target else {
             // Nothing to light with: keep the chains for when light returns.
-            return (out, SamplerStats { acceptance: 0.0 });
+            return (out, SamplerStats::default());
         };
         if self.chains.len() != n {
             self.chains = vec![None; n];
         }
-        // Lazy chains propose with probability `rate`, but always from a state
-        // that lights no view point. The rate enters the acceptance ratio, so
-        // this state-dependent laziness still leaves p invariant.
+        // Last frame's p of each current candidate (0 for a new identity).
         let prev = &self.prev;
+        let before: Vec<f64> = pool
+            .candidates
+            .iter()
+            .map(|c| {
+                prev.binary_search_by(|e| e.0.cmp(&(c.path, c.bounce)))
+                    .map_or(0.0, |k| prev[k].1)
+            })
+            .collect();
         let base = self.rate;
-        let rate = |x: usize| {
-            if !visible(x) {
-                return 1.0;
-            }
-            let c = &pool.candidates[x];
-            match prev.binary_search_by(|e| e.0.cmp(&(c.path, c.bounce))) {
-                Ok(k) if prev[k].1 > 0.0 && p[x] > 0.0 => {
-                    (base + ADAPT * (p[x] / prev[k].1).ln().abs()).min(1.0)
-                }
-                _ => 1.0,
-            }
+        // Lazy chains propose with probability `rate`, but always from a
+        // state that lights no view point. The rate enters the acceptance
+        // ratio, so this state-dependent laziness still leaves p invariant.
+        let rate = |x: usize| if visible(x) { base } else { 1.0 };
+        // The residual (p_t − p_{t−1})⁺: where chains that leave their
+        // states go, so that the chains' marginals sum to N·p_t again.
+        let residual = if prev.is_empty() {
+            Distribution::new(std::iter::empty())
+        } else {
+            Distribution::new(p.iter().zip(&before).map(|(a, b)| (a - b).max(0.0)))
         };
         // Proposals are jointly stratified: chain i draws its proposal from
         // stratum π(i) of q, for a fresh random permutation π each frame. Each
@@ -162,30 +200,61 @@ impl VplSampler for MhSampler {
             let j = ((uniform(&mut frame_rng) * (k + 1) as f32) as usize).min(k);
             perm.swap(k, j);
         }
-        let (mut proposed, mut accepted) = (0usize, 0usize);
+        let stratum = |k: usize, u: f32| ((k as f32 + u) / n as f32).min(1.0 - f32::EPSILON);
+        let mut st = Counts::default();
         for (i, chain) in self.chains.iter_mut().enumerate() {
             let mut rng = sampling::stream(
                 self.seed ^ sampling::salt::MH_CHAIN,
                 frame.wrapping_mul(1 << 20) ^ i as u64,
             );
             let (u0, u1, u2) = (uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
-            let current = chain.and_then(|id| find(pool, id)).filter(|&x| p[x] > 0.0);
+            let (u3, u4) = (uniform(&mut rng), uniform(&mut rng));
+            let found = chain.and_then(|id| find(pool, id));
+            let current = found.filter(|&x| p[x] > 0.0);
+            if chain.is_some() && current.is_none() {
+                st.invalid += 1;
+            }
+            // 1. Follow the target. A chain whose state x was distributed as
+            // p_{t−1} keeps it with probability min(1, p_t(x)/p_{t−1}(x)) and
+            // otherwise moves to a draw from the residual: its state is then
+            // distributed exactly as p_t, and no more chains move than the
+            // change of p requires (1 − TV(p_{t−1}, p_t) of them stay).
+            let follow = |st: &mut Counts| {
+                st.followed += 1;
+                residual
+                    .sample(stratum(perm[(i + n / 2) % n], u4))
+                    .map(|(c, _)| c)
+            };
+            let current = match current {
+                Some(x) if !residual.is_empty() => {
+                    let keep = if before[x] > 0.0 {
+                        p[x] / before[x]
+                    } else {
+                        1.0
+                    };
+                    if (u3 as f64) < keep {
+                        Some(x)
+                    } else {
+                        follow(&mut st)
+                    }
+                }
+                None if !residual.is_empty() && chain.is_some() => follow(&mut st),
+                other => other,
+            };
+            // 2. A lazy MH step that leaves p_t invariant.
             let x = match current {
-                None => target
-                    .sample(((i as f32 + u0) / n as f32).min(1.0 - f32::EPSILON))
-                    .map(|(c, _)| c),
+                None => target.sample(stratum(i, u0)).map(|(c, _)| c),
                 Some(x) if (u2 as f64) >= rate(x) => Some(x),
                 Some(x) => {
-                    proposed += 1;
-                    let u = ((perm[i] as f32 + u0) / n as f32).min(1.0 - f32::EPSILON);
-                    let y = proposal.sample(u).map_or(x, |(c, _)| c);
+                    st.proposed += 1;
+                    let y = proposal.sample(stratum(perm[i], u0)).map_or(x, |(c, _)| c);
                     let a = if p[x] * q[y] > 0.0 {
                         (p[y] * rate(y) * q[x] / (p[x] * rate(x) * q[y])).min(1.0)
                     } else {
                         0.0
                     };
                     if y != x && (u1 as f64) < a {
-                        accepted += 1;
+                        st.accepted += 1;
                         Some(y)
                     } else {
                         Some(x)
@@ -207,12 +276,7 @@ impl VplSampler for MhSampler {
             .zip(&p)
             .map(|(c, &v)| ((c.path, c.bounce), v))
             .collect();
-        let acceptance = if proposed > 0 {
-            accepted as f64 / proposed as f64
-        } else {
-            0.0
-        };
-        (out, SamplerStats { acceptance })
+        (out, st.stats(n))
     }
 
     fn reset(&mut self) {

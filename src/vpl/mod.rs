@@ -60,6 +60,13 @@ pub struct Chosen {
 pub struct SamplerStats {
     /// Share of proposals accepted (MH); 1 for samplers that redraw.
     pub acceptance: f64,
+    /// Shares of the chains (MH; 0 otherwise) that made an accepted MH move
+    /// this frame, that left their state to follow the changed target,
+    /// and whose state no longer exists (its path stops short, or p is 0;
+    /// these are among `followed` once there is a previous frame).
+    pub moved: f64,
+    pub followed: f64,
+    pub invalid: f64,
 }
 
 /// Which sampler picks the VPLs.

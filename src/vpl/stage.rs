@@ -18,6 +18,9 @@ pub struct Selection {
     pub chosen: Vec<Chosen>,
     /// Share of proposals accepted (MH); 1 for samplers that redraw.
     pub acceptance: f64,
+    /// The sampler's event shares (MH chains that moved, followed, lost
+    /// their state).
+    pub stats: super::SamplerStats,
     /// Share of VPL slots that hold the same light-path vertex as last frame.
     pub kept: f64,
 }
@@ -103,6 +106,7 @@ impl VplStage {
             pool,
             chosen,
             acceptance: stats.acceptance,
+            stats,
             kept,
         }
     }

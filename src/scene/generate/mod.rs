@@ -18,6 +18,7 @@ use serde_json::{Value, json};
 pub const BUILTIN: &[&str] = &[
     "cornell_box",
     "cornell_box_animated",
+    "cornell_room",
     "furnace",
     "two_rooms",
     "corridor",
@@ -34,6 +35,7 @@ pub fn builtin(name: &str) -> Option<String> {
     match name {
         "cornell_box" => Some(cornell_box(false, false)),
         "cornell_box_animated" => Some(cornell_box(true, false)),
+        "cornell_room" => Some(cornell_room()),
         "furnace" => Some(furnace(0.5, 1.0)),
         "two_rooms" => Some(two_rooms_door()),
         "corridor" => Some(corridor()),
@@ -352,6 +354,31 @@ pub struct Motion {
 /// The Cornell box with the light and/or the short block moving along their
 /// paths (4 s, linear): the flicker tests move one thing at a time.
 pub fn cornell_box_moving(motion: Motion, closed: bool) -> String {
+    cornell_scaled(motion, closed, 1.0)
+}
+
+/// Speed of the light in [`cornell_room`], m/s: 4.4 cm a frame at 12 fps,
+/// 1 % of the room's width.
+pub const ROOM_LIGHT_SPEED: f32 = 0.53;
+
+/// The Cornell box scaled to a room 4.4 m across (×8), whose ceiling light
+/// sweeps along x at [`ROOM_LIGHT_SPEED`] (out 1.06 m in 2 s and back): the
+/// hard moving-light flicker case.
+pub fn cornell_room() -> String {
+    cornell_scaled(
+        Motion {
+            light: true,
+            block: false,
+        },
+        false,
+        8.0,
+    )
+}
+
+/// The Cornell box at `scale` times its size; at scale 1 the light follows
+/// its 4 s loop, at any other scale it sweeps along x at [`ROOM_LIGHT_SPEED`].
+fn cornell_scaled(motion: Motion, closed: bool, scale: f32) -> String {
+    let mm = |x: f32, y: f32, z: f32| mm(x, y, z) * scale;
     let mut b = Builder::default();
     let white = b.material("white", Vec3::new(0.725, 0.71, 0.68), Vec3::ZERO);
     let red = b.material("red", Vec3::new(0.63, 0.065, 0.05), Vec3::ZERO);
@@ -471,7 +498,11 @@ pub fn cornell_box_moving(motion: Motion, closed: bool) -> String {
         Quat::from_rotation_y(std::f32::consts::PI),
     ));
     let times = [0.0, 1.0, 2.0, 3.0, 4.0];
-    if motion.light {
+    if motion.light && scale != 1.0 {
+        let out = ROOM_LIGHT_SPEED * 2.0;
+        let path = [Vec3::ZERO, Vec3::new(out, 0.0, 0.0), Vec3::ZERO];
+        b.translate(lamp_node, &[0.0, 2.0, 4.0], &path);
+    } else if motion.light {
         let light_path = [
             (0.0, 0.0),
             (110.0, 0.0),
