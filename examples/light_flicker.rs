@@ -21,9 +21,11 @@
 //! (`MH_RATE` sets the MH rate)
 //! with CASE `room` (`cornell_room` at 12 fps, the default) or `box` (the
 //! flicker test's moving light at 30 fps).
+mod common;
+
 use bounce::scene::emitters::Emitters;
 use bounce::scene::generate::{Motion, cornell_box_moving, cornell_room};
-use bounce::trace::{Bvh, Ray};
+use bounce::trace::Bvh;
 use bounce::vpl::{self, SamplerKind, importance, photons};
 
 /// A slot's VPL: its identity (path, bounce), weight and contribution per point.
@@ -83,24 +85,7 @@ fn main() -> anyhow::Result<()> {
             let g_max = 100.0 / (diag * diag);
             let imp = importance::importance(&pool.candidates, &vp, g_max);
             let eps = world.ray_offset();
-            let contrib = |c: &vpl::Candidate| -> Vec<f64> {
-                let o = c.pos + c.normal * eps;
-                px.iter()
-                    .map(|x| {
-                        let gt = importance::geometry(c.pos, c.normal, x.pos, x.normal, g_max);
-                        if gt <= 0.0 {
-                            return 0.0;
-                        }
-                        let t = x.pos + x.normal * eps;
-                        if bvh.occluded(&Ray::new(o, t - o), 1.0) {
-                            return 0.0;
-                        }
-                        vpl::luminance(c.power) * gt as f64 * vpl::luminance(x.albedo)
-                    })
-                    .collect()
-            };
-            use rayon::prelude::*;
-            let g: Vec<Vec<f64>> = pool.candidates.par_iter().map(contrib).collect();
+            let g = common::contributions(&bvh, &pool.candidates, &px, g_max, eps);
             let m = pool.paths as f64;
             let truth: Vec<f64> = (0..px.len())
                 .map(|j| g.iter().map(|r| r[j]).sum::<f64>() / m)

@@ -4,9 +4,11 @@
 //! frame's estimate is Σ w_i g(x_i) and its error against the full pool's
 //! sum is the selection error alone. Thousands of frames in seconds.
 //! `cargo run --release --example sampler_proxy -- [SEEDS] [FRAMES] [VPLS] [CASE]`
+mod common;
+
 use bounce::scene::emitters::Emitters;
 use bounce::scene::generate::{Motion, cornell_box_moving};
-use bounce::trace::{Bvh, Ray};
+use bounce::trace::Bvh;
 use bounce::vpl::{self, SamplerKind, importance, photons};
 
 fn main() -> anyhow::Result<()> {
@@ -68,27 +70,7 @@ fn main() -> anyhow::Result<()> {
                 prev_p = Some(p);
                 let eps = 1e-4 * diag;
                 // g[c][j]: candidate c's shadowed contribution to point j.
-                let g: Vec<Vec<f64>> = pool
-                    .candidates
-                    .iter()
-                    .map(|c| {
-                        let o = c.pos + c.normal * eps;
-                        px.iter()
-                            .map(|x| {
-                                let gt =
-                                    importance::geometry(c.pos, c.normal, x.pos, x.normal, g_max);
-                                if gt <= 0.0 {
-                                    return 0.0;
-                                }
-                                let t = x.pos + x.normal * eps;
-                                if bvh.occluded(&Ray::new(o, t - o), 1.0) {
-                                    return 0.0;
-                                }
-                                (vpl::luminance(c.power) * gt as f64) * vpl::luminance(x.albedo)
-                            })
-                            .collect()
-                    })
-                    .collect();
+                let g = common::contributions(&bvh, &pool.candidates, &px, g_max, eps);
                 let m = pool.paths as f64;
                 let truth: Vec<f64> = (0..px.len())
                     .map(|j| g.iter().map(|r| r[j]).sum::<f64>() / m)

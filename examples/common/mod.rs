@@ -47,3 +47,38 @@ pub fn reference(
     };
     Ok(bounce::reference::render(world, &bvh, &rs, &|| {})?)
 }
+
+/// Each candidate's shadowed, clamped contribution (luminance) to each view
+/// point, `g[c][j]`: P_c · G(c, x_j) · ρ(x_j), G clamped at `g_max`, 0 where
+/// the segment is blocked (rays offset by `eps` along the normals). The CPU
+/// proxies' exact per-candidate images.
+pub fn contributions(
+    bvh: &bounce::trace::Bvh,
+    cands: &[bounce::vpl::Candidate],
+    points: &[bounce::vpl::importance::ViewPoint],
+    g_max: f32,
+    eps: f32,
+) -> Vec<Vec<f64>> {
+    use bounce::vpl::{importance, luminance};
+    use rayon::prelude::*;
+    cands
+        .par_iter()
+        .map(|c| {
+            let o = c.pos + c.normal * eps;
+            points
+                .iter()
+                .map(|x| {
+                    let gt = importance::geometry(c.pos, c.normal, x.pos, x.normal, g_max);
+                    if gt <= 0.0 {
+                        return 0.0;
+                    }
+                    let t = x.pos + x.normal * eps;
+                    if bvh.occluded(&bounce::trace::Ray::new(o, t - o), 1.0) {
+                        return 0.0;
+                    }
+                    luminance(c.power) * gt as f64 * luminance(x.albedo)
+                })
+                .collect()
+        })
+        .collect()
+}
