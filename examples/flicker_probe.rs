@@ -49,12 +49,7 @@ fn main() -> anyhow::Result<()> {
     println!("| case | sampler | TE | relMSE | accepted | kept |");
     for (name, motion, cam_moves) in cases {
         let text = cornell_box_moving(motion, false);
-        let scene = bounce::scene::load_bytes(
-            text.as_bytes(),
-            std::path::Path::new("<probe>"),
-            std::path::Path::new("."),
-            name.into(),
-        )?;
+        let scene = common::scene(&text, name)?;
         let setup = |i: u32| {
             let w = scene.world(i as f32 / fps);
             let mut c = w.camera(None);

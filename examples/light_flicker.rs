@@ -50,12 +50,7 @@ fn main() -> anyhow::Result<()> {
         ),
         other => anyhow::bail!("unknown case '{other}' (room or box)"),
     };
-    let scene = bounce::scene::load_bytes(
-        text.as_bytes(),
-        std::path::Path::new("<light_flicker>"),
-        std::path::Path::new("."),
-        case.into(),
-    )?;
+    let scene = common::scene(&text, case)?;
     let (w, h) = (128u32, 96u32);
     let kinds = [SamplerKind::Cdf, SamplerKind::Stratified, SamplerKind::Mh];
     let rate = std::env::var("MH_RATE")

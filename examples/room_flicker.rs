@@ -16,12 +16,7 @@ fn main() -> anyhow::Result<()> {
             .map_err(anyhow::Error::msg)?;
     let fps = 12.0;
     let text = bounce::scene::generate::cornell_room();
-    let scene = bounce::scene::load_bytes(
-        text.as_bytes(),
-        std::path::Path::new("<room>"),
-        std::path::Path::new("."),
-        "room".into(),
-    )?;
+    let scene = common::scene(&text, "room")?;
     let mut refs = Vec::new();
     for i in 0..frames {
         let path = std::path::PathBuf::from(format!("/tmp/roomref_{w}x{h}_{spp}_{i}.exr"));

@@ -21,12 +21,7 @@ fn main() -> anyhow::Result<()> {
         block: case == "block",
     };
     let text = cornell_box_moving(motion, false);
-    let scene = bounce::scene::load_bytes(
-        text.as_bytes(),
-        std::path::Path::new("<proxy>"),
-        std::path::Path::new("."),
-        "proxy".into(),
-    )?;
+    let scene = common::scene(&text, "proxy")?;
     let (size, fps) = (32u32, 30.0f32);
     let kinds = [SamplerKind::Cdf, SamplerKind::Stratified, SamplerKind::Mh];
     let mut sums = [0.0f64; 3];

@@ -71,12 +71,7 @@ fn main() -> anyhow::Result<()> {
         .and_then(|v| v.parse().ok())
         .unwrap_or(2.0);
     let text = courtyard();
-    let mut scene = bounce::scene::load_bytes(
-        text.as_bytes(),
-        std::path::Path::new("<courtyard>"),
-        std::path::Path::new("."),
-        "courtyard".into(),
-    )?;
+    let mut scene = common::scene(&text, "courtyard")?;
     scene.apply_lighting(&Request {
         sky: Some(DEFAULT_SKY),
         sun: Some(DEFAULT_SUN),

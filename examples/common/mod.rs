@@ -82,3 +82,13 @@ pub fn contributions(
         })
         .collect()
 }
+
+/// A generated scene's glTF text, loaded like a file named `name`.
+pub fn scene(text: &str, name: &str) -> anyhow::Result<bounce::scene::Scene> {
+    Ok(bounce::scene::load_bytes(
+        text.as_bytes(),
+        std::path::Path::new(&format!("<{name}>")),
+        std::path::Path::new("."),
+        name.into(),
+    )?)
+}

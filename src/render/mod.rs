@@ -382,7 +382,7 @@ impl Renderer {
                 total_ms: start.elapsed().as_secs_f64() * 1e3,
                 candidates: sel.pool.candidates.len(),
                 vpls: sel.chosen.len(),
-                acceptance: sel.acceptance,
+                acceptance: sel.stats.acceptance,
                 kept: sel.kept,
                 exact_vpls: self.exact_vpls,
                 ism_vpls: sel.chosen.len() - self.exact_vpls,

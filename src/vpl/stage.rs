@@ -16,10 +16,8 @@ pub const VISIBILITY_TESTS: usize = 32;
 pub struct Selection {
     pub pool: Pool,
     pub chosen: Vec<Chosen>,
-    /// Share of proposals accepted (MH); 1 for samplers that redraw.
-    pub acceptance: f64,
-    /// The sampler's event shares (MH chains that moved, followed, lost
-    /// their state).
+    /// The sampler's statistics: the share of proposals accepted, and of MH
+    /// chains that moved, followed the target, lost their state.
     pub stats: super::SamplerStats,
     /// Share of VPL slots that hold the same light-path vertex as last frame.
     pub kept: f64,
@@ -105,7 +103,6 @@ impl VplStage {
         Selection {
             pool,
             chosen,
-            acceptance: stats.acceptance,
             stats,
             kept,
         }
