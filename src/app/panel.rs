@@ -179,7 +179,12 @@ fn renderer(ui: &mut egui::Ui, s: &mut Settings) {
     let mh = s.sampler == SamplerKind::Mh;
     ui.add_enabled(
         mh,
-        egui::Slider::new(&mut s.mh_rate, 0.0..=1.0).text("MH proposal rate"),
+        // Logarithmic: the default is 0.02, and 0 (chains move only when the
+        // view or the scene changes) stays reachable.
+        egui::Slider::new(&mut s.mh_rate, 0.0..=1.0)
+            .logarithmic(true)
+            .smallest_positive(1e-3)
+            .text("MH proposal rate"),
     );
     ui.add(
         egui::Slider::new(&mut s.vpl_shadow_res, Settings::SHADOW_RES)
