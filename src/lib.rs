@@ -9,6 +9,7 @@
 //! - `vpl`: photons, importance and the VPL samplers (the CPU half of a frame);
 //! - `gpu`: the device, shared GPU helpers and timestamp timers;
 //! - `render`: settings, the per-frame upload and one file per GPU pass;
+//! - `radiosity`: classical radiosity over patches (form factors so far);
 //! - `metrics`: image error and flicker;
 //! - `app`: the real-time window; `cli`: the command line.
 
@@ -17,6 +18,7 @@ pub mod cli;
 pub mod frame;
 pub mod gpu;
 pub mod metrics;
+pub mod radiosity;
 pub mod reference;
 pub mod render;
 pub mod sampling;
