@@ -223,20 +223,20 @@ fn compare(name: &str, case: &Case, refs: &[Frame], static_view: bool) -> [Pairs
 /// - TE: MH's at most `te` times either baseline's: 0.3 in every moving
 ///   case, 0.5 in the still view (where `cdf`'s own TE is pure noise and
 ///   MH's is the few chains that move). A sampler that loses coherence
-///   fails: with every chain proposing every frame and every proposal
-///   accepted the static TE ratio is above 1; with the coupling replaced by
-///   fresh draws for every chain whose p changed, the moving cases fail;
-///   turning the interleaved subsets every frame (what accumulation does,
-///   `Renderer::upload`) makes kept VPLs jump between pixels and fails the
-///   still view.
+///   fails (mutation checks, each run): with every chain proposing every
+///   frame and every proposal accepted the static TE ratio is 1.14 (8
+///   seeds); turning the interleaved subsets every frame (what accumulation
+///   does, `Renderer::upload`) makes kept VPLs jump between pixels and the
+///   room's ratio is 0.405. Leaving for fresh draws from p_t instead of the
+///   residual is a bias, not a loss of coherence: these tests pass with it
+///   (TE ratios 0.17 and 0.22, 8 seeds) and `tests/vpl.rs`
+///   (`mh_chains_follow_a_moving_target_exactly`) fails.
 /// - relMSE: MH's at most `rel[0]`× `cdf`'s and `rel[1]`× `stratified`'s.
 ///   On the room (the renderer's defaults) these are the 1.05 and
 ///   1.10. On the 32² box at 128 VPLs one MH sequence keeps most of one
 ///   VPL set, so 24 seeds are few sets and the ratio's 5–95 % interval is
 ///   about ±15 %: there the bounds stay 1.1 and 1.3 (measured ratios and
-///   96-seed figures in the README, Flicker). A broken weight costs far
-///   more (weights from last frame's p after the coupling: see the README's
-///   mutation list).
+///   96-seed figures in the README, Flicker).
 fn check(name: &str, r: [Pairs; 2], te: f64, rel: [f64; 2]) {
     for (k, base, rel_bound) in [(0, "cdf", rel[0]), (1, "stratified", rel[1])] {
         let (te_b, te_mh) = Pairs::mean(&r[k].te);
@@ -274,6 +274,14 @@ const STILL: Motion = Motion {
     light: false,
     block: false,
 };
+const LIGHT: Motion = Motion {
+    light: true,
+    block: false,
+};
+const BLOCK: Motion = Motion {
+    light: false,
+    block: true,
+};
 
 #[test]
 fn static_view() {
@@ -290,27 +298,19 @@ fn moving_camera() {
 #[test]
 fn moving_light() {
     let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
-    let light = Motion {
-        light: true,
-        block: false,
-    };
-    run("light", &Case::new(light, false), true, 1024, BOX_REL);
+    run("light", &Case::new(LIGHT, false), true, 1024, BOX_REL);
 }
 
 #[test]
 fn moving_block() {
     let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
-    let block = Motion {
-        light: false,
-        block: true,
-    };
-    run("block", &Case::new(block, false), true, 1024, BOX_REL);
+    run("block", &Case::new(BLOCK, false), true, 1024, BOX_REL);
 }
 
 /// The hard case: a room 4.4 m across, 256 VPLs at 128×96, its light moving
-/// 4.4 cm a frame at 12 fps. The reference is 256 spp (TE against 1024 spp
-/// not measured against a denser one in the test: 24 seeds of 13 frames at
-/// 1024 spp would take minutes more).
+/// 4.4 cm a frame at 12 fps, at the renderer's defaults. The reference is
+/// 256 spp, the same for all three samplers (not checked against a denser
+/// one: 13 frames at 1024 spp would add a minute to the test).
 #[test]
 fn moving_light_room() {
     let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());

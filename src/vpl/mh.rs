@@ -209,16 +209,14 @@ impl VplSampler for MhSampler {
             );
             let (u0, u1, u2) = (uniform(&mut rng), uniform(&mut rng), uniform(&mut rng));
             let (u3, u4) = (uniform(&mut rng), uniform(&mut rng));
-            let found = chain.and_then(|id| find(pool, id));
-            let current = found.filter(|&x| p[x] > 0.0);
+            let current = chain.and_then(|id| find(pool, id)).filter(|&x| p[x] > 0.0);
             if chain.is_some() && current.is_none() {
                 st.invalid += 1;
             }
-            // 1. Follow the target. A chain whose state x was distributed as
-            // p_{t−1} keeps it with probability min(1, p_t(x)/p_{t−1}(x)) and
-            // otherwise moves to a draw from the residual: its state is then
-            // distributed exactly as p_t, and no more chains move than the
-            // change of p requires (1 − TV(p_{t−1}, p_t) of them stay).
+            // 1. Follow the target: keep x with probability
+            // min(1, p_t(x)/p_{t−1}(x)), otherwise move to a draw from the
+            // residual. Marginals that summed to N·p_{t−1} now sum to N·p_t,
+            // and only a share TV(p_{t−1}, p_t) of the chains moves.
             let follow = |st: &mut Counts| {
                 st.followed += 1;
                 residual
