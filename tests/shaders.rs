@@ -14,9 +14,16 @@ fn module(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
     (module, info)
 }
 
+/// The renderer's passes and the radiosity stage's.
+fn all_shaders() -> Vec<(&'static str, String)> {
+    let mut s = bounce::render::shaders();
+    s.extend(bounce::radiosity::shaders());
+    s
+}
+
 #[test]
 fn every_shader_validates() {
-    let shaders = bounce::render::shaders();
+    let shaders = all_shaders();
     for (name, source) in &shaders {
         module(name, source);
     }
@@ -44,8 +51,11 @@ fn every_shader_validates() {
 
 #[test]
 fn rust_mirrors_match_the_wgsl_layouts() {
-    let shaders = bounce::render::shaders();
-    for &(shader, name, rust_size) in bounce::render::LAYOUTS {
+    let shaders = all_shaders();
+    let layouts = bounce::render::LAYOUTS
+        .iter()
+        .chain(bounce::radiosity::LAYOUTS);
+    for &(shader, name, rust_size) in layouts {
         let source = &shaders
             .iter()
             .find(|(n, _)| *n == shader)

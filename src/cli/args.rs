@@ -34,6 +34,9 @@ pub enum Command {
     Render(RenderArgs),
     /// Open a window: fly through the scene with live VPL controls and statistics.
     View(ViewArgs),
+    /// Classical radiosity: mesh, hemicube form factors on the GPU, progressive
+    /// shooting, and a Gouraud-shaded image from the scene camera (EXR + PNG).
+    Radiosity(RadiosityArgs),
     /// Render the unbiased reference image with the CPU path tracer.
     Reference(ReferenceArgs),
     /// Print error metrics (RMSE, relMSE, SMAPE, FLIP) of TEST against REFERENCE.
@@ -366,4 +369,87 @@ impl RendererArgs {
         s.validate()?;
         Ok(s)
     }
+}
+
+/// The radiosity solve's options (`bounce radiosity`, `bounce view
+/// --radiosity`), checked by [`crate::radiosity::Options::validate`].
+#[derive(Args, Debug, Clone)]
+pub struct SolveArgs {
+    /// Longest element edge in metres (every triangle is subdivided until
+    /// its edges are no longer). Default: the size that gives --elements.
+    #[arg(long, conflicts_with = "elements")]
+    pub element_size: Option<f32>,
+    /// Target element count, front and back sides counted (each triangle
+    /// is two-sided, as in the path tracer).
+    #[arg(long, default_value_t = crate::radiosity::Options::default().elements)]
+    pub elements: usize,
+    /// Adaptive passes: after each solve, split the elements whose value
+    /// differs from a neighbouring vertex's by more than --gradient of the
+    /// mean, and solve again.
+    #[arg(long, default_value_t = 0)]
+    pub adaptive: u32,
+    /// Threshold of --adaptive, as a share of the mean radiosity.
+    #[arg(long, default_value_t = crate::radiosity::Options::default().gradient)]
+    pub gradient: f32,
+    /// Hemicube face resolution in texels (even).
+    #[arg(long, default_value_t = crate::radiosity::Options::default().hemicube)]
+    pub hemicube: u32,
+    /// shoot: progressive refinement; jacobi: gathering with every row
+    /// held (small scenes, a cross-check).
+    #[arg(long, value_enum, default_value = "shoot")]
+    pub solver: crate::radiosity::Solver,
+    /// Stop when this share of the injected power is left unshot (jacobi:
+    /// when no element changes by more than this share of the brightest).
+    #[arg(long, default_value_t = crate::radiosity::Options::default().max_unshot)]
+    pub max_unshot: f64,
+    /// Most shots (jacobi: sweeps).
+    #[arg(long, default_value_t = crate::radiosity::Options::default().iterations)]
+    pub iterations: usize,
+}
+
+impl SolveArgs {
+    pub fn options(&self) -> Result<crate::radiosity::Options> {
+        let o = crate::radiosity::Options {
+            element_size: self.element_size,
+            elements: self.elements,
+            adaptive: self.adaptive,
+            gradient: self.gradient,
+            hemicube: self.hemicube,
+            solver: self.solver,
+            max_unshot: self.max_unshot,
+            iterations: self.iterations,
+        };
+        o.validate()?;
+        Ok(o)
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct RadiosityArgs {
+    /// A .gltf/.glb file or a built-in scene name.
+    #[arg(default_value = DEFAULT_SCENE)]
+    pub scene: String,
+    #[command(flatten)]
+    pub light: LightArgs,
+    #[command(flatten)]
+    pub solve: SolveArgs,
+    /// Image size in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "256x256", value_parser = frame::parse_size)]
+    pub size: (u32, u32),
+    /// Output EXR (linear radiance); a tonemapped PNG is written beside it.
+    /// Default: out/<scene>-radiosity.exr.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Index of the scene camera to use (default: the first; a framing camera if the file has none).
+    #[arg(long)]
+    pub camera: Option<usize>,
+    /// Scene time in seconds (the solve is of this instant).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = finite)]
+    pub time: f32,
+    /// Exposure in stops for the PNG only; the EXR is never scaled.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = exposure)]
+    pub exposure: f32,
+    /// Overwrite existing output files.
+    #[arg(long)]
+    pub force: bool,
 }

@@ -1,5 +1,5 @@
 //! The `bounce` command line: the argument structs in `args.rs`, one file
-//! per command group (`render.rs`, `view.rs`, `reference.rs`, `inspect.rs`
+//! per command group (`render.rs`, `view.rs`, `reference.rs`, `radiosity.rs`, `inspect.rs`
 //! for info/compare/flicker, `bench.rs`), and here what they share: scene
 //! opening, progress bars and the one `error:` line.
 
@@ -7,6 +7,7 @@ mod args;
 mod bench;
 pub use bench::plot_font;
 mod inspect;
+mod radiosity;
 mod reference;
 mod render;
 mod view;
@@ -78,6 +79,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::View(a)) => view::run(a),
         Some(Command::Render(a)) => render::run(a),
         Some(Command::Reference(a)) => reference::run(a),
+        Some(Command::Radiosity(a)) => radiosity::run(a),
         Some(Command::Compare { test, reference }) => inspect::compare(&test, &reference),
         Some(Command::Info { scene, light }) => inspect::info(&scene, &light),
         Some(Command::Bench(a)) => bench::run(a),

@@ -16,7 +16,7 @@
 //! use the CPU BVH (`trace::Bvh::occluded`) or nothing.
 
 use crate::sampling::uniform_triangle;
-use crate::trace::geometric_normal;
+use crate::trace::{geometric_normal, triangle_area};
 use glam::{Vec2, Vec3};
 use std::f64::consts::PI;
 
@@ -69,13 +69,9 @@ impl Patch {
     }
 }
 
-fn triangle_area(t: &[Vec3; 3]) -> f32 {
-    0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length()
-}
-
 /// Van der Corput radical inverse in base 2 (the Hammersley set's second
 /// coordinate).
-fn radical_inverse(k: u32) -> f32 {
+pub(crate) fn radical_inverse(k: u32) -> f32 {
     (k.reverse_bits() as f64 / (1u64 << 32) as f64) as f32
 }
 

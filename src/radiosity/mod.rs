@@ -1,9 +1,294 @@
-//! Classical radiosity (issue 17, in progress): the view-independent
-//! solution of B_i = E_i + ρ_i Σ_j F_ij B_j over patches, a cross-check that
-//! shares no code with the path tracer or the VPL renderer.
+//! Classical radiosity: the view-independent solution of
+//! B_i = E_i + ρ_i Σ_j F_ij B_j over mesh elements, a cross-check that shares
+//! no code with the path tracer or the VPL renderer, and a "preprocess once,
+//! view fast" alternative to instant radiosity for static scenes.
 //!
-//! So far: form factors by ray casting on the CPU (`form_factor`), checked
-//! against analytic values. Meshing, the GPU hemicube, the solvers and the
-//! display are still to come.
+//! The stages, one file each, in the order they run:
+//! - `mesh`: midpoint subdivision of every triangle, uniform or adaptive,
+//!   welded vertices, handled T-junctions;
+//! - `hemicube`: form factors on the GPU (element ids into hemicube faces,
+//!   delta form factors); `form_factor`: by ray casting on the CPU, the
+//!   analytic cross-check;
+//! - `solve`: direct light from punctual lights and the sky, progressive
+//!   refinement (shooting) and Jacobi gathering;
+//! - `display`: vertex radiosities, Gouraud-shaded on the GPU.
+//!
+//! Its options live in [`Options`], validated once.
 
+pub mod display;
 pub mod form_factor;
+pub mod hemicube;
+pub mod mesh;
+pub mod solve;
+
+use crate::gpu::{Gpu, GpuError};
+use crate::scene::World;
+use crate::trace::Bvh;
+use glam::Vec3;
+use hemicube::{Hemicube, Row, Shooter};
+use mesh::{Mesh, MeshError};
+pub use solve::{FormFactors, Solution, Stop};
+
+/// Every WGSL module the radiosity passes compile, for validation.
+pub fn shaders() -> Vec<(&'static str, String)> {
+    vec![
+        ("radiosity", hemicube::SOURCE.to_string()),
+        ("radiosity_display", display::SOURCE.to_string()),
+    ]
+}
+
+/// Rust structs mirrored in WGSL: (shader, WGSL struct, Rust size).
+pub const LAYOUTS: &[(&str, &str, usize)] = &[
+    ("radiosity", "HemicubeView", hemicube::VIEW_SIZE),
+    (
+        "radiosity_display",
+        "Camera",
+        crate::render::prepare::CAMERA_SIZE,
+    ),
+];
+
+#[derive(Debug, thiserror::Error)]
+pub enum RadiosityError {
+    #[error(transparent)]
+    Mesh(#[from] MeshError),
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error("{0}")]
+    Options(String),
+    #[error(
+        "the Jacobi solver holds every row; {0} elements is more than its {JACOBI_MAX} (use --solver shoot or fewer --elements)"
+    )]
+    TooBigForJacobi(usize),
+}
+
+/// Most elements `Solver::Jacobi` takes.
+pub const JACOBI_MAX: usize = 20_000;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Solver {
+    /// Progressive refinement: shoot the most unshot power first.
+    Shoot,
+    /// Jacobi gathering with every form-factor row held (small scenes).
+    Jacobi,
+}
+
+/// Radiosity options, validated once by [`Options::validate`].
+#[derive(Clone, Copy, Debug)]
+pub struct Options {
+    /// Longest element edge in metres; `None`: from `elements`.
+    pub element_size: Option<f32>,
+    /// Target element count (front and back sides), used without
+    /// `element_size`.
+    pub elements: usize,
+    /// Adaptive passes: re-mesh where the gradient is steep, re-solve.
+    pub adaptive: u32,
+    /// Split an element whose value differs from a corner's by more than
+    /// this share of the mean radiosity.
+    pub gradient: f32,
+    /// Hemicube face resolution R.
+    pub hemicube: u32,
+    pub solver: Solver,
+    /// Stop shooting once this share of the injected power is unshot
+    /// (Jacobi: once no element changes by more than it).
+    pub max_unshot: f64,
+    /// Most shots (Jacobi: sweeps).
+    pub iterations: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            element_size: None,
+            elements: 4000,
+            adaptive: 0,
+            gradient: 0.25,
+            hemicube: hemicube::DEFAULT_RES,
+            solver: Solver::Shoot,
+            max_unshot: 1e-3,
+            iterations: 1_000_000,
+        }
+    }
+}
+
+impl Options {
+    pub fn validate(&self) -> Result<(), RadiosityError> {
+        let bad = |m: String| Err(RadiosityError::Options(m));
+        if let Some(s) = self.element_size
+            && !(s.is_finite() && s > 0.0)
+        {
+            return bad(format!(
+                "--element-size must be a positive length in metres, not {s}"
+            ));
+        }
+        if self.elements < 2 || self.elements > mesh::MAX_ELEMENTS {
+            return bad(format!("--elements must be in 2..={}", mesh::MAX_ELEMENTS));
+        }
+        if !(16..=1024).contains(&self.hemicube) || !self.hemicube.is_multiple_of(2) {
+            return bad(format!(
+                "--hemicube must be even and in 16..=1024, not {}",
+                self.hemicube
+            ));
+        }
+        if !(self.max_unshot.is_finite() && (0.0..1.0).contains(&self.max_unshot)) {
+            return bad(format!(
+                "--max-unshot must be in [0, 1), not {}",
+                self.max_unshot
+            ));
+        }
+        if !(self.gradient.is_finite() && self.gradient > 0.0) {
+            return bad(format!(
+                "--gradient must be positive, not {}",
+                self.gradient
+            ));
+        }
+        if self.iterations == 0 {
+            return bad("--iterations must be at least 1".into());
+        }
+        Ok(())
+    }
+
+    pub fn stop(&self) -> Stop {
+        Stop {
+            tolerance: self.max_unshot,
+            iterations: self.iterations,
+        }
+    }
+}
+
+/// Hemicube rows for a mesh's elements, from their centroids.
+pub struct HemicubeFactors<'a> {
+    pub gpu: &'a Gpu,
+    pub cube: Hemicube,
+    pub mesh: &'a Mesh,
+}
+
+impl FormFactors for HemicubeFactors<'_> {
+    fn rows(&mut self, elements: &[u32]) -> Result<Vec<Row>, RadiosityError> {
+        let pts: Vec<Shooter> = elements
+            .iter()
+            .map(|&i| {
+                let e = &self.mesh.elements[i as usize];
+                Shooter {
+                    centre: e.centroid,
+                    normal: e.normal,
+                    leaf: Some(e.leaf),
+                }
+            })
+            .collect();
+        Ok(self.cube.rows(self.gpu, &pts)?)
+    }
+
+    fn batch(&self) -> usize {
+        self.cube.batch()
+    }
+}
+
+/// Where a solve stands, for progress bars.
+#[derive(Clone, Copy, Debug)]
+pub struct Progress {
+    /// Mesh pass (0: the first mesh; adaptive passes follow).
+    pub pass: u32,
+    pub elements: usize,
+    /// Unshot share (shooting) or last sweep's change (Jacobi).
+    pub residual: f64,
+}
+
+/// A solved scene.
+pub struct Solved {
+    pub mesh: Mesh,
+    pub solution: Solution,
+    /// Element count of each mesh pass.
+    pub passes: Vec<usize>,
+}
+
+/// Meshes `world`, solves, and re-meshes adaptively `options.adaptive`
+/// times (each pass solved afresh on the refined mesh).
+pub fn solve(
+    gpu: &Gpu,
+    world: &World,
+    bvh: &Bvh,
+    options: &Options,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<Solved, RadiosityError> {
+    options.validate()?;
+    let size = options
+        .element_size
+        .unwrap_or_else(|| mesh::size_for_count(world, options.elements));
+    let mut mesh = Mesh::uniform(world, size)?;
+    let mut passes = Vec::new();
+    let mut pass = 0;
+    loop {
+        passes.push(mesh.elements.len());
+        let direct = solve::direct(world, bvh, &mesh);
+        let elements = mesh.elements.len();
+        let mut report = |residual| {
+            progress(Progress {
+                pass,
+                elements,
+                residual,
+            })
+        };
+        let cube = Hemicube::new(gpu, &mesh.drawn(), mesh.elements.len(), options.hemicube)?;
+        let mut ff = HemicubeFactors {
+            gpu,
+            cube,
+            mesh: &mesh,
+        };
+        let solution = match options.solver {
+            Solver::Shoot => solve::shoot(&mesh, &direct, &mut ff, options.stop(), &mut report)?,
+            Solver::Jacobi => {
+                if elements > JACOBI_MAX {
+                    return Err(RadiosityError::TooBigForJacobi(elements));
+                }
+                let all: Vec<u32> = (0..elements as u32).collect();
+                let rows = ff.rows(&all)?;
+                solve::jacobi(&mesh, &direct, &rows, options.stop(), &mut report)
+            }
+        };
+        if pass >= options.adaptive {
+            return Ok(Solved {
+                mesh,
+                solution,
+                passes,
+            });
+        }
+        let split = steep(&mesh, &solution.radiosity, options.gradient);
+        if !split.iter().any(|&s| s) {
+            return Ok(Solved {
+                mesh,
+                solution,
+                passes,
+            });
+        }
+        mesh = mesh.refine(world, &split)?;
+        pass += 1;
+    }
+}
+
+/// Leaves to split: an element whose radiosity differs from the Gouraud
+/// value at one of its corners by more than `gradient` × the mean
+/// radiosity (luminance, area-weighted over the lit elements).
+pub fn steep(mesh: &Mesh, b: &[Vec3], gradient: f32) -> Vec<bool> {
+    let lum = |v: Vec3| v.dot(Vec3::new(0.2126, 0.7152, 0.0722));
+    let (mut s, mut a) = (0.0f64, 0.0f64);
+    for (e, v) in mesh.elements.iter().zip(b) {
+        if lum(*v) > 0.0 {
+            s += (lum(*v) * e.area) as f64;
+            a += e.area as f64;
+        }
+    }
+    let mean = if a > 0.0 { (s / a) as f32 } else { 0.0 };
+    let at = mesh.vertex_values(b);
+    let mut split = vec![false; mesh.leaves.len()];
+    for (e, v) in mesh.elements.iter().zip(b) {
+        let d = e
+            .vertices
+            .iter()
+            .map(|&k| (lum(at[k as usize]) - lum(*v)).abs())
+            .fold(0.0f32, f32::max);
+        if d > gradient * mean {
+            split[e.leaf as usize] = true;
+        }
+    }
+    split
+}

@@ -107,7 +107,11 @@ pub fn sample_points(
     seed: u64,
     hole: &dyn Fn(u32, Vec2) -> bool,
 ) -> Vec<Point> {
-    let areas = Distribution::new(triangles.iter().map(|t| area(t) as f64));
+    let areas = Distribution::new(
+        triangles
+            .iter()
+            .map(|t| crate::trace::triangle_area(t) as f64),
+    );
     let mut rng = sampling::stream(seed ^ SALT, 0);
     (0..count)
         .filter_map(|_| {
@@ -126,10 +130,6 @@ pub fn point_set_size(per_vpl: usize) -> usize {
 
 /// "ism_pnts": the point set's stream.
 const SALT: u64 = 0x6973_6d5f_706e_7473;
-
-fn area(t: &[Vec3; 3]) -> f32 {
-    0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length()
-}
 
 /// The first point of slot `slot`'s subset in a set of `total`.
 pub fn subset_start(slot: usize, total: usize) -> u32 {
@@ -298,7 +298,11 @@ impl IsmPass {
                 .write_buffer(&self.samples, 0, bytemuck::cast_slice(&data));
         }
         self.point_count = data.len();
-        let a: f64 = world.triangles.iter().map(|t| area(t) as f64).sum();
+        let a: f64 = world
+            .triangles
+            .iter()
+            .map(|t| crate::trace::triangle_area(t) as f64)
+            .sum();
         self.spacing = (a / per_vpl.max(1) as f64).sqrt() as f32;
         self.stale = true;
         self.generation += 1;

@@ -360,7 +360,19 @@ pub fn upload_lights(gpu: &Gpu, t: &Targets, lights: &[WorldLight], layout: &Lay
 /// Uploads the camera, its projection shifted by `jitter` pixels, and the
 /// sky that pixels which miss the scene see.
 pub fn upload_camera(gpu: &Gpu, t: &Targets, camera: &Camera, jitter: Vec2, sky: Option<Sky>) {
-    let (w, h) = t.size;
+    let cam = camera_uniform(camera, t.size, jitter, sky);
+    gpu.queue
+        .write_buffer(&t.camera, 0, bytemuck::bytes_of(&cam));
+}
+
+/// The camera uniform for an image of `(w, h)` pixels, its projection
+/// shifted by `jitter` pixels.
+pub fn camera_uniform(
+    camera: &Camera,
+    (w, h): (u32, u32),
+    jitter: Vec2,
+    sky: Option<Sky>,
+) -> CameraU {
     let aspect = w as f32 / h as f32;
     let znear = camera.znear.max(1e-6);
     let proj = projection::perspective(
@@ -377,16 +389,14 @@ pub fn upload_camera(gpu: &Gpu, t: &Targets, camera: &Camera, jitter: Vec2, sky:
     let view = projection::look_to(camera.position, camera.forward, camera.up);
     let vp = proj * view;
     let sky = sky.unwrap_or(Sky::uniform(Vec3::ZERO));
-    let cam = CameraU {
+    CameraU {
         view_proj: vp.to_cols_array(),
         position: camera.position.extend(1.0).to_array(),
         size: [w as f32, h as f32, 0.0, 0.0],
         inv_view_proj: vp.inverse().to_cols_array(),
         sky_zenith: sky.zenith.extend(0.0).to_array(),
         sky_horizon: sky.horizon.extend(0.0).to_array(),
-    };
-    gpu.queue
-        .write_buffer(&t.camera, 0, bytemuck::bytes_of(&cam));
+    }
 }
 
 /// What the shading passes need besides the buffers.

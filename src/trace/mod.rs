@@ -73,6 +73,11 @@ pub fn geometric_normal(tri: &[Vec3; 3]) -> Vec3 {
     (tri[1] - tri[0]).cross(tri[2] - tri[0]).normalize_or_zero()
 }
 
+/// A triangle's area.
+pub fn triangle_area(t: &[Vec3; 3]) -> f32 {
+    0.5 * (t[1] - t[0]).cross(t[2] - t[0]).length()
+}
+
 /// A point on a triangle from barycentrics. Interpolating the vertices keeps
 /// the error relative to the triangle, not to the ray's length; clamping to
 /// the triangle's bounds keeps rounding from pushing a point near an edge

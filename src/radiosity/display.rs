@@ -1,0 +1,257 @@
+//! Display of a solved mesh: every leaf drawn with its corners' Gouraud
+//! values (`Mesh::vertex_values`, area-weighted over the elements that
+//! share a vertex, T-junctions on their coarser edge's line), on the side
+//! the camera sees. The value interpolated is the incident radiance
+//! H = D + Σ F B (plus the ambient term while unconverged), and the pixel's
+//! radiance is emission + albedo × H with the albedo looked up per pixel
+//! (base colour × texture × COLOR_0): the solve used each element's mean
+//! albedo, the display multiplies the texture's detail back in.
+
+use super::Solved;
+use super::mesh::Mesh;
+use crate::frame::Frame;
+use crate::gpu::layout::*;
+use crate::gpu::{Gpu, GpuError, Res, bind_group, texture_2d};
+use crate::render::scene::{GpuScene, material_layout};
+use crate::scene::{Camera, Scene, World};
+use glam::{Vec2, Vec3};
+use wgpu::ShaderStages as S;
+
+pub const SOURCE: &str = concat!(
+    include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/material.wgsl"),
+    include_str!("../../shaders/radiosity_display.wgsl")
+);
+
+/// Must match `DisplayVertex` in `shaders/radiosity_display.wgsl` (vertex
+/// attributes 0–5).
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct DisplayVertex {
+    pos: [f32; 3],
+    material: u32,
+    uv: [f32; 2],
+    color: [f32; 3],
+    front: [f32; 3],
+    back: [f32; 3],
+}
+const DISPLAY_VERTEX_SIZE: usize = 60;
+const _: () = assert!(std::mem::size_of::<DisplayVertex>() == DISPLAY_VERTEX_SIZE);
+
+const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+
+/// The corners of every drawn triangle (`Mesh::fans`: watertight at
+/// T-junctions) with their Gouraud values.
+fn vertices(world: &World, mesh: &Mesh, incident: &[Vec3]) -> Vec<DisplayVertex> {
+    let at = mesh.vertex_values(incident);
+    let fans = mesh.fans();
+    let mut out = Vec::with_capacity(fans.len() * 3);
+    for (k, corners) in fans {
+        let tri = mesh.leaves[k as usize].tri as usize;
+        let side = |e: usize| mesh.elements[e].vertices.map(|v| at[v as usize]);
+        let (front, back) = (side(2 * k as usize), side(2 * k as usize + 1));
+        for c in corners {
+            out.push(DisplayVertex {
+                pos: c.p.to_array(),
+                material: world.shading[tri].material,
+                uv: world.uv(tri, c.b).to_array(),
+                color: world.vertex_color(tri, c.b).truncate().to_array(),
+                front: c.value(front).to_array(),
+                back: c.value(back).to_array(),
+            });
+        }
+    }
+    out
+}
+
+/// The solved mesh on the GPU, drawn from any camera.
+pub struct Display {
+    scene: GpuScene,
+    pipeline: wgpu::RenderPipeline,
+    bgl: wgpu::BindGroupLayout,
+    camera: wgpu::Buffer,
+    vertices: wgpu::Buffer,
+    vertex_count: u32,
+}
+
+impl Display {
+    pub fn new(gpu: &Gpu, scene: &Scene, world: &World, solved: &Solved) -> Result<Self, GpuError> {
+        let gscene = GpuScene::new(gpu, scene, world)?;
+        let module = gpu.shader("radiosity display", SOURCE)?;
+        let mut entries = vec![uniform(0, false, S::VERTEX)];
+        entries.extend(material_layout(1, S::FRAGMENT, S::FRAGMENT));
+        let bgl = gpu
+            .device
+            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+                label: Some("radiosity display"),
+                entries: &entries,
+            });
+        let layout = gpu
+            .device
+            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("radiosity display"),
+                bind_group_layouts: &[Some(&bgl)],
+                immediate_size: 0,
+            });
+        let pipeline = gpu
+            .device
+            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("radiosity display"),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_display"),
+                    compilation_options: Default::default(),
+                    buffers: &[Some(wgpu::VertexBufferLayout {
+                        array_stride: DISPLAY_VERTEX_SIZE as u64,
+                        step_mode: wgpu::VertexStepMode::Vertex,
+                        attributes: &wgpu::vertex_attr_array![
+                            0 => Float32x3, 1 => Uint32, 2 => Float32x2,
+                            3 => Float32x3, 4 => Float32x3, 5 => Float32x3
+                        ],
+                    })],
+                },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: None,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: wgpu::TextureFormat::Depth32Float,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: Default::default(),
+                    bias: Default::default(),
+                }),
+                multisample: Default::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs_display"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            });
+        let incident: Vec<Vec3> = solved
+            .solution
+            .incident
+            .iter()
+            .map(|h| *h + solved.solution.ambient)
+            .collect();
+        let v = vertices(world, &solved.mesh, &incident);
+        let vertices = gpu.buffer_init(
+            "radiosity vertices",
+            bytemuck::cast_slice(&v),
+            wgpu::BufferUsages::VERTEX,
+        );
+        let camera = gpu.buffer(
+            "radiosity camera",
+            crate::render::prepare::CAMERA_SIZE as u64,
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        );
+        Ok(Self {
+            scene: gscene,
+            pipeline,
+            bgl,
+            camera,
+            vertices,
+            vertex_count: v.len() as u32,
+        })
+    }
+
+    /// The linear radiance image from `camera` (black where nothing is hit).
+    pub fn render(
+        &self,
+        gpu: &Gpu,
+        camera: &Camera,
+        (w, h): (u32, u32),
+    ) -> Result<Frame, GpuError> {
+        let cam = crate::render::prepare::camera_uniform(camera, (w, h), Vec2::ZERO, None);
+        gpu.queue
+            .write_buffer(&self.camera, 0, bytemuck::bytes_of(&cam));
+        let mut res = vec![Res::Buf(&self.camera)];
+        res.extend(self.scene.material_resources());
+        let bg = bind_group(gpu, "radiosity display", &self.bgl, &res);
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+        let color = texture_2d(&gpu.device, "radiosity image", (w, h), FORMAT, usage);
+        let depth = texture_2d(
+            &gpu.device,
+            "radiosity depth",
+            (w, h),
+            wgpu::TextureFormat::Depth32Float,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
+        let row = (w * 16).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let readback = gpu.buffer(
+            "radiosity readback",
+            row as u64 * h as u64,
+            wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        );
+        let color_view = color.create_view(&Default::default());
+        let depth_view = depth.create_view(&Default::default());
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("radiosity display"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &color_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            pass.set_pipeline(&self.pipeline);
+            pass.set_bind_group(0, &bg, &[]);
+            pass.set_vertex_buffer(0, self.vertices.slice(..));
+            pass.draw(0..self.vertex_count, 0..1);
+        }
+        enc.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &color,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(row),
+                    rows_per_image: Some(h),
+                },
+            },
+            color.size(),
+        );
+        gpu.queue.submit([enc.finish()]);
+        let bytes = gpu.read_buffer(&readback)?;
+        let texels: &[f32] = bytemuck::cast_slice(&bytes);
+        let stride = row as usize / 4;
+        let pixels = (0..h as usize)
+            .flat_map(|y| {
+                (0..w as usize).map(move |x| {
+                    let p = &texels[y * stride + 4 * x..];
+                    Vec3::new(p[0], p[1], p[2])
+                })
+            })
+            .collect();
+        Ok(Frame::from_pixels(w, h, pixels))
+    }
+}

@@ -1,0 +1,482 @@
+//! Classical radiosity (`src/radiosity/`): hemicube form factors against
+//! analytic values, reciprocity, the furnace, the power books, and the
+//! Cornell box against the path tracer, improving as the elements shrink.
+//! Every bound is a measured value with margin; each test says which
+//! mutation it was checked to catch.
+
+mod common;
+
+use bounce::radiosity::hemicube::{Hemicube, Row, Shooter};
+use bounce::radiosity::mesh::Mesh;
+use bounce::radiosity::{self, Options, Solver, display::Display};
+use bounce::scene::generate::{self, Builder};
+use glam::{Quat, Vec3};
+
+/// F from the points to the elements in `ids` (a row's sum over them),
+/// averaged over the points.
+fn mean_factor(rows: &[Row], ids: &[u32]) -> f64 {
+    let total: f64 = rows
+        .iter()
+        .map(|r| {
+            r.iter()
+                .filter(|(j, _)| ids.contains(j))
+                .map(|&(_, f)| f as f64)
+                .sum::<f64>()
+        })
+        .sum();
+    total / rows.len() as f64
+}
+
+/// An n × n grid of cell centres on the unit square [0,1]² at z = 0,
+/// facing +z.
+fn grid(n: usize) -> Vec<Shooter> {
+    (0..n * n)
+        .map(|k| {
+            let (i, j) = (k % n, k / n);
+            let p = Vec3::new(
+                (i as f32 + 0.5) / n as f32,
+                (j as f32 + 0.5) / n as f32,
+                0.0,
+            );
+            Shooter {
+                centre: p,
+                normal: Vec3::Z,
+                leaf: None,
+            }
+        })
+        .collect()
+}
+
+/// The two triangles of the quad a, b, c, d, wound so that their
+/// geometric normal points to `towards` (their front elements face it).
+fn quad(q: [Vec3; 4], towards: Vec3) -> Vec<[Vec3; 3]> {
+    let t = [[q[0], q[1], q[2]], [q[0], q[2], q[3]]];
+    let n = (q[1] - q[0]).cross(q[2] - q[0]);
+    if n.dot(towards - q[0]) >= 0.0 {
+        t.to_vec()
+    } else {
+        t.iter().map(|t| [t[0], t[2], t[1]]).collect()
+    }
+}
+
+/// Triangles as leaves 0, 1, 2, … (front ids 2k).
+fn leaves(t: &[[Vec3; 3]]) -> Vec<(u32, [Vec3; 3])> {
+    t.iter().enumerate().map(|(k, t)| (k as u32, *t)).collect()
+}
+
+/// Hemicube form factors within their discretisation error of the
+/// analytic values: differential area to a coaxial disc (a 64-gon,
+/// F = r²/(h² + r²) = 0.5 with r = h, less the polygon's 0.16 %), parallel
+/// unit squares a unit apart (0.19982) and perpendicular unit squares on a
+/// common edge (0.20004), the last two averaged over an 8 × 8 grid of
+/// shooters. Each receiver is fronted towards the shooter, so the front ids
+/// (even) must collect the factor: this also checks the front/back sides.
+/// Measured errors at R = 128: disc 2·10⁻⁴, parallel 4·10⁻⁴, perpendicular
+/// 1.6·10⁻³ (the grid's midpoint rule at the shared edge). Mutation: the
+/// delta form factors without their cosine terms (ΔF = ΔA / π, normalised)
+/// give 0.46, 0.16 and 0.27: all three fail.
+#[test]
+fn hemicube_form_factors_match_analytic_values() {
+    let gpu = common::gpu();
+    // Disc: centre (0, 0, 1), radius 1, facing down; the shooter at origin.
+    let n = 64;
+    let disc: Vec<[Vec3; 3]> = (0..n)
+        .map(|k| {
+            let a = |k: usize| 2.0 * std::f32::consts::PI * k as f32 / n as f32;
+            let p = |k: usize| Vec3::new(a(k).cos(), a(k).sin(), 1.0);
+            [Vec3::Z, p(k + 1), p(k)]
+        })
+        .collect();
+    let polygon =
+        0.5 * (n as f64 / std::f64::consts::PI) * (2.0 * std::f64::consts::PI / n as f64).sin();
+    let want = polygon / (1.0 + polygon);
+    let cube = Hemicube::new(&gpu, &leaves(&disc), 2 * disc.len(), 128).unwrap();
+    let rows = cube
+        .rows(
+            &gpu,
+            &[Shooter {
+                centre: Vec3::ZERO,
+                normal: Vec3::Z,
+                leaf: None,
+            }],
+        )
+        .unwrap();
+    let fronts: Vec<u32> = (0..n as u32).map(|k| 2 * k).collect();
+    let got = mean_factor(&rows, &fronts);
+    eprintln!("disc: {got:.5} vs {want:.5}");
+    assert!((got - want).abs() < 0.002, "disc: {got} vs {want}");
+
+    let shooters = grid(8);
+    let parallel = quad(
+        [
+            Vec3::new(0.0, 0.0, 1.0),
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(1.0, 1.0, 1.0),
+            Vec3::new(0.0, 1.0, 1.0),
+        ],
+        Vec3::new(0.5, 0.5, 0.0),
+    );
+    let cube = Hemicube::new(&gpu, &leaves(&parallel), 2 * parallel.len(), 128).unwrap();
+    let got = mean_factor(&cube.rows(&gpu, &shooters).unwrap(), &[0, 2]);
+    eprintln!("parallel: {got:.5} vs 0.19982");
+    assert!((got - 0.199_82).abs() < 0.002, "parallel: {got}");
+
+    let perpendicular = quad(
+        [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 1.0),
+            Vec3::new(0.0, 0.0, 1.0),
+        ],
+        Vec3::new(0.5, 0.5, 0.5),
+    );
+    let cube = Hemicube::new(&gpu, &leaves(&perpendicular), 2 * perpendicular.len(), 128).unwrap();
+    let got = mean_factor(&cube.rows(&gpu, &shooters).unwrap(), &[0, 2]);
+    eprintln!("perpendicular: {got:.5} vs 0.20004");
+    assert!((got - 0.200_04).abs() < 0.004, "perpendicular: {got}");
+}
+
+/// Reciprocity, A_i F_ij = A_j F_ji, between the elements of a random
+/// scene (24 random parallelograms in a unit cube, split to ~1500
+/// elements), for every pair with both factors above 10⁻³ that stands at
+/// least four element sizes apart (nearer, the hemicube's point-at-centre
+/// approximation is not reciprocal, by design). Measured: median relative
+/// gap 0.028, 90th percentile 0.10. Mutation: the side faces' cosine z
+/// dropped from the delta form factors puts the median at 0.2; the
+/// shooter's cosine dropped from the top face, at 0.12.
+#[test]
+fn hemicube_rows_are_reciprocal_on_a_random_scene() {
+    let gpu = common::gpu();
+    let mut b = Builder::default();
+    let m = b.material("grey", Vec3::splat(0.5), Vec3::ZERO);
+    let mut rng = bounce::sampling::seeded(17);
+    let mut r = || bounce::sampling::uniform(&mut rng);
+    for _ in 0..24 {
+        let o = Vec3::new(r(), r(), r());
+        let u = (Vec3::new(r(), r(), r()) - 0.5) * 0.6;
+        let v = (Vec3::new(r(), r(), r()) - 0.5) * 0.6;
+        b.quad([o, o + u, o + u + v, o + v], o + u.cross(v));
+    }
+    let node = b.finish_mesh(m);
+    let node = b.node(serde_json::json!({ "mesh": node }));
+    let cam = b.camera(1.0, Vec3::new(0.5, 0.5, 3.0), Quat::IDENTITY);
+    let scene = common::scene_from(&b.finish(&[node, cam]));
+    let world = scene.world(0.0);
+    let size = radiosity::mesh::size_for_count(&world, 1500);
+    let mesh = Mesh::uniform(&world, size).unwrap();
+    let cube = Hemicube::new(&gpu, &mesh.drawn(), mesh.elements.len(), 128).unwrap();
+    let mut ff = radiosity::HemicubeFactors {
+        gpu: &gpu,
+        cube,
+        mesh: &mesh,
+    };
+    let all: Vec<u32> = (0..mesh.elements.len() as u32).collect();
+    let rows = radiosity::FormFactors::rows(&mut ff, &all).unwrap();
+    let f = |i: usize, j: u32| {
+        rows[i]
+            .binary_search_by_key(&j, |&(k, _)| k)
+            .map_or(0.0, |at| rows[i][at].1 as f64)
+    };
+    let el = &mesh.elements;
+    let mut gaps = Vec::new();
+    for i in 0..el.len() {
+        for &(j, fij) in &rows[i] {
+            let ju = j as usize;
+            if ju <= i || fij < 1e-3 {
+                continue;
+            }
+            let fji = f(ju, i as u32);
+            let apart = el[i].centroid.distance(el[ju].centroid) > 4.0 * size;
+            if fji < 1e-3 || !apart {
+                continue;
+            }
+            let (a, b) = (el[i].area as f64 * fij as f64, el[ju].area as f64 * fji);
+            gaps.push((a - b).abs() / a.max(b));
+        }
+    }
+    gaps.sort_by(f64::total_cmp);
+    assert!(gaps.len() > 200, "only {} pairs", gaps.len());
+    let median = gaps[gaps.len() / 2];
+    let p90 = gaps[gaps.len() * 9 / 10];
+    eprintln!(
+        "reciprocity: median {median:.4}, p90 {p90:.4} over {} pairs",
+        gaps.len()
+    );
+    assert!(
+        median < 0.06 && p90 < 0.2,
+        "median {median}, p90 {p90} over {} pairs",
+        gaps.len()
+    );
+}
+
+fn furnace_world(rho: f32, emission: f32) -> bounce::scene::World {
+    common::scene_from(&generate::furnace(rho, emission)).world(0.0)
+}
+
+/// Shoots (or, with `rows`, gathers by Jacobi) on `mesh` at hemicube
+/// resolution 64 until 10⁻⁶ is left.
+fn solve_on(
+    gpu: &bounce::gpu::Gpu,
+    world: &bounce::scene::World,
+    mesh: &Mesh,
+    jacobi: bool,
+) -> radiosity::Solution {
+    let bvh = bounce::trace::Bvh::for_world(world);
+    let direct = radiosity::solve::direct(world, &bvh, mesh);
+    let cube = Hemicube::new(gpu, &mesh.drawn(), mesh.elements.len(), 64).unwrap();
+    let mut ff = radiosity::HemicubeFactors { gpu, cube, mesh };
+    let stop = radiosity::Stop {
+        tolerance: 1e-6,
+        iterations: 1_000_000,
+    };
+    if jacobi {
+        let all: Vec<u32> = (0..mesh.elements.len() as u32).collect();
+        let rows = radiosity::FormFactors::rows(&mut ff, &all).unwrap();
+        radiosity::solve::jacobi(mesh, &direct, &rows, stop, &mut |_| {})
+    } else {
+        radiosity::solve::shoot(mesh, &direct, &mut ff, stop, &mut |_| {}).unwrap()
+    }
+}
+
+/// Largest relative error of the front elements' radiosity against `want`,
+/// and the area-weighted mean's.
+fn furnace_errors(mesh: &Mesh, sol: &radiosity::Solution, want: f32) -> (f32, f64) {
+    let (mut worst, mut sum, mut area) = (0.0f32, 0.0f64, 0.0f64);
+    for (k, e) in mesh.elements.iter().enumerate().step_by(2) {
+        let b = sol.radiosity[k];
+        worst = worst.max(((b - Vec3::splat(want)).abs() / want).max_element());
+        sum += (b.x as f64) * e.area as f64;
+        area += e.area as f64;
+    }
+    (worst, (sum / area / want as f64 - 1.0).abs())
+}
+
+/// The furnace: a closed cube of albedo ρ emitting E everywhere has
+/// B = E / (1 − ρ) on every element, whatever the mesh. Gathering makes
+/// that exact: every hemicube row of a closed scene sums to 1, so the
+/// uniform B is the fixed point. The mesh is irregular on purpose (every
+/// third leaf split once more: areas differ fourfold, and there are
+/// T-junctions), and the Gouraud image from inside must be uniform too.
+/// Stopping at a 10⁻⁶ change bounds the error at 10⁻⁶ / (1 − ρ):
+/// tolerance 10⁻⁴. Measured: elements 2·10⁻⁶, image 2·10⁻⁶.
+/// Mutations: ρ dropped from the update (error 0.6), the side faces left
+/// out of the hemicube (rows sum to 0.55, error 0.3), T-junction vertices
+/// left area-averaged (only the image fails, 1.5·10⁻²).
+#[test]
+fn furnace_radiosity_is_emission_over_one_minus_albedo() {
+    let gpu = common::gpu();
+    let (rho, e) = (0.6, 0.5);
+    let scene = common::scene_from(&generate::furnace(rho, e));
+    let world = scene.world(0.0);
+    let coarse = Mesh::uniform(&world, 0.5).unwrap();
+    let split: Vec<bool> = (0..coarse.leaves.len()).map(|k| k % 3 == 0).collect();
+    let mesh = coarse.refine(&world, &split).unwrap();
+    assert!(!mesh.t_junctions.is_empty());
+    let sol = solve_on(&gpu, &world, &mesh, true);
+    let want = e / (1.0 - rho);
+    let (worst, _) = furnace_errors(&mesh, &sol, want);
+    eprintln!("furnace, gathering: worst element {worst:.2e}");
+    assert!(worst < 1e-4, "element radiosity off by {worst} of E/(1-ρ)");
+    let solved = radiosity::Solved {
+        mesh,
+        solution: sol,
+        passes: vec![],
+    };
+    let img = Display::new(&gpu, &scene, &world, &solved)
+        .unwrap()
+        .render(&gpu, &world.camera(None), (32, 32))
+        .unwrap();
+    let worst_px = img
+        .pixels
+        .iter()
+        .map(|p| ((*p - Vec3::splat(want)).abs() / want).max_element())
+        .fold(0.0f32, f32::max);
+    eprintln!("furnace, gathering: worst pixel {worst_px:.2e}");
+    assert!(worst_px < 1e-4, "image off by {worst_px}");
+}
+
+/// The furnace by shooting: its books make the area-weighted mean exact
+/// (each shot hands out all the power of a closed scene's row), within
+/// 10⁻⁴; each element is off by the hemicube's reciprocity error, since a
+/// shot transposes the shooter's row by A_i F_ij = A_j F_ji. That error is
+/// the centre-point approximation near the cube's edges and aliasing of
+/// elements a texel or two across; it is a property of the method, and
+/// the bound is its measured size with margin. Measured on the uniform
+/// 0.35 m mesh at R = 64: mean 3·10⁻⁷, worst element 0.041 (0.18 before
+/// the hemicube was turned per shooter, on the irregular mesh).
+/// Mutations: the shot scaled by A_j / A_i (mean off by 0.4 on the
+/// irregular mesh); the escaped share booked but the power also handed
+/// out twice (mean 1.0).
+#[test]
+fn furnace_by_shooting_is_exact_on_average() {
+    let gpu = common::gpu();
+    let (rho, e) = (0.6, 0.5);
+    let world = furnace_world(rho, e);
+    let coarse = Mesh::uniform(&world, 0.5).unwrap();
+    let split: Vec<bool> = (0..coarse.leaves.len()).map(|k| k % 3 == 0).collect();
+    let irregular = coarse.refine(&world, &split).unwrap();
+    let want = e / (1.0 - rho);
+    let (worst, mean) = furnace_errors(&coarse, &solve_on(&gpu, &world, &coarse, false), want);
+    eprintln!("furnace, shooting, uniform: worst element {worst:.3}, mean {mean:.1e}");
+    assert!(
+        mean < 1e-4 && worst < 0.06,
+        "uniform: worst {worst}, mean {mean}"
+    );
+    let (worst, mean) =
+        furnace_errors(&irregular, &solve_on(&gpu, &world, &irregular, false), want);
+    eprintln!("furnace, shooting, irregular: worst element {worst:.3}, mean {mean:.1e}");
+    assert!(mean < 1e-4, "irregular: mean {mean}");
+}
+
+/// Power: in the open Cornell box, emitted = absorbed + escaped + unshot
+/// within 0.1 % after shooting, and the absorbed power recomputed from the
+/// solution, Σ (1 − ρ_j) H_j A_j, agrees with the solver's running books
+/// within 0.1 %. Measured: balance within 10⁻⁶, recomputation within
+/// 10⁻⁶. Mutations: the shot scaled A_j / A_i instead of A_i / A_j (the
+/// balance is off by 0.35); the escaped share taken as 0 (off by 0.30).
+#[test]
+fn shooting_conserves_power() {
+    let gpu = common::gpu();
+    let scene = common::scene_from(&generate::cornell_box(false, false));
+    let world = scene.world(0.0);
+    let bvh = bounce::trace::Bvh::for_world(&world);
+    let mesh = Mesh::uniform(&world, radiosity::mesh::size_for_count(&world, 800)).unwrap();
+    let direct = radiosity::solve::direct(&world, &bvh, &mesh);
+    let cube = Hemicube::new(&gpu, &mesh.drawn(), mesh.elements.len(), 64).unwrap();
+    let mut ff = radiosity::HemicubeFactors {
+        gpu: &gpu,
+        cube,
+        mesh: &mesh,
+    };
+    let stop = radiosity::Stop {
+        tolerance: 1e-3,
+        iterations: 1_000_000,
+    };
+    let s = radiosity::solve::shoot(&mesh, &direct, &mut ff, stop, &mut |_| {}).unwrap();
+    let balance = (s.absorbed + s.escaped + s.left - s.injected).abs() / s.injected;
+    eprintln!(
+        "power: balance {balance:.2e}, escaped {:.4}",
+        s.escaped / s.injected
+    );
+    assert!(balance < 1e-3, "books off by {balance}");
+    let absorbed: f64 = mesh
+        .elements
+        .iter()
+        .zip(&s.incident)
+        .map(|(e, h)| {
+            let a = (Vec3::ONE - e.albedo) * *h;
+            (a.x + a.y + a.z) as f64 * e.area as f64
+        })
+        .sum();
+    let gap = (absorbed - s.absorbed).abs() / s.injected;
+    eprintln!("power: absorbed recomputed within {gap:.2e}");
+    assert!(
+        gap < 1e-3,
+        "absorbed {absorbed} vs books {} ({gap})",
+        s.absorbed
+    );
+    assert!(s.escaped / s.injected > 0.1, "the open box lets light out");
+}
+
+/// The Cornell box: the converged radiosity image against the path tracer
+/// (pixel centres, 48², 512 spp), and better with smaller elements; and
+/// Jacobi gathering agrees with shooting. Measured relMSE: 0.060 at 150
+/// elements, 0.020 at 600, 0.0070 at 2400 (reference noise about 0.002);
+/// Jacobi vs shooting at 600 elements: 0.3 % mean gap. Mutations: no
+/// interreflection (the reflected light not re-shot, relMSE 0.26 at 2400);
+/// the display without the per-pixel albedo (0.9).
+#[test]
+fn cornell_box_converges_to_the_reference_as_elements_shrink() {
+    let gpu = common::gpu();
+    let scene = common::scene_from(&generate::cornell_box(false, false));
+    let (world, bvh) = common::world_and_bvh(&scene, 0.0);
+    let size = 48;
+    let s = bounce::reference::Settings {
+        width: size,
+        height: size,
+        spp: 512,
+        seed: 3,
+        box_filter: false,
+        ..Default::default()
+    };
+    let reference = bounce::reference::render(&world, &bvh, &s, &|| {}).unwrap();
+    let camera = world.camera(None);
+    let run = |elements: usize, solver: Solver| {
+        let o = Options {
+            elements,
+            solver,
+            max_unshot: 1e-4,
+            hemicube: 64,
+            ..Options::default()
+        };
+        let solved = radiosity::solve(&gpu, &world, &bvh, &o, &mut |_| {}).unwrap();
+        Display::new(&gpu, &scene, &world, &solved)
+            .unwrap()
+            .render(&gpu, &camera, (size, size))
+            .unwrap()
+    };
+    let err: Vec<f64> = [150, 600, 2400]
+        .iter()
+        .map(|&n| bounce::metrics::relmse(&run(n, Solver::Shoot), &reference).unwrap())
+        .collect();
+    eprintln!("relMSE at 150, 600, 2400 elements: {err:?}");
+    assert!(err[0] > err[1] && err[1] > err[2], "not improving: {err:?}");
+    assert!(err[2] < 0.02, "{err:?}");
+    let shoot = run(600, Solver::Shoot);
+    let jacobi = run(600, Solver::Jacobi);
+    let gap = (jacobi.mean() / shoot.mean() - 1.0).abs();
+    eprintln!("Jacobi vs shooting at 600 elements: mean gap {gap:.4}");
+    assert!(gap < 0.01, "Jacobi vs shooting: mean gap {gap}");
+}
+
+/// Gouraud shading is continuous across T-junctions: on the irregular
+/// furnace mesh with an arbitrary value per element, every drawn corner
+/// (`Mesh::fans`) has the same value, on the same side, from every leaf
+/// it belongs to. Checked with the values of 600+ T-junction vertices.
+/// Mutation: T-junction vertices left area-averaged (the constraint loop in
+/// `vertex_values` removed) gives gaps of 0.2 of the value range.
+#[test]
+fn gouraud_values_are_continuous_across_t_junctions() {
+    let world = furnace_world(0.5, 1.0);
+    let coarse = Mesh::uniform(&world, 0.5).unwrap();
+    let split: Vec<bool> = (0..coarse.leaves.len()).map(|k| k % 3 == 0).collect();
+    let mesh = coarse.refine(&world, &split).unwrap();
+    let values: Vec<Vec3> = (0..mesh.elements.len())
+        .map(|i| Vec3::splat(bounce::sampling::mix64(i as u64) as f32 / u64::MAX as f32))
+        .collect();
+    let at = mesh.vertex_values(&values);
+    // A corner's identity: its position and the side's plane (the cube's
+    // faces meet at creases, where values differ by design).
+    let mut seen: std::collections::HashMap<([u32; 3], [i32; 3]), f32> = Default::default();
+    let mut worst = 0.0f32;
+    let mut shared = 0;
+    for (k, corners) in mesh.fans() {
+        let k = k as usize;
+        for e in [2 * k, 2 * k + 1] {
+            let c = mesh.elements[e].vertices.map(|v| at[v as usize]);
+            let side = (mesh.elements[e].normal * 1000.0)
+                .round()
+                .as_ivec3()
+                .to_array();
+            for v in &corners {
+                let key = (v.p.to_array().map(|x| (x + 0.0).to_bits()), side);
+                let x = v.value(c).x;
+                if let Some(&y) = seen.get(&key) {
+                    worst = worst.max((x - y).abs());
+                    shared += 1;
+                } else {
+                    seen.insert(key, x);
+                }
+            }
+        }
+    }
+    eprintln!(
+        "Gouraud: {} T-junctions, {shared} shared corners, largest gap {worst:.2e}",
+        mesh.t_junctions.len()
+    );
+    assert!(mesh.t_junctions.len() > 100);
+    assert!(
+        worst < 1e-5,
+        "Gouraud values jump by {worst} at a shared corner"
+    );
+}
