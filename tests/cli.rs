@@ -595,3 +595,62 @@ fn absurd_numbers_are_refused_cleanly() {
     }
     assert!(refused > 100, "most absurd values are refused ({refused})");
 }
+
+/// `bounce radiosity` solves, writes the EXR and PNG, says what it did
+/// (elements, steps, the power books), refuses to overwrite without
+/// --force, and refuses bad options in one `error:` line before any work.
+#[test]
+fn radiosity_writes_exr_and_png_and_refuses_bad_options() {
+    let dir = temp_dir("cli-radiosity");
+    let args = [
+        "radiosity",
+        "cornell_box",
+        "--elements",
+        "300",
+        "--hemicube",
+        "32",
+        "--size",
+        "24x16",
+        "--out",
+        "r/rad.exr",
+    ];
+    let o = bounce(&args, &dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = bounce::frame::Frame::read_exr(&dir.join("r/rad.exr")).unwrap();
+    assert_eq!((img.width, img.height), (24, 16));
+    assert!(img.is_finite() && img.mean() > 0.01, "mean {}", img.mean());
+    assert!(dir.join("r/rad.png").exists());
+    let e = stderr(&o);
+    assert!(e.contains("elements") && e.contains("escaped"), "{e}");
+    let before = std::fs::read(dir.join("r/rad.exr")).unwrap();
+    let o = bounce(&args, &dir);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(dir.join("r/rad.exr")).unwrap(), before);
+    for (flag, value, says) in [
+        ("--element-size", "-1", "--element-size"),
+        ("--hemicube", "33", "--hemicube"),
+        ("--max-unshot", "1.5", "--max-unshot"),
+        ("--elements", "1", "--elements"),
+    ] {
+        let o = bounce(
+            &[
+                "radiosity",
+                "cornell_box",
+                flag,
+                value,
+                "--out",
+                "r/bad.exr",
+            ],
+            &dir,
+        );
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{flag} {value}: {e}");
+        assert!(
+            e.starts_with("error:") && e.contains(says),
+            "{flag} {value}: {e}"
+        );
+        assert_eq!(e.trim_end().lines().count(), 1, "{e}");
+        assert!(!dir.join("r/bad.exr").exists());
+    }
+}

@@ -104,7 +104,7 @@ fn hemicube_form_factors_match_analytic_values() {
     let fronts: Vec<u32> = (0..n as u32).map(|k| 2 * k).collect();
     let got = mean_factor(&rows, &fronts);
     eprintln!("disc: {got:.5} vs {want:.5}");
-    assert!((got - want).abs() < 0.002, "disc: {got} vs {want}");
+    let disc = (got - want).abs();
 
     let shooters = grid(8);
     let parallel = quad(
@@ -119,7 +119,7 @@ fn hemicube_form_factors_match_analytic_values() {
     let cube = Hemicube::new(&gpu, &leaves(&parallel), 2 * parallel.len(), 128).unwrap();
     let got = mean_factor(&cube.rows(&gpu, &shooters).unwrap(), &[0, 2]);
     eprintln!("parallel: {got:.5} vs 0.19982");
-    assert!((got - 0.199_82).abs() < 0.002, "parallel: {got}");
+    let parallel = (got - 0.199_82).abs();
 
     let perpendicular = quad(
         [
@@ -133,7 +133,12 @@ fn hemicube_form_factors_match_analytic_values() {
     let cube = Hemicube::new(&gpu, &leaves(&perpendicular), 2 * perpendicular.len(), 128).unwrap();
     let got = mean_factor(&cube.rows(&gpu, &shooters).unwrap(), &[0, 2]);
     eprintln!("perpendicular: {got:.5} vs 0.20004");
-    assert!((got - 0.200_04).abs() < 0.004, "perpendicular: {got}");
+    let perpendicular = (got - 0.200_04).abs();
+    // All three measured before any assertion, so a mutation shows in each.
+    assert!(
+        disc < 0.002 && parallel < 0.002 && perpendicular < 0.002,
+        "errors: disc {disc}, parallel {parallel}, perpendicular {perpendicular}"
+    );
 }
 
 /// Reciprocity, A_i F_ij = A_j F_ji, between the elements of a random

@@ -293,3 +293,47 @@ fn view_refuses_to_overwrite_a_screenshot() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_ne!(std::fs::read(dir.join("s.png")).unwrap(), b"keep me");
 }
+
+/// `bounce view --radiosity` solves before the window opens and shows the
+/// Gouraud-shaded solution: its screenshot is the radiosity image, lit
+/// and close to `bounce radiosity`'s of the same solve (same mesh, same
+/// camera; the window renders at the window's size).
+#[test]
+fn view_shows_the_radiosity_solution() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-radiosity");
+    let common = ["--elements", "300", "--hemicube", "32"];
+    let mut args = vec![
+        "view",
+        "cornell_box",
+        "--radiosity",
+        "--size",
+        "32x32",
+        "--scale",
+        "1",
+    ];
+    args.extend(common);
+    args.extend(["--frames", "2", "--screenshot", "shot.png"]);
+    let o = x.bounce(&args, &dir, LIMIT);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("radiosity:"), "{}", stderr(&o));
+    let shot = Frame::read_exr(&dir.join("shot.exr")).expect("the screenshot's EXR");
+    let mut args = vec![
+        "radiosity",
+        "cornell_box",
+        "--size",
+        "32x32",
+        "--out",
+        "rad.exr",
+    ];
+    args.extend(common);
+    let o = x.bounce(&args, &dir, LIMIT);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let headless = Frame::read_exr(&dir.join("rad.exr")).unwrap();
+    let err = bounce::metrics::relmse(&shot, &headless).unwrap();
+    assert!(
+        shot.mean() > 0.05 && err < 1e-6,
+        "mean {}, relMSE {err}",
+        shot.mean()
+    );
+}

@@ -26,6 +26,9 @@ pub struct Controls {
     /// The sun, if the scene has one (`--sun` or the default light): its
     /// direction is live in the panel.
     pub sun: Option<crate::scene::Sun>,
+    /// Show the radiosity solution instead of live IR (None: the window
+    /// was opened without `--radiosity`).
+    pub radiosity: Option<bool>,
 }
 
 impl Controls {
@@ -49,6 +52,7 @@ impl Controls {
             overlay: false,
             panel: true,
             sun: None,
+            radiosity: None,
         }
     }
 

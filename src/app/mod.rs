@@ -66,6 +66,9 @@ pub struct Options {
     pub force: bool,
     /// Still frames averaged before the renderer idles.
     pub accumulate_limit: u64,
+    /// A radiosity solution (`--radiosity`), shown instead of live IR
+    /// while the panel's toggle is on (it starts on).
+    pub radiosity: Option<Arc<crate::radiosity::Solved>>,
 }
 
 /// Opens the window and runs until it is closed (or `--frames` are done).
@@ -219,12 +222,14 @@ impl App {
             o.play && self.scene.is_animated(),
         );
         controls.sun = self.scene.sun;
+        controls.radiosity = o.radiosity.as_ref().map(|_| true);
         let (device, queue) = (gpu.device.clone(), gpu.queue.clone());
         let proxy = self.proxy.clone();
         let worker = Worker::spawn(
             gpu,
             self.scene.clone(),
             (world, o.time),
+            o.radiosity.clone(),
             Limits {
                 accumulate_limit: o.accumulate_limit.max(1),
                 stop_after: o.frames,
@@ -292,6 +297,7 @@ impl Win {
             settings: self.controls.render_settings(self.render_size()),
             cut: self.cuts,
             sun: self.controls.sun,
+            radiosity: self.controls.radiosity == Some(true),
         }
     }
 
@@ -437,6 +443,10 @@ impl ApplicationHandler<Wake> for App {
     }
 
     fn user_event(&mut self, event_loop: &ActiveEventLoop, _: Wake) {
+        // Wakes queued before --frames' exit (fast frames) change nothing.
+        if event_loop.exiting() {
+            return;
+        }
         let Some(w) = &mut self.win else { return };
         if let Some(e) = w.worker.error() {
             return self.fail(event_loop, AppError::Render(e));

@@ -46,6 +46,16 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                 ui.add(egui::Slider::new(&mut sun.elevation, -10.0..=90.0).text("sun elevation °"));
             }
             ui.separator();
+            match &mut c.radiosity {
+                Some(on) => {
+                    ui.checkbox(on, "radiosity solution")
+                        .on_hover_text("On: the classical radiosity solution solved at start-up (Gouraud-shaded mesh, view-independent, drawn in one pass). Off: live instant radiosity");
+                }
+                None => {
+                    ui.add_enabled(false, egui::Checkbox::new(&mut false, "radiosity solution"))
+                        .on_disabled_hover_text("Open the window with --radiosity to solve the scene at start-up");
+                }
+            }
             ui.horizontal(|ui| {
                 ui.label("sampler");
                 ui.radio_value(&mut c.settings.sampler, SamplerKind::Mh, "MH");

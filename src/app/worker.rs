@@ -11,6 +11,7 @@
 
 use crate::frame::Frame;
 use crate::gpu::Gpu;
+use crate::radiosity::{Solved, display::Display};
 use crate::render::{FrameStats, Renderer, Settings};
 use crate::scene::{Camera, Scene, Sun, World};
 use glam::Vec3;
@@ -31,6 +32,8 @@ pub struct Request {
     pub cut: u64,
     /// The sun as the panel has it (None: the scene has none).
     pub sun: Option<Sun>,
+    /// Show the radiosity solution (`--radiosity`) instead of live IR.
+    pub radiosity: bool,
 }
 
 /// A finished frame.
@@ -88,10 +91,12 @@ impl Worker {
     /// Starts the thread. `notify` is called after each frame (and on error)
     /// from the worker; it wakes the window's event loop.
     /// `start` is the scene instanced at a time, to begin with.
+    /// `solved`: a radiosity solution to show when a request asks for it.
     pub fn spawn(
         gpu: Gpu,
         scene: Arc<Scene>,
         start: (World, f32),
+        solved: Option<Arc<Solved>>,
         limits: Limits,
         notify: impl Fn() + Send + 'static,
     ) -> Self {
@@ -106,7 +111,7 @@ impl Worker {
                 // A panic must reach the window as an error, not leave it
                 // waiting for frames that never come.
                 let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    run(gpu, &scene, start, limits, &s, &notify)
+                    run(gpu, &scene, start, solved, limits, &s, &notify)
                 }))
                 .unwrap_or_else(|p| {
                     let msg = p
@@ -166,6 +171,7 @@ fn run(
     gpu: Gpu,
     scene: &Scene,
     (mut world, mut world_time): (World, f32),
+    solved: Option<Arc<Solved>>,
     limits: Limits,
     shared: &Shared,
     notify: &dyn Fn(),
@@ -192,6 +198,11 @@ fn run(
     set_sun(scene, &mut world, first.sun);
     let mut renderer =
         Renderer::new(gpu, scene, &world, settings_for(&first, true)).map_err(|e| err(&e))?;
+    // The solved mesh is view-independent: uploaded once, drawn per view.
+    let display = match &solved {
+        Some(s) => Some(Display::new(renderer.gpu(), scene, &world, s).map_err(|e| err(&e))?),
+        None => None,
+    };
     let mut prev: Option<Request> = None;
     let mut accumulated = 0u64;
     loop {
@@ -211,6 +222,35 @@ fn run(
             }
         };
         let start = Instant::now();
+        if let (true, Some(d)) = (req.radiosity, &display) {
+            let size = (req.settings.width, req.settings.height);
+            let image = d
+                .render(renderer.gpu(), &req.camera, size)
+                .map_err(|e| err(&e))?;
+            // Nothing to accumulate: idle until the view changes (but
+            // for --frames, which counts frames).
+            if limits.stop_after.is_none() {
+                accumulated = limits.accumulate_limit;
+            }
+            let mut st = shared.lock();
+            st.rendered += 1;
+            let warnings = st.done.take().map(|d| d.warnings).unwrap_or_default();
+            st.done = Some(Done {
+                warnings,
+                image,
+                stats: FrameStats::default(),
+                vpls: Vec::new(),
+                camera: req.camera,
+                accumulated: 1,
+                wall_ms: start.elapsed().as_secs_f64() * 1e3,
+            });
+            drop(st);
+            // The IR renderer's history no longer matches the view.
+            renderer.reset();
+            prev = Some(req);
+            notify();
+            continue;
+        }
         // The first frame counts as still: a window that opens and does
         // nothing renders the same sequence as `bounce render --accumulate`.
         let still = prev.as_ref().is_none_or(|p| *p == req);

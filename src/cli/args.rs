@@ -194,6 +194,13 @@ pub struct ViewArgs {
     /// Overwrite an existing --screenshot.
     #[arg(long)]
     pub force: bool,
+    /// Solve the scene by classical radiosity before the window opens (at
+    /// --time; the solution does not follow the animation), and show the
+    /// solution; the panel toggles it against live IR.
+    #[arg(long)]
+    pub radiosity: bool,
+    #[command(flatten)]
+    pub solve: SolveArgs,
 }
 
 #[derive(Args, Debug)]
@@ -377,7 +384,7 @@ impl RendererArgs {
 pub struct SolveArgs {
     /// Longest element edge in metres (every triangle is subdivided until
     /// its edges are no longer). Default: the size that gives --elements.
-    #[arg(long, conflicts_with = "elements")]
+    #[arg(long, conflicts_with = "elements", allow_negative_numbers = true)]
     pub element_size: Option<f32>,
     /// Target element count, front and back sides counted (each triangle
     /// is two-sided, as in the path tracer).

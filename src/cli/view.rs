@@ -20,6 +20,20 @@ pub fn run(a: ViewArgs) -> Result<()> {
     }
     let settings = a.r.settings(a.size, false)?;
     let (scene, world) = open_at(&a.scene, &a.light, a.time, a.camera)?;
+    let radiosity = if a.radiosity {
+        let options = a.solve.options()?;
+        // Solved on a device of its own, before the window opens.
+        let gpu = crate::gpu::Gpu::new()?;
+        let start = std::time::Instant::now();
+        let solved = super::radiosity::solve_with_bar(&gpu, &scene, &world, &options)?;
+        eprintln!(
+            "{}",
+            super::radiosity::summary(&solved, start.elapsed().as_secs_f64())
+        );
+        Some(std::sync::Arc::new(solved))
+    } else {
+        None
+    };
     let opts = crate::app::Options {
         size: a.size,
         scale: a.scale,
@@ -33,6 +47,7 @@ pub fn run(a: ViewArgs) -> Result<()> {
         screenshot_dir: a.screenshot_dir,
         force: a.force,
         accumulate_limit: a.accumulate_limit,
+        radiosity,
     };
     crate::app::run(scene, world, opts)?;
     Ok(())

@@ -194,6 +194,7 @@ pub struct Progress {
 }
 
 /// A solved scene.
+#[derive(Debug)]
 pub struct Solved {
     pub mesh: Mesh,
     pub solution: Solution,

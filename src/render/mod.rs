@@ -193,6 +193,10 @@ impl Renderer {
         &self.settings
     }
 
+    pub fn gpu(&self) -> &Gpu {
+        &self.gpu
+    }
+
     /// Forgets temporal history: the sampler's chains and the accumulation.
     pub fn reset(&mut self) {
         self.vpl.reset();
