@@ -71,10 +71,11 @@ fn leaves(t: &[[Vec3; 3]]) -> Vec<(u32, [Vec3; 3])> {
 /// common edge (0.20004), the last two averaged over an 8 × 8 grid of
 /// shooters. Each receiver is fronted towards the shooter, so the front ids
 /// (even) must collect the factor: this also checks the front/back sides.
-/// Measured errors at R = 128: disc 2·10⁻⁴, parallel 4·10⁻⁴, perpendicular
-/// 1.6·10⁻³ (the grid's midpoint rule at the shared edge). Mutation: the
-/// delta form factors without their cosine terms (ΔF = ΔA / π, normalised)
-/// give 0.46, 0.16 and 0.27: all three fail.
+/// Measured at R = 128: disc 0.50014 (error 5.4·10⁻⁴), parallel 0.20030
+/// (4.8·10⁻⁴), perpendicular 0.20000 (4·10⁻⁵); the bound is 0.002 each.
+/// Mutations: the delta form factors without their cosine terms
+/// (ΔF = ΔA / π, normalised) give 0.262, 0.083 and 0.231: all three fail;
+/// front and back ids swapped in the shader give 0.
 #[test]
 fn hemicube_form_factors_match_analytic_values() {
     let gpu = common::gpu();
@@ -146,9 +147,9 @@ fn hemicube_form_factors_match_analytic_values() {
 /// elements), for every pair with both factors above 10⁻³ that stands at
 /// least four element sizes apart (nearer, the hemicube's point-at-centre
 /// approximation is not reciprocal, by design). Measured: median relative
-/// gap 0.028, 90th percentile 0.10. Mutation: the side faces' cosine z
-/// dropped from the delta form factors puts the median at 0.2; the
-/// shooter's cosine dropped from the top face, at 0.12.
+/// gap 0.034, 90th percentile 0.115 over 1217 pairs. Mutation: the delta
+/// form factors without their cosine terms give median 0.20 and 90th
+/// percentile 0.40 (over 235 pairs): fails.
 #[test]
 fn hemicube_rows_are_reciprocal_on_a_random_scene() {
     let gpu = common::gpu();
@@ -263,10 +264,11 @@ fn furnace_errors(mesh: &Mesh, sol: &radiosity::Solution, want: f32) -> (f32, f6
 /// third leaf split once more: areas differ fourfold, and there are
 /// T-junctions), and the Gouraud image from inside must be uniform too.
 /// Stopping at a 10⁻⁶ change bounds the error at 10⁻⁶ / (1 − ρ):
-/// tolerance 10⁻⁴. Measured: elements 2·10⁻⁶, image 2·10⁻⁶.
-/// Mutations: ρ dropped from the update (error 0.6), the side faces left
-/// out of the hemicube (rows sum to 0.55, error 0.3), T-junction vertices
-/// left area-averaged (only the image fails, 1.5·10⁻²).
+/// tolerance 10⁻⁴. Measured: elements 1.7·10⁻⁶, image 1.1·10⁻⁶.
+/// Mutations: ρ dropped from the update (it diverges: 4·10⁵), the side
+/// faces left out of the hemicube's rows (error 0.40). (T-junctions cannot
+/// show in a uniform solution; `gouraud_values_are_continuous_across_t_junctions`
+/// tests them.)
 #[test]
 fn furnace_radiosity_is_emission_over_one_minus_albedo() {
     let gpu = common::gpu();
@@ -306,12 +308,11 @@ fn furnace_radiosity_is_emission_over_one_minus_albedo() {
 /// shot transposes the shooter's row by A_i F_ij = A_j F_ji. That error is
 /// the centre-point approximation near the cube's edges and aliasing of
 /// elements a texel or two across; it is a property of the method, and
-/// the bound is its measured size with margin. Measured on the uniform
-/// 0.35 m mesh at R = 64: mean 3·10⁻⁷, worst element 0.041 (0.18 before
-/// the hemicube was turned per shooter, on the irregular mesh).
-/// Mutations: the shot scaled by A_j / A_i (mean off by 0.4 on the
-/// irregular mesh); the escaped share booked but the power also handed
-/// out twice (mean 1.0).
+/// the bound is its measured size with margin. Measured at R = 64: on the
+/// uniform mesh (0.35 m edges) mean 2.2·10⁻⁵, worst element 0.040; on the
+/// irregular one mean 4.1·10⁻⁵, worst 0.138 (0.18 before the hemicube was
+/// turned per shooter), so only its mean is bounded. Mutation: the shot
+/// scaled by A_j / A_i instead of A_i / A_j (irregular mean off by 1.87).
 #[test]
 fn furnace_by_shooting_is_exact_on_average() {
     let gpu = common::gpu();
@@ -336,9 +337,10 @@ fn furnace_by_shooting_is_exact_on_average() {
 /// Power: in the open Cornell box, emitted = absorbed + escaped + unshot
 /// within 0.1 % after shooting, and the absorbed power recomputed from the
 /// solution, Σ (1 − ρ_j) H_j A_j, agrees with the solver's running books
-/// within 0.1 %. Measured: balance within 10⁻⁶, recomputation within
-/// 10⁻⁶. Mutations: the shot scaled A_j / A_i instead of A_i / A_j (the
-/// balance is off by 0.35); the escaped share taken as 0 (off by 0.30).
+/// within 0.1 %. Measured: balance within 4·10⁻⁸, recomputation within
+/// 9·10⁻⁸, 0.306 escaped. Mutations: the shot scaled A_j / A_i instead of
+/// A_i / A_j (balance off by 0.351); the escaped share booked as 0 (off by
+/// 0.306).
 #[test]
 fn shooting_conserves_power() {
     let gpu = common::gpu();
@@ -385,11 +387,11 @@ fn shooting_conserves_power() {
 
 /// The Cornell box: the converged radiosity image against the path tracer
 /// (pixel centres, 48², 512 spp), and better with smaller elements; and
-/// Jacobi gathering agrees with shooting. Measured relMSE: 0.060 at 150
-/// elements, 0.020 at 600, 0.0070 at 2400 (reference noise about 0.002);
-/// Jacobi vs shooting at 600 elements: 0.3 % mean gap. Mutations: no
-/// interreflection (the reflected light not re-shot, relMSE 0.26 at 2400);
-/// the display without the per-pixel albedo (0.9).
+/// Jacobi gathering agrees with shooting. Measured relMSE (target counts
+/// 150, 600, 2400): 0.113, 0.045, 0.0153, bound 0.02 at the finest; Jacobi
+/// vs shooting at 600: mean gap 0.0040, bound 0.01. Mutation: no
+/// interreflection (the reflected light not re-shot) gives 0.192, 0.173,
+/// 0.168: fails.
 #[test]
 fn cornell_box_converges_to_the_reference_as_elements_shrink() {
     let gpu = common::gpu();
@@ -437,9 +439,9 @@ fn cornell_box_converges_to_the_reference_as_elements_shrink() {
 /// Gouraud shading is continuous across T-junctions: on the irregular
 /// furnace mesh with an arbitrary value per element, every drawn corner
 /// (`Mesh::fans`) has the same value, on the same side, from every leaf
-/// it belongs to. Checked with the values of 600+ T-junction vertices.
+/// it belongs to. Measured: 936 T-junctions, 13 640 shared corners, gap 0.
 /// Mutation: T-junction vertices left area-averaged (the constraint loop in
-/// `vertex_values` removed) gives gaps of 0.2 of the value range.
+/// `vertex_values` removed) gives a gap of 0.61 of the value range.
 #[test]
 fn gouraud_values_are_continuous_across_t_junctions() {
     let world = furnace_world(0.5, 1.0);

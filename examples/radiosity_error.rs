@@ -1,0 +1,138 @@
+//! Developer tool: classical radiosity against the path tracer and
+//! instant radiosity, speed against error, on one scene.
+//! `cargo run --release --example radiosity_error -- SCENE SIZE REF_SPP MAX_UNSHOT ELEMENTS...`
+//! (e.g. `cornell_box 128 1024 0.001 500 2000 8000 32000`). For each element
+//! count: the solve's time, steps and relMSE against the reference (pixel
+//! centres, as the radiosity display samples), and its display time. Then
+//! instant radiosity at its defaults (one frame, and accumulated until the
+//! slowest solve's time) and the path tracer at the spp that takes the
+//! same time, each against the reference of its own pixel filter (the
+//! accumulating renderer jitters, so it is box-filtered). References are
+//! cached in /tmp.
+use bounce::frame::Frame;
+use bounce::radiosity::{self, Options, display::Display};
+use bounce::render::{Renderer, Settings};
+use std::time::Instant;
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    anyhow::ensure!(
+        args.len() >= 5,
+        "usage: SCENE SIZE REF_SPP MAX_UNSHOT ELEMENTS..."
+    );
+    let size: u32 = args[1].parse()?;
+    let ref_spp: u32 = args[2].parse()?;
+    let max_unshot: f64 = args[3].parse()?;
+    let counts: Vec<usize> = args[4..]
+        .iter()
+        .map(|s| s.parse())
+        .collect::<Result<_, _>>()?;
+    let scene = bounce::scene::open(&args[0])?;
+    let world = scene.world(0.0);
+    let bvh = bounce::trace::Bvh::for_world(&world);
+    let camera = world.camera(None);
+    let reference = |box_filter: bool| -> anyhow::Result<Frame> {
+        let path = format!(
+            "/tmp/radref_{}_{size}_{ref_spp}_{box_filter}.exr",
+            scene.name
+        );
+        let path = std::path::Path::new(&path);
+        if path.exists() {
+            return Ok(Frame::read_exr(path)?);
+        }
+        let rs = bounce::reference::Settings {
+            width: size,
+            height: size,
+            spp: ref_spp,
+            seed: 1,
+            box_filter,
+            ..Default::default()
+        };
+        let f = bounce::reference::render(&world, &bvh, &rs, &|| {})?;
+        f.write_exr(path, true)?;
+        Ok(f)
+    };
+    let centres = reference(false)?;
+    let gpu = bounce::gpu::Gpu::new()?;
+    println!("device: {}", gpu.describe());
+    println!("| elements | steps | solve s | relMSE | display ms |");
+    println!("|---|---|---|---|---|");
+    let mut slowest = 0.0f64;
+    for &n in &counts {
+        let o = Options {
+            elements: n,
+            max_unshot,
+            ..Options::default()
+        };
+        let t = Instant::now();
+        let solved = radiosity::solve(&gpu, &world, &bvh, &o, &mut |_| {})?;
+        let solve_s = t.elapsed().as_secs_f64();
+        slowest = slowest.max(solve_s);
+        let display = Display::new(&gpu, &scene, &world, &solved)?;
+        display.render(&gpu, &camera, (size, size))?; // warm-up
+        let t = Instant::now();
+        let reps = 10;
+        let mut img = None;
+        for _ in 0..reps {
+            img = Some(display.render(&gpu, &camera, (size, size))?);
+        }
+        let show_ms = t.elapsed().as_secs_f64() * 1e3 / reps as f64;
+        let err = bounce::metrics::relmse(&img.unwrap(), &centres)?;
+        println!(
+            "| {} | {} | {solve_s:.2} | {err:.4} | {show_ms:.1} |",
+            solved.mesh.elements.len(),
+            solved.solution.steps
+        );
+    }
+    // Instant radiosity at its defaults.
+    let boxed = reference(true)?;
+    let settings = Settings {
+        width: size,
+        height: size,
+        ..Settings::default()
+    };
+    let gpu2 = bounce::gpu::Gpu::new()?;
+    let mut r = Renderer::new(gpu2, &scene, &world, settings.clone())?;
+    r.render(&world, &camera)?; // warm-up
+    r.reset();
+    let t = Instant::now();
+    let one = r.render(&world, &camera)?;
+    let frame_ms = t.elapsed().as_secs_f64() * 1e3;
+    let one_err = bounce::metrics::relmse(&one.image, &centres)?;
+    println!("IR, one frame (defaults): {frame_ms:.0} ms, relMSE {one_err:.4}");
+    r.apply(&Settings {
+        accumulate: true,
+        ..settings
+    })?;
+    r.reset();
+    let t = Instant::now();
+    let mut frames = 0;
+    let mut last = None;
+    while t.elapsed().as_secs_f64() < slowest || frames == 0 {
+        last = Some(r.render(&world, &camera)?);
+        frames += 1;
+    }
+    let ir_s = t.elapsed().as_secs_f64();
+    let ir_err = bounce::metrics::relmse(&last.unwrap().image, &boxed)?;
+    println!("IR, {frames} frames accumulated in {ir_s:.2} s: relMSE {ir_err:.4}");
+    // The path tracer at the spp that takes the slowest solve's time.
+    let pt = |spp: u32| -> anyhow::Result<(Frame, f64)> {
+        let rs = bounce::reference::Settings {
+            width: size,
+            height: size,
+            spp,
+            seed: 7,
+            box_filter: false,
+            ..Default::default()
+        };
+        let t = Instant::now();
+        let f = bounce::reference::render(&world, &bvh, &rs, &|| {})?;
+        Ok((f, t.elapsed().as_secs_f64()))
+    };
+    let (_, probe) = pt(4)?;
+    let spp = ((slowest / probe * 4.0) as u32).max(1);
+    let (img, pt_s) = pt(spp)?;
+    let pt_err = bounce::metrics::relmse(&img, &centres)?;
+    println!("path tracer, {spp} spp in {pt_s:.2} s: relMSE {pt_err:.4}");
+    Ok(())
+}
