@@ -68,7 +68,7 @@ fn main() -> anyhow::Result<()> {
         let solved = radiosity::solve(&gpu, &world, &bvh, &o, &mut |_| {})?;
         let solve_s = t.elapsed().as_secs_f64();
         slowest = slowest.max(solve_s);
-        let display = Display::new(&gpu, &scene, &world, &solved)?;
+        let mut display = Display::new(&gpu, &scene, &world, &solved)?;
         display.render(&gpu, &camera, (size, size))?; // warm-up
         let t = Instant::now();
         let reps = 10;

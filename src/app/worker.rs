@@ -199,7 +199,7 @@ fn run(
     let mut renderer =
         Renderer::new(gpu, scene, &world, settings_for(&first, true)).map_err(|e| err(&e))?;
     // The solved mesh is view-independent: uploaded once, drawn per view.
-    let display = match &solved {
+    let mut display = match &solved {
         Some(s) => Some(Display::new(renderer.gpu(), scene, &world, s).map_err(|e| err(&e))?),
         None => None,
     };
@@ -222,7 +222,7 @@ fn run(
             }
         };
         let start = Instant::now();
-        if let (true, Some(d)) = (req.radiosity, &display) {
+        if let (true, Some(d)) = (req.radiosity, &mut display) {
             let size = (req.settings.width, req.settings.height);
             let image = d
                 .render(renderer.gpu(), &req.camera, size)

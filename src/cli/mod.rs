@@ -186,6 +186,20 @@ fn progress_bar(len: u64, what: &str, unit: &str) -> ProgressBar {
     pb
 }
 
+/// Refuses an `--out` that does not name an .exr file.
+fn check_exr_out(out: &Path) -> Result<()> {
+    if out
+        .extension()
+        .is_none_or(|e| !e.eq_ignore_ascii_case("exr"))
+    {
+        bail!(
+            "--out '{}' must name an .exr file (linear HDR); the PNG is written beside it",
+            out.display()
+        );
+    }
+    Ok(())
+}
+
 fn png_beside(exr: &Path) -> PathBuf {
     exr.with_extension("png")
 }

@@ -1,27 +1,19 @@
 //! `bounce radiosity`: the classical radiosity solve and its Gouraud image.
 
 use super::args::RadiosityArgs;
-use super::{open_at, png_beside, progress_bar, scene_stem};
+use super::{check_exr_out, open_at, png_beside, progress_bar, scene_stem};
 use crate::frame;
 use crate::radiosity::{self, Progress, Solved, display::Display};
 use crate::scene::{Scene, World};
 use crate::trace::Bvh;
-use anyhow::{Result, bail};
+use anyhow::Result;
 use std::path::PathBuf;
 
 pub fn run(a: RadiosityArgs) -> Result<()> {
     let out = a.out.clone().unwrap_or_else(|| {
         PathBuf::from("out").join(format!("{}-radiosity.exr", scene_stem(&a.scene)))
     });
-    if out
-        .extension()
-        .is_none_or(|e| !e.eq_ignore_ascii_case("exr"))
-    {
-        bail!(
-            "--out '{}' must name an .exr file (linear HDR); the PNG is written beside it",
-            out.display()
-        );
-    }
+    check_exr_out(&out)?;
     frame::check_overwrite(&out, a.force)?;
     frame::check_overwrite(&png_beside(&out), a.force)?;
     let options = a.solve.options()?;
@@ -32,7 +24,7 @@ pub fn run(a: RadiosityArgs) -> Result<()> {
     let solved = solve_with_bar(&gpu, &scene, &world, &options)?;
     let solve_s = start.elapsed().as_secs_f64();
     let shown = std::time::Instant::now();
-    let display = Display::new(&gpu, &scene, &world, &solved)?;
+    let mut display = Display::new(&gpu, &scene, &world, &solved)?;
     let img = display.render(&gpu, &world.camera(a.camera), a.size)?;
     let show_ms = shown.elapsed().as_secs_f64() * 1e3;
     img.write_exr(&out, a.force)?;

@@ -2,11 +2,11 @@
 //! frame sequence.
 
 use super::args::ReferenceArgs;
-use super::{frame_paths, open_at, png_beside, progress_bar, scene_stem};
+use super::{check_exr_out, frame_paths, open_at, png_beside, progress_bar, scene_stem};
 use crate::frame;
 use crate::reference::{self, Settings};
 use crate::trace::Bvh;
-use anyhow::{Result, bail};
+use anyhow::Result;
 use std::path::PathBuf;
 
 pub fn run(a: ReferenceArgs) -> Result<()> {
@@ -27,15 +27,7 @@ pub fn run(a: ReferenceArgs) -> Result<()> {
             })
             .collect()
     } else {
-        if out
-            .extension()
-            .is_none_or(|e| !e.eq_ignore_ascii_case("exr"))
-        {
-            bail!(
-                "--out '{}' must name an .exr file (linear HDR); the PNG is written beside it",
-                out.display()
-            );
-        }
+        check_exr_out(&out)?;
         vec![(out.clone(), png_beside(&out), a.time)]
     };
     // Refuse before spending minutes on the render.

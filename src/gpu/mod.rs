@@ -491,6 +491,34 @@ pub fn position_pipeline(
         })
 }
 
+/// Copies the whole of a single-level 2D texture into `buffer`, rows
+/// `bytes_per_row` apart (a multiple of `COPY_BYTES_PER_ROW_ALIGNMENT`).
+pub fn copy_texture(
+    enc: &mut wgpu::CommandEncoder,
+    texture: &wgpu::Texture,
+    buffer: &wgpu::Buffer,
+    bytes_per_row: u32,
+) {
+    let size = texture.size();
+    enc.copy_texture_to_buffer(
+        wgpu::TexelCopyTextureInfo {
+            texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        wgpu::TexelCopyBufferInfo {
+            buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(bytes_per_row),
+                rows_per_image: Some(size.height),
+            },
+        },
+        size,
+    );
+}
+
 /// A single-level, single-sample 2D texture.
 pub fn texture_2d(
     device: &wgpu::Device,

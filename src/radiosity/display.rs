@@ -11,7 +11,7 @@ use super::Solved;
 use super::mesh::Mesh;
 use crate::frame::Frame;
 use crate::gpu::layout::*;
-use crate::gpu::{Gpu, GpuError, Res, bind_group, texture_2d};
+use crate::gpu::{Gpu, GpuError, Res, bind_group, copy_texture, texture_2d};
 use crate::render::scene::{GpuScene, material_layout};
 use crate::scene::{Camera, Scene, World};
 use glam::{Vec2, Vec3};
@@ -66,12 +66,52 @@ fn vertices(world: &World, mesh: &Mesh, incident: &[Vec3]) -> Vec<DisplayVertex>
 
 /// The solved mesh on the GPU, drawn from any camera.
 pub struct Display {
-    scene: GpuScene,
+    /// Kept for its material buffers and textures, which `bind_group` binds.
+    _scene: GpuScene,
     pipeline: wgpu::RenderPipeline,
-    bgl: wgpu::BindGroupLayout,
+    bind_group: wgpu::BindGroup,
     camera: wgpu::Buffer,
     vertices: wgpu::Buffer,
     vertex_count: u32,
+    /// The render targets of the last size drawn, reused while it holds.
+    targets: Option<Targets>,
+}
+
+struct Targets {
+    size: (u32, u32),
+    color: wgpu::Texture,
+    color_view: wgpu::TextureView,
+    depth_view: wgpu::TextureView,
+    readback: wgpu::Buffer,
+    row: u32,
+}
+
+impl Targets {
+    fn new(gpu: &Gpu, (w, h): (u32, u32)) -> Self {
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+        let color = texture_2d(&gpu.device, "radiosity image", (w, h), FORMAT, usage);
+        let depth = texture_2d(
+            &gpu.device,
+            "radiosity depth",
+            (w, h),
+            wgpu::TextureFormat::Depth32Float,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
+        let row = (w * 16).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+        let readback = gpu.buffer(
+            "radiosity readback",
+            row as u64 * h as u64,
+            wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        );
+        Self {
+            size: (w, h),
+            color_view: color.create_view(&Default::default()),
+            depth_view: depth.create_view(&Default::default()),
+            color,
+            readback,
+            row,
+        }
+    }
 }
 
 impl Display {
@@ -153,19 +193,23 @@ impl Display {
             crate::render::prepare::CAMERA_SIZE as u64,
             wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         );
+        let mut res = vec![Res::Buf(&camera)];
+        res.extend(gscene.material_resources());
+        let bind_group = bind_group(gpu, "radiosity display", &bgl, &res);
         Ok(Self {
-            scene: gscene,
+            _scene: gscene,
             pipeline,
-            bgl,
+            bind_group,
             camera,
             vertices,
             vertex_count: v.len() as u32,
+            targets: None,
         })
     }
 
     /// The linear radiance image from `camera` (black where nothing is hit).
     pub fn render(
-        &self,
+        &mut self,
         gpu: &Gpu,
         camera: &Camera,
         (w, h): (u32, u32),
@@ -173,32 +217,16 @@ impl Display {
         let cam = crate::render::prepare::camera_uniform(camera, (w, h), Vec2::ZERO, None);
         gpu.queue
             .write_buffer(&self.camera, 0, bytemuck::bytes_of(&cam));
-        let mut res = vec![Res::Buf(&self.camera)];
-        res.extend(self.scene.material_resources());
-        let bg = bind_group(gpu, "radiosity display", &self.bgl, &res);
-        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
-        let color = texture_2d(&gpu.device, "radiosity image", (w, h), FORMAT, usage);
-        let depth = texture_2d(
-            &gpu.device,
-            "radiosity depth",
-            (w, h),
-            wgpu::TextureFormat::Depth32Float,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
-        );
-        let row = (w * 16).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
-        let readback = gpu.buffer(
-            "radiosity readback",
-            row as u64 * h as u64,
-            wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        );
-        let color_view = color.create_view(&Default::default());
-        let depth_view = depth.create_view(&Default::default());
+        if self.targets.as_ref().is_none_or(|t| t.size != (w, h)) {
+            self.targets = Some(Targets::new(gpu, (w, h)));
+        }
+        let t = self.targets.as_ref().expect("made above");
         let mut enc = gpu.device.create_command_encoder(&Default::default());
         {
             let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("radiosity display"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &color_view,
+                    view: &t.color_view,
                     depth_slice: None,
                     resolve_target: None,
                     ops: wgpu::Operations {
@@ -207,7 +235,7 @@ impl Display {
                     },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &depth_view,
+                    view: &t.depth_view,
                     depth_ops: Some(wgpu::Operations {
                         load: wgpu::LoadOp::Clear(1.0),
                         store: wgpu::StoreOp::Store,
@@ -219,31 +247,15 @@ impl Display {
                 multiview_mask: None,
             });
             pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &bg, &[]);
+            pass.set_bind_group(0, &self.bind_group, &[]);
             pass.set_vertex_buffer(0, self.vertices.slice(..));
             pass.draw(0..self.vertex_count, 0..1);
         }
-        enc.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &color,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &readback,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(row),
-                    rows_per_image: Some(h),
-                },
-            },
-            color.size(),
-        );
+        copy_texture(&mut enc, &t.color, &t.readback, t.row);
         gpu.queue.submit([enc.finish()]);
-        let bytes = gpu.read_buffer(&readback)?;
+        let bytes = gpu.read_buffer(&t.readback)?;
         let texels: &[f32] = bytemuck::cast_slice(&bytes);
-        let stride = row as usize / 4;
+        let stride = t.row as usize / 4;
         let pixels = (0..h as usize)
             .flat_map(|y| {
                 (0..w as usize).map(move |x| {

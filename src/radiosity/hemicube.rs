@@ -23,7 +23,7 @@
 //! centre standing for the whole shooter (elements near it).
 
 use crate::gpu::layout::*;
-use crate::gpu::{Gpu, GpuError, Res, bind_group, texture_2d};
+use crate::gpu::{Gpu, GpuError, Res, bind_group, copy_texture, texture_2d};
 use crate::render::projection::{frustum_reversed, look_to};
 use glam::Vec3;
 use wgpu::ShaderStages as S;
@@ -312,24 +312,7 @@ impl Hemicube {
                 pass.draw(0..self.vertex_count, 0..1);
             }
         }
-        let size = self.ids.size();
-        enc.copy_texture_to_buffer(
-            wgpu::TexelCopyTextureInfo {
-                texture: &self.ids,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            wgpu::TexelCopyBufferInfo {
-                buffer: &self.readback,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(self.row_bytes),
-                    rows_per_image: Some(size.height),
-                },
-            },
-            size,
-        );
+        copy_texture(&mut enc, &self.ids, &self.readback, self.row_bytes);
         gpu.queue.submit([enc.finish()]);
         let bytes = gpu.read_buffer(&self.readback)?;
         Ok(bytemuck::cast_slice(&bytes).to_vec())

@@ -81,6 +81,21 @@ impl Leaf {
     pub fn area(&self) -> f32 {
         crate::trace::triangle_area(&self.p)
     }
+
+    /// Point k of `n` stratified ones (a Hammersley set) on the leaf: its
+    /// position and its barycentrics in the input triangle.
+    pub fn point(&self, k: usize, n: usize) -> (Vec3, Vec2) {
+        let u = Vec2::new(
+            (k as f32 + 0.5) / n as f32,
+            super::form_factor::radical_inverse(k as u32),
+        );
+        let w = crate::sampling::uniform_triangle(u);
+        let (a, b, c) = (1.0 - w.x - w.y, w.x, w.y);
+        (
+            self.p[0] * a + self.p[1] * b + self.p[2] * c,
+            self.b[0] * a + self.b[1] * b + self.b[2] * c,
+        )
+    }
 }
 
 /// An element: one side of a leaf.
@@ -374,12 +389,7 @@ fn means(world: &World, l: &Leaf) -> (Vec3, Vec3) {
     let (mut a, mut e) = (Vec3::ZERO, Vec3::ZERO);
     const K: usize = 16;
     for k in 0..K {
-        let u = Vec2::new(
-            (k as f32 + 0.5) / K as f32,
-            super::form_factor::radical_inverse(k as u32),
-        );
-        let w = crate::sampling::uniform_triangle(u);
-        let b = l.b[0] * (1.0 - w.x - w.y) + l.b[1] * w.x + l.b[2] * w.y;
+        let (_, b) = l.point(k, K);
         a += world.albedo(tri, b);
         e += world.emission(tri, world.uv(tri, b));
     }

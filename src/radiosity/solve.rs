@@ -82,12 +82,7 @@ pub fn direct(world: &World, bvh: &Bvh, mesh: &Mesh) -> Vec<Vec3> {
             let leaf = &mesh.leaves[e.leaf as usize];
             let mut acc = Vec3::ZERO;
             for k in 0..K {
-                let u = Vec2::new(
-                    (k as f32 + 0.5) / K as f32,
-                    super::form_factor::radical_inverse(k as u32),
-                );
-                let w = crate::sampling::uniform_triangle(u);
-                let p = leaf.p[0] * (1.0 - w.x - w.y) + leaf.p[1] * w.x + leaf.p[2] * w.y;
+                let (p, _) = leaf.point(k, K);
                 let o = offset_origin(p, e.normal, crate::trace::magnitude(&leaf.p));
                 for light in &world.lights {
                     let (wi, dist, irr) = light.incident(p);

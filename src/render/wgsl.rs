@@ -1,0 +1,49 @@
+//! Every WGSL module as the passes compile it, and the size of every Rust
+//! struct mirrored in WGSL: what `tests/shaders.rs` validates with naga.
+
+use super::{
+    compensate, direct, edges, filter, gbuffer, indirect, ism, prepare, present, scene, shadow,
+};
+
+/// Every WGSL module as the passes compile it, for validation.
+pub fn shaders() -> Vec<(&'static str, String)> {
+    vec![
+        ("gbuffer", gbuffer::RASTER_SOURCE.to_string()),
+        ("resolve", gbuffer::RESOLVE_SOURCE.to_string()),
+        ("shadow", shadow::SOURCE.to_string()),
+        ("ism", ism::SOURCE.to_string()),
+        ("direct", direct::SOURCE.to_string()),
+        (
+            "indirect",
+            indirect::source(indirect::DEFAULT_CHUNK).expect("the indirect shader composes"),
+        ),
+        ("split", indirect::SPLIT_SOURCE.to_string()),
+        ("edges", edges::SOURCE.to_string()),
+        ("compensate", compensate::SOURCE.to_string()),
+        ("filter", filter::SOURCE.to_string()),
+        ("present", present::SOURCE.to_string()),
+    ]
+}
+
+/// Every Rust struct mirrored in WGSL: (shader, WGSL struct, Rust size in
+/// bytes). `tests/shaders.rs` checks each against naga's layout of the WGSL.
+pub const LAYOUTS: &[(&str, &str, usize)] = &[
+    ("direct", "Camera", prepare::CAMERA_SIZE),
+    ("direct", "Shading", prepare::SHADING_SIZE),
+    ("direct", "Light", prepare::LIGHT_SIZE),
+    ("direct", "GPixel", prepare::GPIXEL_SIZE as usize),
+    ("direct", "View", shadow::VIEW_SIZE),
+    ("indirect", "Vpl", indirect::VPL_SIZE),
+    (
+        "indirect",
+        "Chunk",
+        indirect::chunk_size(indirect::DEFAULT_CHUNK),
+    ),
+    ("edges", "BvhNode", scene::BVH_NODE_SIZE),
+    ("ism", "Ism", ism::UNIFORM_SIZE),
+    ("ism", "IsmVpl", ism::VPL_SIZE),
+    ("compensate", "Compensation", compensate::UNIFORM_SIZE),
+    ("compensate", "Light", prepare::LIGHT_SIZE),
+    ("resolve", "Material", scene::MATERIAL_SIZE),
+    ("present", "Present", present::PARAMS_SIZE),
+];
