@@ -653,4 +653,8 @@ fn radiosity_writes_exr_and_png_and_refuses_bad_options() {
         assert_eq!(e.trim_end().lines().count(), 1, "{e}");
         assert!(!dir.join("r/bad.exr").exists());
     }
+    // The solve's flags mean nothing to the window without --radiosity.
+    let o = bounce(&["view", "cornell_box", "--elements", "300"], &dir);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("need --radiosity"), "{}", stderr(&o));
 }

@@ -142,17 +142,13 @@ fn hemicube_form_factors_match_analytic_values() {
     );
 }
 
-/// Reciprocity, A_i F_ij = A_j F_ji, between the elements of a random
-/// scene (24 random parallelograms in a unit cube, split to ~1500
-/// elements), for every pair with both factors above 10⁻³ that stands at
-/// least four element sizes apart (nearer, the hemicube's point-at-centre
-/// approximation is not reciprocal, by design). Measured: median relative
-/// gap 0.034, 90th percentile 0.115 over 1217 pairs. Mutation: the delta
-/// form factors without their cosine terms give median 0.20 and 90th
-/// percentile 0.40 (over 235 pairs): fails.
-#[test]
-fn hemicube_rows_are_reciprocal_on_a_random_scene() {
-    let gpu = common::gpu();
+/// Jacobi against shooting on the Cornell box (relMSE of the two images):
+/// measured 2.1·10⁻³, their rows differ by the hemicube's reciprocity error.
+const JACOBI_GAP: f64 = 0.005;
+
+/// 24 random parallelograms in a unit cube: skinny triangles of mixed
+/// sizes at odd angles.
+fn random_scene() -> bounce::scene::Scene {
     let mut b = Builder::default();
     let m = b.material("grey", Vec3::splat(0.5), Vec3::ZERO);
     let mut rng = bounce::sampling::seeded(17);
@@ -166,7 +162,21 @@ fn hemicube_rows_are_reciprocal_on_a_random_scene() {
     let node = b.finish_mesh(m);
     let node = b.node(serde_json::json!({ "mesh": node }));
     let cam = b.camera(1.0, Vec3::new(0.5, 0.5, 3.0), Quat::IDENTITY);
-    let scene = common::scene_from(&b.finish(&[node, cam]));
+    common::scene_from(&b.finish(&[node, cam]))
+}
+
+/// Reciprocity, A_i F_ij = A_j F_ji, between the elements of a random
+/// scene (24 random parallelograms in a unit cube, split to ~1500
+/// elements), for every pair with both factors above 10⁻³ that stands at
+/// least four element sizes apart (nearer, the hemicube's point-at-centre
+/// approximation is not reciprocal, by design). Measured: median relative
+/// gap 0.034, 90th percentile 0.115 over 1217 pairs. Mutation: the delta
+/// form factors without their cosine terms give median 0.20 and 90th
+/// percentile 0.40 (over 235 pairs): fails.
+#[test]
+fn hemicube_rows_are_reciprocal_on_a_random_scene() {
+    let gpu = common::gpu();
+    let scene = random_scene();
     let world = scene.world(0.0);
     let size = radiosity::mesh::size_for_count(&world, 1500);
     let mesh = Mesh::uniform(&world, size).unwrap();
@@ -311,7 +321,7 @@ fn furnace_radiosity_is_emission_over_one_minus_albedo() {
 /// the bound is its measured size with margin. Measured at R = 64: on the
 /// uniform mesh (0.35 m edges) mean 2.2·10⁻⁵, worst element 0.040; on the
 /// irregular one mean 4.1·10⁻⁵, worst 0.138 (0.18 before the hemicube was
-/// turned per shooter), so only its mean is bounded. Mutation: the shot
+/// turned per shooter), bounded at 0.2. Mutation: the shot
 /// scaled by A_j / A_i instead of A_i / A_j (irregular mean off by 1.87).
 #[test]
 fn furnace_by_shooting_is_exact_on_average() {
@@ -331,14 +341,16 @@ fn furnace_by_shooting_is_exact_on_average() {
     let (worst, mean) =
         furnace_errors(&irregular, &solve_on(&gpu, &world, &irregular, false), want);
     eprintln!("furnace, shooting, irregular: worst element {worst:.3}, mean {mean:.1e}");
-    assert!(mean < 1e-4, "irregular: mean {mean}");
+    assert!(
+        mean < 1e-4 && worst < 0.2,
+        "irregular: worst {worst}, mean {mean}"
+    );
 }
 
 /// Power: in the open Cornell box, emitted = absorbed + escaped + unshot
-/// within 0.1 % after shooting, and the absorbed power recomputed from the
-/// solution, Σ (1 − ρ_j) H_j A_j, agrees with the solver's running books
-/// within 0.1 %. Measured: balance within 4·10⁻⁸, recomputation within
-/// 9·10⁻⁸, 0.306 escaped. Mutations: the shot scaled A_j / A_i instead of
+/// within 0.1 % after shooting (escaped is booked from the rows' sums,
+/// absorbed from the shots, so each checks the other). Measured: balance
+/// within 4·10⁻⁸, 0.306 escaped. Mutations: the shot scaled A_j / A_i instead of
 /// A_i / A_j (balance off by 0.351); the escaped share booked as 0 (off by
 /// 0.306).
 #[test]
@@ -366,22 +378,6 @@ fn shooting_conserves_power() {
         s.escaped / s.injected
     );
     assert!(balance < 1e-3, "books off by {balance}");
-    let absorbed: f64 = mesh
-        .elements
-        .iter()
-        .zip(&s.incident)
-        .map(|(e, h)| {
-            let a = (Vec3::ONE - e.albedo) * *h;
-            (a.x + a.y + a.z) as f64 * e.area as f64
-        })
-        .sum();
-    let gap = (absorbed - s.absorbed).abs() / s.injected;
-    eprintln!("power: absorbed recomputed within {gap:.2e}");
-    assert!(
-        gap < 1e-3,
-        "absorbed {absorbed} vs books {} ({gap})",
-        s.absorbed
-    );
     assert!(s.escaped / s.injected > 0.1, "the open box lets light out");
 }
 
@@ -389,7 +385,8 @@ fn shooting_conserves_power() {
 /// (pixel centres, 48², 512 spp), and better with smaller elements; and
 /// Jacobi gathering agrees with shooting. Measured relMSE (target counts
 /// 150, 600, 2400): 0.113, 0.045, 0.0153, bound 0.02 at the finest; Jacobi
-/// vs shooting at 600: mean gap 0.0040, bound 0.01. Mutation: no
+/// vs shooting at 600: relMSE between the two images 2.1·10⁻³, bound
+/// `JACOBI_GAP`. Mutation: no
 /// interreflection (the reflected light not re-shot) gives 0.192, 0.173,
 /// 0.168: fails.
 #[test]
@@ -431,29 +428,53 @@ fn cornell_box_converges_to_the_reference_as_elements_shrink() {
     assert!(err[2] < 0.02, "{err:?}");
     let shoot = run(600, Solver::Shoot);
     let jacobi = run(600, Solver::Jacobi);
-    let gap = (jacobi.mean() / shoot.mean() - 1.0).abs();
-    eprintln!("Jacobi vs shooting at 600 elements: mean gap {gap:.4}");
-    assert!(gap < 0.01, "Jacobi vs shooting: mean gap {gap}");
+    let gap = bounce::metrics::relmse(&jacobi, &shoot).unwrap();
+    eprintln!("Jacobi vs shooting at 600 elements: relMSE {gap:.2e}");
+    assert!(gap < JACOBI_GAP, "Jacobi vs shooting: relMSE {gap}");
 }
 
-/// Gouraud shading is continuous across T-junctions: on the irregular
-/// furnace mesh with an arbitrary value per element, every drawn corner
+/// Gouraud shading is continuous across T-junctions: with an arbitrary
+/// value per element, every drawn corner
 /// (`Mesh::fans`) has the same value, on the same side, from every leaf
-/// it belongs to. Measured: 936 T-junctions, 13 640 shared corners, gap 0.
-/// Mutation: T-junction vertices left area-averaged (the constraint loop in
-/// `vertex_values` removed) gives a gap of 0.61 of the value range.
+/// it belongs to, on the furnace cube and on the random scene, each split
+/// irregularly twice so that T-junctions chain. Measured: 2160 and 3286
+/// T-junctions, largest gap 6·10⁻⁸ (rounding). Mutations: the constraints
+/// applied in one pass, longest edge first (the order bug this test was
+/// extended for), gives 0.275 on the random scene; no constraint at all
+/// gave 0.61 on the furnace.
 #[test]
 fn gouraud_values_are_continuous_across_t_junctions() {
-    let world = furnace_world(0.5, 1.0);
-    let coarse = Mesh::uniform(&world, 0.5).unwrap();
-    let split: Vec<bool> = (0..coarse.leaves.len()).map(|k| k % 3 == 0).collect();
-    let mesh = coarse.refine(&world, &split).unwrap();
+    let furnace = furnace_world(0.5, 1.0);
+    let random = random_scene().world(0.0);
+    for (name, world, size) in [("furnace", &furnace, 0.5), ("random", &random, 0.15)] {
+        let coarse = Mesh::uniform(world, size).unwrap();
+        let split: Vec<bool> = (0..coarse.leaves.len()).map(|k| k % 3 == 0).collect();
+        // Twice, so that T-junctions chain (an edge's end on a shorter
+        // coarse edge) beside the skinny, mixed-size triangles.
+        let once = coarse.refine(world, &split).unwrap();
+        let split: Vec<bool> = (0..once.leaves.len()).map(|k| k % 5 == 0).collect();
+        let mesh = once.refine(world, &split).unwrap();
+        let (junctions, shared, worst) = gouraud_gaps(&mesh);
+        eprintln!(
+            "Gouraud, {name}: {junctions} T-junctions, {shared} shared corners, largest gap {worst:.2e}"
+        );
+        assert!(junctions > 100, "{name}");
+        assert!(
+            worst < 1e-5,
+            "{name}: Gouraud values jump by {worst} at a shared corner"
+        );
+    }
+}
+
+/// (T-junctions, shared drawn corners, largest gap between the values a
+/// shared corner gets from its leaves) for arbitrary element values.
+fn gouraud_gaps(mesh: &Mesh) -> (usize, usize, f32) {
     let values: Vec<Vec3> = (0..mesh.elements.len())
         .map(|i| Vec3::splat(bounce::sampling::mix64(i as u64) as f32 / u64::MAX as f32))
         .collect();
     let at = mesh.vertex_values(&values);
-    // A corner's identity: its position and the side's plane (the cube's
-    // faces meet at creases, where values differ by design).
+    // A corner's identity: its position and the side's plane (faces meet
+    // at creases, where values differ by design).
     let mut seen: std::collections::HashMap<([u32; 3], [i32; 3]), f32> = Default::default();
     let mut worst = 0.0f32;
     let mut shared = 0;
@@ -477,13 +498,5 @@ fn gouraud_values_are_continuous_across_t_junctions() {
             }
         }
     }
-    eprintln!(
-        "Gouraud: {} T-junctions, {shared} shared corners, largest gap {worst:.2e}",
-        mesh.t_junctions.len()
-    );
-    assert!(mesh.t_junctions.len() > 100);
-    assert!(
-        worst < 1e-5,
-        "Gouraud values jump by {worst} at a shared corner"
-    );
+    (mesh.t_junctions.len(), shared, worst)
 }

@@ -205,6 +205,9 @@ fn run(
     };
     let mut prev: Option<Request> = None;
     let mut accumulated = 0u64;
+    // The view the radiosity image on show was drawn for.
+    let mut shown = None;
+    let view = |r: &Request| (r.camera, r.settings.width, r.settings.height);
     loop {
         let req = {
             let mut st = shared.lock();
@@ -213,7 +216,13 @@ fn run(
                     return Ok(());
                 }
                 if let Some(r) = &st.request {
-                    let idle = prev.as_ref() == Some(r) && accumulated >= limits.accumulate_limit;
+                    // The radiosity solution depends on the view alone:
+                    // time, sun and IR settings do not change its image.
+                    let idle = if r.radiosity && display.is_some() {
+                        limits.stop_after.is_none() && shown == Some(view(r))
+                    } else {
+                        prev.as_ref() == Some(r) && accumulated >= limits.accumulate_limit
+                    };
                     if !idle {
                         break r.clone();
                     }
@@ -227,11 +236,7 @@ fn run(
             let image = d
                 .render(renderer.gpu(), &req.camera, size)
                 .map_err(|e| err(&e))?;
-            // Nothing to accumulate: idle until the view changes (but
-            // for --frames, which counts frames).
-            if limits.stop_after.is_none() {
-                accumulated = limits.accumulate_limit;
-            }
+            shown = Some(view(&req));
             let mut st = shared.lock();
             st.rendered += 1;
             let warnings = st.done.take().map(|d| d.warnings).unwrap_or_default();
@@ -266,6 +271,8 @@ fn run(
         }
         set_sun(scene, &mut world, req.sun);
         let out = renderer.render(&world, &req.camera).map_err(|e| err(&e))?;
+        // An IR frame replaces the radiosity image on show.
+        shown = None;
         accumulated = out.accumulated;
         let mut st = shared.lock();
         st.rendered += 1;

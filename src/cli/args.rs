@@ -380,7 +380,7 @@ impl RendererArgs {
 
 /// The radiosity solve's options (`bounce radiosity`, `bounce view
 /// --radiosity`), checked by [`crate::radiosity::Options::validate`].
-#[derive(Args, Debug, Clone)]
+#[derive(Args, Debug, Clone, PartialEq)]
 pub struct SolveArgs {
     /// Longest element edge in metres (every triangle is subdivided until
     /// its edges are no longer). Default: the size that gives --elements.

@@ -20,6 +20,9 @@ pub fn run(a: ViewArgs) -> Result<()> {
     }
     let settings = a.r.settings(a.size, false)?;
     let (scene, world) = open_at(&a.scene, &a.light, a.time, a.camera)?;
+    if !a.radiosity && a.solve != super::default_args::<super::args::SolveArgs>() {
+        bail!("the radiosity solve's flags (--elements, --hemicube, ...) need --radiosity");
+    }
     let radiosity = if a.radiosity {
         let options = a.solve.options()?;
         // Solved on a device of its own, before the window opens.

@@ -180,9 +180,16 @@ impl Display {
             .solution
             .incident
             .iter()
-            .map(|h| *h + solved.solution.ambient)
+            .map(|h| {
+                if h.max_element() > 0.0 {
+                    *h + solved.solution.ambient
+                } else {
+                    *h
+                }
+            })
             .collect();
         let v = vertices(world, &solved.mesh, &incident);
+        super::hemicube::fits(gpu, (v.len() * DISPLAY_VERTEX_SIZE) as u64)?;
         let vertices = gpu.buffer_init(
             "radiosity vertices",
             bytemuck::cast_slice(&v),

@@ -150,6 +150,7 @@ impl Hemicube {
             .iter()
             .flat_map(|(k, t)| t.map(|p| [p.x, p.y, p.z, f32::from_bits(*k)]))
             .collect();
+        fits(gpu, positions.len() as u64 * 16)?;
         let vertices = gpu.buffer_init(
             "hemicube vertices",
             bytemuck::cast_slice(&positions),
@@ -317,6 +318,20 @@ impl Hemicube {
         let bytes = gpu.read_buffer(&self.readback)?;
         Ok(bytemuck::cast_slice(&bytes).to_vec())
     }
+}
+
+/// Refuses a vertex buffer of `bytes` that the device cannot hold, with a
+/// message that says what to do.
+pub(crate) fn fits(gpu: &Gpu, bytes: u64) -> Result<(), GpuError> {
+    let max = gpu.limits().max_buffer_size;
+    if bytes > max {
+        return Err(GpuError::Runtime(format!(
+            "the radiosity mesh needs a {} MB vertex buffer, more than the device's {} MB; use fewer --elements",
+            bytes >> 20,
+            max >> 20
+        )));
+    }
+    Ok(())
 }
 
 /// The id pass: (position, leaf) vertices, reversed-Z depth test, both

@@ -267,8 +267,23 @@ impl Mesh {
             .zip(&weight)
             .map(|(s, w)| if *w > 0.0 { *s / *w } else { Vec3::ZERO })
             .collect();
-        for &[a, b, m] in &self.t_junctions {
-            out[m as usize] = 0.5 * (out[a as usize] + out[b as usize]);
+        // An edge's end may itself be a T-junction vertex (on a shorter
+        // coarse edge, beside skinny or mixed-size triangles): repeat until
+        // every constraint holds. The constraints form a chain towards
+        // finer edges, so this ends after as many passes as the chain is
+        // deep.
+        for _ in 0..=4 * MAX_LEVEL as usize {
+            let mut changed = false;
+            for &[a, b, m] in &self.t_junctions {
+                let v = 0.5 * (out[a as usize] + out[b as usize]);
+                if v != out[m as usize] {
+                    out[m as usize] = v;
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
         }
         out
     }

@@ -49,7 +49,8 @@ pub struct Solution {
     pub radiosity: Vec<Vec3>,
     /// Incident radiance per element, D + Σ F B.
     pub incident: Vec<Vec3>,
-    /// Ambient incident radiance for display (0 once converged).
+    /// Ambient incident radiance for display, added where the incident
+    /// radiance is positive (it shrinks with the unshot power).
     pub ambient: Vec3,
     /// Shots (shooting) or sweeps (Jacobi) taken.
     pub steps: usize,
@@ -210,8 +211,13 @@ pub fn shoot(
             }
         }
     }
-    let total_area: f64 = (0..n).map(area).sum();
+    // The ambient term is spread over the elements that take part, those
+    // that received light (a closed room's outer sides do not), and the
+    // display adds it to those alone.
+    let part = |i: &usize| h[*i].max_element() > 0.0;
+    let total_area: f64 = (0..n).filter(part).map(area).sum::<f64>().max(1e-30);
     let rho: f64 = (0..n)
+        .filter(part)
         .map(|i| sum(el[i].albedo) / 3.0 * area(i))
         .sum::<f64>()
         / total_area;
