@@ -491,6 +491,41 @@ pub fn position_pipeline(
         })
 }
 
+/// A render pass over one colour target cleared to `clear` and a depth
+/// target cleared to `depth_clear` (kept after the pass only with
+/// `depth_store` Store).
+pub fn color_depth_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    (color, clear): (&wgpu::TextureView, wgpu::Color),
+    (depth, depth_clear, depth_store): (&wgpu::TextureView, f32, wgpu::StoreOp),
+    timestamp_writes: Option<wgpu::RenderPassTimestampWrites<'_>>,
+) -> wgpu::RenderPass<'e> {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: color,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(clear),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view: depth,
+            depth_ops: Some(wgpu::Operations {
+                load: wgpu::LoadOp::Clear(depth_clear),
+                store: depth_store,
+            }),
+            stencil_ops: None,
+        }),
+        timestamp_writes,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
+}
+
 /// Copies the whole of a single-level 2D texture into `buffer`, rows
 /// `bytes_per_row` apart (a multiple of `COPY_BYTES_PER_ROW_ALIGNMENT`).
 pub fn copy_texture(

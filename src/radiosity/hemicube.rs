@@ -281,29 +281,13 @@ impl Hemicube {
         gpu.queue.write_buffer(&self.views, 0, &data);
         let mut enc = gpu.device.create_command_encoder(&Default::default());
         {
-            let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("hemicube"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &self.ids_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &self.depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(0.0),
-                        store: wgpu::StoreOp::Store,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: None,
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+            let mut pass = crate::gpu::color_depth_pass(
+                &mut enc,
+                "hemicube",
+                (&self.ids_view, wgpu::Color::TRANSPARENT),
+                (&self.depth_view, 0.0, wgpu::StoreOp::Discard),
+                None,
+            );
             pass.set_pipeline(&self.pipeline);
             pass.set_vertex_buffer(0, self.vertices.slice(..));
             for (i, q) in rects.iter().enumerate() {

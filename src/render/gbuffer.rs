@@ -126,29 +126,13 @@ impl GBufferPass {
 
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, scene: &GpuScene, timer: &mut Timer) {
         {
-            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-                label: Some("gbuffer raster"),
-                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &self.vis_view,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })],
-                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                    view: &self.depth_view,
-                    depth_ops: Some(wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(1.0),
-                        store: wgpu::StoreOp::Discard,
-                    }),
-                    stencil_ops: None,
-                }),
-                timestamp_writes: timer.render("gbuffer"),
-                occlusion_query_set: None,
-                multiview_mask: None,
-            });
+            let mut pass = crate::gpu::color_depth_pass(
+                encoder,
+                "gbuffer raster",
+                (&self.vis_view, wgpu::Color::TRANSPARENT),
+                (&self.depth_view, 1.0, wgpu::StoreOp::Discard),
+                timer.render("gbuffer"),
+            );
             pass.set_pipeline(&self.raster);
             pass.set_bind_group(0, &self.raster_bg, &[]);
             pass.set_vertex_buffer(0, scene.vertices.slice(..));

@@ -482,29 +482,14 @@ impl ShadowPass {
     }
 
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, scene: &GpuScene, timer: &mut Timer) {
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("shadow"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &self.ids_view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &self.atlas_view,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(0.0), // reversed Z: infinitely far
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: timer.render("shadow"),
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
+        // Reversed Z: the depth clears to 0, infinitely far.
+        let mut pass = crate::gpu::color_depth_pass(
+            encoder,
+            "shadow",
+            (&self.ids_view, wgpu::Color::TRANSPARENT),
+            (&self.atlas_view, 0.0, wgpu::StoreOp::Store),
+            timer.render("shadow"),
+        );
         if scene.triangle_count == 0 {
             return;
         }
