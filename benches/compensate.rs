@@ -103,7 +103,7 @@ fn realtime(quick: bool) -> anyhow::Result<()> {
     for name in ["cornell_box", "corridor", "tiny_lamp"] {
         let scene = open(name)?;
         let world = scene.world(0.0);
-        let bvh = Bvh::for_world(&world);
+        let bvh = world.bvh();
         let truth = reference(&world, &bvh, size, spp, 99, false);
         let mask = reflecting(&world, &bvh, size);
         let cam = world.camera(None);
@@ -260,7 +260,7 @@ fn accumulation(quick: bool, dir: &std::path::Path) -> anyhow::Result<()> {
     let last = if quick { 64 } else { 1024 };
     let scene = open("cornell_box")?;
     let world = scene.world(0.0);
-    let bvh = Bvh::for_world(&world);
+    let bvh = world.bvh();
     let truth_spp = if quick { 1024 } else { 8192 };
     let truth = reference(&world, &bvh, size, truth_spp, 12345, true);
     let base = Settings {

@@ -46,7 +46,7 @@ fn main() -> anyhow::Result<()> {
     let scene = bounce::scene::open("cornell_box")?;
     let world = scene.world(0.0);
     let cam = world.camera(None);
-    let bvh = bounce::trace::Bvh::for_world(&world);
+    let bvh = world.bvh();
     // Pixels that see a surface (the others skip the VPL loop).
     let covered = |w: u32, h: u32| {
         let mut n = 0u64;

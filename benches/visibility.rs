@@ -23,7 +23,6 @@ use bounce::frame::Frame;
 use bounce::render::settings::Visibility;
 use bounce::render::{Renderer, Settings};
 use bounce::scene::{World, open};
-use bounce::trace::Bvh;
 use std::fmt::Write;
 use std::time::Instant;
 
@@ -143,7 +142,7 @@ fn stages(report: &mut String) {
         let world = scene.world(0.0);
         let load = t.elapsed().as_secs_f64() * 1e3;
         let t = Instant::now();
-        let bvh = Bvh::for_world(&world);
+        let bvh = world.bvh();
         let build = t.elapsed().as_secs_f64() * 1e3;
         drop(bvh);
         let gpu = bounce::gpu::Gpu::new().expect("a GPU adapter");
@@ -229,7 +228,7 @@ fn error(report: &mut String, quick: bool) {
     for (name, vpls, frames, accumulated) in runs {
         let scene = open(name).expect("built-in scene");
         let world = scene.world(0.0);
-        let bvh = Bvh::for_world(&world);
+        let bvh = world.bvh();
         let rs = bounce::reference::Settings {
             width: 64,
             height: 64,

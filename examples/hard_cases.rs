@@ -12,7 +12,6 @@
 use bounce::frame::Frame;
 use bounce::render::{Renderer, Settings};
 use bounce::scene::{Scene, World, generate};
-use bounce::trace::Bvh;
 use glam::Vec3;
 use std::path::Path;
 
@@ -61,7 +60,7 @@ impl Run {
     }
 
     fn reference(&self, world: &World, camera: usize) -> anyhow::Result<Frame> {
-        let bvh = Bvh::for_world(world);
+        let bvh = world.bvh();
         let rs = bounce::reference::Settings {
             width: self.w,
             height: self.h,

@@ -25,7 +25,6 @@ mod common;
 
 use bounce::scene::emitters::Emitters;
 use bounce::scene::generate::{Motion, cornell_box_moving, cornell_room};
-use bounce::trace::Bvh;
 use bounce::vpl::{self, SamplerKind, importance, photons};
 
 /// A slot's VPL: its identity (path, bounce), weight and contribution per point.
@@ -71,7 +70,7 @@ fn main() -> anyhow::Result<()> {
         for f in 0..frames {
             let world = scene.world(f as f32 / fps);
             let cam = world.camera(None);
-            let bvh = Bvh::for_world(&world);
+            let bvh = world.bvh();
             let em = Emitters::new(&world);
             let pool = photons::shoot(&world, &bvh, &em, 4 * n, seed, 0);
             let vp = importance::view_points(&world, &bvh, &cam, w, h, 256);

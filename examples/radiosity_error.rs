@@ -29,7 +29,7 @@ fn main() -> anyhow::Result<()> {
         .collect::<Result<_, _>>()?;
     let scene = bounce::scene::open(&args[0])?;
     let world = scene.world(0.0);
-    let bvh = bounce::trace::Bvh::for_world(&world);
+    let bvh = world.bvh();
     let camera = world.camera(None);
     let reference = |box_filter: bool| -> anyhow::Result<Frame> {
         let path = format!(

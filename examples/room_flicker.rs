@@ -24,7 +24,7 @@ fn main() -> anyhow::Result<()> {
         let f = if path.exists() {
             Frame::read_exr(&path)?
         } else {
-            let bvh = bounce::trace::Bvh::for_world(&world);
+            let bvh = world.bvh();
             let rs = bounce::reference::Settings {
                 width: w,
                 height: h,

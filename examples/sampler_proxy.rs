@@ -8,7 +8,6 @@ mod common;
 
 use bounce::scene::emitters::Emitters;
 use bounce::scene::generate::{Motion, cornell_box_moving};
-use bounce::trace::Bvh;
 use bounce::vpl::{self, SamplerKind, importance, photons};
 
 fn main() -> anyhow::Result<()> {
@@ -41,7 +40,7 @@ fn main() -> anyhow::Result<()> {
                 if case == "camera" {
                     cam.position += glam::Vec3::new(0.004, 0.002, 0.0) * f as f32;
                 }
-                let bvh = Bvh::for_world(&world);
+                let bvh = world.bvh();
                 let em = Emitters::new(&world);
                 let pool = photons::shoot(&world, &bvh, &em, 4 * n, seed, 0);
                 let vp = importance::view_points(&world, &bvh, &cam, size, size, 256);

@@ -1,15 +1,8 @@
 // Exact shadow rays through the scene's BVH (src/trace/bvh.rs, uploaded by
-// `GpuBvh` in src/render/scene.rs), for the passes that bind `bvh_nodes`
+// `GpuBvh` in src/gpu/scene.rs), for the passes that bind `bvh_nodes`
 // and `bvh_tris`, and include shaders/material.wgsl with its bindings: a
 // hit in the hole of an alpha-tested triangle is no hit.
 
-// Must match `BVH_NODE_SIZE` and `Bvh::flat` in src/trace/bvh.rs.
-struct BvhNode {
-    // xyz: lower bound, w: first triangle (leaf) or left child (interior), as bits
-    lo: vec4<f32>,
-    // xyz: upper bound, w: triangle count (0 for interior nodes), as bits
-    hi: vec4<f32>,
-}
 
 // Deeper than the CPU builder's trees go on any scene the loader accepts;
 // a deeper tree makes `occluded` give up and return `BVH_GAVE_UP`.
@@ -61,7 +54,7 @@ fn bvh_hit(k: u32, o: vec3<f32>, d: vec3<f32>, reach: f32) -> vec3<f32> {
 // `any_hit`, stops at the first triangle hit; otherwise finds the closest.
 // Returns (t, b1, b2, scene triangle index as bits), t = -1 for no hit and
 // -2 if the tree is too deep for the stack. `bvh_tris[3k].w` holds
-// triangle k's index in the scene (`GpuBvh` in src/render/scene.rs).
+// triangle k's index in the scene (`GpuBvh` in src/gpu/scene.rs).
 fn bvh_traverse(o: vec3<f32>, d: vec3<f32>, any_hit: bool) -> vec4<f32> {
     // No division by zero: a zero component becomes a tiny one of either sign.
     let dd = select(d, vec3<f32>(1e-30), abs(d) < vec3<f32>(1e-30));

@@ -1,11 +1,11 @@
 // Types shared by the passes. Composed in front of a pass's own source at
 // build time (see src/render/).
 
-// Must match `CameraU` in src/render/prepare.rs.
 // vec4s per scene triangle in `tris`. Must match `TRI_VEC4` in
-// src/render/scene.rs.
+// src/gpu/scene.rs.
 const TRI_STRIDE: u32 = 8u;
 
+// Must match `CameraU` in src/gpu/camera.rs.
 struct Camera {
     view_proj: mat4x4<f32>,
     // xyz: position
@@ -32,9 +32,9 @@ struct View {
     pad: array<vec4<f32>, 10>,
 }
 
-// A resolved G-buffer pixel (`GPIXEL_SIZE` bytes in src/render/prepare.rs).
+// A resolved G-buffer pixel (`GPIXEL_SIZE` bytes in src/render/targets.rs).
 // position.w = 1 where a surface was hit; normal.w: the surface id's bits
-// (`surfaces` in src/render/scene.rs).
+// (`surfaces` in src/gpu/scene.rs).
 struct GPixel {
     position: vec4<f32>,
     normal: vec4<f32>,
@@ -42,7 +42,7 @@ struct GPixel {
     emission: vec4<f32>,
 }
 
-// Must match `ShadingU` in src/render/prepare.rs.
+// Must match `ShadingU` in src/render/targets.rs.
 struct Shading {
     width: u32,
     height: u32,
@@ -62,6 +62,36 @@ struct Shading {
     // the filter's weight of neighbours relative to the pixel itself
     neighbours: f32,
     pad: f32,
+}
+
+// Must match `GpuMaterial` in src/gpu/scene.rs.
+struct Material {
+    // rgb albedo, a alpha (baseColorFactor)
+    albedo: vec4<f32>,
+    // rgb emission, a alpha cutoff (0: opaque)
+    emission: vec4<f32>,
+    // albedo layer, emission layer (-1: none), albedo wrap, emission wrap
+    tex: vec4<i32>,
+}
+
+// Must match `GpuLight` in src/render/targets.rs.
+struct Light {
+    // xyz position, w kind (0 point, 1 spot, 2 directional)
+    position: vec4<f32>,
+    // xyz direction the light points, w cos(inner cone)
+    direction: vec4<f32>,
+    // rgb intensity (W/sr; W/m² for directional), w cos(outer cone)
+    intensity: vec4<f32>,
+    // x first shadow view
+    view: vec4<u32>,
+}
+
+// Must match `BVH_NODE_SIZE` and `Bvh::flat` in src/trace/bvh.rs.
+struct BvhNode {
+    // xyz: lower bound, w: first triangle (leaf) or left child (interior), as bits
+    lo: vec4<f32>,
+    // xyz: upper bound, w: triangle count (0 for interior nodes), as bits
+    hi: vec4<f32>,
 }
 
 // The interleaving subset of pixel `p`: its place in its K×K tile.

@@ -32,29 +32,18 @@ struct Compensation {
     reach: vec4<f32>,
 }
 
-@group(0) @binding(0) var<uniform> sh: Shading;
 // P_l: position, normal (w: surface id), albedo, and in `emission` the
 // throughput from radiance at the point to x's sum (unused for l = 0,
 // the G-buffer).
-@group(0) @binding(1) var<storage, read> points: array<GPixel>;
-@group(0) @binding(2) var<storage, read> views: array<View>;
-@group(0) @binding(3) var atlas: texture_depth_2d;
-@group(0) @binding(4) var atlas_sampler: sampler_comparison;
-@group(0) @binding(5) var<storage, read> lights: array<Light>;
-@group(0) @binding(6) var<uniform> cu: Compensation;
+@group(1) @binding(0) var<storage, read> points: array<GPixel>;
+@group(1) @binding(1) var<uniform> cu: Compensation;
 // The VPL sum at P_l (the indirect pass over P_l; unused for l = 0).
-@group(0) @binding(7) var<storage, read> received: array<vec4<f32>>;
-@group(0) @binding(8) var<storage, read_write> next: array<GPixel>;
-@group(0) @binding(9) var<storage, read_write> irradiance: array<vec4<f32>>;
-@group(0) @binding(10) var<storage, read> bvh_nodes: array<BvhNode>;
-@group(0) @binding(11) var<storage, read> bvh_tris: array<vec4<f32>>;
-@group(0) @binding(12) var<storage, read> tris: array<vec4<f32>>;
-@group(0) @binding(13) var<storage, read> materials: array<Material>;
-@group(0) @binding(14) var textures: texture_2d_array<f32>;
-@group(0) @binding(15) var tex_sampler: sampler;
+@group(1) @binding(2) var<storage, read> received: array<vec4<f32>>;
+@group(1) @binding(3) var<storage, read_write> next: array<GPixel>;
+@group(1) @binding(4) var<storage, read_write> irradiance: array<vec4<f32>>;
 // Per emissive triangle: x its index (bits), y the CDF by power up to and
 // including it, z its selection probability per unit area.
-@group(0) @binding(16) var<storage, read> emitters: array<vec4<f32>>;
+@group(1) @binding(5) var<storage, read> emitters: array<vec4<f32>>;
 
 fn pcg(v: u32) -> u32 {
     let s = v * 747796405u + 2891336453u;

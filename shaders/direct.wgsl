@@ -2,13 +2,8 @@
 // the emission the camera sees. Area lights reach the image through the
 // bounce-0 VPLs instead.
 
-@group(0) @binding(0) var<uniform> sh: Shading;
-@group(0) @binding(1) var<storage, read> gbuf: array<GPixel>;
-@group(0) @binding(2) var<storage, read> views: array<View>;
-@group(0) @binding(3) var atlas: texture_depth_2d;
-@group(0) @binding(4) var atlas_sampler: sampler_comparison;
-@group(0) @binding(5) var<storage, read> lights: array<Light>;
-@group(0) @binding(6) var<storage, read_write> direct: array<vec4<f32>>;
+@group(1) @binding(0) var<storage, read> gbuf: array<GPixel>;
+@group(1) @binding(1) var<storage, read_write> direct: array<vec4<f32>>;
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {

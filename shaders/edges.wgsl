@@ -4,29 +4,16 @@
 // VPLs per chunk: `VPL_CHUNK` of shaders/indirect.wgsl.
 override CHUNK: u32 = 511u;
 
-@group(0) @binding(0) var<uniform> sh: Shading;
-@group(0) @binding(1) var<storage, read> gbuf: array<GPixel>;
+@group(1) @binding(0) var<storage, read> gbuf: array<GPixel>;
 // The indirect pass's chunks (`Chunk` in shaders/indirect.wgsl) as VPL
 // slots: a header slot (header, face_uv and view in the first three
 // fields), then CHUNK VPLs.
-@group(0) @binding(2) var<storage, read> chunks: array<Vpl>;
-@group(0) @binding(3) var<storage, read> edges: array<u32>;
-@group(0) @binding(4) var<storage, read_write> irradiance: array<vec4<f32>>;
+@group(1) @binding(1) var<storage, read> chunks: array<Vpl>;
+@group(1) @binding(2) var<storage, read> edges: array<u32>;
+@group(1) @binding(3) var<storage, read_write> irradiance: array<vec4<f32>>;
 // Per interleaving subset: its first chunk and its VPLs
 // (`IndirectPass::subsets` in src/render/indirect.rs).
-@group(0) @binding(5) var<storage, read> subsets: array<vec2<u32>>;
-@group(0) @binding(6) var<storage, read> bvh_nodes: array<BvhNode>;
-@group(0) @binding(7) var<storage, read> bvh_tris: array<vec4<f32>>;
-@group(0) @binding(8) var atlas: texture_depth_2d;
-@group(0) @binding(9) var atlas_ids: texture_2d<u32>;
-@group(0) @binding(10) var atlas_gather: sampler;
-@group(0) @binding(11) var<storage, read> planes: array<vec4<f32>>;
-@group(0) @binding(12) var<storage, read> ism_maps: array<u32>;
-// The scene's triangles and materials, for alpha-tested hits (bvh.wgsl).
-@group(0) @binding(13) var<storage, read> tris: array<vec4<f32>>;
-@group(0) @binding(14) var<storage, read> materials: array<Material>;
-@group(0) @binding(15) var textures: texture_2d_array<f32>;
-@group(0) @binding(16) var tex_sampler: sampler;
+@group(1) @binding(4) var<storage, read> subsets: array<vec2<u32>>;
 
 fn vpl(k: u32) -> Vpl {
     return chunks[(k / CHUNK) * (CHUNK + 1u) + 1u + k % CHUNK];

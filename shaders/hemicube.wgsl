@@ -94,7 +94,7 @@ fn vpl_shadow(v: Vpl, x: vec3<f32>, surface: u32, margin: f32, face_uv: vec4<f32
     var undecided = 0.0;
     for (var k = 0; k < 4; k++) {
         // Reversed Z with an infinite far plane (`frustum_reversed` in
-        // src/render/projection.rs): distance = near / z; z = 0 is nothing.
+        // src/gpu/projection.rs): distance = near / z; z = 0 is nothing.
         let gap = near / max(zs[k], 1e-38) - depth;
         var lit = gap >= -depth / 65536.0;
         if (ids[k] == surface) {

@@ -43,19 +43,11 @@ struct Chunk {
     vpls: array<Vpl, VPL_CHUNK>,
 }
 
-@group(0) @binding(0) var<uniform> sh: Shading;
-@group(0) @binding(1) var<storage, read> gbuf: array<GPixel>;
-@group(0) @binding(2) var<storage, read> views: array<View>;
-@group(0) @binding(3) var atlas: texture_depth_2d;
-@group(0) @binding(4) var atlas_sampler: sampler_comparison;
-@group(0) @binding(5) var<uniform> chunk: Chunk;
-@group(0) @binding(6) var<storage, read_write> irradiance: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> edges: array<u32>;
-@group(0) @binding(8) var atlas_ids: texture_2d<u32>;
-@group(0) @binding(9) var atlas_gather: sampler;
-@group(0) @binding(10) var<storage, read> planes: array<vec4<f32>>;
-@group(0) @binding(11) var<storage, read> split: array<GPixel>;
-@group(0) @binding(12) var<storage, read> ism_maps: array<u32>;
+@group(1) @binding(0) var<storage, read> gbuf: array<GPixel>;
+@group(1) @binding(1) var<uniform> chunk: Chunk;
+@group(1) @binding(2) var<storage, read_write> irradiance: array<vec4<f32>>;
+@group(1) @binding(3) var<storage, read_write> edges: array<u32>;
+@group(1) @binding(4) var<storage, read> split: array<GPixel>;
 
 // One dispatch per chunk over the pixels of its subset: invocation (u, v)
 // is pixel (u K + sx, v K + sy), (sx, sy) the subset's place in the K×K

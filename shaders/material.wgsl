@@ -2,15 +2,6 @@
 // `textures` and `tex_sampler` (the G-buffer resolve, the compensation's
 // secondary hits).
 
-// Must match `GpuMaterial` in src/render/scene.rs.
-struct Material {
-    // rgb albedo, a alpha (baseColorFactor)
-    albedo: vec4<f32>,
-    // rgb emission, a alpha cutoff (0: opaque)
-    emission: vec4<f32>,
-    // albedo layer, emission layer (-1: none), albedo wrap, emission wrap
-    tex: vec4<i32>,
-}
 
 fn wrap1(x: f32, mode: i32) -> f32 {
     if (mode == 0) {

@@ -2,17 +2,6 @@
 // for the passes that bind `sh`, `views`, `atlas`, `atlas_sampler` and
 // `lights`: the direct pass, and the compensation at its secondary points.
 
-// Must match `GpuLight` in src/render/prepare.rs.
-struct Light {
-    // xyz position, w kind (0 point, 1 spot, 2 directional)
-    position: vec4<f32>,
-    // xyz direction the light points, w cos(inner cone)
-    direction: vec4<f32>,
-    // rgb intensity (W/sr; W/m² for directional), w cos(outer cone)
-    intensity: vec4<f32>,
-    // x first shadow view
-    view: vec4<u32>,
-}
 
 // Cube face of direction d: +x, -x, +y, -y, +z, -z.
 fn cube_face(d: vec3<f32>) -> u32 {

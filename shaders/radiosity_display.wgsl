@@ -2,10 +2,6 @@
 // (material.wgsl and common.wgsl's Camera bound beside it).
 
 @group(0) @binding(0) var<uniform> cam: Camera;
-@group(0) @binding(1) var<storage, read> tris: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> materials: array<Material>;
-@group(0) @binding(3) var textures: texture_2d_array<f32>;
-@group(0) @binding(4) var tex_sampler: sampler;
 
 // Must match `DisplayVertex` in src/radiosity/display.rs.
 struct DisplayVertex {

@@ -2,14 +2,11 @@
 // pixel from the visibility buffer and the scene's triangles and materials.
 
 
+// `tris` (scene_bindings.wgsl), TRI_STRIDE vec4 per triangle: p0 mat | p1 u0 |
+// p2 v0 | n0 u1 | n1 v1 | n2 u2 | v2 surface - - | c0 c1 c2 flags
+// (src/gpu/scene.rs `GpuScene::update`; surface, COLOR_0 (rgba8 unorm) and
+// flags (bit 0: alpha-tested) as u32 bits).
 @group(0) @binding(0) var vis: texture_2d<u32>;
-// TRI_STRIDE vec4 per triangle: p0 mat | p1 u0 | p2 v0 | n0 u1 | n1 v1 | n2 u2 |
-// v2 surface - - | c0 c1 c2 flags (src/render/scene.rs `GpuScene::update`;
-// surface, COLOR_0 (rgba8 unorm) and flags (bit 0: alpha-tested) as u32 bits)
-@group(0) @binding(1) var<storage, read> tris: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> materials: array<Material>;
-@group(0) @binding(3) var textures: texture_2d_array<f32>;
-@group(0) @binding(4) var tex_sampler: sampler;
 @group(0) @binding(5) var<storage, read_write> gbuf: array<GPixel>;
 @group(0) @binding(6) var<uniform> cam: Camera;
 

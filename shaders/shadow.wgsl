@@ -1,17 +1,13 @@
 // Shadow atlas: depth of the scene from one shadow view per draw (reversed
-// Z), and the id of the surface seen (`surfaces` in src/render/scene.rs).
+// Z), and the id of the surface seen (`surfaces` in src/gpu/scene.rs).
 // The view is bound with a dynamic offset; the viewport and scissor select
 // its tile. A scene with alpha-tested materials uses `vs_masked`/
 // `fs_masked`, which discard the holes (and bind the materials); the plain
 // pair keeps the opaque case as cheap as it was.
 
 @group(0) @binding(0) var<uniform> view: View;
-// The scene's triangles, TRI_STRIDE vec4 each; the surface id is the bits of [6].y.
-@group(0) @binding(1) var<storage, read> tris: array<vec4<f32>>;
-// Bound only for the alpha-testing pipeline (`ShadowPass::new`).
-@group(0) @binding(2) var<storage, read> materials: array<Material>;
-@group(0) @binding(3) var textures: texture_2d_array<f32>;
-@group(0) @binding(4) var tex_sampler: sampler;
+// (Bindings 2–4, the materials, only in the alpha-testing pipeline:
+// `ShadowPass::new`. The surface id is the bits of tris[6].y.)
 
 struct VOut {
     @builtin(position) clip: vec4<f32>,

@@ -10,34 +10,15 @@ mod common;
 
 use bounce::frame::Frame;
 use bounce::metrics;
-use bounce::render::{Renderer, Settings};
+use bounce::render::Settings;
 use bounce::scene::{Scene, open};
 use common::*;
-use std::sync::Mutex;
-
-static DEVICE: Mutex<()> = Mutex::new(());
-
-fn renderer(scene: &Scene, s: Settings) -> Renderer {
-    Renderer::new(gpu(), scene, &scene.world(0.0), s).expect("renderer")
-}
-
-fn reference(scene: &Scene, (w, h): (u32, u32), spp: u32, seed: u64) -> Frame {
-    let (world, bvh) = world_and_bvh(scene, 0.0);
-    let s = bounce::reference::Settings {
-        width: w,
-        height: h,
-        spp,
-        seed,
-        ..Default::default()
-    };
-    bounce::reference::render(&world, &bvh, &s, &|| {}).unwrap()
-}
 
 /// The last of `frames` frames (the running mean when accumulating).
 fn render(scene: &Scene, s: Settings, frames: u32, checkpoints: &[u32]) -> Vec<Frame> {
     let world = scene.world(0.0);
     let cam = world.camera(None);
-    let mut r = renderer(scene, s);
+    let mut r = renderer(scene, &scene.world(0.0), s);
     let mut out = Vec::new();
     for i in 1..=frames {
         let img = r.render(&world, &cam).unwrap().image;
@@ -61,10 +42,10 @@ fn render(scene: &Scene, s: Settings, frames: u32, checkpoints: &[u32]) -> Vec<F
 /// measured mean and excludes every mutation.
 #[test]
 fn compensation_keeps_the_light_of_a_tiny_bright_lamp() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = open("tiny_lamp").unwrap();
     let size = (96, 72);
-    let truth = reference(&scene, size, 1024, 77);
+    let truth = reference_image(&scene, size, 1024, 77);
     let ratio = |compensate: bool| -> f64 {
         let ratios: Vec<f64> = (0..12)
             .map(|seed| {
@@ -138,12 +119,12 @@ fn interior(a: &Frame, b: &Frame) -> Vec<bool> {
 /// accumulated frames (as in real time) give s = +0.01 at relMSE 0.020.
 #[test]
 fn accumulation_with_compensation_converges_at_the_monte_carlo_rate() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = open("cornell_box").unwrap();
     let size = (48, 36);
     let (a, b) = (
-        reference(&scene, size, 1024, 1),
-        reference(&scene, size, 1024, 2),
+        reference_image(&scene, size, 1024, 1),
+        reference_image(&scene, size, 1024, 2),
     );
     let mask = interior(&a, &b);
     let truth = Frame::from_pixels(
@@ -202,7 +183,7 @@ fn accumulation_with_compensation_converges_at_the_monte_carlo_rate() {
 /// be NaN there meets a comparison that rejects it first.
 #[test]
 fn compensation_stays_finite_at_singular_receivers() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     use bounce::scene::generate::Builder;
     use glam::{Quat, Vec3};
     let mut b = Builder::default();

@@ -15,9 +15,6 @@ use bounce::scene::{Camera, Scene, World};
 use bounce::vpl::SamplerKind;
 use common::*;
 use glam::Vec3;
-use std::sync::Mutex;
-
-static DEVICE: Mutex<()> = Mutex::new(());
 
 /// Seeds averaged. One MH sequence keeps most of its VPLs, so its mean error
 /// over frames is that of very few VPL sets, and the seed also picks the
@@ -117,7 +114,7 @@ impl Case {
             .map(|i| {
                 let (mut w, c) = self.frame(i);
                 w.cameras = vec![c];
-                let bvh = bounce::trace::Bvh::for_world(&w);
+                let bvh = w.bvh();
                 let s = bounce::reference::Settings {
                     width: self.size.0,
                     height: self.size.1,
@@ -285,25 +282,25 @@ const BLOCK: Motion = Motion {
 
 #[test]
 fn static_view() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     run("static", &Case::new(STILL, false), false, 1024, BOX_REL);
 }
 
 #[test]
 fn moving_camera() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     run("camera", &Case::new(STILL, true), true, 1024, BOX_REL);
 }
 
 #[test]
 fn moving_light() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     run("light", &Case::new(LIGHT, false), true, 1024, BOX_REL);
 }
 
 #[test]
 fn moving_block() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     run("block", &Case::new(BLOCK, false), true, 1024, BOX_REL);
 }
 
@@ -313,6 +310,6 @@ fn moving_block() {
 /// one: 13 frames at 1024 spp would add a minute to the test).
 #[test]
 fn moving_light_room() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     run("room", &Case::room(), true, 256, ROOM_REL);
 }

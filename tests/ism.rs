@@ -9,19 +9,12 @@ mod common;
 
 use bounce::frame::Frame;
 use bounce::metrics;
+use bounce::render::Settings;
 use bounce::render::ism::{point_set_size, sample_points};
 use bounce::render::settings::Visibility;
-use bounce::render::{Renderer, Settings};
 use bounce::scene::{Scene, open};
 use common::*;
 use glam::Vec3;
-use std::sync::Mutex;
-
-static DEVICE: Mutex<()> = Mutex::new(());
-
-fn renderer(scene: &Scene, s: Settings) -> Renderer {
-    Renderer::new(gpu(), scene, &scene.world(0.0), s).expect("renderer")
-}
 
 /// Two quads of 1 m² and 4 m², two triangles each: the share of points on
 /// the large one is 0.8 (measured 0.7998 of 200 000; standard error 0.0009).
@@ -62,7 +55,7 @@ fn points_are_sampled_by_area() {
 /// leaves the t = 0 positions, up to 0.09 m off at t = 2, and this fails.
 #[test]
 fn animated_nodes_move_their_points() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = open("cornell_box_animated").unwrap();
     let s = Settings {
         width: 32,
@@ -72,7 +65,7 @@ fn animated_nodes_move_their_points() {
         visibility: Visibility::Ism,
         ..Settings::default()
     };
-    let mut r = renderer(&scene, s.clone());
+    let mut r = renderer(&scene, &scene.world(0.0), s.clone());
     let mut moved = 0;
     let mut before: Option<Vec<Vec3>> = None;
     for t in [0.0, 2.0] {
@@ -115,6 +108,7 @@ fn accumulated(scene: &Scene, v: Visibility, points: u32, size: (u32, u32)) -> F
     let cam = world.camera(None);
     let mut r = renderer(
         scene,
+        &world,
         Settings {
             width: size.0,
             height: size.1,
@@ -147,7 +141,7 @@ fn accumulated(scene: &Scene, v: Visibility, points: u32, size: (u32, u32)) -> F
 /// 2.67 × exact's and a dark region of 1.32 at 2048 points. Both fail.
 #[test]
 fn ism_accumulates_close_to_the_reference() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = open("cornell_box").unwrap();
     let size = (48, 36);
     let (world, bvh) = world_and_bvh(&scene, 0.0);
@@ -200,4 +194,51 @@ fn ism_accumulates_close_to_the_reference() {
             assert!((ratio - 1.0).abs() < 0.025, "mean ratio {ratio:.3}");
         }
     }
+}
+
+/// Resources replaced between frames are bound afresh by every pass that
+/// reads them. A renderer that draws a frame with exact hemicubes for all
+/// 511 VPLs and is then switched to `hybrid` (its imperfect maps grow from
+/// nothing to 447 while the VPL chunks, the atlas and the targets stay)
+/// draws the same frame, bit for bit, as one made for `hybrid` from the
+/// start. K = 1, so that pixels by the blocks overflow their edge slots and
+/// the edges pass re-gathers them through the imperfect maps.
+///
+/// Before bind groups were keyed by the resources they bind, the edges
+/// pass's key shifted the ISM generation out of its u64 and kept a bind
+/// group on the replaced maps: on e861288's code this test fails, with
+/// 1 435 of 4 096 pixels different at 64² (measured on lavapipe).
+#[test]
+fn replaced_resources_are_never_read_stale() {
+    let _g = device();
+    let scene = open("cornell_box").unwrap();
+    let world = scene.world(0.0);
+    let camera = world.camera(None);
+    let s = |visibility| Settings {
+        width: 64,
+        height: 64,
+        vpls: 511,
+        interleave: 1,
+        visibility,
+        ..Settings::default()
+    };
+    let mut switched = renderer(&scene, &world, s(Visibility::Exact));
+    switched.render(&world, &camera).unwrap();
+    switched.apply(&s(Visibility::Hybrid)).unwrap();
+    let a = switched.render(&world, &camera).unwrap();
+    let b = renderer(&scene, &world, s(Visibility::Hybrid))
+        .render(&world, &camera)
+        .unwrap();
+    assert_eq!((a.stats.ism_vpls, b.stats.ism_vpls), (447, 447));
+    let differ = a
+        .image
+        .pixels
+        .iter()
+        .zip(&b.image.pixels)
+        .filter(|(p, q)| p != q)
+        .count();
+    assert_eq!(
+        differ, 0,
+        "{differ} pixels differ after the maps were replaced"
+    );
 }

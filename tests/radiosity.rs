@@ -237,7 +237,7 @@ fn solve_on(
     mesh: &Mesh,
     jacobi: bool,
 ) -> radiosity::Solution {
-    let bvh = bounce::trace::Bvh::for_world(world);
+    let bvh = world.bvh();
     let direct = radiosity::solve::direct(world, &bvh, mesh);
     let cube = Hemicube::new(gpu, &mesh.drawn(), mesh.elements.len(), 64).unwrap();
     let mut ff = radiosity::HemicubeFactors { gpu, cube, mesh };
@@ -358,7 +358,7 @@ fn shooting_conserves_power() {
     let gpu = common::gpu();
     let scene = common::scene_from(&generate::cornell_box(false, false));
     let world = scene.world(0.0);
-    let bvh = bounce::trace::Bvh::for_world(&world);
+    let bvh = world.bvh();
     let mesh = Mesh::uniform(&world, radiosity::mesh::size_for_count(&world, 800)).unwrap();
     let direct = radiosity::solve::direct(&world, &bvh, &mesh);
     let cube = Hemicube::new(&gpu, &mesh.drawn(), mesh.elements.len(), 64).unwrap();

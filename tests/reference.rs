@@ -113,7 +113,7 @@ fn reference_does_not_depend_on_where_the_scene_sits() {
         w
     };
     let image = |w: &bounce::scene::World| {
-        let bvh = bounce::trace::Bvh::for_world(w);
+        let bvh = w.bvh();
         reference::render(w, &bvh, &settings(32, 32, 12), &|| {}).unwrap()
     };
     let at_rest = image(&world);

@@ -5,21 +5,14 @@ mod common;
 
 use bounce::frame::Frame;
 use bounce::metrics;
+use bounce::render::Settings;
 use bounce::render::settings::Visibility;
-use bounce::render::{Renderer, Settings};
 use bounce::scene::generate::Builder;
 use bounce::scene::{Scene, World, open};
 use common::*;
 use glam::{Quat, Vec3};
 use serde_json::json;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-
-static DEVICE: Mutex<()> = Mutex::new(());
-
-fn renderer(scene: &Scene, world: &World, s: Settings) -> Renderer {
-    Renderer::new(gpu(), scene, world, s).expect("renderer")
-}
 
 fn reference(scene: &Scene, size: u32, spp: u32) -> Frame {
     reference_square(scene, size, spp, 4242)
@@ -138,7 +131,7 @@ fn interleaved_vpls_converge_to_the_reference() {
 }
 
 fn converges_to_the_reference(interleave: u32, checkpoints: &[u32]) {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = open("cornell_box").unwrap();
     let truth = reference(&scene, 32, 2048);
     let imgs = accumulate(&scene, 32, (256, interleave), checkpoints);
@@ -200,7 +193,7 @@ fn converges_to_the_reference(interleave: u32, checkpoints: &[u32]) {
 /// and their indirect light through VPLs, match the reference.
 #[test]
 fn punctual_lights_match_the_reference() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let mut b = Builder::default();
     let grey = b.material("grey", Vec3::splat(0.6), Vec3::ZERO);
     let s = 2.0;
@@ -257,7 +250,7 @@ fn punctual_lights_match_the_reference() {
 
 #[test]
 fn frames_are_deterministic_per_seed() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = open("cornell_box").unwrap();
     let world = scene.world(0.0);
     let cam = world.camera(None);
@@ -285,7 +278,7 @@ fn frames_are_deterministic_per_seed() {
 
 #[test]
 fn a_scene_without_light_renders_black() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = bounce::scene::load_file(&samples_dir().join("Duck.gltf")).unwrap();
     let world = scene.world(0.0);
     let mut r = renderer(
@@ -305,7 +298,7 @@ fn a_scene_without_light_renders_black() {
 
 #[test]
 fn animated_scene_follows_its_animation() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = open("cornell_box_animated").unwrap();
     let w0 = scene.world(0.0);
     let mut r = renderer(
@@ -385,7 +378,7 @@ fn check_golden(name: &str, img: &Frame, tolerance: f64) {
 /// other devices' rounding.
 #[test]
 fn golden_cornell_box() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = open("cornell_box").unwrap();
     let world = scene.world(0.0);
     let mut r = renderer(
@@ -406,7 +399,7 @@ fn golden_cornell_box() {
 /// light arrives.
 #[test]
 fn hard_cases_render_finite_images() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     // Cornell box seen from below the light, looking down at the floor.
     let text = bounce::scene::generate::cornell_box(false, false);
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
@@ -563,7 +556,7 @@ fn cornell_moved(offset: f64, baked: bool) -> Scene {
 /// this test fails.
 #[test]
 fn far_from_the_origin_renders_the_same_image() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let render = |scene: &Scene| -> (Frame, Frame) {
         (
             accumulate_view(scene, 0, (32, 32), 64, 4),
@@ -616,7 +609,7 @@ const LEAK_BOUNDS: [(Visibility, f64, f64); 3] = [
 
 #[test]
 fn a_thin_wall_keeps_the_dark_room_dark() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = scene_from(&bounce::scene::generate::two_rooms(0.001, false));
     let lit = reference_view(&scene, 1, (32, 24), 32).mean();
     assert!(lit > 0.01, "the lit room is dark: {lit}");
@@ -653,7 +646,7 @@ fn a_thin_wall_keeps_the_dark_room_dark() {
 /// 0.079, relMSE 0.048): its bounds are those figures with a margin.
 #[test]
 fn a_thin_wall_lit_from_both_sides_matches_the_reference() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = scene_from(&bounce::scene::generate::two_rooms(0.001, true));
     let size = (32, 24);
     let truth = reference_view(&scene, 0, size, 2048);
@@ -703,7 +696,7 @@ fn a_thin_wall_lit_from_both_sides_matches_the_reference() {
 /// undecided lookups measures 0.031 and fails.
 #[test]
 fn contact_shadows_stay_tight() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = open("cornell_box").unwrap();
     let world = scene.world(0.0);
     let size = (64, 64);
@@ -745,8 +738,8 @@ fn dark_edge_pixels(
     r: i32,
     lit: &Frame,
 ) -> Vec<bool> {
-    use bounce::trace::{Bvh, Ray, geometric_normal};
-    let bvh = Bvh::for_world(world);
+    use bounce::trace::{Ray, geometric_normal};
+    let bvh = world.bvh();
     let hits: Vec<Option<(Vec3, Vec3)>> = (0..w * h)
         .map(|i| {
             let (x, y) = (i % w, i / w);
@@ -805,7 +798,7 @@ fn dark_edge_pixels(
 /// so this test fails.
 #[test]
 fn the_filter_does_not_bleed_across_edges() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = open("cornell_box").unwrap();
     let world = scene.world(0.0);
     let cam = world.camera(None);
@@ -852,7 +845,7 @@ fn the_filter_does_not_bleed_across_edges() {
 /// and fails this test).
 #[test]
 fn the_deinterleaved_layout_renders_the_same_image() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = open("cornell_box").unwrap();
     let world = scene.world(0.0);
     let cam = world.camera(None);
@@ -883,7 +876,7 @@ fn the_deinterleaved_layout_renders_the_same_image() {
 /// old pass read its stale VPLs, and this test failed).
 #[test]
 fn settings_applied_in_place_match_a_new_renderer() {
-    let _g = DEVICE.lock().unwrap_or_else(|e| e.into_inner());
+    let _g = device();
     let scene = open("cornell_box").unwrap();
     let world = scene.world(0.0);
     let cam = world.camera(None);

@@ -135,7 +135,7 @@ fn refit_matches_rebuild_after_animation() {
     for t in [0.7f32, 1.9, 3.3] {
         let w = s.world(t);
         bvh.refit(&w.triangles);
-        let fresh = Bvh::for_world(&w);
+        let fresh = w.bvh();
         let mut rng = sampling::seeded(t.to_bits() as u64);
         let cam = w.camera(None);
         for _ in 0..5000 {

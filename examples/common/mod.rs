@@ -36,7 +36,7 @@ pub fn reference(
     seed: u64,
     box_filter: bool,
 ) -> anyhow::Result<bounce::frame::Frame> {
-    let bvh = bounce::trace::Bvh::for_world(world);
+    let bvh = world.bvh();
     let rs = bounce::reference::Settings {
         width: size,
         height: size,

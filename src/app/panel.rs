@@ -2,7 +2,8 @@
 
 use super::controls::{Controls, EXPOSURE_EV};
 use super::worker::Done;
-use crate::render::{Settings, projection};
+use crate::gpu::projection;
+use crate::render::Settings;
 use crate::vpl::SamplerKind;
 use glam::Vec4Swizzles;
 

@@ -5,6 +5,7 @@
 use super::DEFAULT_SCENE;
 use crate::frame;
 use crate::render::Settings;
+use crate::vpl::SamplerKind;
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
@@ -57,7 +58,7 @@ pub enum Command {
     },
     /// Speed against error: sweep sampler × VPL count over an animated sequence
     /// (ms/frame per stage, relMSE against the reference, TE); CSV, Markdown, PNG.
-    Bench(super::bench::BenchArgs),
+    Bench(BenchArgs),
     /// Describe a scene: geometry, lights, cameras, animation and what the loader ignored.
     Info {
         /// A .gltf/.glb file or a built-in scene name.
@@ -245,18 +246,29 @@ pub struct RenderArgs {
     pub force: bool,
 }
 
-/// Renderer flags shared by `render` and `view`.
+/// Renderer flags shared by `render` and `view`: what `bench` sweeps, and
+/// the rest ([`ShadingArgs`], which `bench` takes too).
 #[derive(Args, Debug, Clone)]
 pub struct RendererArgs {
     /// VPLs per frame (N), 1 to 16384.
     #[arg(long, default_value_t = Settings::default().vpls)]
     pub vpls: usize,
-    /// Light paths shot per frame (M), 1 to 16777216. Default: 4 × VPLS.
-    #[arg(long)]
-    pub paths: Option<usize>,
     /// How VPLs are chosen each frame.
     #[arg(long, value_enum, default_value_t = crate::vpl::SamplerKind::Mh)]
     pub sampler: crate::vpl::SamplerKind,
+    /// Interleaved sampling: each pixel of a KxK tile gathers 1/K² of the VPLs, and a geometry-aware filter over the tile rebuilds the sum (1, 2, 3, 4 or 8; 1 = every pixel gathers every VPL).
+    #[arg(long, default_value_t = Settings::default().interleave)]
+    pub interleave: u32,
+    #[command(flatten)]
+    pub shading: ShadingArgs,
+}
+
+/// Renderer flags shared by `render`, `view` and `bench`.
+#[derive(Args, Debug, Clone)]
+pub struct ShadingArgs {
+    /// Light paths shot per frame (M), 1 to 16777216. Default: 4 × VPLS.
+    #[arg(long)]
+    pub paths: Option<usize>,
     /// MH only: probability that a chain proposes a move each frame, 0 to 1 (lower: steadier; a still view renews its VPLs more slowly). Chains follow a changing view or scene at any rate.
     #[arg(long, default_value_t = Settings::default().mh_rate, allow_negative_numbers = true)]
     pub mh_rate: f64,
@@ -284,9 +296,6 @@ pub struct RendererArgs {
     /// Bias compensation: short rays from each receiver put back the light the geometry-term clamp removes, so the clamped image keeps its mean (and --accumulate converges); off: the clamp's light is lost.
     #[arg(long, value_enum, default_value_t = Switch::from(Settings::default().compensate))]
     pub compensate: Switch,
-    /// Interleaved sampling: each pixel of a KxK tile gathers 1/K² of the VPLs, and a geometry-aware filter over the tile rebuilds the sum (1, 2, 3, 4 or 8; 1 = every pixel gathers every VPL).
-    #[arg(long, default_value_t = Settings::default().interleave)]
-    pub interleave: u32,
     /// Camera rays that find the view points VPL importance is measured at (1 to 65536).
     #[arg(long, default_value_t = Settings::default().view_points)]
     pub view_points: usize,
@@ -348,34 +357,97 @@ pub fn exposure(s: &str) -> Result<f32, String> {
     }
 }
 
-impl RendererArgs {
-    /// The renderer's settings at `size`, validated.
-    pub fn settings(&self, (width, height): (u32, u32), accumulate: bool) -> Result<Settings> {
-        let s = Settings {
-            width,
-            height,
-            vpls: self.vpls,
+impl ShadingArgs {
+    /// `base` with these flags' values (not validated).
+    pub fn apply(&self, base: Settings) -> Settings {
+        Settings {
             paths: self.paths,
             clamp: self.clamp,
             vpl_shadow_res: self.shadow_res,
             light_shadow_res: self.light_shadow_res,
             normal_offset: self.normal_offset,
             view_points: self.view_points,
-            sampler: self.sampler,
             mh_rate: self.mh_rate,
             seed: self.seed,
-            accumulate,
-            shadows: true,
             visibility: self.shadows,
             ism_points: self.ism_points,
             exact_edges: self.exact_edges == Switch::On,
             compensate: self.compensate == Switch::On,
+            ..base
+        }
+    }
+}
+
+impl RendererArgs {
+    /// The renderer's settings at `size`, validated.
+    pub fn settings(&self, (width, height): (u32, u32), accumulate: bool) -> Result<Settings> {
+        let s = self.shading.apply(Settings {
+            width,
+            height,
+            vpls: self.vpls,
+            sampler: self.sampler,
             interleave: self.interleave,
-            deinterleave: false,
-        };
+            accumulate,
+            ..Settings::default()
+        });
         s.validate()?;
         Ok(s)
     }
+}
+
+/// `bounce bench`: its sweep, and the renderer flags it keeps fixed.
+#[derive(clap::Args, Debug)]
+pub struct BenchArgs {
+    /// A .gltf/.glb file or a built-in scene name.
+    #[arg(default_value = "cornell_box_animated")]
+    pub scene: String,
+    #[command(flatten)]
+    pub light: LightArgs,
+    /// The renderer flags of `bounce render` that the sweep does not vary.
+    #[command(flatten)]
+    pub shading: ShadingArgs,
+    /// VPL counts to sweep (comma-separated).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "64,128,256,512,1024,2048"
+    )]
+    pub vpls: Vec<usize>,
+    /// Samplers to compare (comma-separated).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        value_enum,
+        default_value = "mh,cdf,stratified"
+    )]
+    pub samplers: Vec<SamplerKind>,
+    /// Interleaving factors K to sweep (comma-separated; 1, 2, 3, 4 or 8).
+    #[arg(long, value_delimiter = ',', default_values_t = [Settings::default().interleave])]
+    pub interleave: Vec<u32>,
+    /// Frames per run (scene time i/FPS).
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(2..=MAX_FRAMES))]
+    pub frames: u32,
+    /// Frames per second of scene time.
+    #[arg(long, default_value_t = 30.0, value_parser = positive)]
+    pub fps: f32,
+    /// Image size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "64x64", value_parser = crate::frame::parse_size)]
+    pub size: (u32, u32),
+    /// Samples per pixel of the reference frames (sampled at pixel centres,
+    /// like the renderer's frames).
+    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=MAX_SPP))]
+    pub spp: u32,
+    /// Seeds per point (--seed, --seed + 1, …): relMSE, TE and the MH
+    /// statistics are averaged over this many photon pools and VPL
+    /// sequences (timings too).
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    pub seeds: u64,
+    /// Output folder. Default: out/bench/.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite an existing report.
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// The radiosity solve's options (`bounce radiosity`, `bounce view

@@ -5,68 +5,15 @@
 //! `bench.csv`, `bench.md` and `bench.png` (relMSE and TE against ms/frame,
 //! log-log, one curve per sampler and K).
 
+use super::args::BenchArgs;
 use crate::frame::Frame;
 use crate::metrics::{self, flicker};
 use crate::reference;
 use crate::render::{Renderer, Settings};
-use crate::trace::Bvh;
 use crate::vpl::SamplerKind;
 use anyhow::{Context as _, Result, bail};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-
-#[derive(clap::Args, Debug)]
-pub struct BenchArgs {
-    /// A .gltf/.glb file or a built-in scene name.
-    #[arg(default_value = "cornell_box_animated")]
-    scene: String,
-    #[command(flatten)]
-    light: super::args::LightArgs,
-    /// VPL counts to sweep (comma-separated).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "64,128,256,512,1024,2048"
-    )]
-    vpls: Vec<usize>,
-    /// Samplers to compare (comma-separated).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        value_enum,
-        default_value = "mh,cdf,stratified"
-    )]
-    samplers: Vec<SamplerKind>,
-    /// Interleaving factors K to sweep (comma-separated; 1, 2, 3, 4 or 8).
-    #[arg(long, value_delimiter = ',', default_values_t = [Settings::default().interleave])]
-    interleave: Vec<u32>,
-    /// VPL shadows (see `bounce render --help`).
-    #[arg(long, value_enum, default_value_t = Settings::default().visibility)]
-    shadows: crate::render::settings::Visibility,
-    /// Frames per run (scene time i/FPS).
-    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(2..=super::args::MAX_FRAMES))]
-    frames: u32,
-    /// Frames per second of scene time.
-    #[arg(long, default_value_t = 30.0, value_parser = super::args::positive)]
-    fps: f32,
-    /// Image size, WIDTHxHEIGHT.
-    #[arg(long, default_value = "64x64", value_parser = crate::frame::parse_size)]
-    size: (u32, u32),
-    /// Samples per pixel of the reference frames (sampled at pixel centres,
-    /// like the renderer's frames).
-    #[arg(long, default_value_t = 512, value_parser = clap::value_parser!(u32).range(1..=super::args::MAX_SPP))]
-    spp: u32,
-    /// Seeds per point: relMSE, TE and the MH statistics are averaged over
-    /// this many photon pools and VPL sequences (timings too).
-    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..=1000))]
-    seeds: u64,
-    /// Output folder. Default: out/bench/.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Overwrite an existing report.
-    #[arg(long)]
-    force: bool,
-}
 
 /// Frames the bench may hold in memory at once, bytes.
 const MAX_HELD_BYTES: u64 = 8 << 30;
@@ -94,16 +41,19 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     let (w, h) = a.size;
     // Every point's settings are valid, before minutes of reference frames.
+    let point = |vpls, interleave, sampler| {
+        a.shading.apply(Settings {
+            width: w,
+            height: h,
+            vpls,
+            interleave,
+            sampler,
+            ..Settings::default()
+        })
+    };
     for &n in &a.vpls {
         for &k in &a.interleave {
-            Settings {
-                width: w,
-                height: h,
-                vpls: n,
-                interleave: k,
-                ..Settings::default()
-            }
-            .validate()?;
+            point(n, k, SamplerKind::Mh).validate()?;
         }
     }
     // The reference and one run's frames are held in memory at once.
@@ -135,7 +85,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let mut refs: Vec<Frame> = Vec::new();
     for &t in &times {
         let world = scene.world(t);
-        let bvh = Bvh::for_world(&world);
+        let bvh = world.bvh();
         refs.push(reference::render(&world, &bvh, &rs, &|| pb.inc(1))?);
     }
     pb.finish_and_clear();
@@ -152,19 +102,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
     for (sampler, k, n) in sweep {
         let mut stages = crate::render::StageTimes::default();
         let (mut acc, mut kept, mut relmse, mut te) = (0.0, 0.0, 0.0, 0.0);
-        for seed in 0..a.seeds {
+        for seed in (0..a.seeds).map(|i| a.shading.seed.wrapping_add(i)) {
             let gpu = crate::gpu::Gpu::new()?;
             device = gpu.describe();
             let world0 = scene.world(times[0]);
             let s = Settings {
-                width: w,
-                height: h,
-                vpls: n,
-                sampler,
                 seed,
-                interleave: k,
-                visibility: a.shadows,
-                ..Settings::default()
+                ..point(n, k, sampler)
             };
             let mut r = Renderer::new(gpu, &scene, &world0, s)?;
             // Warm-up outside the timings (pipelines, first allocations).

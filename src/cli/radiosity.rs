@@ -5,7 +5,6 @@ use super::{check_exr_out, open_at, png_beside, progress_bar, scene_stem};
 use crate::frame;
 use crate::radiosity::{self, Progress, Solved, display::Display};
 use crate::scene::{Scene, World};
-use crate::trace::Bvh;
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -46,7 +45,7 @@ pub fn solve_with_bar(
     world: &World,
     options: &radiosity::Options,
 ) -> Result<Solved> {
-    let bvh = Bvh::for_world(world);
+    let bvh = world.bvh();
     let jacobi = options.solver == radiosity::Solver::Jacobi;
     let steps = 1000u64;
     let pb = progress_bar(steps, &format!("radiosity {}", scene.name), "");

@@ -5,7 +5,6 @@ use super::args::ReferenceArgs;
 use super::{check_exr_out, frame_paths, open_at, png_beside, progress_bar, scene_stem};
 use crate::frame;
 use crate::reference::{self, Settings};
-use crate::trace::Bvh;
 use anyhow::Result;
 use std::path::PathBuf;
 
@@ -64,7 +63,7 @@ pub fn run(a: ReferenceArgs) -> Result<()> {
             scene.world(*t)
         };
         triangles = world.triangles.len();
-        let bvh = Bvh::for_world(&world);
+        let bvh = world.bvh();
         let img = reference::render(&world, &bvh, &settings, &|| pb.inc(1))?;
         img.write_exr(exr, a.force)?;
         img.write_png(png, a.exposure, a.force)?;

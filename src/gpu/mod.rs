@@ -6,6 +6,9 @@
 //! bounce runs on lavapipe (Mesa's software Vulkan, "llvmpipe"), on the GL
 //! fallback and on real GPUs. Optional features are detected, never assumed.
 
+pub mod camera;
+pub mod projection;
+pub mod scene;
 pub mod timer;
 
 use wgpu::util::DeviceExt;
@@ -290,6 +293,115 @@ pub mod layout {
     }
 }
 
+/// One buffer binding of a compute pass's own group, by kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Slot {
+    /// `var<storage, read>`.
+    Read,
+    /// `var<storage, read_write>`.
+    Write,
+    /// `var<uniform>`.
+    Uniform,
+    /// `var<uniform>` bound with a dynamic offset.
+    Dynamic,
+}
+
+/// Compute-visible layout entries for buffer bindings 0, 1, 2, … of these
+/// kinds, in order (the pass's WGSL declares the same, in the same order).
+pub fn slots(kinds: &[Slot]) -> Vec<wgpu::BindGroupLayoutEntry> {
+    use layout::{storage, uniform};
+    let c = wgpu::ShaderStages::COMPUTE;
+    kinds
+        .iter()
+        .zip(0u32..)
+        .map(|(k, i)| match k {
+            Slot::Read => storage(i, true, c),
+            Slot::Write => storage(i, false, c),
+            Slot::Uniform => uniform(i, false, c),
+            Slot::Dynamic => uniform(i, true, c),
+        })
+        .collect()
+}
+
+/// A compute kernel: the pipelines of one module's entry points on the
+/// same layouts (the `shared` groups first, then its own), and the caches
+/// of the bind groups of its own group.
+pub struct Kernel {
+    pipelines: Vec<wgpu::ComputePipeline>,
+    layout: wgpu::BindGroupLayout,
+    groups: Vec<BindGroupCache>,
+    label: &'static str,
+}
+
+impl Kernel {
+    /// The kernel of `source`'s entry `main`.
+    pub fn new(
+        gpu: &Gpu,
+        label: &'static str,
+        source: &str,
+        groups: (&[&wgpu::BindGroupLayout], &[wgpu::BindGroupLayoutEntry]),
+        constants: &[(&str, f64)],
+    ) -> Result<Self, GpuError> {
+        Self::with_entries(gpu, label, source, groups, constants, &["main"])
+    }
+
+    /// The kernel of several entry points.
+    pub fn with_entries(
+        gpu: &Gpu,
+        label: &'static str,
+        source: &str,
+        groups: (&[&wgpu::BindGroupLayout], &[wgpu::BindGroupLayoutEntry]),
+        constants: &[(&str, f64)],
+        entry_points: &[&str],
+    ) -> Result<Self, GpuError> {
+        let (pipelines, layout) =
+            compute_pipelines(gpu, label, source, groups, constants, entry_points)?;
+        Ok(Self {
+            pipelines,
+            layout,
+            groups: Vec::new(),
+            label,
+        })
+    }
+
+    /// The first entry point's pipeline and its own group of `res`
+    /// (cached by identity).
+    pub fn bind(
+        &mut self,
+        gpu: &Gpu,
+        res: &[Res<'_>],
+    ) -> (&wgpu::ComputePipeline, &wgpu::BindGroup) {
+        self.bind_nth(gpu, 0, res)
+    }
+
+    /// Like [`bind`](Self::bind) for the kernel's `n`-th bind group (a
+    /// kernel run over several sets of buffers keeps each one's cache).
+    pub fn bind_nth(
+        &mut self,
+        gpu: &Gpu,
+        n: usize,
+        res: &[Res<'_>],
+    ) -> (&wgpu::ComputePipeline, &wgpu::BindGroup) {
+        let (pipelines, bg) = self.bind_entries(gpu, n, res);
+        (&pipelines[0], bg)
+    }
+
+    /// Every entry point's pipeline (in the order given to
+    /// [`with_entries`](Self::with_entries)) and the `n`-th bind group.
+    pub fn bind_entries(
+        &mut self,
+        gpu: &Gpu,
+        n: usize,
+        res: &[Res<'_>],
+    ) -> (&[wgpu::ComputePipeline], &wgpu::BindGroup) {
+        if self.groups.len() <= n {
+            self.groups.resize_with(n + 1, Default::default);
+        }
+        let bg = self.groups[n].get(gpu, self.label, &self.layout, res);
+        (&self.pipelines, bg)
+    }
+}
+
 /// A compute pipeline with one bind group layout.
 pub fn compute_pipeline(
     gpu: &Gpu,
@@ -297,29 +409,30 @@ pub fn compute_pipeline(
     source: &str,
     entries: &[wgpu::BindGroupLayoutEntry],
 ) -> Result<(wgpu::ComputePipeline, wgpu::BindGroupLayout), GpuError> {
-    compute_pipeline_with(gpu, label, source, entries, &[])
+    compute_pipeline_with(gpu, label, source, (&[], entries), &[])
 }
 
-/// Like `compute_pipeline`, with values for the shader's `override` constants.
+/// Like `compute_pipeline`, after the `shared` groups, with values for the
+/// shader's `override` constants.
 pub fn compute_pipeline_with(
     gpu: &Gpu,
     label: &str,
     source: &str,
-    entries: &[wgpu::BindGroupLayoutEntry],
+    groups: (&[&wgpu::BindGroupLayout], &[wgpu::BindGroupLayoutEntry]),
     constants: &[(&str, f64)],
 ) -> Result<(wgpu::ComputePipeline, wgpu::BindGroupLayout), GpuError> {
-    let (mut pipelines, bgl) =
-        compute_pipelines(gpu, label, source, entries, constants, &["main"])?;
+    let (mut pipelines, bgl) = compute_pipelines(gpu, label, source, groups, constants, &["main"])?;
     Ok((pipelines.remove(0), bgl))
 }
 
-/// One compute pipeline per entry point of one module, all on one bind
-/// group layout.
+/// One compute pipeline per entry point of one module, all on the same
+/// bind group layouts: the `shared` ones (groups 0, 1, …, made elsewhere)
+/// and, last, one made here from `entries`, which is returned.
 pub fn compute_pipelines(
     gpu: &Gpu,
     label: &str,
     source: &str,
-    entries: &[wgpu::BindGroupLayoutEntry],
+    (shared, entries): (&[&wgpu::BindGroupLayout], &[wgpu::BindGroupLayoutEntry]),
     constants: &[(&str, f64)],
     entry_points: &[&str],
 ) -> Result<(Vec<wgpu::ComputePipeline>, wgpu::BindGroupLayout), GpuError> {
@@ -330,11 +443,13 @@ pub fn compute_pipelines(
             label: Some(label),
             entries,
         });
+    let layouts: Vec<Option<&wgpu::BindGroupLayout>> =
+        shared.iter().copied().chain([&bgl]).map(Some).collect();
     let layout = gpu
         .device
         .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some(label),
-            bind_group_layouts: &[Some(&bgl)],
+            bind_group_layouts: &layouts,
             immediate_size: 0,
         });
     let pipelines = entry_points
@@ -369,13 +484,14 @@ pub enum Res<'a> {
 pub const IMAGE_WORKGROUP: u32 = 8;
 
 /// Records one compute pass over an image of `size`, timed as `label`:
-/// `pipeline` with `bind_group`, dispatched once with no dynamic offset if
-/// `offsets` is empty, else once at each dynamic offset.
+/// `pipeline` with its bind `groups` (0, 1, …), dispatched once with no
+/// dynamic offset if `offsets` is empty, else once at each dynamic offset
+/// of the last group.
 pub fn image_pass(
     encoder: &mut wgpu::CommandEncoder,
-    timer: &mut timer::Timer,
+    timer: &timer::Timer,
     label: &'static str,
-    (pipeline, bind_group): (&wgpu::ComputePipeline, &wgpu::BindGroup),
+    (pipeline, groups): (&wgpu::ComputePipeline, &[&wgpu::BindGroup]),
     offsets: &[u32],
     size: (u32, u32),
 ) {
@@ -388,12 +504,19 @@ pub fn image_pass(
         size.0.div_ceil(IMAGE_WORKGROUP),
         size.1.div_ceil(IMAGE_WORKGROUP),
     );
+    let Some((last, shared)) = groups.split_last() else {
+        return;
+    };
+    for (i, g) in shared.iter().enumerate() {
+        pass.set_bind_group(i as u32, *g, &[]);
+    }
+    let last_index = shared.len() as u32;
     if offsets.is_empty() {
-        pass.set_bind_group(0, bind_group, &[]);
+        pass.set_bind_group(last_index, *last, &[]);
         pass.dispatch_workgroups(x, y, 1);
     }
     for &offset in offsets {
-        pass.set_bind_group(0, bind_group, &[offset]);
+        pass.set_bind_group(last_index, *last, &[offset]);
         pass.dispatch_workgroups(x, y, 1);
     }
 }
@@ -578,15 +701,51 @@ pub fn texture_2d(
     })
 }
 
-/// A bind group rebuilt only when the resources behind it change, as told
-/// by a caller-chosen key (buffer and texture generations).
-#[derive(Default)]
-pub struct CachedBindGroup(Option<(u64, wgpu::BindGroup)>);
+/// What a bind group binds, by identity: wgpu's handles compare equal only
+/// to themselves (and their clones), so a replaced buffer, view or sampler
+/// never matches the one it replaced. Holding the clones also keeps the old
+/// resources alive while the group that binds them is cached, so an
+/// identity is never reused.
+#[derive(Clone, PartialEq, Debug)]
+enum Bound {
+    Layout(wgpu::BindGroupLayout),
+    Buf(wgpu::Buffer, Option<u64>),
+    View(wgpu::TextureView),
+    Sampler(wgpu::Sampler),
+}
 
-impl CachedBindGroup {
-    pub fn get(&mut self, key: u64, make: impl FnOnce() -> wgpu::BindGroup) -> &wgpu::BindGroup {
+impl Bound {
+    fn of(r: &Res<'_>) -> Self {
+        match r {
+            Res::Buf(b) => Self::Buf((*b).clone(), None),
+            Res::BufSized(b, size) => Self::Buf((*b).clone(), Some(*size)),
+            Res::View(v) => Self::View((*v).clone()),
+            Res::Sampler(s) => Self::Sampler((*s).clone()),
+        }
+    }
+}
+
+/// A bind group rebuilt whenever any resource it binds (or its layout) is
+/// not the one it was made with. The key is the resources themselves, so no
+/// caller can forget to say that one was replaced.
+#[derive(Default)]
+pub struct BindGroupCache(Option<(Vec<Bound>, wgpu::BindGroup)>);
+
+impl BindGroupCache {
+    /// The bind group of `res` (bindings 0, 1, … of `layout`), made anew
+    /// only if a resource differs from last time's.
+    pub fn get(
+        &mut self,
+        gpu: &Gpu,
+        label: &str,
+        layout: &wgpu::BindGroupLayout,
+        res: &[Res<'_>],
+    ) -> &wgpu::BindGroup {
+        let key: Vec<Bound> = std::iter::once(Bound::Layout(layout.clone()))
+            .chain(res.iter().map(Bound::of))
+            .collect();
         if self.0.as_ref().is_none_or(|(k, _)| *k != key) {
-            self.0 = Some((key, make()));
+            self.0 = Some((key, bind_group(gpu, label, layout, res)));
         }
         &self.0.as_ref().expect("just set").1
     }

@@ -9,7 +9,9 @@ pub struct Timer {
     set: Option<wgpu::QuerySet>,
     resolve: Option<wgpu::Buffer>,
     readback: Option<wgpu::Buffer>,
-    labels: Vec<&'static str>,
+    /// This frame's labelled passes, in query order (a cell, so that passes
+    /// can be timed through a shared `&Timer`).
+    labels: std::cell::RefCell<Vec<&'static str>>,
     period_ns: f32,
 }
 
@@ -20,7 +22,7 @@ impl Timer {
                 set: None,
                 resolve: None,
                 readback: None,
-                labels: Vec::new(),
+                labels: Default::default(),
                 period_ns: 0.0,
             };
         }
@@ -45,25 +47,26 @@ impl Timer {
             set: Some(set),
             resolve: Some(resolve),
             readback: Some(readback),
-            labels: Vec::new(),
+            labels: Default::default(),
             period_ns: gpu.queue.get_timestamp_period(),
         }
     }
 
     pub fn begin_frame(&mut self) {
-        self.labels.clear();
+        self.labels.get_mut().clear();
     }
 
-    fn slot(&mut self, label: &'static str) -> Option<(&wgpu::QuerySet, u32)> {
+    fn slot(&self, label: &'static str) -> Option<(&wgpu::QuerySet, u32)> {
         let set = self.set.as_ref()?;
-        if self.labels.len() as u32 >= MAX_PASSES {
+        let mut labels = self.labels.borrow_mut();
+        if labels.len() as u32 >= MAX_PASSES {
             return None;
         }
-        self.labels.push(label);
-        Some((set, 2 * (self.labels.len() as u32 - 1)))
+        labels.push(label);
+        Some((set, 2 * (labels.len() as u32 - 1)))
     }
 
-    pub fn compute(&mut self, label: &'static str) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
+    pub fn compute(&self, label: &'static str) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
         self.slot(label)
             .map(|(query_set, i)| wgpu::ComputePassTimestampWrites {
                 query_set,
@@ -72,7 +75,7 @@ impl Timer {
             })
     }
 
-    pub fn render(&mut self, label: &'static str) -> Option<wgpu::RenderPassTimestampWrites<'_>> {
+    pub fn render(&self, label: &'static str) -> Option<wgpu::RenderPassTimestampWrites<'_>> {
         self.slot(label)
             .map(|(query_set, i)| wgpu::RenderPassTimestampWrites {
                 query_set,
@@ -84,7 +87,7 @@ impl Timer {
     /// Resolves this frame's queries; call once, after the last pass.
     pub fn resolve(&self, encoder: &mut wgpu::CommandEncoder) {
         if let (Some(set), Some(res), Some(rb)) = (&self.set, &self.resolve, &self.readback) {
-            let n = 2 * self.labels.len() as u32;
+            let n = 2 * self.labels.borrow().len() as u32;
             if n > 0 {
                 encoder.resolve_query_set(set, 0..n, res, 0);
                 encoder.copy_buffer_to_buffer(res, 0, rb, 0, n as u64 * wgpu::QUERY_SIZE as u64);
@@ -97,14 +100,15 @@ impl Timer {
         let Some(rb) = &self.readback else {
             return Vec::new();
         };
-        if self.labels.is_empty() {
+        let labels = self.labels.borrow();
+        if labels.is_empty() {
             return Vec::new();
         }
         let Ok(bytes) = gpu.read_buffer(rb) else {
             return Vec::new();
         };
         let ticks: &[u64] = bytemuck::cast_slice(&bytes);
-        self.labels
+        labels
             .iter()
             .enumerate()
             .map(|(i, &l)| {

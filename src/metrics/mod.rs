@@ -80,9 +80,9 @@ pub fn contact_band(
     (w, h): (u32, u32),
     band: f32,
 ) -> Vec<bool> {
-    use crate::trace::{Bvh, Ray, geometric_normal};
+    use crate::trace::{Ray, geometric_normal};
     use glam::Vec3;
-    let bvh = Bvh::for_world(world);
+    let bvh = world.bvh();
     let mut mask = vec![false; (w * h) as usize];
     for y in 0..h {
         for x in 0..w {

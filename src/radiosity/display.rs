@@ -11,8 +11,8 @@ use super::Solved;
 use super::mesh::Mesh;
 use crate::frame::Frame;
 use crate::gpu::layout::*;
+use crate::gpu::scene::{GpuScene, material_layout};
 use crate::gpu::{Gpu, GpuError, Res, bind_group, copy_texture, texture_2d};
-use crate::render::scene::{GpuScene, material_layout};
 use crate::scene::{Camera, Scene, World};
 use glam::{Vec2, Vec3};
 use wgpu::ShaderStages as S;
@@ -20,6 +20,7 @@ use wgpu::ShaderStages as S;
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
     include_str!("../../shaders/material.wgsl"),
+    include_str!("../../shaders/scene_bindings.wgsl"),
     include_str!("../../shaders/radiosity_display.wgsl")
 );
 
@@ -197,7 +198,7 @@ impl Display {
         );
         let camera = gpu.buffer(
             "radiosity camera",
-            crate::render::prepare::CAMERA_SIZE as u64,
+            crate::gpu::camera::CAMERA_SIZE as u64,
             wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         );
         let mut res = vec![Res::Buf(&camera)];
@@ -221,7 +222,7 @@ impl Display {
         camera: &Camera,
         (w, h): (u32, u32),
     ) -> Result<Frame, GpuError> {
-        let cam = crate::render::prepare::camera_uniform(camera, (w, h), Vec2::ZERO, None);
+        let cam = crate::gpu::camera::camera_uniform(camera, (w, h), Vec2::ZERO, None);
         gpu.queue
             .write_buffer(&self.camera, 0, bytemuck::bytes_of(&cam));
         if self.targets.as_ref().is_none_or(|t| t.size != (w, h)) {

@@ -23,8 +23,8 @@
 //! centre standing for the whole shooter (elements near it).
 
 use crate::gpu::layout::*;
+use crate::gpu::projection::{frustum_reversed, look_to};
 use crate::gpu::{Gpu, GpuError, Res, bind_group, copy_texture, texture_2d};
-use crate::render::projection::{frustum_reversed, look_to};
 use glam::Vec3;
 use wgpu::ShaderStages as S;
 

@@ -43,7 +43,7 @@ pub const LAYOUTS: &[(&str, &str, usize)] = &[
     (
         "radiosity_display",
         "Camera",
-        crate::render::prepare::CAMERA_SIZE,
+        crate::gpu::camera::CAMERA_SIZE,
     ),
 ];
 

@@ -18,11 +18,12 @@
 //!
 //! Steps: step 0 adds x's emitted residual and traces y₁; the indirect
 //! gather runs at y₁; step 1 adds what y₁ reflects and traces y₂; … ; step
-//! [`STEPS`] only adds. The recursion stops after `STEPS` reflected
-//! bounces, which is the only thing left out: the residual of the residual
-//! of the residual, measured in the README (Bias compensation). At the
-//! secondary points the map's depth answer stands where the indirect pass
-//! would trace an exact edge ray.
+//! [`COMPENSATION_STEPS`](super::plan::COMPENSATION_STEPS) only adds. The
+//! recursion stops after that many reflected bounces, which is the only
+//! thing left out: the residual of the residual of the residual, measured
+//! in docs/renderer.md (Bias compensation). At the secondary points the
+//! map's depth answer stands where the indirect pass would trace an exact
+//! edge ray.
 //!
 //! The random numbers are keyed by (pixel, step, seed) and, when
 //! accumulating, by the frame, so a still real-time view keeps the same
@@ -31,20 +32,16 @@
 //! sum before the filter, which smooths it with the VPLs over the
 //! interleaving tile.
 
-use super::indirect::{self, IndirectPass};
-use super::prepare::{GPIXEL_SIZE, Targets};
-use super::scene::GpuScene;
-use super::shadow::{Lookup, lookup_layout, lookup_resources};
-use crate::gpu::layout::*;
-use crate::gpu::timer::Timer;
-use crate::gpu::{
-    CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline_with, image_pass,
-};
+use super::indirect::{Gather, GatherGroup};
+use super::pass::{Frame, Pass, PassConfig};
+use super::plan::COMPENSATION_STEPS_ACCUMULATING;
+use super::targets::GPIXEL_SIZE;
+use crate::gpu::{Gpu, GpuError, Kernel, Res, Slot, image_pass, slots};
 use crate::scene::World;
-use wgpu::ShaderStages as S;
 
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/bindings.wgsl"),
     include_str!("../../shaders/lookup.wgsl"),
     include_str!("../../shaders/punctual.wgsl"),
     include_str!("../../shaders/bvh.wgsl"),
@@ -52,25 +49,17 @@ pub const SOURCE: &str = concat!(
     include_str!("../../shaders/compensate.wgsl")
 );
 
-/// Reflected bounces of the residual that are traced.
-/// Reflected bounces of the residual that are traced in a real-time frame:
-/// what the recursion leaves out past them measured −0.6 % of the image on
-/// `tiny_lamp` (a 2 cm lamp 30 cm off the floor by a block, the hardest
-/// case), −0.07 % on `corridor` and −0.02 % on `cornell_box` (README).
-pub const STEPS: u32 = 2;
 /// Add the residual to the unfiltered direct light (after the
 /// interleaving filter) rather than to the VPL sum before it. Measured at
-/// 320×240, K = 4, two seeds (README, Bias compensation): the energy is the
-/// same to 0.03 % either way, and relMSE is 30 % (Cornell box), 10 %
-/// (corridor) and 5 % (tiny_lamp) lower before the filter, which spreads a
-/// pixel's one ray over its tile. Below 100 pixels across, the filter's
-/// weights at creases (where the residual peaks) cost the image up to 3.5 %
-/// before it; after it, nothing. Before, then.
+/// 320×240, K = 4, two seeds (docs/renderer.md, Bias compensation): the
+/// energy is the same to 0.03 % either way, and relMSE is 30 % (Cornell
+/// box), 10 % (corridor) and 5 % (tiny_lamp) lower before the filter,
+/// which spreads a pixel's one ray over its tile. Below 100 pixels across,
+/// the filter's weights at creases (where the residual peaks) cost the
+/// image up to 3.5 % before it; after it, nothing. Before, then.
 const RADIANCE: bool = false;
-/// When accumulating: each step added a quarter to a third of the one
-/// before on `tiny_lamp` (+8.4, +1.9, +0.45 %), so about 0.1 % is left.
-pub const STEPS_ACCUMULATING: u32 = 4;
-const STEPS_MAX: u32 = STEPS_ACCUMULATING;
+/// Steps' uniform slots: at most this many reflected bounces.
+const STEPS_MAX: u32 = COMPENSATION_STEPS_ACCUMULATING;
 
 /// Must match `Compensation` in `shaders/compensate.wgsl`.
 #[repr(C)]
@@ -88,8 +77,8 @@ const SLOT: u64 = 256;
 
 /// The buffers sized by the image.
 struct Points {
-    /// The targets' generation they were made for.
-    generation: u64,
+    /// The image size they were made for.
+    size: (u32, u32),
     /// P_l, read by the gather and the next step.
     points: wgpu::Buffer,
     /// P_{l+1}, written by a step, then copied to `points`.
@@ -98,51 +87,44 @@ struct Points {
     received: wgpu::Buffer,
 }
 
+impl Points {
+    fn new(gpu: &Gpu, size: (u32, u32)) -> Self {
+        let pixels = size.0 as u64 * size.1 as u64;
+        let usage = wgpu::BufferUsages::STORAGE
+            | wgpu::BufferUsages::COPY_SRC
+            | wgpu::BufferUsages::COPY_DST;
+        Self {
+            size,
+            points: gpu.buffer("compensation points", pixels * GPIXEL_SIZE, usage),
+            next: gpu.buffer("compensation next points", pixels * GPIXEL_SIZE, usage),
+            received: gpu.buffer("compensation received", pixels * 16, usage),
+        }
+    }
+}
+
 pub struct CompensatePass {
-    step: (wgpu::ComputePipeline, wgpu::BindGroupLayout),
+    /// One step; its bind groups: 0 for step 0 (from the G-buffer), 1 for
+    /// the later steps.
+    step: Kernel,
     /// The indirect pass's gather without exact edges, over `points`.
-    gather: (wgpu::ComputePipeline, wgpu::BindGroupLayout),
-    /// Step 0 (from the G-buffer), the later steps, and the gather.
-    bind_groups: [CachedBindGroup; 3],
+    gather: Gather,
     uniforms: wgpu::Buffer,
     /// Per emissive triangle: index (bits), CDF, probability per area.
     emitters: wgpu::Buffer,
     emitter_count: u32,
-    emitter_generation: u64,
     points: Option<Points>,
-    /// Reflected bounces traced ([`STEPS`]).
+    /// Reflected bounces traced this frame.
     steps: u32,
 }
 
-impl CompensatePass {
-    /// `chunk`: VPLs per chunk of the indirect pass; `shadows` as there.
-    pub fn new(gpu: &Gpu, chunk: usize, shadows: bool, world: &World) -> Result<Self, GpuError> {
-        let step = compute_pipeline_with(
-            gpu,
-            "compensate",
-            SOURCE,
-            &[
-                lookup_layout(),
-                vec![
-                    storage(5, true, S::COMPUTE),
-                    uniform(6, true, S::COMPUTE),
-                    storage(7, true, S::COMPUTE),
-                    storage(8, false, S::COMPUTE),
-                    storage(9, false, S::COMPUTE),
-                    storage(10, true, S::COMPUTE),
-                    storage(11, true, S::COMPUTE),
-                ],
-                super::scene::material_layout(12, S::COMPUTE, S::COMPUTE).to_vec(),
-                vec![storage(16, true, S::COMPUTE)],
-            ]
-            .concat(),
-            &[("RADIANCE", if RADIANCE { 1.0 } else { 0.0 })],
-        )?;
-        let gather = IndirectPass::pipeline(gpu, chunk, shadows, false, false)?;
-        let mut pass = Self {
-            step,
-            gather,
-            bind_groups: Default::default(),
+impl Pass for CompensatePass {
+    fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
+        use Slot::*;
+        let own = slots(&[Read, Dynamic, Read, Write, Write, Read]);
+        let radiance = [("RADIANCE", if RADIANCE { 1.0 } else { 0.0 })];
+        Ok(Self {
+            step: Kernel::new(gpu, "compensate", SOURCE, (&[c.lookup], &own), &radiance)?,
+            gather: Gather::new(gpu, c, false, false)?,
             uniforms: gpu.buffer(
                 "compensation steps",
                 SLOT * (STEPS_MAX as u64 + 1),
@@ -154,17 +136,69 @@ impl CompensatePass {
                 wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             ),
             emitter_count: 0,
-            emitter_generation: 0,
             points: None,
-            steps: STEPS,
+            steps: 0,
+        })
+    }
+
+    /// Encodes every step and gather, adding the residual to the VPL sum
+    /// (`Targets::irradiance`) before the filter.
+    fn encode(&mut self, f: &Frame, encoder: &mut wgpu::CommandEncoder) {
+        if f.plan.compensation.is_none() {
+            return;
+        }
+        let t = f.targets;
+        if self.points.as_ref().is_none_or(|p| p.size != t.size) {
+            self.points = Some(Points::new(f.gpu, t.size));
+        }
+        let p = self.points.as_ref().expect("made above");
+        let (uniforms, emitters) = (&self.uniforms, &self.emitters);
+        let own = |src| {
+            [
+                Res::Buf(src),
+                Res::BufSized(uniforms, UNIFORM_SIZE as u64),
+                Res::Buf(&p.received),
+                Res::Buf(&p.next),
+                Res::Buf(if RADIANCE { &t.direct } else { &t.irradiance }),
+                Res::Buf(emitters),
+            ]
         };
-        pass.update_emitters(gpu, world);
-        Ok(pass)
+        let gather = GatherGroup {
+            points: &p.points,
+            out: &p.received,
+            split: &p.points,
+        };
+        let bytes = t.size.0 as u64 * t.size.1 as u64 * GPIXEL_SIZE;
+        for s in 0..=self.steps {
+            let src = if s == 0 { &t.gbuf } else { &p.points };
+            let (pipeline, bg) = self.step.bind_nth(f.gpu, (s > 0) as usize, &own(src));
+            let offset = [(SLOT * s as u64) as u32];
+            let groups = [f.lookup, bg];
+            image_pass(
+                encoder,
+                f.timer,
+                "compensate",
+                (pipeline, &groups),
+                &offset,
+                t.size,
+            );
+            if s < self.steps {
+                encoder.copy_buffer_to_buffer(&p.next, 0, &p.points, 0, bytes);
+                self.gather.encode(f, &gather, "compensate gather", encoder);
+            }
+        }
+    }
+}
+
+impl CompensatePass {
+    /// Takes `old`'s emitter table (the scene's, which no setting changes).
+    pub fn take_emitters(&mut self, old: Self) {
+        (self.emitters, self.emitter_count) = (old.emitters, old.emitter_count);
     }
 
     /// Rebuilds the emitter table from `world`'s triangles (when the
     /// geometry moved: areas may change).
-    pub fn update_emitters(&mut self, gpu: &Gpu, world: &World) {
+    pub fn upload_emitters(&mut self, gpu: &Gpu, world: &World) {
         let table = emitter_table(world);
         let data: Vec<[f32; 4]> = if table.is_empty() {
             vec![[0.0; 4]]
@@ -184,117 +218,29 @@ impl CompensatePass {
             bytes,
             wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         );
-        self.emitter_generation += 1;
     }
 
     /// This frame's uniforms: `g_max` the clamp, `ray_offset` how far
-    /// rays start off surfaces, `seed` the frame's random key, `steps` the
-    /// reflected bounces to trace (at most [`STEPS_ACCUMULATING`]).
-    pub fn prepare(&mut self, gpu: &Gpu, g_max: f32, ray_offset: f32, seed: u32, steps: u32) {
-        self.steps = steps.min(STEPS_MAX);
+    /// rays start off surfaces, and the plan's seed and steps.
+    pub fn upload(
+        &mut self,
+        gpu: &Gpu,
+        g_max: f32,
+        ray_offset: f32,
+        plan: &super::plan::Compensation,
+    ) {
+        self.steps = plan.steps.min(STEPS_MAX);
         let reach = if g_max > 0.0 { 1.0 / g_max.sqrt() } else { 0.0 };
         let mut data = vec![0u8; (SLOT * (STEPS_MAX as u64 + 1)) as usize];
         for s in 0..=self.steps {
             let u = CompensationU {
-                step: [s, (s < self.steps) as u32, seed, self.emitter_count],
+                step: [s, (s < self.steps) as u32, plan.seed, self.emitter_count],
                 reach: [reach, ray_offset, 0.0, 0.0],
             };
             let at = (SLOT * s as u64) as usize;
             data[at..at + UNIFORM_SIZE].copy_from_slice(bytemuck::bytes_of(&u));
         }
         gpu.queue.write_buffer(&self.uniforms, 0, &data);
-    }
-
-    fn points(&mut self, gpu: &Gpu, t: &Targets) -> &Points {
-        if self
-            .points
-            .as_ref()
-            .is_none_or(|p| p.generation != t.generation)
-        {
-            let pixels = t.size.0 as u64 * t.size.1 as u64;
-            let usage = wgpu::BufferUsages::STORAGE
-                | wgpu::BufferUsages::COPY_SRC
-                | wgpu::BufferUsages::COPY_DST;
-            self.points = Some(Points {
-                generation: t.generation,
-                points: gpu.buffer("compensation points", pixels * GPIXEL_SIZE, usage),
-                next: gpu.buffer("compensation next points", pixels * GPIXEL_SIZE, usage),
-                received: gpu.buffer("compensation received", pixels * 16, usage),
-            });
-        }
-        self.points.as_ref().expect("just made")
-    }
-
-    /// Encodes every step and gather, adding the residual to the VPL sum
-    /// (`Targets::irradiance`) before the filter.
-    pub fn encode(
-        &mut self,
-        l: &Lookup,
-        scene: &GpuScene,
-        indirect: &IndirectPass,
-        encoder: &mut wgpu::CommandEncoder,
-        timer: &mut Timer,
-    ) {
-        let (gpu, t, shadow) = (l.gpu, l.targets, l.shadow);
-        self.points(gpu, t);
-        let p = self.points.as_ref().expect("made above");
-        let key = t.generation
-            ^ (l.generation() << 16)
-            ^ (indirect.generation() << 32)
-            ^ (self.emitter_generation << 48);
-        let [first, later, gather] = &mut self.bind_groups;
-        let (uniforms, emitters, step_bgl) = (&self.uniforms, &self.emitters, &self.step.1);
-        let make = |src: &wgpu::Buffer| {
-            let mut res = lookup_resources(t, shadow);
-            res[1] = Res::Buf(src);
-            res.extend([
-                Res::Buf(&t.lights),
-                Res::BufSized(uniforms, UNIFORM_SIZE as u64),
-                Res::Buf(&p.received),
-                Res::Buf(&p.next),
-                Res::Buf(if RADIANCE { &t.direct } else { &t.irradiance }),
-                Res::Buf(&l.bvh.nodes),
-                Res::Buf(&l.bvh.tris),
-            ]);
-            res.extend(scene.material_resources());
-            res.push(Res::Buf(emitters));
-            bind_group(gpu, "compensate", step_bgl, &res)
-        };
-        let first = first.get(key, || make(&t.gbuf));
-        let later = later.get(key, || make(&p.points));
-        let res = indirect::resources(
-            l,
-            indirect.chunk_binding(),
-            &p.points,
-            &p.received,
-            &p.points,
-        );
-        let gather = gather.get(key, || {
-            bind_group(gpu, "compensate gather", &self.gather.1, &res)
-        });
-        let bytes = t.size.0 as u64 * t.size.1 as u64 * GPIXEL_SIZE;
-        for s in 0..=self.steps {
-            let bg = if s == 0 { first } else { later };
-            let offset = [(SLOT * s as u64) as u32];
-            image_pass(
-                encoder,
-                timer,
-                "compensate",
-                (&self.step.0, bg),
-                &offset,
-                t.size,
-            );
-            if s < self.steps {
-                encoder.copy_buffer_to_buffer(&p.next, 0, &p.points, 0, bytes);
-                indirect.gather().dispatch(
-                    encoder,
-                    timer,
-                    "compensate gather",
-                    (&self.gather.0, gather),
-                    t.size,
-                );
-            }
-        }
     }
 }
 

@@ -1,53 +1,37 @@
 //! Direct pass: emission seen by the camera plus punctual lights, each
 //! through its own shadow views.
 
-use super::shadow::{Lookup, lookup_layout, lookup_resources};
-use crate::gpu::layout::*;
-use crate::gpu::timer::Timer;
-use crate::gpu::{CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline, image_pass};
-use wgpu::ShaderStages as S;
+use super::pass::{Frame, Pass, PassConfig};
+use crate::gpu::{Gpu, GpuError, Kernel, Res, Slot, image_pass, slots};
 
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/bindings.wgsl"),
     include_str!("../../shaders/lookup.wgsl"),
     include_str!("../../shaders/punctual.wgsl"),
     include_str!("../../shaders/direct.wgsl")
 );
 
-pub struct DirectPass {
-    pipeline: wgpu::ComputePipeline,
-    bgl: wgpu::BindGroupLayout,
-    bind_group: CachedBindGroup,
-}
+pub struct DirectPass(Kernel);
 
-impl DirectPass {
-    pub fn new(gpu: &Gpu) -> Result<Self, GpuError> {
-        let (pipeline, bgl) = compute_pipeline(
+impl Pass for DirectPass {
+    fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
+        let own = slots(&[Slot::Read, Slot::Write]);
+        Ok(Self(Kernel::new(
             gpu,
             "direct",
             SOURCE,
-            &[
-                lookup_layout(),
-                vec![storage(5, true, S::COMPUTE), storage(6, false, S::COMPUTE)],
-            ]
-            .concat(),
-        )?;
-        Ok(Self {
-            pipeline,
-            bgl,
-            bind_group: CachedBindGroup::default(),
-        })
+            (&[c.lookup], &own),
+            &[],
+        )?))
     }
 
-    pub fn encode(&mut self, l: &Lookup, encoder: &mut wgpu::CommandEncoder, timer: &mut Timer) {
-        let (gpu, t, shadow) = (l.gpu, l.targets, l.shadow);
-        let key = shadow.generation ^ (t.generation << 32);
-        let bgl = &self.bgl;
-        let bg = self.bind_group.get(key, || {
-            let mut res = lookup_resources(t, shadow);
-            res.extend([Res::Buf(&t.lights), Res::Buf(&t.direct)]);
-            bind_group(gpu, "direct", bgl, &res)
-        });
-        image_pass(encoder, timer, "direct", (&self.pipeline, bg), &[], t.size);
+    fn encode(&mut self, f: &Frame, encoder: &mut wgpu::CommandEncoder) {
+        let t = f.targets;
+        let (pipeline, own) = self
+            .0
+            .bind(f.gpu, &[Res::Buf(&t.gbuf), Res::Buf(&t.direct)]);
+        let groups = [f.lookup, own];
+        image_pass(encoder, f.timer, "direct", (pipeline, &groups), &[], t.size);
     }
 }

@@ -13,15 +13,12 @@
 //! ray for each undecided one past the slots. With `--exact-edges off` the
 //! pass is not run.
 
-use super::indirect::IndirectPass;
-use super::shadow::{Lookup, hemicube_layout, hemicube_resources};
-use crate::gpu::layout::*;
-use crate::gpu::timer::Timer;
-use crate::gpu::{CachedBindGroup, GpuError, Res, bind_group, compute_pipeline_with, image_pass};
-use wgpu::ShaderStages as S;
+use super::pass::{Frame, Pass, PassConfig};
+use crate::gpu::{Gpu, GpuError, Kernel, Res, Slot, image_pass, slots};
 
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/bindings.wgsl"),
     include_str!("../../shaders/bvh.wgsl"),
     include_str!("../../shaders/paraboloid.wgsl"),
     include_str!("../../shaders/hemicube.wgsl"),
@@ -29,87 +26,38 @@ pub const SOURCE: &str = concat!(
     include_str!("../../shaders/material.wgsl")
 );
 
-/// Bytes the edge buffer may take: 64 MiB.
-pub const EDGE_BUDGET: u64 = 64 << 20;
+pub struct EdgesPass(Kernel);
 
-/// u32 per pixel in the edge buffer (the count, then the VPLs) for an image
-/// of `pixels`: as many as [`EDGE_BUDGET`] allows, 8 to 64 (64 at 640×360,
-/// 8 at 1920×1080). Undecided VPLs past a pixel's slots keep the map's
-/// answer (`Shading.edge_slots` in `shaders/common.wgsl`).
-pub fn slots(pixels: u64) -> u32 {
-    (EDGE_BUDGET / (4 * pixels.max(1))).clamp(8, 64) as u32
-}
-
-pub struct EdgesPass {
-    pipeline: wgpu::ComputePipeline,
-    bgl: wgpu::BindGroupLayout,
-    bind_group: CachedBindGroup,
-}
-
-impl EdgesPass {
-    /// `chunk` is the indirect pass's VPLs per chunk.
-    pub fn new(gpu: &crate::gpu::Gpu, chunk: usize) -> Result<Self, GpuError> {
-        let (pipeline, bgl) = compute_pipeline_with(
+impl Pass for EdgesPass {
+    fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
+        use Slot::*;
+        let own = slots(&[Read, Read, Read, Write, Read]);
+        let chunk = [("CHUNK", c.chunk as f64)];
+        Ok(Self(Kernel::new(
             gpu,
             "edges",
             SOURCE,
-            &[
-                uniform(0, false, S::COMPUTE),
-                storage(1, true, S::COMPUTE),
-                storage(2, true, S::COMPUTE),
-                storage(3, true, S::COMPUTE),
-                storage(4, false, S::COMPUTE),
-                storage(5, true, S::COMPUTE),
-                storage(6, true, S::COMPUTE),
-                storage(7, true, S::COMPUTE),
-                texture(
-                    8,
-                    wgpu::TextureSampleType::Depth,
-                    wgpu::TextureViewDimension::D2,
-                    S::COMPUTE,
-                ),
-            ]
-            .into_iter()
-            .chain(hemicube_layout(9))
-            .chain([storage(12, true, S::COMPUTE)])
-            .chain(super::scene::material_layout(13, S::COMPUTE, S::COMPUTE))
-            .collect::<Vec<_>>(),
-            &[("CHUNK", chunk as f64)],
-        )?;
-        Ok(Self {
-            pipeline,
-            bgl,
-            bind_group: CachedBindGroup::default(),
-        })
+            (&[c.lookup], &own),
+            &chunk,
+        )?))
     }
 
-    pub fn encode(
-        &mut self,
-        l: &Lookup,
-        indirect: &IndirectPass,
-        encoder: &mut wgpu::CommandEncoder,
-        timer: &mut Timer,
-    ) {
-        let (gpu, t, shadow) = (l.gpu, l.targets, l.shadow);
-        let key = t.generation ^ (indirect.generation() << 24) ^ (l.generation() << 48);
-        let bgl = &self.bgl;
-        let bg = self.bind_group.get(key, || {
-            let mut res = vec![
-                Res::Buf(&t.shading),
+    fn encode(&mut self, f: &Frame, encoder: &mut wgpu::CommandEncoder) {
+        if !f.plan.edges {
+            return;
+        }
+        let t = f.targets;
+        let (pipeline, own) = self.0.bind(
+            f.gpu,
+            &[
                 Res::Buf(&t.gbuf),
-                Res::Buf(indirect.chunks()),
+                Res::Buf(f.vpls.buffer()),
                 Res::Buf(&t.edges),
                 Res::Buf(&t.irradiance),
-                Res::Buf(indirect.subsets()),
-                Res::Buf(&l.bvh.nodes),
-                Res::Buf(&l.bvh.tris),
-                Res::View(&shadow.atlas_view),
-            ];
-            res.extend(hemicube_resources(l));
-            res.push(Res::Buf(&l.ism.maps));
-            res.extend(l.scene.material_resources());
-            bind_group(gpu, "edges", bgl, &res)
-        });
-        image_pass(encoder, timer, "edges", (&self.pipeline, bg), &[], t.size);
+                Res::Buf(f.vpls.subsets()),
+            ],
+        );
+        let groups = [f.lookup, own];
+        image_pass(encoder, f.timer, "edges", (pipeline, &groups), &[], t.size);
     }
 }

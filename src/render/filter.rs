@@ -23,11 +23,8 @@
 //! 1/(f + 1) converged too, with more noise: relMSE 0.024 against 0.019
 //! after 64 frames in `interleaved_vpls_converge_to_the_reference`.)
 
-use super::prepare::Targets;
-use crate::gpu::layout::*;
-use crate::gpu::timer::Timer;
-use crate::gpu::{CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipeline_with};
-use wgpu::ShaderStages as S;
+use super::pass::{Frame, Pass, PassConfig};
+use crate::gpu::{Gpu, GpuError, Kernel, Res, Slot, slots};
 
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
@@ -35,80 +32,44 @@ pub const SOURCE: &str = concat!(
 );
 
 pub struct FilterPass {
-    horizontal: wgpu::ComputePipeline,
-    compose: wgpu::ComputePipeline,
-    bgl: wgpu::BindGroupLayout,
-    /// Horizontal: irradiance → filtered.
-    interleaved: CachedBindGroup,
-    /// Vertical and compose: filtered → frame.
-    vertical: CachedBindGroup,
-    /// K = 1, compose only: irradiance → frame.
-    plain: CachedBindGroup,
+    /// Irradiance → filtered (K > 1).
+    horizontal: Kernel,
+    /// Vertical and compose; its bind groups: 0 filtered → frame (K > 1),
+    /// 1 irradiance → frame (K = 1, compose only).
+    compose: Kernel,
 }
 
-fn layout() -> Vec<wgpu::BindGroupLayoutEntry> {
-    vec![
-        uniform(0, false, S::COMPUTE),
-        storage(1, true, S::COMPUTE),
-        storage(2, true, S::COMPUTE),
-        storage(3, false, S::COMPUTE),
-        storage(4, true, S::COMPUTE),
-        storage(5, false, S::COMPUTE),
-    ]
-}
-
-impl FilterPass {
-    pub fn new(gpu: &Gpu) -> Result<Self, GpuError> {
-        let pipeline = |compose: bool| {
-            let flag = |b: bool| if b { 1.0 } else { 0.0 };
-            compute_pipeline_with(
-                gpu,
-                if compose { "compose" } else { "filter" },
-                SOURCE,
-                &layout(),
-                &[("COMPOSE", flag(compose)), ("VERTICAL", flag(compose))],
-            )
+impl Pass for FilterPass {
+    fn new(gpu: &Gpu, _: &PassConfig) -> Result<Self, GpuError> {
+        use Slot::*;
+        let own = slots(&[Uniform, Read, Read, Write, Read, Write]);
+        let kernel = |label, compose: bool| {
+            let flag = if compose { 1.0 } else { 0.0 };
+            let constants = [("COMPOSE", flag), ("VERTICAL", flag)];
+            Kernel::new(gpu, label, SOURCE, (&[], &own), &constants)
         };
-        let (horizontal, _) = pipeline(false)?;
-        let (compose, bgl) = pipeline(true)?;
         Ok(Self {
-            horizontal,
-            compose,
-            bgl,
-            interleaved: CachedBindGroup::default(),
-            vertical: CachedBindGroup::default(),
-            plain: CachedBindGroup::default(),
+            horizontal: kernel("filter", false)?,
+            compose: kernel("compose", true)?,
         })
     }
 
     /// Encodes the filter (K > 1) and the composition, one compute pass.
-    pub fn encode(
-        &mut self,
-        gpu: &Gpu,
-        t: &Targets,
-        interleave: u32,
-        encoder: &mut wgpu::CommandEncoder,
-        timer: &mut Timer,
-    ) {
-        let bgl = &self.bgl;
-        let group = |src, dst| {
-            bind_group(
-                gpu,
-                "filter",
-                bgl,
-                &[
-                    Res::Buf(&t.shading),
-                    Res::Buf(&t.gbuf),
-                    Res::Buf(src),
-                    Res::Buf(dst),
-                    Res::Buf(&t.direct),
-                    Res::Buf(&t.accum),
-                ],
-            )
+    fn encode(&mut self, f: &Frame, encoder: &mut wgpu::CommandEncoder) {
+        let (gpu, t) = (f.gpu, f.targets);
+        let res = |src, dst| {
+            [
+                Res::Buf(&t.shading),
+                Res::Buf(&t.gbuf),
+                Res::Buf(src),
+                Res::Buf(dst),
+                Res::Buf(&t.direct),
+                Res::Buf(&t.accum),
+            ]
         };
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("filter"),
-            timestamp_writes: timer.compute("filter"),
+            timestamp_writes: f.timer.compute("filter"),
         });
         let groups = (
             t.size.0.div_ceil(crate::gpu::IMAGE_WORKGROUP),
@@ -117,20 +78,13 @@ impl FilterPass {
         // K > 1: horizontal (irradiance → filtered), then vertical and
         // compose (filtered → frame); K = 1: compose only.
         let steps: [(&wgpu::ComputePipeline, &wgpu::BindGroup); 2];
-        let steps: &[_] = if interleave > 1 {
-            let h = self
-                .interleaved
-                .get(t.generation, || group(&t.irradiance, &t.filtered));
-            let v = self
-                .vertical
-                .get(t.generation, || group(&t.filtered, &t.frame));
-            steps = [(&self.horizontal, h), (&self.compose, v)];
+        let steps: &[_] = if f.plan.interleave > 1 {
+            let h = self.horizontal.bind(gpu, &res(&t.irradiance, &t.filtered));
+            let v = self.compose.bind_nth(gpu, 0, &res(&t.filtered, &t.frame));
+            steps = [h, v];
             &steps
         } else {
-            let c = self
-                .plain
-                .get(t.generation, || group(&t.irradiance, &t.frame));
-            &[(&self.compose, c)][..]
+            &[self.compose.bind_nth(gpu, 1, &res(&t.irradiance, &t.frame))][..]
         };
         for (pipeline, bg) in steps {
             pass.set_pipeline(pipeline);

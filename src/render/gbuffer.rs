@@ -3,41 +3,40 @@
 //! Resolving from barycentrics keeps positions as exact as the CPU tracer's,
 //! also far from the origin.
 
-use super::Targets;
-use super::scene::GpuScene;
+use super::pass::{Frame, Pass, PassConfig};
 use crate::gpu::layout::*;
-use crate::gpu::timer::Timer;
-use crate::gpu::{Gpu, GpuError, Res, bind_group, compute_pipeline, position_pipeline, texture_2d};
+use crate::gpu::scene::material_layout;
+use crate::gpu::{
+    BindGroupCache, Gpu, GpuError, Kernel, Res, image_pass, position_pipeline, texture_2d,
+};
 use wgpu::ShaderStages as S;
 
 pub const RASTER_SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
     include_str!("../../shaders/gbuffer.wgsl"),
+    include_str!("../../shaders/scene_bindings.wgsl"),
     include_str!("../../shaders/material.wgsl")
 );
 pub const RESOLVE_SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
     include_str!("../../shaders/resolve.wgsl"),
+    include_str!("../../shaders/scene_bindings.wgsl"),
     include_str!("../../shaders/material.wgsl")
 );
 
 const VIS_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Uint;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
-pub struct GBufferPass {
-    raster: wgpu::RenderPipeline,
-    raster_bg: wgpu::BindGroup,
-    resolve: wgpu::ComputePipeline,
-    resolve_bg: wgpu::BindGroup,
+/// The visibility and depth targets, made for one image size.
+struct Raster {
+    size: (u32, u32),
     vis_view: wgpu::TextureView,
     depth_view: wgpu::TextureView,
-    size: (u32, u32),
 }
 
-impl GBufferPass {
-    pub fn new(gpu: &Gpu, scene: &GpuScene, targets: &Targets) -> Result<Self, GpuError> {
-        let (w, h) = targets.size;
-        let tex = |label, format, usage| texture_2d(&gpu.device, label, (w, h), format, usage);
+impl Raster {
+    fn new(gpu: &Gpu, size: (u32, u32)) -> Self {
+        let tex = |label, format, usage| texture_2d(&gpu.device, label, size, format, usage);
         let vis = tex(
             "visibility",
             VIS_FORMAT,
@@ -48,9 +47,23 @@ impl GBufferPass {
             DEPTH_FORMAT,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
         );
-        let vis_view = vis.create_view(&Default::default());
-        let depth_view = depth.create_view(&Default::default());
+        Self {
+            size,
+            vis_view: vis.create_view(&Default::default()),
+            depth_view: depth.create_view(&Default::default()),
+        }
+    }
+}
 
+pub struct GBufferPass {
+    raster: (wgpu::RenderPipeline, wgpu::BindGroupLayout),
+    raster_bg: BindGroupCache,
+    resolve: Kernel,
+    targets: Option<Raster>,
+}
+
+impl Pass for GBufferPass {
+    fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
         let module = gpu.shader("gbuffer raster", RASTER_SOURCE)?;
         let bgl = gpu
             .device
@@ -58,87 +71,89 @@ impl GBufferPass {
                 label: Some("gbuffer raster"),
                 entries: &[
                     &[uniform(0, false, S::VERTEX)][..],
-                    &super::scene::material_layout(1, S::VERTEX_FRAGMENT, S::FRAGMENT)[..],
+                    &material_layout(1, S::VERTEX_FRAGMENT, S::FRAGMENT)[..],
                 ]
                 .concat(),
             });
         let raster = position_pipeline(
             gpu,
             "gbuffer raster",
-            (&module, scene.masked),
+            (&module, c.scene.masked),
             &bgl,
             DEPTH_FORMAT,
             wgpu::CompareFunction::Less,
             Some(VIS_FORMAT),
         );
-        let mut raster_res = vec![Res::Buf(&targets.camera)];
-        raster_res.extend(scene.material_resources());
-        let raster_bg = bind_group(gpu, "gbuffer raster", &bgl, &raster_res);
-
-        let (resolve, rbgl) = compute_pipeline(
+        let resolve = Kernel::new(
             gpu,
             "gbuffer resolve",
             RESOLVE_SOURCE,
-            &[
-                texture(
-                    0,
-                    wgpu::TextureSampleType::Uint,
-                    wgpu::TextureViewDimension::D2,
-                    S::COMPUTE,
-                ),
-                storage(1, true, S::COMPUTE),
-                storage(2, true, S::COMPUTE),
-                texture(
-                    3,
-                    wgpu::TextureSampleType::Float { filterable: true },
-                    wgpu::TextureViewDimension::D2Array,
-                    S::COMPUTE,
-                ),
-                sampler(4, wgpu::SamplerBindingType::Filtering, S::COMPUTE),
-                storage(5, false, S::COMPUTE),
-                uniform(6, false, S::COMPUTE),
-            ],
+            (
+                &[],
+                &[
+                    texture(
+                        0,
+                        wgpu::TextureSampleType::Uint,
+                        wgpu::TextureViewDimension::D2,
+                        S::COMPUTE,
+                    ),
+                    storage(1, true, S::COMPUTE),
+                    storage(2, true, S::COMPUTE),
+                    texture(
+                        3,
+                        wgpu::TextureSampleType::Float { filterable: true },
+                        wgpu::TextureViewDimension::D2Array,
+                        S::COMPUTE,
+                    ),
+                    sampler(4, wgpu::SamplerBindingType::Filtering, S::COMPUTE),
+                    storage(5, false, S::COMPUTE),
+                    uniform(6, false, S::COMPUTE),
+                ],
+            ),
+            &[],
         )?;
-        let resolve_bg = bind_group(
-            gpu,
-            "gbuffer resolve",
-            &rbgl,
-            &[
-                Res::View(&vis_view),
-                Res::Buf(&scene.triangles),
-                Res::Buf(&scene.materials),
-                Res::View(&scene.texture_view),
-                Res::Sampler(&scene.sampler),
-                Res::Buf(&targets.gbuf),
-                Res::Buf(&targets.camera),
-            ],
-        );
         Ok(Self {
-            raster,
-            raster_bg,
+            raster: (raster, bgl),
+            raster_bg: BindGroupCache::default(),
             resolve,
-            resolve_bg,
-            vis_view,
-            depth_view,
-            size: (w, h),
+            targets: None,
         })
     }
 
-    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, scene: &GpuScene, timer: &mut Timer) {
+    fn encode(&mut self, f: &Frame, encoder: &mut wgpu::CommandEncoder) {
+        let (gpu, t, scene) = (f.gpu, f.targets, f.scene);
+        if self.targets.as_ref().is_none_or(|r| r.size != t.size) {
+            self.targets = Some(Raster::new(gpu, t.size));
+        }
+        let r = self.targets.as_ref().expect("made above");
+        let mut raster_res = vec![Res::Buf(&t.camera)];
+        raster_res.extend(scene.material_resources());
+        let raster_bg = self
+            .raster_bg
+            .get(gpu, "gbuffer raster", &self.raster.1, &raster_res);
         {
             let mut pass = crate::gpu::color_depth_pass(
                 encoder,
                 "gbuffer raster",
-                (&self.vis_view, wgpu::Color::TRANSPARENT),
-                (&self.depth_view, 1.0, wgpu::StoreOp::Discard),
-                timer.render("gbuffer"),
+                (&r.vis_view, wgpu::Color::TRANSPARENT),
+                (&r.depth_view, 1.0, wgpu::StoreOp::Discard),
+                f.timer.render("gbuffer"),
             );
-            pass.set_pipeline(&self.raster);
-            pass.set_bind_group(0, &self.raster_bg, &[]);
+            pass.set_pipeline(&self.raster.0);
+            pass.set_bind_group(0, raster_bg, &[]);
             pass.set_vertex_buffer(0, scene.vertices.slice(..));
             pass.draw(0..scene.triangle_count * 3, 0..1);
         }
-        let resolve = (&self.resolve, &self.resolve_bg);
-        crate::gpu::image_pass(encoder, timer, "resolve", resolve, &[], self.size);
+        let resolve_res = [
+            Res::View(&r.vis_view),
+            Res::Buf(&scene.triangles),
+            Res::Buf(&scene.materials),
+            Res::View(&scene.texture_view),
+            Res::Sampler(&scene.sampler),
+            Res::Buf(&t.gbuf),
+            Res::Buf(&t.camera),
+        ];
+        let (pipeline, bg) = self.resolve.bind(gpu, &resolve_res);
+        image_pass(encoder, f.timer, "resolve", (pipeline, &[bg]), &[], t.size);
     }
 }

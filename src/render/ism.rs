@@ -24,23 +24,18 @@
 //! within the bias. `hybrid` gives the most important VPLs exact hemicubes
 //! (`shadow.rs`).
 
-use super::scene::GpuScene;
-use super::shadow::VplFrame;
-use crate::gpu::layout::*;
-use crate::gpu::timer::Timer;
-use crate::gpu::{CachedBindGroup, Gpu, GpuError, Res, bind_group, compute_pipelines};
+use super::pass::{Frame, Pass, PassConfig};
+use crate::gpu::{Gpu, GpuError, Kernel, Res, Slot, slots};
 use crate::sampling::{self, Distribution, uniform2};
 use crate::scene::World;
+use crate::vpl::VplFrame;
 use glam::{Vec2, Vec3};
-use wgpu::ShaderStages as S;
 
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/paraboloid.wgsl"),
     include_str!("../../shaders/ism.wgsl")
 );
 
-/// Points each VPL splats, by default (the paper's 8 k).
-pub const DEFAULT_POINTS: u32 = 8192;
 /// The point set holds this many subsets' worth of points (capped at
 /// [`MAX_POINTS`]): two VPLs share 1/64 of their points on average.
 const SUBSETS: usize = 64;
@@ -173,14 +168,16 @@ fn levels(res: u32) -> (Vec<(u32, u32)>, u32) {
     (out, first)
 }
 
+/// The kernel's entry points, in this order.
+const ENTRIES: [&str; 5] = ["place", "clear", "splat", "pull", "push"];
+const PLACE: usize = 0;
+const CLEAR: usize = 1;
+const SPLAT: usize = 2;
+const PULL: usize = 3;
+const PUSH: usize = 4;
+
 pub struct IsmPass {
-    place: wgpu::ComputePipeline,
-    clear: wgpu::ComputePipeline,
-    splat: wgpu::ComputePipeline,
-    pull: wgpu::ComputePipeline,
-    push: wgpu::ComputePipeline,
-    bgl: wgpu::BindGroupLayout,
-    bind_group: CachedBindGroup,
+    kernel: Kernel,
     uniforms: wgpu::Buffer,
     /// Every map's pyramid, `stride` u32 per VPL.
     pub maps: wgpu::Buffer,
@@ -203,41 +200,19 @@ pub struct IsmPass {
     levels: Vec<(u32, u32)>,
     max_binding: u64,
     warned: bool,
-    /// Bumped whenever a bound buffer is replaced.
-    pub generation: u64,
     /// Warnings not yet handed to the caller.
     pub warnings: Vec<String>,
 }
 
-impl IsmPass {
-    pub fn new(gpu: &Gpu) -> Result<Self, GpuError> {
-        let (p, bgl) = compute_pipelines(
-            gpu,
-            "ism",
-            SOURCE,
-            &[
-                uniform(0, true, S::COMPUTE),
-                storage(1, false, S::COMPUTE),
-                storage(2, true, S::COMPUTE),
-                storage(3, false, S::COMPUTE),
-                storage(4, true, S::COMPUTE),
-                storage(5, true, S::COMPUTE),
-            ],
-            &[],
-            &["place", "clear", "splat", "pull", "push"],
-        )?;
-        let [place, clear, splat, pull, push]: [wgpu::ComputePipeline; 5] =
-            p.try_into().expect("five entry points");
+impl Pass for IsmPass {
+    fn new(gpu: &Gpu, _: &PassConfig) -> Result<Self, GpuError> {
+        use Slot::*;
+        let own = slots(&[Dynamic, Write, Read, Write, Read, Read]);
+        let kernel = Kernel::with_entries(gpu, "ism", SOURCE, (&[], &own), &[], &ENTRIES)?;
         let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
         let limits = gpu.limits();
         Ok(Self {
-            place,
-            clear,
-            splat,
-            pull,
-            push,
-            bgl,
-            bind_group: CachedBindGroup::default(),
+            kernel,
             uniforms: gpu.buffer(
                 "ism uniforms",
                 SLOTS * UNIFORM_STRIDE,
@@ -259,11 +234,72 @@ impl IsmPass {
                 .max_storage_buffer_binding_size
                 .min(limits.max_buffer_size),
             warned: false,
-            generation: 0,
             warnings: Vec::new(),
         })
     }
 
+    /// This frame's maps: place the points if stale, clear if the tag
+    /// wrapped, splat, pull, push.
+    fn encode(&mut self, f: &Frame, encoder: &mut wgpu::CommandEncoder) {
+        if self.count == 0 {
+            return;
+        }
+        let n = self.count;
+        let res = [
+            Res::BufSized(&self.uniforms, UNIFORM_STRIDE),
+            Res::Buf(&self.maps),
+            Res::Buf(&self.vpls),
+            Res::Buf(&self.points),
+            Res::Buf(&self.samples),
+            Res::Buf(&f.scene.vertices),
+        ];
+        let subset = self.subset() as u32;
+        let (pipelines, bg) = self.kernel.bind_entries(f.gpu, 0, &res);
+        let k = |i: usize| &pipelines[i];
+        // Two passes, each timed: lavapipe's timestamps miss most of a
+        // splat that shares its pass with the pull-push dispatches.
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("ism splat"),
+            timestamp_writes: f.timer.compute("ism splat"),
+        });
+        let groups = |items: u32| items.div_ceil(WORKGROUP);
+        if self.stale && self.point_count > 0 {
+            let g = groups(self.point_count as u32);
+            pass.set_pipeline(k(PLACE));
+            pass.set_bind_group(0, bg, &[0]);
+            pass.dispatch_workgroups(g.min(65535), g.div_ceil(65535), 1);
+            self.stale = false;
+        }
+        if self.layout.tag == 1 {
+            // The tag wrapped: values 255 frames old would match again.
+            let g = groups(n * self.layout.stride);
+            pass.set_pipeline(k(CLEAR));
+            pass.set_bind_group(0, bg, &[0]);
+            pass.dispatch_workgroups(g.min(65535), g.div_ceil(65535), 1);
+        }
+        pass.set_pipeline(k(SPLAT));
+        pass.set_bind_group(0, bg, &[0]);
+        pass.dispatch_workgroups(groups(subset), n, 1);
+        drop(pass);
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("ism pull-push"),
+            timestamp_writes: f.timer.compute("ism pull-push"),
+        });
+        let steps = self.levels.len() - 1;
+        pass.set_pipeline(k(PULL));
+        for (k, &(size, _)) in self.levels[1..].iter().enumerate() {
+            pass.set_bind_group(0, bg, &[((1 + k) as u64 * UNIFORM_STRIDE) as u32]);
+            pass.dispatch_workgroups(groups(size * size), n, 1);
+        }
+        pass.set_pipeline(k(PUSH));
+        for (k, &(size, _)) in self.levels[..steps].iter().rev().enumerate() {
+            pass.set_bind_group(0, bg, &[((1 + steps + k) as u64 * UNIFORM_STRIDE) as u32]);
+            pass.dispatch_workgroups(groups(size * size), n, 1);
+        }
+    }
+}
+
+impl IsmPass {
     /// Points each map splats: the subset size, at most the whole set.
     fn subset(&self) -> usize {
         self.sampled.map_or(0, |(s, _)| s).min(self.point_count)
@@ -305,13 +341,12 @@ impl IsmPass {
             .sum();
         self.spacing = (a / per_vpl.max(1) as f64).sqrt() as f32;
         self.stale = true;
-        self.generation += 1;
     }
 
     /// Lays out this frame's maps: one per `(frame, slot)`, side `res`
     /// (rounded up to a power of two, at most [`MAX_RES`], smaller if the
     /// adapter cannot hold them), `per_vpl` points each.
-    pub fn prepare(
+    pub fn upload(
         &mut self,
         gpu: &Gpu,
         world: &World,
@@ -347,7 +382,6 @@ impl IsmPass {
                 bytes.next_power_of_two().min(self.max_binding).max(bytes),
                 wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             );
-            self.generation += 1;
             self.since_clear = 0;
         }
         if self.vpls.size() < (vpls.len() * VPL_SIZE) as u64 {
@@ -356,7 +390,6 @@ impl IsmPass {
                 (vpls.len().next_power_of_two() * VPL_SIZE) as u64,
                 wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
             );
-            self.generation += 1;
         }
         let records: Vec<IsmVpl> = vpls
             .iter()
@@ -409,84 +442,6 @@ impl IsmPass {
     /// Bytes of GPU memory the maps, points and records take.
     pub fn memory(&self) -> u64 {
         self.maps.size() + self.vpls.size() + self.samples.size() + self.points.size()
-    }
-
-    /// This frame's maps: place the points if stale, clear if the tag wrapped, splat, pull, push.
-    pub fn encode(
-        &mut self,
-        encoder: &mut wgpu::CommandEncoder,
-        scene: &GpuScene,
-        gpu: &Gpu,
-        timer: &mut Timer,
-    ) {
-        if self.count == 0 {
-            return;
-        }
-        let n = self.count;
-        let (bgl, uniforms, maps, vpls, points, samples) = (
-            &self.bgl,
-            &self.uniforms,
-            &self.maps,
-            &self.vpls,
-            &self.points,
-            &self.samples,
-        );
-        let subset = self.subset() as u32;
-        let bg = self.bind_group.get(self.generation, || {
-            bind_group(
-                gpu,
-                "ism",
-                bgl,
-                &[
-                    Res::BufSized(uniforms, UNIFORM_STRIDE),
-                    Res::Buf(maps),
-                    Res::Buf(vpls),
-                    Res::Buf(points),
-                    Res::Buf(samples),
-                    Res::Buf(&scene.vertices),
-                ],
-            )
-        });
-        // Two passes, each timed: lavapipe's timestamps miss most of a
-        // splat that shares its pass with the pull-push dispatches.
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("ism splat"),
-            timestamp_writes: timer.compute("ism splat"),
-        });
-        let groups = |items: u32| items.div_ceil(WORKGROUP);
-        if self.stale && self.point_count > 0 {
-            let g = groups(self.point_count as u32);
-            pass.set_pipeline(&self.place);
-            pass.set_bind_group(0, bg, &[0]);
-            pass.dispatch_workgroups(g.min(65535), g.div_ceil(65535), 1);
-            self.stale = false;
-        }
-        if self.layout.tag == 1 {
-            // The tag wrapped: values 255 frames old would match again.
-            let g = groups(n * self.layout.stride);
-            pass.set_pipeline(&self.clear);
-            pass.set_bind_group(0, bg, &[0]);
-            pass.dispatch_workgroups(g.min(65535), g.div_ceil(65535), 1);
-        }
-        pass.set_pipeline(&self.splat);
-        pass.set_bind_group(0, bg, &[0]);
-        pass.dispatch_workgroups(groups(subset), n, 1);
-        drop(pass);
-        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-            label: Some("ism pull-push"),
-            timestamp_writes: timer.compute("ism pull-push"),
-        });
-        let steps = self.levels.len() - 1;
-        pass.set_pipeline(&self.pull);
-        for (k, &(size, _)) in self.levels[1..].iter().enumerate() {
-            pass.set_bind_group(0, bg, &[((1 + k) as u64 * UNIFORM_STRIDE) as u32]);
-            pass.dispatch_workgroups(groups(size * size), n, 1);
-        }
-        pass.set_pipeline(&self.push);
-        for (k, &(size, _)) in self.levels[..steps].iter().rev().enumerate() {
-            pass.set_bind_group(0, bg, &[((1 + steps + k) as u64 * UNIFORM_STRIDE) as u32]);
-            pass.dispatch_workgroups(groups(size * size), n, 1);
-        }
     }
 
     /// The points' world positions as the GPU placed them (for tests).

@@ -2,151 +2,18 @@
 //! frames, shadow views, light records and the camera and shading uniforms
 //! in the GPU buffers every pass shares ([`Targets`]).
 
-use super::indirect::{GpuVpl, VplShadow};
-use super::projection;
+use super::chunks::{GpuVpl, Lookups, VplShadow};
+use super::ism::IsmLayout;
 use super::settings::{HYBRID_EXACT_SHARE, Visibility};
-use super::shadow::{Layout, VplFrame};
-use crate::gpu::{Gpu, GpuError};
+use super::shadow::Layout;
+use super::targets::{GpuLight, ShadingU, Targets};
+use crate::gpu::Gpu;
+use crate::gpu::camera::camera_uniform;
 use crate::sampling;
 use crate::scene::{Camera, Sky, World, WorldLight, WorldLightKind};
+use crate::vpl::VplFrame;
 use crate::vpl::stage::Selection;
-use glam::{Mat4, Vec2, Vec3};
-
-/// GPU buffers shared by the passes.
-pub struct Targets {
-    pub size: (u32, u32),
-    pub camera: wgpu::Buffer,
-    pub shading: wgpu::Buffer,
-    pub gbuf: wgpu::Buffer,
-    pub direct: wgpu::Buffer,
-    /// Per pixel: the VPL sum before albedo (irradiance × π), written by
-    /// the indirect and edges passes, read by the filter.
-    pub irradiance: wgpu::Buffer,
-    /// The filter's horizontal pass (interleaving only).
-    pub filtered: wgpu::Buffer,
-    pub frame: wgpu::Buffer,
-    pub accum: wgpu::Buffer,
-    pub readback: wgpu::Buffer,
-    pub lights: wgpu::Buffer,
-    /// Per pixel: the count and up to `edge_slots − 1` undecided VPLs
-    /// (`render/edges.rs`).
-    pub edges: wgpu::Buffer,
-    pub edge_slots: u32,
-    /// Bumped when a buffer is replaced.
-    pub generation: u64,
-}
-
-/// Must match `Camera` in `shaders/common.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct CameraU {
-    view_proj: [f32; 16],
-    position: [f32; 4],
-    size: [f32; 4],
-    inv_view_proj: [f32; 16],
-    sky_zenith: [f32; 4],
-    sky_horizon: [f32; 4],
-}
-pub const CAMERA_SIZE: usize = 192;
-const _: () = assert!(std::mem::size_of::<CameraU>() == CAMERA_SIZE);
-
-/// Must match `Shading` in `shaders/common.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct ShadingU {
-    width: u32,
-    height: u32,
-    light_count: u32,
-    /// u32 per pixel in the edge buffer (`Targets::edge_slots`).
-    edge_slots: u32,
-    g_max: f32,
-    blend: f32,
-    normal_offset: f32,
-    /// K of the K×K interleaving pattern.
-    interleave: u32,
-    texel: [f32; 2],
-    /// Weight of the filter's neighbours relative to the pixel itself.
-    neighbours: f32,
-    pad: f32,
-}
-pub const SHADING_SIZE: usize = 48;
-const _: () = {
-    assert!(std::mem::size_of::<ShadingU>() == SHADING_SIZE);
-    assert!(std::mem::offset_of!(ShadingU, g_max) == 16);
-    assert!(std::mem::offset_of!(ShadingU, texel) == 32);
-};
-
-/// Must match `Light` in `shaders/direct.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct GpuLight {
-    position: [f32; 4],
-    direction: [f32; 4],
-    intensity: [f32; 4],
-    view: [u32; 4],
-}
-pub const LIGHT_SIZE: usize = 64;
-const _: () = assert!(std::mem::size_of::<GpuLight>() == LIGHT_SIZE);
-
-/// Bytes per pixel of the G-buffer (one `GPixel` of `common.wgsl`).
-pub const GPIXEL_SIZE: u64 = 64;
-/// Bytes per pixel of an RGBA32F image buffer.
-const PIXEL_SIZE: u64 = 16;
-
-const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE.union(wgpu::BufferUsages::COPY_DST);
-
-impl Targets {
-    pub fn new(gpu: &Gpu, w: u32, h: u32, lights: usize) -> Result<Self, GpuError> {
-        let px = w as u64 * h as u64;
-        let limit = gpu.limits().max_storage_buffer_binding_size;
-        if px * GPIXEL_SIZE > limit {
-            return Err(GpuError::Unsupported(format!(
-                "{w}x{h} needs {} bytes of G-buffer; this adapter binds at most {limit}",
-                px * GPIXEL_SIZE
-            )));
-        }
-        let uni = wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST;
-        let image = px * PIXEL_SIZE;
-        Ok(Self {
-            size: (w, h),
-            camera: gpu.buffer("camera", CAMERA_SIZE as u64, uni),
-            shading: gpu.buffer("shading", SHADING_SIZE as u64, uni),
-            gbuf: gpu.buffer("gbuffer", px * GPIXEL_SIZE, wgpu::BufferUsages::STORAGE),
-            direct: gpu.buffer("direct", image, wgpu::BufferUsages::STORAGE),
-            irradiance: gpu.buffer("irradiance", image, wgpu::BufferUsages::STORAGE),
-            filtered: gpu.buffer("filtered", image, wgpu::BufferUsages::STORAGE),
-            frame: gpu.buffer(
-                "frame",
-                image,
-                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
-            ),
-            accum: gpu.buffer(
-                "accumulation",
-                image,
-                STORAGE | wgpu::BufferUsages::COPY_SRC,
-            ),
-            readback: gpu.buffer(
-                "readback",
-                image,
-                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            ),
-            lights: gpu.buffer("lights", (lights.max(1) * LIGHT_SIZE) as u64, STORAGE),
-            edges: gpu.buffer("edges", px * super::edges::slots(px) as u64 * 4, STORAGE),
-            edge_slots: super::edges::slots(px),
-            generation: 0,
-        })
-    }
-
-    /// Punctual lights the light buffer holds.
-    pub fn light_capacity(&self) -> usize {
-        self.lights.size() as usize / LIGHT_SIZE
-    }
-
-    /// Bytes of one RGBA32F image of this size.
-    pub fn image_bytes(&self) -> u64 {
-        self.size.0 as u64 * self.size.1 as u64 * PIXEL_SIZE
-    }
-}
+use glam::{Vec2, Vec3};
 
 /// Each chosen VPL's eye (`offset` off its surface, along the normal) and
 /// hemicube basis.
@@ -224,6 +91,27 @@ pub fn vpl_shadows<'a>(exact: &[bool], layout: &'a Layout, rays: bool) -> Vec<Vp
             }
         })
         .collect()
+}
+
+/// The chunks' header for this frame's shadow `layout` and imperfect maps
+/// `ism`; `ray_offset`: how far exact shadow rays start off the receiver's
+/// surface (`World::ray_offset`).
+pub fn chunk_lookups(layout: &Layout, ism: &IsmLayout, ray_offset: f32) -> Lookups {
+    Lookups {
+        face_uv: [
+            layout.full_uv[0],
+            layout.full_uv[1],
+            layout.half_uv[0],
+            layout.half_uv[1],
+        ],
+        view: [
+            layout.near,
+            0.0,
+            2.0 / layout.vpl_res.max(1) as f32,
+            ray_offset,
+        ],
+        ism: ism.header(),
+    }
 }
 
 /// The interleaving subset of the VPL in `slot`: slots go round the K²
@@ -363,40 +251,6 @@ pub fn upload_camera(gpu: &Gpu, t: &Targets, camera: &Camera, jitter: Vec2, sky:
     let cam = camera_uniform(camera, t.size, jitter, sky);
     gpu.queue
         .write_buffer(&t.camera, 0, bytemuck::bytes_of(&cam));
-}
-
-/// The camera uniform for an image of `(w, h)` pixels, its projection
-/// shifted by `jitter` pixels.
-pub fn camera_uniform(
-    camera: &Camera,
-    (w, h): (u32, u32),
-    jitter: Vec2,
-    sky: Option<Sky>,
-) -> CameraU {
-    let aspect = w as f32 / h as f32;
-    let znear = camera.znear.max(1e-6);
-    let proj = projection::perspective(
-        camera.yfov,
-        aspect,
-        znear,
-        camera.zfar.filter(|&f| f > znear),
-    );
-    let proj = Mat4::from_translation(Vec3::new(
-        2.0 * jitter.x / w as f32,
-        -2.0 * jitter.y / h as f32,
-        0.0,
-    )) * proj;
-    let view = projection::look_to(camera.position, camera.forward, camera.up);
-    let vp = proj * view;
-    let sky = sky.unwrap_or(Sky::uniform(Vec3::ZERO));
-    CameraU {
-        view_proj: vp.to_cols_array(),
-        position: camera.position.extend(1.0).to_array(),
-        size: [w as f32, h as f32, 0.0, 0.0],
-        inv_view_proj: vp.inverse().to_cols_array(),
-        sky_zenith: sky.zenith.extend(0.0).to_array(),
-        sky_horizon: sky.horizon.extend(0.0).to_array(),
-    }
 }
 
 /// What the shading passes need besides the buffers.

@@ -87,7 +87,7 @@ impl Default for Settings {
             accumulate: false,
             shadows: true,
             visibility: Visibility::Auto,
-            ism_points: super::ism::DEFAULT_POINTS,
+            ism_points: DEFAULT_ISM_POINTS,
             exact_edges: true,
             compensate: true,
             interleave: DEFAULT_INTERLEAVE,
@@ -95,6 +95,10 @@ impl Default for Settings {
         }
     }
 }
+
+/// Points each VPL's imperfect shadow map splats, by default (the
+/// paper's 8 k).
+pub const DEFAULT_ISM_POINTS: u32 = 8192;
 
 /// The default interleaving factor K: measured (README, Interleaved
 /// sampling), 4 reaches relMSE 0.02 4.7× sooner than K = 1 at 640×360 and
@@ -243,6 +247,77 @@ impl Settings {
     }
 }
 
+/// What a change of settings needs ([`Settings::changes`]); the renderer
+/// does exactly this and nothing more (`Renderer::apply`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Changes {
+    /// New frame buffers (the image size).
+    pub resize: bool,
+    /// A new sampler (kind, seed or MH rate).
+    pub sampler: bool,
+    /// New gather passes: the indirect pass, the edges pass and the
+    /// compensation, which bind the same VPL chunks and are built from the
+    /// same switches (`shadows`, `exact_edges`, `deinterleave`).
+    pub gather: bool,
+    /// Temporal history (the sampler's chains, the accumulation) starts
+    /// again.
+    pub reset: bool,
+}
+
+impl Settings {
+    /// What going from `old` to these settings needs. Each field is listed
+    /// once: what it rebuilds, and whether history must go. The clamp, the
+    /// shadow resolutions, the normal offset and the view points need no
+    /// new resources and keep the history.
+    pub fn changes(&self, old: &Settings) -> Changes {
+        let Settings {
+            width,
+            height,
+            vpls,
+            paths: _,
+            clamp,
+            vpl_shadow_res,
+            light_shadow_res,
+            normal_offset,
+            view_points,
+            sampler,
+            mh_rate,
+            seed,
+            accumulate,
+            shadows,
+            visibility,
+            ism_points,
+            exact_edges,
+            compensate,
+            interleave,
+            deinterleave,
+        } = self;
+        // Fields that keep the history (listed so that a new field must be
+        // placed here or below).
+        let _ = (
+            clamp,
+            vpl_shadow_res,
+            light_shadow_res,
+            normal_offset,
+            view_points,
+        );
+        let resize = (*width, *height) != (old.width, old.height);
+        let sampler = (*sampler, *seed, *mh_rate) != (old.sampler, old.seed, old.mh_rate);
+        let gather = (*shadows, *exact_edges, *deinterleave)
+            != (old.shadows, old.exact_edges, old.deinterleave);
+        // `paths` counts through `paths()`: None and Some(4 N) are the same.
+        let history = (*vpls, *accumulate, self.paths()) != (old.vpls, old.accumulate, old.paths())
+            || (*visibility, *ism_points) != (old.visibility, old.ism_points)
+            || (*compensate, *interleave) != (old.compensate, old.interleave);
+        Changes {
+            resize,
+            sampler,
+            gather,
+            reset: resize || sampler || gather || history,
+        }
+    }
+}
+
 /// `value` within `range` (NaN never is).
 fn within<T: PartialOrd + std::fmt::Display>(
     flag: &'static str,
@@ -272,6 +347,70 @@ mod tests {
         assert_eq!(effective_interleave(3, 8), 2);
         assert_eq!(effective_interleave(4, 0), 1);
         assert_eq!(effective_interleave(1, 10_000), 1);
+    }
+
+    #[test]
+    fn changes_say_what_each_setting_needs() {
+        let old = Settings::default();
+        let c = |s: Settings| s.changes(&old);
+        assert_eq!(c(old.clone()), Changes::default());
+        // Kept history: the clamp and the shadow resolutions.
+        for s in [
+            Settings {
+                clamp: 10.0,
+                ..old.clone()
+            },
+            Settings {
+                vpl_shadow_res: 128,
+                ..old.clone()
+            },
+            Settings {
+                paths: Some(4 * old.vpls),
+                ..old.clone()
+            },
+        ] {
+            assert_eq!(c(s), Changes::default());
+        }
+        let size = c(Settings {
+            width: 64,
+            ..old.clone()
+        });
+        assert!(size.resize && size.reset && !size.gather);
+        let seed = c(Settings {
+            seed: 3,
+            ..old.clone()
+        });
+        assert!(seed.sampler && seed.reset && !seed.resize);
+        let edges = c(Settings {
+            exact_edges: false,
+            ..old.clone()
+        });
+        assert!(edges.gather && edges.reset);
+        for s in [
+            Settings {
+                vpls: 64,
+                ..old.clone()
+            },
+            Settings {
+                interleave: 1,
+                ..old.clone()
+            },
+            Settings {
+                compensate: false,
+                ..old.clone()
+            },
+            Settings {
+                visibility: Visibility::Ism,
+                ..old.clone()
+            },
+            Settings {
+                accumulate: true,
+                ..old.clone()
+            },
+        ] {
+            let ch = c(s);
+            assert!(ch.reset && !ch.gather && !ch.resize && !ch.sampler);
+        }
     }
 
     #[test]

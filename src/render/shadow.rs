@@ -19,18 +19,20 @@
 //! is bounded by the geometry, not by depth units: light cannot pass a
 //! closed wall of any thickness the depth precision resolves.
 
-use super::projection::{frustum_reversed, look_to, orthographic_reversed};
-use super::scene::GpuScene;
+use super::pass::{Frame, Pass, PassConfig};
 use crate::gpu::layout::*;
-use crate::gpu::timer::Timer;
-use crate::gpu::{Gpu, GpuError, Res, bind_group, position_pipeline, texture_2d};
+use crate::gpu::projection::{frustum_reversed, look_to, orthographic_reversed};
+use crate::gpu::scene::material_layout;
+use crate::gpu::{BindGroupCache, Gpu, GpuError, Res, position_pipeline, texture_2d};
 use crate::scene::{WorldLight, WorldLightKind};
+use crate::vpl::VplFrame;
 use glam::{Mat4, Vec3};
 use wgpu::ShaderStages as S;
 
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
     include_str!("../../shaders/shadow.wgsl"),
+    include_str!("../../shaders/scene_bindings.wgsl"),
     include_str!("../../shaders/material.wgsl")
 );
 
@@ -58,15 +60,6 @@ struct GpuView {
 }
 pub const VIEW_SIZE: usize = VIEW_STRIDE as usize;
 const _: () = assert!(std::mem::size_of::<GpuView>() == VIEW_SIZE);
-
-/// A VPL's frame: eye position (off its surface) and orthonormal basis.
-#[derive(Clone, Copy, Debug)]
-pub struct VplFrame {
-    pub eye: Vec3,
-    pub n: Vec3,
-    pub t: Vec3,
-    pub b: Vec3,
-}
 
 struct Tile {
     w: u32,
@@ -110,89 +103,10 @@ fn pack(tiles: &[Tile], width: u32) -> (Vec<(u32, u32)>, u32) {
     (pos, y + shelf)
 }
 
-/// The bindings `shaders/hemicube.wgsl` needs beside the depth atlas, from
-/// `first` on: the surface-id atlas, the gather sampler, the surface planes.
-pub fn hemicube_layout(first: u32) -> Vec<wgpu::BindGroupLayoutEntry> {
-    vec![
-        texture(
-            first,
-            wgpu::TextureSampleType::Uint,
-            wgpu::TextureViewDimension::D2,
-            S::COMPUTE,
-        ),
-        sampler(
-            first + 1,
-            wgpu::SamplerBindingType::NonFiltering,
-            S::COMPUTE,
-        ),
-        storage(first + 2, true, S::COMPUTE),
-    ]
-}
-
-/// The resources for `hemicube_layout`'s bindings.
-pub fn hemicube_resources<'a>(l: &Lookup<'a>) -> [Res<'a>; 3] {
-    [
-        Res::View(&l.shadow.ids_view),
-        Res::Sampler(&l.shadow.gather),
-        Res::Buf(l.planes),
-    ]
-}
-
-/// Bindings 0–4 of every pass that looks shadows up (`shaders/lookup.wgsl`):
-/// shading uniform, G-buffer, shadow views, atlas, comparison sampler.
-pub fn lookup_layout() -> Vec<wgpu::BindGroupLayoutEntry> {
-    vec![
-        uniform(0, false, S::COMPUTE),
-        storage(1, true, S::COMPUTE),
-        storage(2, true, S::COMPUTE),
-        texture(
-            3,
-            wgpu::TextureSampleType::Depth,
-            wgpu::TextureViewDimension::D2,
-            S::COMPUTE,
-        ),
-        sampler(4, wgpu::SamplerBindingType::Comparison, S::COMPUTE),
-    ]
-}
-
-/// The resources for `lookup_layout`'s bindings.
-/// What the shading passes (direct, indirect) read besides their own
-/// buffers: the device, the shared targets and the shadow atlas.
-pub struct Lookup<'a> {
-    pub gpu: &'a Gpu,
-    pub targets: &'a super::Targets,
-    pub shadow: &'a ShadowPass,
-    /// The scene's BVH, for exact shadow rays.
-    pub bvh: &'a super::scene::GpuBvh,
-    /// The scene's surface planes (`GpuScene::planes`).
-    pub planes: &'a wgpu::Buffer,
-    /// The imperfect shadow maps.
-    pub ism: &'a super::ism::IsmPass,
-    /// The scene's triangles, materials and textures (alpha tests).
-    pub scene: &'a super::scene::GpuScene,
-}
-
-impl Lookup<'_> {
-    /// Changes whenever a shadow resource is replaced (bind groups follow).
-    pub fn generation(&self) -> u64 {
-        self.shadow.generation ^ (self.ism.generation << 32)
-    }
-}
-
-pub fn lookup_resources<'a>(t: &'a super::Targets, shadow: &'a ShadowPass) -> Vec<Res<'a>> {
-    vec![
-        Res::Buf(&t.shading),
-        Res::Buf(&t.gbuf),
-        Res::Buf(&shadow.views),
-        Res::View(&shadow.atlas_view),
-        Res::Sampler(&shadow.sampler),
-    ]
-}
-
 pub struct ShadowPass {
     pipeline: wgpu::RenderPipeline,
     bgl: wgpu::BindGroupLayout,
-    bind_group: wgpu::BindGroup,
+    bind_group: BindGroupCache,
     pub views: wgpu::Buffer,
     view_capacity: usize,
     pub atlas: wgpu::Texture,
@@ -205,16 +119,15 @@ pub struct ShadowPass {
     pub gather: wgpu::Sampler,
     /// Pixel rectangles of this frame's views.
     rects: Vec<[u32; 4]>,
-    /// Bumped whenever `views` or `atlas` are replaced (bind groups must follow).
-    pub generation: u64,
     max_dim: u32,
     warned: bool,
     /// Warnings not yet handed to the caller (see `Renderer::render`).
     pub warnings: Vec<String>,
 }
 
-impl ShadowPass {
-    pub fn new(gpu: &Gpu, scene: &GpuScene) -> Result<Self, GpuError> {
+impl Pass for ShadowPass {
+    fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
+        let scene = c.scene;
         let module = gpu.shader("shadow", SOURCE)?;
         let bgl = gpu
             .device
@@ -224,7 +137,7 @@ impl ShadowPass {
                 // opaque pipeline binds what it did before masks existed.
                 entries: &[
                     &[uniform(0, true, S::VERTEX)][..],
-                    &super::scene::material_layout(1, S::VERTEX_FRAGMENT, S::FRAGMENT)[..],
+                    &material_layout(1, S::VERTEX_FRAGMENT, S::FRAGMENT)[..],
                 ]
                 .concat()[..if scene.masked { 5 } else { 2 }],
             });
@@ -254,11 +167,10 @@ impl ShadowPass {
         let (atlas, ids) = Self::atlas_textures(gpu, 64, 64);
         let atlas_view = atlas.create_view(&Default::default());
         let ids_view = ids.create_view(&Default::default());
-        let bind_group = Self::bind(gpu, &bgl, &views, scene);
         Ok(Self {
             pipeline,
             bgl,
-            bind_group,
+            bind_group: BindGroupCache::default(),
             views,
             view_capacity: 64,
             atlas,
@@ -268,13 +180,43 @@ impl ShadowPass {
             sampler,
             gather,
             rects: Vec::new(),
-            generation: 0,
             max_dim: gpu.limits().max_texture_dimension_2d,
             warned: false,
             warnings: Vec::new(),
         })
     }
 
+    fn encode(&mut self, f: &Frame, encoder: &mut wgpu::CommandEncoder) {
+        let scene = f.scene;
+        // Reversed Z: the depth clears to 0, infinitely far.
+        let mut pass = crate::gpu::color_depth_pass(
+            encoder,
+            "shadow",
+            (&self.ids_view, wgpu::Color::TRANSPARENT),
+            (&self.atlas_view, 0.0, wgpu::StoreOp::Store),
+            f.timer.render("shadow"),
+        );
+        if scene.triangle_count == 0 {
+            return;
+        }
+        // The materials only where the scene is alpha-tested: the opaque
+        // pipeline binds what it did before masks existed.
+        let mut res = vec![Res::BufSized(&self.views, VIEW_STRIDE)];
+        res.extend(scene.material_resources());
+        let n = if scene.masked { 5 } else { 2 };
+        let bind_group = self.bind_group.get(f.gpu, "shadow", &self.bgl, &res[..n]);
+        pass.set_pipeline(&self.pipeline);
+        pass.set_vertex_buffer(0, scene.vertices.slice(..));
+        for (i, r) in self.rects.iter().enumerate() {
+            pass.set_bind_group(0, bind_group, &[(i as u64 * VIEW_STRIDE) as u32]);
+            pass.set_viewport(r[0] as f32, r[1] as f32, r[2] as f32, r[3] as f32, 0.0, 1.0);
+            pass.set_scissor_rect(r[0], r[1], r[2], r[3]);
+            pass.draw(0..scene.triangle_count * 3, 0..1);
+        }
+    }
+}
+
+impl ShadowPass {
     fn view_buffer(gpu: &Gpu, n: usize) -> wgpu::Buffer {
         gpu.buffer(
             "shadow views",
@@ -293,18 +235,6 @@ impl ShadowPass {
         )
     }
 
-    fn bind(
-        gpu: &Gpu,
-        bgl: &wgpu::BindGroupLayout,
-        views: &wgpu::Buffer,
-        scene: &GpuScene,
-    ) -> wgpu::BindGroup {
-        let mut res = vec![Res::BufSized(views, VIEW_STRIDE)];
-        res.extend(scene.material_resources());
-        let n = if scene.masked { 5 } else { 2 };
-        bind_group(gpu, "shadow", bgl, &res[..n])
-    }
-
     pub fn atlas_size(&self) -> (u32, u32) {
         (self.atlas.width(), self.atlas.height())
     }
@@ -314,10 +244,9 @@ impl ShadowPass {
     /// sky's directions, with maps half the size of a light's cube face. `(centre, radius)` is the
     /// scene's bounding sphere. `vpl_res` is the hemicube
     /// face size in texels, `light_res` a light's cube face size.
-    pub fn prepare(
+    pub fn upload(
         &mut self,
         gpu: &Gpu,
-        scene: &GpuScene,
         vpls: &[VplFrame],
         (lights, sky): (&[WorldLight], usize),
         (centre, radius): (Vec3, f32),
@@ -382,13 +311,10 @@ impl ShadowPass {
             (self.atlas, self.ids) = Self::atlas_textures(gpu, width, h);
             self.atlas_view = self.atlas.create_view(&Default::default());
             self.ids_view = self.ids.create_view(&Default::default());
-            self.generation += 1;
         }
         if tiles.len() > self.view_capacity {
             self.view_capacity = tiles.len().next_power_of_two();
             self.views = Self::view_buffer(gpu, self.view_capacity);
-            self.bind_group = Self::bind(gpu, &self.bgl, &self.views, scene);
-            self.generation += 1;
         }
         let (aw, ah) = (self.atlas.width() as f32, self.atlas.height() as f32);
         let mut out = Vec::with_capacity(tiles.len());
@@ -479,28 +405,6 @@ impl ShadowPass {
             near,
             vpl_res,
         })
-    }
-
-    pub fn encode(&self, encoder: &mut wgpu::CommandEncoder, scene: &GpuScene, timer: &mut Timer) {
-        // Reversed Z: the depth clears to 0, infinitely far.
-        let mut pass = crate::gpu::color_depth_pass(
-            encoder,
-            "shadow",
-            (&self.ids_view, wgpu::Color::TRANSPARENT),
-            (&self.atlas_view, 0.0, wgpu::StoreOp::Store),
-            timer.render("shadow"),
-        );
-        if scene.triangle_count == 0 {
-            return;
-        }
-        pass.set_pipeline(&self.pipeline);
-        pass.set_vertex_buffer(0, scene.vertices.slice(..));
-        for (i, r) in self.rects.iter().enumerate() {
-            pass.set_bind_group(0, &self.bind_group, &[(i as u64 * VIEW_STRIDE) as u32]);
-            pass.set_viewport(r[0] as f32, r[1] as f32, r[2] as f32, r[3] as f32, 0.0, 1.0);
-            pass.set_scissor_rect(r[0], r[1], r[2], r[3]);
-            pass.draw(0..scene.triangle_count * 3, 0..1);
-        }
     }
 }
 

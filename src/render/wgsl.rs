@@ -2,8 +2,9 @@
 //! struct mirrored in WGSL: what `tests/shaders.rs` validates with naga.
 
 use super::{
-    compensate, direct, edges, filter, gbuffer, indirect, ism, prepare, present, scene, shadow,
+    chunks, compensate, direct, edges, filter, gbuffer, indirect, ism, present, shadow, targets,
 };
+use crate::gpu::{camera, scene};
 
 /// Every WGSL module as the passes compile it, for validation.
 pub fn shaders() -> Vec<(&'static str, String)> {
@@ -15,7 +16,7 @@ pub fn shaders() -> Vec<(&'static str, String)> {
         ("direct", direct::SOURCE.to_string()),
         (
             "indirect",
-            indirect::source(indirect::DEFAULT_CHUNK).expect("the indirect shader composes"),
+            indirect::source(chunks::DEFAULT_CHUNK).expect("the indirect shader composes"),
         ),
         ("split", indirect::SPLIT_SOURCE.to_string()),
         ("edges", edges::SOURCE.to_string()),
@@ -28,22 +29,22 @@ pub fn shaders() -> Vec<(&'static str, String)> {
 /// Every Rust struct mirrored in WGSL: (shader, WGSL struct, Rust size in
 /// bytes). `tests/shaders.rs` checks each against naga's layout of the WGSL.
 pub const LAYOUTS: &[(&str, &str, usize)] = &[
-    ("direct", "Camera", prepare::CAMERA_SIZE),
-    ("direct", "Shading", prepare::SHADING_SIZE),
-    ("direct", "Light", prepare::LIGHT_SIZE),
-    ("direct", "GPixel", prepare::GPIXEL_SIZE as usize),
+    ("direct", "Camera", camera::CAMERA_SIZE),
+    ("direct", "Shading", targets::SHADING_SIZE),
+    ("direct", "Light", targets::LIGHT_SIZE),
+    ("direct", "GPixel", targets::GPIXEL_SIZE as usize),
     ("direct", "View", shadow::VIEW_SIZE),
-    ("indirect", "Vpl", indirect::VPL_SIZE),
+    ("indirect", "Vpl", chunks::VPL_SIZE),
     (
         "indirect",
         "Chunk",
-        indirect::chunk_size(indirect::DEFAULT_CHUNK),
+        chunks::chunk_size(chunks::DEFAULT_CHUNK),
     ),
     ("edges", "BvhNode", scene::BVH_NODE_SIZE),
     ("ism", "Ism", ism::UNIFORM_SIZE),
     ("ism", "IsmVpl", ism::VPL_SIZE),
     ("compensate", "Compensation", compensate::UNIFORM_SIZE),
-    ("compensate", "Light", prepare::LIGHT_SIZE),
+    ("compensate", "Light", targets::LIGHT_SIZE),
     ("resolve", "Material", scene::MATERIAL_SIZE),
     ("present", "Present", present::PARAMS_SIZE),
 ];

@@ -47,6 +47,14 @@ pub struct World {
 }
 
 impl World {
+    /// The BVH of this world's triangles that sees through its
+    /// alpha-masked surfaces' holes (`alphaMode: MASK`).
+    pub fn bvh(&self) -> crate::trace::Bvh {
+        let mask =
+            AlphaMask::new(self).map(|m| std::sync::Arc::new(m) as Arc<dyn crate::trace::Mask>);
+        crate::trace::Bvh::with_mask(&self.triangles, mask)
+    }
+
     pub fn material(&self, tri: usize) -> &Material {
         &self.materials[self.shading[tri].material as usize]
     }
@@ -176,5 +184,41 @@ impl World {
         let mut cam = Camera::look_at(c + Vec3::Z * d, c, Vec3::Y, yfov);
         cam.znear = (d - r).max(d * 1e-3) * 0.5;
         cam
+    }
+}
+
+/// The alpha-tested triangles of a world (materials with `alphaMode:
+/// MASK`), for the BVH's queries to see through their holes.
+#[derive(Debug)]
+pub struct AlphaMask {
+    tris: std::collections::HashMap<u32, super::TriShading>,
+    materials: std::sync::Arc<[super::Material]>,
+    textures: std::sync::Arc<[super::texture::Texture]>,
+}
+
+impl AlphaMask {
+    /// None when no triangle of `world` is alpha-tested.
+    pub fn new(world: &super::World) -> Option<Self> {
+        let tris: std::collections::HashMap<_, _> = (0..world.triangles.len())
+            .filter(|&t| world.is_masked(t))
+            .map(|t| (t as u32, world.shading[t]))
+            .collect();
+        (!tris.is_empty()).then(|| Self {
+            tris,
+            materials: world.materials.clone(),
+            textures: world.textures.clone(),
+        })
+    }
+}
+
+impl crate::trace::Mask for AlphaMask {
+    fn is_hole(&self, tri: u32, b: glam::Vec2) -> bool {
+        let Some(s) = self.tris.get(&tri) else {
+            return false;
+        };
+        let cutoff = self.materials[s.material as usize]
+            .alpha_cutoff
+            .unwrap_or(0.0);
+        super::surface_alpha(&self.materials, &self.textures, s, b) < cutoff
     }
 }

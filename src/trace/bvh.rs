@@ -2,8 +2,7 @@
 //! flat in depth-first order with both children of a node side by side.
 
 use super::triangle::{RayPrep, intersect_triangle};
-use super::{AlphaMask, Hit, Ray};
-use crate::scene::World;
+use super::{Hit, Mask, Ray};
 use glam::{Vec2, Vec3, Vec3A};
 
 const BINS: usize = 16;
@@ -70,7 +69,7 @@ pub struct Bvh {
     /// Leaf order → input index.
     prims: Vec<u32>,
     /// Alpha-tested triangles: a hit on a hole is no hit.
-    mask: Option<std::sync::Arc<AlphaMask>>,
+    mask: Option<std::sync::Arc<dyn Mask>>,
 }
 
 impl Bvh {
@@ -241,11 +240,10 @@ impl Bvh {
         }
     }
 
-    /// The BVH of a world's triangles that sees through its alpha-masked
-    /// surfaces' holes (`alphaMode: MASK`).
-    pub fn for_world(world: &World) -> Self {
-        let mut bvh = Self::build(&world.triangles);
-        bvh.mask = AlphaMask::new(world).map(std::sync::Arc::new);
+    /// The BVH of `triangles` that sees through `mask`'s holes.
+    pub fn with_mask(triangles: &[[Vec3; 3]], mask: Option<std::sync::Arc<dyn Mask>>) -> Self {
+        let mut bvh = Self::build(triangles);
+        bvh.mask = mask;
         bvh
     }
 

@@ -10,40 +10,13 @@ pub use triangle::{RayPrep, intersect_triangle};
 
 use glam::{Vec2, Vec3};
 
-/// The alpha-tested triangles of a world (materials with `alphaMode:
-/// MASK`), for the BVH's queries to see through their holes.
-#[derive(Debug)]
-pub struct AlphaMask {
-    tris: std::collections::HashMap<u32, crate::scene::TriShading>,
-    materials: std::sync::Arc<[crate::scene::Material]>,
-    textures: std::sync::Arc<[crate::scene::texture::Texture]>,
-}
-
-impl AlphaMask {
-    /// None when no triangle of `world` is alpha-tested.
-    pub fn new(world: &crate::scene::World) -> Option<Self> {
-        let tris: std::collections::HashMap<_, _> = (0..world.triangles.len())
-            .filter(|&t| world.is_masked(t))
-            .map(|t| (t as u32, world.shading[t]))
-            .collect();
-        (!tris.is_empty()).then(|| Self {
-            tris,
-            materials: world.materials.clone(),
-            textures: world.textures.clone(),
-        })
-    }
-
+/// Holes in the triangles a BVH is built over (alpha-tested surfaces): a
+/// hit in a hole is no hit. The scene model implements it (`scene::AlphaMask`);
+/// the ray layer asks only this.
+pub trait Mask: Send + Sync + std::fmt::Debug {
     /// Whether the point at barycentrics `b` of triangle `tri` (input
     /// order) is a hole.
-    pub fn is_hole(&self, tri: u32, b: Vec2) -> bool {
-        let Some(s) = self.tris.get(&tri) else {
-            return false;
-        };
-        let cutoff = self.materials[s.material as usize]
-            .alpha_cutoff
-            .unwrap_or(0.0);
-        crate::scene::surface_alpha(&self.materials, &self.textures, s, b) < cutoff
-    }
+    fn is_hole(&self, tri: u32, b: Vec2) -> bool;
 }
 
 /// A ray `origin + t · dir`; `dir` need not be unit length.

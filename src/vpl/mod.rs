@@ -194,3 +194,12 @@ pub fn selection_pmf(pool: &Pool, importance: &[f64]) -> Vec<f64> {
         })
         .collect()
 }
+
+/// A VPL's frame: eye position (off its surface) and orthonormal basis.
+#[derive(Clone, Copy, Debug)]
+pub struct VplFrame {
+    pub eye: glam::Vec3,
+    pub n: glam::Vec3,
+    pub t: glam::Vec3,
+    pub b: glam::Vec3,
+}

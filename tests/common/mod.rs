@@ -1,9 +1,22 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+use bounce::render::{Renderer, Settings};
 use bounce::scene::{Scene, World, load_bytes};
 use bounce::trace::Bvh;
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard};
+
+/// The device lock of a test binary: each GPU test holds it, so that two
+/// tests never share lavapipe's cores (their timings and memory stay
+/// those of one test).
+static DEVICE: Mutex<()> = Mutex::new(());
+
+/// Takes the device lock (a test that panicked while holding it does not
+/// poison it for the rest).
+pub fn device() -> MutexGuard<'static, ()> {
+    DEVICE.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 /// The Khronos sample files beside the checkout (`../shared/gltf-samples`).
 pub fn samples_dir() -> PathBuf {
@@ -23,18 +36,33 @@ pub fn gpu() -> bounce::gpu::Gpu {
     })
 }
 
+/// A renderer for `scene`, made with `world`'s geometry.
+pub fn renderer(scene: &Scene, world: &World, s: Settings) -> Renderer {
+    Renderer::new(gpu(), scene, world, s).expect("renderer")
+}
+
 /// The reference image of `scene` at t = 0 from its first camera,
-/// `size`² at `spp`, box-filtered, seeded.
-pub fn reference_square(scene: &Scene, size: u32, spp: u32, seed: u64) -> bounce::frame::Frame {
+/// `w`×`h` at `spp`, box-filtered, seeded.
+pub fn reference_image(
+    scene: &Scene,
+    (width, height): (u32, u32),
+    spp: u32,
+    seed: u64,
+) -> bounce::frame::Frame {
     let (w, bvh) = world_and_bvh(scene, 0.0);
     let s = bounce::reference::Settings {
-        width: size,
-        height: size,
+        width,
+        height,
         spp,
         seed,
         ..Default::default()
     };
     bounce::reference::render(&w, &bvh, &s, &|| {}).unwrap()
+}
+
+/// [`reference_image`], `size`².
+pub fn reference_square(scene: &Scene, size: u32, spp: u32, seed: u64) -> bounce::frame::Frame {
+    reference_image(scene, (size, size), spp, seed)
 }
 
 /// Loads glTF text made in a test.
@@ -50,7 +78,7 @@ pub fn scene_from(text: &str) -> Scene {
 
 pub fn world_and_bvh(scene: &Scene, t: f32) -> (World, Bvh) {
     let w = scene.world(t);
-    let b = Bvh::for_world(&w);
+    let b = w.bvh();
     (w, b)
 }
 

@@ -1,0 +1,208 @@
+//! The frame plan: every per-frame decision, made once from the settings
+//! and the frame number, before anything is uploaded. The upload phase and
+//! the passes only carry it out, so that what a frame does can be read (and
+//! tested) in one place, on the CPU.
+
+use super::settings::{Settings, effective_interleave};
+use crate::sampling::{self, uniform2};
+use glam::Vec2;
+
+/// Reflected bounces the compensation traces in a real-time frame: what
+/// the recursion leaves out past them measured −0.6 % of the image on
+/// `tiny_lamp` (a 2 cm lamp 30 cm off the floor by a block, the hardest
+/// case), −0.07 % on `corridor` and −0.02 % on `cornell_box`
+/// (docs/renderer.md, Bias compensation).
+pub const COMPENSATION_STEPS: u32 = 2;
+/// When accumulating: each step added a quarter to a third of the one
+/// before on `tiny_lamp` (+8.4, +1.9, +0.45 %), so about 0.1 % is left.
+pub const COMPENSATION_STEPS_ACCUMULATING: u32 = 4;
+
+/// What the bias compensation does this frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Compensation {
+    /// The random key of its per-pixel streams.
+    pub seed: u32,
+    /// Reflected bounces traced.
+    pub steps: u32,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct FramePlan {
+    /// Frames since the last reset.
+    pub frame: u64,
+    /// The first light path shot: new paths every accumulated frame, the
+    /// same paths every frame of a coherent sequence.
+    pub first_path: u64,
+    /// K of the K×K interleaving: the setting, or less where the frame has
+    /// fewer than K² VPLs (the one value every pass uses).
+    pub interleave: u32,
+    /// How far the interleaving subsets turn: accumulating, every frame (so
+    /// that each pixel gathers every subset in turn and its own mean is
+    /// unbiased); otherwise not at all, so that a slot keeps its subset and
+    /// a kept MH chain its pixels.
+    pub rotation: u32,
+    /// Sub-pixel camera jitter (accumulating only).
+    pub jitter: Vec2,
+    /// Weight of this frame in the running mean (1 without accumulation:
+    /// each frame stands alone).
+    pub blend: f32,
+    /// The filter's weight of the neighbours relative to the pixel:
+    /// accumulating, frame f weighs them K²/(K² + f) (`filter.rs`).
+    pub neighbours: f32,
+    /// The frame the sky's directions are drawn for (accumulating: afresh
+    /// every frame), or none (the fixed strata of a coherent sequence).
+    pub sky_frame: Option<u64>,
+    /// Exact rays for the pairs the maps leave undecided (`edges.rs`).
+    pub edges: bool,
+    /// The bias compensation, if it runs (asked for, with a clamp).
+    pub compensation: Option<Compensation>,
+}
+
+impl FramePlan {
+    /// The first light path of frame `frame`.
+    pub fn first_path(s: &Settings, frame: u64) -> u64 {
+        if s.accumulate {
+            frame * s.paths() as u64
+        } else {
+            0
+        }
+    }
+
+    /// The plan of frame `frame` (since the last reset) under `s`, for a
+    /// selection of `vpls` VPLs.
+    pub fn new(s: &Settings, frame: u64, vpls: usize) -> Self {
+        let acc = s.accumulate;
+        let k = effective_interleave(s.interleave, vpls);
+        let k2 = k * k;
+        let compensation = (s.compensate && s.clamp > 0.0).then(|| {
+            // Still views keep their pattern; accumulating, every frame
+            // draws afresh.
+            let key = if acc { frame } else { 0 };
+            let seed = sampling::mix64(s.seed ^ sampling::salt::COMPENSATE ^ sampling::mix64(key));
+            Compensation {
+                seed: seed as u32,
+                steps: if acc {
+                    COMPENSATION_STEPS_ACCUMULATING
+                } else {
+                    COMPENSATION_STEPS
+                },
+            }
+        });
+        Self {
+            frame,
+            first_path: Self::first_path(s, frame),
+            interleave: k,
+            rotation: if acc { (frame % k2 as u64) as u32 } else { 0 },
+            jitter: if acc {
+                uniform2(&mut sampling::stream(
+                    s.seed ^ sampling::salt::JITTER,
+                    frame,
+                )) - 0.5
+            } else {
+                Vec2::ZERO
+            },
+            blend: if acc { 1.0 / (frame + 1) as f32 } else { 1.0 },
+            neighbours: if acc {
+                let k2 = k2 as f32;
+                k2 / (k2 + frame as f32)
+            } else {
+                1.0
+            },
+            sky_frame: acc.then_some(frame),
+            edges: s.exact_edges && s.shadows,
+            compensation,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn accumulating() -> Settings {
+        Settings {
+            accumulate: true,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_coherent_sequence_plans_every_frame_alike() {
+        let s = Settings::default();
+        let first = FramePlan::new(&s, 0, s.vpls);
+        for f in [1, 2, 17, 1000] {
+            let p = FramePlan::new(&s, f, s.vpls);
+            assert_eq!(
+                FramePlan { frame: 0, ..p },
+                first,
+                "frame {f} differs from frame 0 in more than its number"
+            );
+        }
+        assert_eq!(first.first_path, 0);
+        assert_eq!(first.jitter, Vec2::ZERO);
+        assert_eq!((first.blend, first.neighbours), (1.0, 1.0));
+        assert_eq!(first.sky_frame, None);
+        assert_eq!(first.rotation, 0);
+        assert_eq!(
+            first.compensation.map(|c| c.steps),
+            Some(COMPENSATION_STEPS)
+        );
+    }
+
+    #[test]
+    fn accumulation_draws_anew_and_turns_every_subset() {
+        let s = accumulating();
+        let plans: Vec<FramePlan> = (0..32).map(|f| FramePlan::new(&s, f, s.vpls)).collect();
+        let k2 = (s.interleave * s.interleave) as usize;
+        // Paths do not repeat, and consecutive frames' paths abut.
+        for w in plans.windows(2) {
+            assert_eq!(w[1].first_path - w[0].first_path, s.paths() as u64);
+        }
+        // Every pixel sees every subset once per K² frames.
+        let mut seen: Vec<u32> = plans[..k2].iter().map(|p| p.rotation).collect();
+        seen.sort();
+        assert_eq!(seen, (0..k2 as u32).collect::<Vec<_>>());
+        // The running mean weighs frame f by 1/(f + 1).
+        for p in &plans {
+            assert_eq!(p.blend, 1.0 / (p.frame + 1) as f32);
+            assert_eq!(p.sky_frame, Some(p.frame));
+        }
+        // The filter's neighbours fade: half after one turn, towards 0.
+        assert_eq!(plans[0].neighbours, 1.0);
+        assert_eq!(plans[k2].neighbours, 0.5);
+        assert!(plans.windows(2).all(|w| w[1].neighbours < w[0].neighbours));
+        // Jitter stays within the pixel and differs from frame to frame,
+        // and so do the compensation's streams.
+        for p in &plans {
+            assert!(p.jitter.abs().max_element() <= 0.5);
+            assert_eq!(
+                p.compensation.map(|c| c.steps),
+                Some(COMPENSATION_STEPS_ACCUMULATING)
+            );
+        }
+        assert_ne!(plans[1].jitter, plans[2].jitter);
+        assert_ne!(plans[1].compensation, plans[2].compensation);
+    }
+
+    #[test]
+    fn the_plan_owns_the_effective_interleave_and_the_switches() {
+        let s = Settings {
+            interleave: 8,
+            ..Default::default()
+        };
+        // 63 VPLs cannot fill 64 subsets: K drops to 4 for every pass.
+        assert_eq!(FramePlan::new(&s, 0, 63).interleave, 4);
+        assert_eq!(FramePlan::new(&s, 0, 64).interleave, 8);
+        let off = Settings {
+            clamp: 0.0,
+            ..Default::default()
+        };
+        assert_eq!(FramePlan::new(&off, 0, 256).compensation, None);
+        let no_rays = Settings {
+            exact_edges: false,
+            ..Default::default()
+        };
+        assert!(!FramePlan::new(&no_rays, 0, 256).edges);
+        assert!(FramePlan::new(&Settings::default(), 0, 256).edges);
+    }
+}
