@@ -193,64 +193,26 @@ fn compensation_stays_finite_at_singular_receivers() {
     let c = Vec3::new(1.0, 1.0, 1.0);
     let v = Vec3::new;
     // Walls and ceiling, the floor black, and a 10 cm emitter in the
-    // plane of the back wall (z = 0), overlapping it.
-    b.quad(
-        [
-            v(0.0, 0.0, 0.0),
-            v(2.0, 0.0, 0.0),
-            v(2.0, 2.0, 0.0),
-            v(0.0, 2.0, 0.0),
+    // plane of the back wall (z = 0), overlapping it; each quad faces c.
+    let mut mesh = |quads: &[[[f32; 3]; 4]], material| {
+        for q in quads {
+            b.quad(q.map(Vec3::from), c);
+        }
+        b.finish_mesh(material)
+    };
+    let (o, t) = (0.0, 2.0);
+    let walls = mesh(
+        &[
+            [[o, o, o], [t, o, o], [t, t, o], [o, t, o]],
+            [[o, o, o], [o, t, o], [o, t, t], [o, o, t]],
+            [[t, o, o], [t, t, o], [t, t, t], [t, o, t]],
+            [[o, t, o], [t, t, o], [t, t, t], [o, t, t]],
         ],
-        c,
+        white,
     );
-    b.quad(
-        [
-            v(0.0, 0.0, 0.0),
-            v(0.0, 2.0, 0.0),
-            v(0.0, 2.0, 2.0),
-            v(0.0, 0.0, 2.0),
-        ],
-        c,
-    );
-    b.quad(
-        [
-            v(2.0, 0.0, 0.0),
-            v(2.0, 2.0, 0.0),
-            v(2.0, 2.0, 2.0),
-            v(2.0, 0.0, 2.0),
-        ],
-        c,
-    );
-    b.quad(
-        [
-            v(0.0, 2.0, 0.0),
-            v(2.0, 2.0, 0.0),
-            v(2.0, 2.0, 2.0),
-            v(0.0, 2.0, 2.0),
-        ],
-        c,
-    );
-    let walls = b.finish_mesh(white);
-    b.quad(
-        [
-            v(0.0, 0.0, 0.0),
-            v(2.0, 0.0, 0.0),
-            v(2.0, 0.0, 2.0),
-            v(0.0, 0.0, 2.0),
-        ],
-        c,
-    );
-    let floor = b.finish_mesh(black);
-    b.quad(
-        [
-            v(0.0, 0.0, 0.0),
-            v(0.1, 0.0, 0.0),
-            v(0.1, 0.1, 0.0),
-            v(0.0, 0.1, 0.0),
-        ],
-        c,
-    );
-    let light = b.finish_mesh(lamp);
+    let floor = mesh(&[[[o, o, o], [t, o, o], [t, o, t], [o, o, t]]], black);
+    let e = 0.1;
+    let light = mesh(&[[[o, o, o], [e, o, o], [e, e, o], [o, e, o]]], lamp);
     let roots = vec![
         b.node(serde_json::json!({ "mesh": walls })),
         b.node(serde_json::json!({ "mesh": floor })),

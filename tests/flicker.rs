@@ -258,6 +258,7 @@ const BOX_REL: [f64; 2] = [1.1, 1.3];
 const ROOM_REL: [f64; 2] = [1.05, 1.10];
 
 fn run(name: &str, case: &Case, moving: bool, spp: u32, rel: [f64; 2]) {
+    let _g = device();
     let refs = if moving {
         case.reference(case.frames, spp)
     } else {
@@ -282,25 +283,21 @@ const BLOCK: Motion = Motion {
 
 #[test]
 fn static_view() {
-    let _g = device();
     run("static", &Case::new(STILL, false), false, 1024, BOX_REL);
 }
 
 #[test]
 fn moving_camera() {
-    let _g = device();
     run("camera", &Case::new(STILL, true), true, 1024, BOX_REL);
 }
 
 #[test]
 fn moving_light() {
-    let _g = device();
     run("light", &Case::new(LIGHT, false), true, 1024, BOX_REL);
 }
 
 #[test]
 fn moving_block() {
-    let _g = device();
     run("block", &Case::new(BLOCK, false), true, 1024, BOX_REL);
 }
 
@@ -310,6 +307,5 @@ fn moving_block() {
 /// one: 13 frames at 1024 spp would add a minute to the test).
 #[test]
 fn moving_light_room() {
-    let _g = device();
     run("room", &Case::room(), true, 256, ROOM_REL);
 }

@@ -119,11 +119,7 @@ fn accumulated(scene: &Scene, v: Visibility, points: u32, size: (u32, u32)) -> F
             ..Settings::default()
         },
     );
-    let mut img = None;
-    for _ in 0..64 {
-        img = Some(r.render(&world, &cam).unwrap().image);
-    }
-    img.unwrap()
+    last_frame(&mut r, &world, &cam, 64)
 }
 
 /// `--shadows ism` accumulated (64 frames of 256 VPLs, 48×36, the default
@@ -211,9 +207,7 @@ fn ism_accumulates_close_to_the_reference() {
 #[test]
 fn replaced_resources_are_never_read_stale() {
     let _g = device();
-    let scene = open("cornell_box").unwrap();
-    let world = scene.world(0.0);
-    let camera = world.camera(None);
+    let (scene, world, camera) = at_rest("cornell_box");
     let s = |visibility| Settings {
         width: 64,
         height: 64,

@@ -107,34 +107,39 @@ fn hemicube_form_factors_match_analytic_values() {
     eprintln!("disc: {got:.5} vs {want:.5}");
     let disc = (got - want).abs();
 
+    // Unit squares above the shooters' unit square: parallel at distance 1,
+    // and perpendicular along an edge (both factors by Hottel's formulas).
     let shooters = grid(8);
-    let parallel = quad(
+    let square = |corners: [[f32; 3]; 4], towards: [f32; 3], want: f64, name: &str| {
+        let q = quad(corners.map(Vec3::from), Vec3::from(towards));
+        let cube = Hemicube::new(&gpu, &leaves(&q), 2 * q.len(), 128).unwrap();
+        let got = mean_factor(&cube.rows(&gpu, &shooters).unwrap(), &[0, 2]);
+        eprintln!("{name}: {got:.5} vs {want}");
+        (got - want).abs()
+    };
+    let (z0, z1) = (0.0, 1.0);
+    let parallel = square(
         [
-            Vec3::new(0.0, 0.0, 1.0),
-            Vec3::new(1.0, 0.0, 1.0),
-            Vec3::new(1.0, 1.0, 1.0),
-            Vec3::new(0.0, 1.0, 1.0),
+            [0.0, 0.0, z1],
+            [1.0, 0.0, z1],
+            [1.0, 1.0, z1],
+            [0.0, 1.0, z1],
         ],
-        Vec3::new(0.5, 0.5, 0.0),
+        [0.5, 0.5, 0.0],
+        0.199_82,
+        "parallel",
     );
-    let cube = Hemicube::new(&gpu, &leaves(&parallel), 2 * parallel.len(), 128).unwrap();
-    let got = mean_factor(&cube.rows(&gpu, &shooters).unwrap(), &[0, 2]);
-    eprintln!("parallel: {got:.5} vs 0.19982");
-    let parallel = (got - 0.199_82).abs();
-
-    let perpendicular = quad(
+    let perpendicular = square(
         [
-            Vec3::new(0.0, 0.0, 0.0),
-            Vec3::new(1.0, 0.0, 0.0),
-            Vec3::new(1.0, 0.0, 1.0),
-            Vec3::new(0.0, 0.0, 1.0),
+            [0.0, 0.0, z0],
+            [1.0, 0.0, z0],
+            [1.0, 0.0, z1],
+            [0.0, 0.0, z1],
         ],
-        Vec3::new(0.5, 0.5, 0.5),
+        [0.5, 0.5, 0.5],
+        0.200_04,
+        "perpendicular",
     );
-    let cube = Hemicube::new(&gpu, &leaves(&perpendicular), 2 * perpendicular.len(), 128).unwrap();
-    let got = mean_factor(&cube.rows(&gpu, &shooters).unwrap(), &[0, 2]);
-    eprintln!("perpendicular: {got:.5} vs 0.20004");
-    let perpendicular = (got - 0.200_04).abs();
     // All three measured before any assertion, so a mutation shows in each.
     assert!(
         disc < 0.002 && parallel < 0.002 && perpendicular < 0.002,

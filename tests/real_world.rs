@@ -52,11 +52,7 @@ fn accumulate(scene: &Scene, size: u32, vpls: usize, paths: usize, frames: u32) 
     };
     let mut r = Renderer::new(gpu(), scene, &world, s).expect("renderer");
     let cam = world.camera(None);
-    let mut img = None;
-    for _ in 0..frames {
-        img = Some(r.render(&world, &cam).unwrap().image);
-    }
-    img.unwrap()
+    last_frame(&mut r, &world, &cam, frames)
 }
 
 fn channel_means(f: &Frame) -> Vec3 {

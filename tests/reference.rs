@@ -350,44 +350,35 @@ fn rendering_is_deterministic_per_seed() {
 #[test]
 fn mis_agrees_with_bsdf_sampling_on_the_cornell_box() {
     let scene = open("cornell_box").unwrap();
-    let mis = render(&scene, &settings(32, 256, 12));
-    let bsdf = render(
-        &scene,
-        &Settings {
-            estimator: Estimator::BsdfOnly,
-            ..settings(32, 1024, 13)
-        },
-    );
-    let rel = (mis.mean() - bsdf.mean()).abs() / bsdf.mean();
-    assert!(
-        rel < 0.02,
-        "MIS mean {} against BSDF-only mean {}",
-        mis.mean(),
-        bsdf.mean()
-    );
-    // Direct light alone too (one bounce), where a wrong NEE weight shows most.
-    let d_mis = render(
-        &scene,
-        &Settings {
-            max_bounces: Some(1),
-            ..settings(32, 64, 14)
-        },
-    );
-    let d_bsdf = render(
-        &scene,
-        &Settings {
-            max_bounces: Some(1),
-            estimator: Estimator::BsdfOnly,
-            ..settings(32, 1024, 15)
-        },
-    );
-    let rel = (d_mis.mean() - d_bsdf.mean()).abs() / d_bsdf.mean();
-    assert!(
-        rel < 0.02,
-        "direct: MIS mean {} against BSDF-only mean {}",
-        d_mis.mean(),
-        d_bsdf.mean()
-    );
+    // (bounces, MIS spp and seed, BSDF-only spp and seed): all light, then
+    // direct light alone (one bounce), where a wrong NEE weight shows most.
+    let means = |(bounces, (spp, seed), (bsdf_spp, bsdf_seed)): (Option<u32>, _, _)| {
+        let mis = render(
+            &scene,
+            &Settings {
+                max_bounces: bounces,
+                ..settings(32, spp, seed)
+            },
+        );
+        let bsdf = render(
+            &scene,
+            &Settings {
+                max_bounces: bounces,
+                estimator: Estimator::BsdfOnly,
+                ..settings(32, bsdf_spp, bsdf_seed)
+            },
+        );
+        let rel = (mis.mean() - bsdf.mean()).abs() / bsdf.mean();
+        assert!(
+            rel < 0.02,
+            "{bounces:?} bounces: MIS mean {} against BSDF-only mean {}",
+            mis.mean(),
+            bsdf.mean()
+        );
+        mis
+    };
+    let mis = means((None, (256, 12), (1024, 13)));
+    let d_mis = means((Some(1), (64, 14), (1024, 15)));
     // Indirect light is a real share of the image: 27 % on top of direct light
     // as measured here, so a tracer that drops every bounce after the first fails.
     assert!(

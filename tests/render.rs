@@ -251,27 +251,16 @@ fn punctual_lights_match_the_reference() {
 #[test]
 fn frames_are_deterministic_per_seed() {
     let _g = device();
-    let scene = open("cornell_box").unwrap();
-    let world = scene.world(0.0);
-    let cam = world.camera(None);
+    let (scene, world, cam) = at_rest("cornell_box");
     let s = Settings {
         width: 24,
         height: 24,
         vpls: 32,
         ..Settings::default()
     };
-    let a = renderer(&scene, &world, s.clone())
-        .render(&world, &cam)
-        .unwrap()
-        .image;
-    let b = renderer(&scene, &world, s.clone())
-        .render(&world, &cam)
-        .unwrap()
-        .image;
-    let c = renderer(&scene, &world, Settings { seed: 5, ..s })
-        .render(&world, &cam)
-        .unwrap()
-        .image;
+    let a = one_frame(&scene, &world, &cam, s.clone());
+    let b = one_frame(&scene, &world, &cam, s.clone());
+    let c = one_frame(&scene, &world, &cam, Settings { seed: 5, ..s });
     assert_eq!(a, b, "same seed, same device: bit-identical frames");
     assert_ne!(a, c);
 }
@@ -480,11 +469,7 @@ fn accumulate_view_with(
     };
     let mut r = renderer(scene, &world, s);
     let cam = world.camera(Some(camera));
-    let mut img = None;
-    for _ in 0..frames {
-        img = Some(r.render(&world, &cam).unwrap().image);
-    }
-    img.unwrap()
+    last_frame(&mut r, &world, &cam, frames)
 }
 
 fn reference_view(scene: &Scene, camera: usize, (w, h): (u32, u32), spp: u32) -> Frame {
@@ -799,9 +784,7 @@ fn dark_edge_pixels(
 #[test]
 fn the_filter_does_not_bleed_across_edges() {
     let _g = device();
-    let scene = open("cornell_box").unwrap();
-    let world = scene.world(0.0);
-    let cam = world.camera(None);
+    let (scene, world, cam) = at_rest("cornell_box");
     let size = (128, 128);
     let image = |interleave: u32| {
         let s = Settings {
@@ -811,10 +794,7 @@ fn the_filter_does_not_bleed_across_edges() {
             interleave,
             ..Settings::default()
         };
-        renderer(&scene, &world, s)
-            .render(&world, &cam)
-            .unwrap()
-            .image
+        one_frame(&scene, &world, &cam, s)
     };
     let (full, interleaved) = (image(1), image(4));
     let mask = dark_edge_pixels(&world, &cam, size, 2, &full);
@@ -846,9 +826,7 @@ fn the_filter_does_not_bleed_across_edges() {
 #[test]
 fn the_deinterleaved_layout_renders_the_same_image() {
     let _g = device();
-    let scene = open("cornell_box").unwrap();
-    let world = scene.world(0.0);
-    let cam = world.camera(None);
+    let (scene, world, cam) = at_rest("cornell_box");
     for (k, (w, h)) in [(3, (50, 37)), (4, (33, 30))] {
         let image = |deinterleave: bool| {
             let s = Settings {
@@ -859,10 +837,7 @@ fn the_deinterleaved_layout_renders_the_same_image() {
                 deinterleave,
                 ..Settings::default()
             };
-            renderer(&scene, &world, s)
-                .render(&world, &cam)
-                .unwrap()
-                .image
+            one_frame(&scene, &world, &cam, s)
         };
         let (a, b) = (image(false), image(true));
         assert!(a.mean() > 0.0);
@@ -877,19 +852,14 @@ fn the_deinterleaved_layout_renders_the_same_image() {
 #[test]
 fn settings_applied_in_place_match_a_new_renderer() {
     let _g = device();
-    let scene = open("cornell_box").unwrap();
-    let world = scene.world(0.0);
-    let cam = world.camera(None);
+    let (scene, world, cam) = at_rest("cornell_box");
     let s = Settings {
         width: 40,
         height: 30,
         vpls: 64,
         ..Settings::default()
     };
-    let fresh = renderer(&scene, &world, s.clone())
-        .render(&world, &cam)
-        .unwrap()
-        .image;
+    let fresh = one_frame(&scene, &world, &cam, s.clone());
     let mut r = renderer(&scene, &world, s.clone());
     // Another view first, so that the passes' buffers hold other VPLs.
     let mut other = cam;

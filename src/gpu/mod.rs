@@ -402,29 +402,6 @@ impl Kernel {
     }
 }
 
-/// A compute pipeline with one bind group layout.
-pub fn compute_pipeline(
-    gpu: &Gpu,
-    label: &str,
-    source: &str,
-    entries: &[wgpu::BindGroupLayoutEntry],
-) -> Result<(wgpu::ComputePipeline, wgpu::BindGroupLayout), GpuError> {
-    compute_pipeline_with(gpu, label, source, (&[], entries), &[])
-}
-
-/// Like `compute_pipeline`, after the `shared` groups, with values for the
-/// shader's `override` constants.
-pub fn compute_pipeline_with(
-    gpu: &Gpu,
-    label: &str,
-    source: &str,
-    groups: (&[&wgpu::BindGroupLayout], &[wgpu::BindGroupLayoutEntry]),
-    constants: &[(&str, f64)],
-) -> Result<(wgpu::ComputePipeline, wgpu::BindGroupLayout), GpuError> {
-    let (mut pipelines, bgl) = compute_pipelines(gpu, label, source, groups, constants, &["main"])?;
-    Ok((pipelines.remove(0), bgl))
-}
-
 /// One compute pipeline per entry point of one module, all on the same
 /// bind group layouts: the `shared` ones (groups 0, 1, …, made elsewhere)
 /// and, last, one made here from `entries`, which is returned.
@@ -647,6 +624,54 @@ pub fn color_depth_pass<'e>(
         occlusion_query_set: None,
         multiview_mask: None,
     })
+}
+
+/// Draws `count` vertices of `vertices` once per tile of `rects` (x, y,
+/// width, height in pixels), each with `bind_group` at dynamic offset
+/// i × `stride`: one shadow view or hemicube face per draw, on any backend.
+pub fn draw_tiles(
+    pass: &mut wgpu::RenderPass<'_>,
+    bind_group: &wgpu::BindGroup,
+    (vertices, count): (&wgpu::Buffer, u32),
+    rects: &[[u32; 4]],
+    stride: u64,
+) {
+    pass.set_vertex_buffer(0, vertices.slice(..));
+    for (i, r) in rects.iter().enumerate() {
+        pass.set_bind_group(0, bind_group, &[(i as u64 * stride) as u32]);
+        pass.set_viewport(r[0] as f32, r[1] as f32, r[2] as f32, r[3] as f32, 0.0, 1.0);
+        pass.set_scissor_rect(r[0], r[1], r[2], r[3]);
+        pass.draw(0..count, 0..1);
+    }
+}
+
+/// Renders off screen and reads the result back: `draw` records into a
+/// render pass over the colour target `color` (cleared to `clear`) and the
+/// depth target `depth` (cleared to `depth_clear`, discarded after), then
+/// the colour texture is copied to `readback` (rows `row` bytes apart), the
+/// work submitted, and the bytes returned.
+pub fn draw_and_read(
+    gpu: &Gpu,
+    label: &str,
+    (color, clear): (&wgpu::TextureView, wgpu::Color),
+    (depth, depth_clear): (&wgpu::TextureView, f32),
+    (texture, readback, row): (&wgpu::Texture, &wgpu::Buffer, u32),
+    draw: impl FnOnce(&mut wgpu::RenderPass<'_>),
+) -> Result<Vec<u8>, GpuError> {
+    let mut enc = gpu.device.create_command_encoder(&Default::default());
+    {
+        let mut pass = color_depth_pass(
+            &mut enc,
+            label,
+            (color, clear),
+            (depth, depth_clear, wgpu::StoreOp::Discard),
+            None,
+        );
+        draw(&mut pass);
+    }
+    copy_texture(&mut enc, texture, readback, row);
+    gpu.queue.submit([enc.finish()]);
+    gpu.read_buffer(readback)
 }
 
 /// Copies the whole of a single-level 2D texture into `buffer`, rows

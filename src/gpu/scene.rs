@@ -71,6 +71,31 @@ pub fn material_layout(
     ]
 }
 
+/// The bind group layout of a raster pass over the scene: `first` at
+/// binding 0, then `shaders/scene_bindings.wgsl`'s (the triangles, and with
+/// `materials` the materials, textures and sampler too).
+pub fn raster_layout(
+    gpu: &Gpu,
+    label: &str,
+    first: wgpu::BindGroupLayoutEntry,
+    materials: bool,
+) -> wgpu::BindGroupLayout {
+    let entries = [
+        &[first][..],
+        &material_layout(
+            1,
+            wgpu::ShaderStages::VERTEX_FRAGMENT,
+            wgpu::ShaderStages::FRAGMENT,
+        )[..],
+    ]
+    .concat();
+    gpu.device
+        .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(label),
+            entries: &entries[..if materials { 5 } else { 2 }],
+        })
+}
+
 fn wrap_code(w: Wrap) -> i32 {
     match w {
         Wrap::Repeat => 0,

@@ -12,7 +12,7 @@ use super::mesh::Mesh;
 use crate::frame::Frame;
 use crate::gpu::layout::*;
 use crate::gpu::scene::{GpuScene, material_layout};
-use crate::gpu::{Gpu, GpuError, Res, bind_group, copy_texture, texture_2d};
+use crate::gpu::{Gpu, GpuError, Res, bind_group, texture_2d};
 use crate::scene::{Camera, Scene, World};
 use glam::{Vec2, Vec3};
 use wgpu::ShaderStages as S;
@@ -229,23 +229,19 @@ impl Display {
             self.targets = Some(Targets::new(gpu, (w, h)));
         }
         let t = self.targets.as_ref().expect("made above");
-        let mut enc = gpu.device.create_command_encoder(&Default::default());
-        {
-            let mut pass = crate::gpu::color_depth_pass(
-                &mut enc,
-                "radiosity display",
-                (&t.color_view, wgpu::Color::BLACK),
-                (&t.depth_view, 1.0, wgpu::StoreOp::Discard),
-                None,
-            );
-            pass.set_pipeline(&self.pipeline);
-            pass.set_bind_group(0, &self.bind_group, &[]);
-            pass.set_vertex_buffer(0, self.vertices.slice(..));
-            pass.draw(0..self.vertex_count, 0..1);
-        }
-        copy_texture(&mut enc, &t.color, &t.readback, t.row);
-        gpu.queue.submit([enc.finish()]);
-        let bytes = gpu.read_buffer(&t.readback)?;
+        let bytes = crate::gpu::draw_and_read(
+            gpu,
+            "radiosity display",
+            (&t.color_view, wgpu::Color::BLACK),
+            (&t.depth_view, 1.0),
+            (&t.color, &t.readback, t.row),
+            |pass| {
+                pass.set_pipeline(&self.pipeline);
+                pass.set_bind_group(0, &self.bind_group, &[]);
+                pass.set_vertex_buffer(0, self.vertices.slice(..));
+                pass.draw(0..self.vertex_count, 0..1);
+            },
+        )?;
         let texels: &[f32] = bytemuck::cast_slice(&bytes);
         let stride = t.row as usize / 4;
         let pixels = (0..h as usize)

@@ -24,7 +24,7 @@
 
 use crate::gpu::layout::*;
 use crate::gpu::projection::{frustum_reversed, look_to};
-use crate::gpu::{Gpu, GpuError, Res, bind_group, copy_texture, texture_2d};
+use crate::gpu::{Gpu, GpuError, Res, bind_group, texture_2d};
 use glam::Vec3;
 use wgpu::ShaderStages as S;
 
@@ -279,27 +279,18 @@ impl Hemicube {
             data[at..at + VIEW_SIZE].copy_from_slice(bytemuck::bytes_of(&v));
         }
         gpu.queue.write_buffer(&self.views, 0, &data);
-        let mut enc = gpu.device.create_command_encoder(&Default::default());
-        {
-            let mut pass = crate::gpu::color_depth_pass(
-                &mut enc,
-                "hemicube",
-                (&self.ids_view, wgpu::Color::TRANSPARENT),
-                (&self.depth_view, 0.0, wgpu::StoreOp::Discard),
-                None,
-            );
-            pass.set_pipeline(&self.pipeline);
-            pass.set_vertex_buffer(0, self.vertices.slice(..));
-            for (i, q) in rects.iter().enumerate() {
-                pass.set_bind_group(0, &self.bind_group, &[(i as u64 * VIEW_STRIDE) as u32]);
-                pass.set_viewport(q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32, 0.0, 1.0);
-                pass.set_scissor_rect(q[0], q[1], q[2], q[3]);
-                pass.draw(0..self.vertex_count, 0..1);
-            }
-        }
-        copy_texture(&mut enc, &self.ids, &self.readback, self.row_bytes);
-        gpu.queue.submit([enc.finish()]);
-        let bytes = gpu.read_buffer(&self.readback)?;
+        let vertices = (&self.vertices, self.vertex_count);
+        let bytes = crate::gpu::draw_and_read(
+            gpu,
+            "hemicube",
+            (&self.ids_view, wgpu::Color::TRANSPARENT),
+            (&self.depth_view, 0.0),
+            (&self.ids, &self.readback, self.row_bytes),
+            |pass| {
+                pass.set_pipeline(&self.pipeline);
+                crate::gpu::draw_tiles(pass, &self.bind_group, vertices, &rects, VIEW_STRIDE);
+            },
+        )?;
         Ok(bytemuck::cast_slice(&bytes).to_vec())
     }
 }

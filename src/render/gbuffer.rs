@@ -5,7 +5,7 @@
 
 use super::pass::{Frame, Pass, PassConfig};
 use crate::gpu::layout::*;
-use crate::gpu::scene::material_layout;
+use crate::gpu::scene::raster_layout;
 use crate::gpu::{
     BindGroupCache, Gpu, GpuError, Kernel, Res, image_pass, position_pipeline, texture_2d,
 };
@@ -65,16 +65,7 @@ pub struct GBufferPass {
 impl Pass for GBufferPass {
     fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
         let module = gpu.shader("gbuffer raster", RASTER_SOURCE)?;
-        let bgl = gpu
-            .device
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("gbuffer raster"),
-                entries: &[
-                    &[uniform(0, false, S::VERTEX)][..],
-                    &material_layout(1, S::VERTEX_FRAGMENT, S::FRAGMENT)[..],
-                ]
-                .concat(),
-            });
+        let bgl = raster_layout(gpu, "gbuffer raster", uniform(0, false, S::VERTEX), true);
         let raster = position_pipeline(
             gpu,
             "gbuffer raster",

@@ -14,9 +14,10 @@
 //! was replaced, and cannot forget to.
 //!
 //! ## Adding a pass
-//! 1. `src/render/NAME.rs`: a struct with `impl Pass`, its pipeline made
-//!    with `crate::gpu::compute_pipeline_with(gpu, …, (&[c.lookup], &own), …)`
-//!    if it reads the lookup set (its own bindings are then group 1);
+//! 1. `src/render/NAME.rs`: a struct with `impl Pass`, its compute work a
+//!    `crate::gpu::Kernel::new(gpu, "NAME", SOURCE, (&[c.lookup], &own), …)`
+//!    if it reads the lookup set (its own bindings, `slots(&[…])`, are then
+//!    group 1; `(&[], &own)` otherwise);
 //! 2. `shaders/NAME.wgsl`: its entry point and its `@group(1)` bindings,
 //!    composed after [`super::lookup::PRELUDE`] if it reads the lookup set;
 //! 3. `src/render/mod.rs`: `pub mod NAME;`, the field, its `new` in

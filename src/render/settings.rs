@@ -352,63 +352,31 @@ mod tests {
     #[test]
     fn changes_say_what_each_setting_needs() {
         let old = Settings::default();
-        let c = |s: Settings| s.changes(&old);
-        assert_eq!(c(old.clone()), Changes::default());
-        // Kept history: the clamp and the shadow resolutions.
-        for s in [
-            Settings {
-                clamp: 10.0,
-                ..old.clone()
-            },
-            Settings {
-                vpl_shadow_res: 128,
-                ..old.clone()
-            },
-            Settings {
-                paths: Some(4 * old.vpls),
-                ..old.clone()
-            },
-        ] {
-            assert_eq!(c(s), Changes::default());
-        }
-        let size = c(Settings {
-            width: 64,
-            ..old.clone()
-        });
+        let c = |edit: fn(&mut Settings)| {
+            let mut s = old.clone();
+            edit(&mut s);
+            s.changes(&old)
+        };
+        assert_eq!(c(|_| ()), Changes::default());
+        // Kept history: the clamp, the shadow resolutions, the explicit
+        // default path count.
+        assert_eq!(c(|s| s.clamp = 10.0), Changes::default());
+        assert_eq!(c(|s| s.vpl_shadow_res = 128), Changes::default());
+        assert_eq!(c(|s| s.paths = Some(4 * s.vpls)), Changes::default());
+        let size = c(|s| s.width = 64);
         assert!(size.resize && size.reset && !size.gather);
-        let seed = c(Settings {
-            seed: 3,
-            ..old.clone()
-        });
+        let seed = c(|s| s.seed = 3);
         assert!(seed.sampler && seed.reset && !seed.resize);
-        let edges = c(Settings {
-            exact_edges: false,
-            ..old.clone()
-        });
+        let edges = c(|s| s.exact_edges = false);
         assert!(edges.gather && edges.reset);
-        for s in [
-            Settings {
-                vpls: 64,
-                ..old.clone()
-            },
-            Settings {
-                interleave: 1,
-                ..old.clone()
-            },
-            Settings {
-                compensate: false,
-                ..old.clone()
-            },
-            Settings {
-                visibility: Visibility::Ism,
-                ..old.clone()
-            },
-            Settings {
-                accumulate: true,
-                ..old.clone()
-            },
+        for edit in [
+            (|s: &mut Settings| s.vpls = 64) as fn(&mut Settings),
+            |s| s.interleave = 1,
+            |s| s.compensate = false,
+            |s| s.visibility = Visibility::Ism,
+            |s| s.accumulate = true,
         ] {
-            let ch = c(s);
+            let ch = c(edit);
             assert!(ch.reset && !ch.gather && !ch.resize && !ch.sampler);
         }
     }

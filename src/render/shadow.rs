@@ -22,8 +22,8 @@
 use super::pass::{Frame, Pass, PassConfig};
 use crate::gpu::layout::*;
 use crate::gpu::projection::{frustum_reversed, look_to, orthographic_reversed};
-use crate::gpu::scene::material_layout;
-use crate::gpu::{BindGroupCache, Gpu, GpuError, Res, position_pipeline, texture_2d};
+use crate::gpu::scene::raster_layout;
+use crate::gpu::{BindGroupCache, Gpu, GpuError, Res, draw_tiles, position_pipeline, texture_2d};
 use crate::scene::{WorldLight, WorldLightKind};
 use crate::vpl::VplFrame;
 use glam::{Mat4, Vec3};
@@ -129,18 +129,9 @@ impl Pass for ShadowPass {
     fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
         let scene = c.scene;
         let module = gpu.shader("shadow", SOURCE)?;
-        let bgl = gpu
-            .device
-            .create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-                label: Some("shadow"),
-                // The materials only where the scene is alpha-tested: the
-                // opaque pipeline binds what it did before masks existed.
-                entries: &[
-                    &[uniform(0, true, S::VERTEX)][..],
-                    &material_layout(1, S::VERTEX_FRAGMENT, S::FRAGMENT)[..],
-                ]
-                .concat()[..if scene.masked { 5 } else { 2 }],
-            });
+        // The materials only where the scene is alpha-tested: the opaque
+        // pipeline binds what it did before masks existed.
+        let bgl = raster_layout(gpu, "shadow", uniform(0, true, S::VERTEX), scene.masked);
         // Reversed Z: nearer is larger.
         let pipeline = position_pipeline(
             gpu,
@@ -206,13 +197,8 @@ impl Pass for ShadowPass {
         let n = if scene.masked { 5 } else { 2 };
         let bind_group = self.bind_group.get(f.gpu, "shadow", &self.bgl, &res[..n]);
         pass.set_pipeline(&self.pipeline);
-        pass.set_vertex_buffer(0, scene.vertices.slice(..));
-        for (i, r) in self.rects.iter().enumerate() {
-            pass.set_bind_group(0, bind_group, &[(i as u64 * VIEW_STRIDE) as u32]);
-            pass.set_viewport(r[0] as f32, r[1] as f32, r[2] as f32, r[3] as f32, 0.0, 1.0);
-            pass.set_scissor_rect(r[0], r[1], r[2], r[3]);
-            pass.draw(0..scene.triangle_count * 3, 0..1);
-        }
+        let vertices = (&scene.vertices, scene.triangle_count * 3);
+        draw_tiles(&mut pass, bind_group, vertices, &self.rects, VIEW_STRIDE);
     }
 }
 

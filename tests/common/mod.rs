@@ -1,8 +1,9 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+use bounce::frame::Frame;
 use bounce::render::{Renderer, Settings};
-use bounce::scene::{Scene, World, load_bytes};
+use bounce::scene::{Camera, Scene, World, load_bytes};
 use bounce::trace::Bvh;
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard};
@@ -41,14 +42,24 @@ pub fn renderer(scene: &Scene, world: &World, s: Settings) -> Renderer {
     Renderer::new(gpu(), scene, world, s).expect("renderer")
 }
 
+/// The last of `n` frames of `r` seen from `cam` (the running mean when
+/// accumulating).
+pub fn last_frame(r: &mut Renderer, world: &World, cam: &Camera, n: u32) -> Frame {
+    let mut img = None;
+    for _ in 0..n {
+        img = Some(r.render(world, cam).unwrap().image);
+    }
+    img.expect("at least one frame")
+}
+
+/// The first frame of a new renderer for `scene`, seen from `cam`.
+pub fn one_frame(scene: &Scene, world: &World, cam: &Camera, s: Settings) -> Frame {
+    last_frame(&mut renderer(scene, world, s), world, cam, 1)
+}
+
 /// The reference image of `scene` at t = 0 from its first camera,
 /// `w`×`h` at `spp`, box-filtered, seeded.
-pub fn reference_image(
-    scene: &Scene,
-    (width, height): (u32, u32),
-    spp: u32,
-    seed: u64,
-) -> bounce::frame::Frame {
+pub fn reference_image(scene: &Scene, (width, height): (u32, u32), spp: u32, seed: u64) -> Frame {
     let (w, bvh) = world_and_bvh(scene, 0.0);
     let s = bounce::reference::Settings {
         width,
@@ -61,8 +72,16 @@ pub fn reference_image(
 }
 
 /// [`reference_image`], `size`².
-pub fn reference_square(scene: &Scene, size: u32, spp: u32, seed: u64) -> bounce::frame::Frame {
+pub fn reference_square(scene: &Scene, size: u32, spp: u32, seed: u64) -> Frame {
     reference_image(scene, (size, size), spp, seed)
+}
+
+/// A built-in scene, its world at t = 0 and its first camera.
+pub fn at_rest(name: &str) -> (Scene, World, Camera) {
+    let scene = bounce::scene::open(name).unwrap();
+    let world = scene.world(0.0);
+    let cam = world.camera(None);
+    (scene, world, cam)
 }
 
 /// Loads glTF text made in a test.
