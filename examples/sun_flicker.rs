@@ -16,15 +16,7 @@ fn courtyard() -> String {
     let mut b = Builder::default();
     let m = b.material("plaster", Vec3::splat(0.7), Vec3::ZERO);
     let c = Vec3::new;
-    b.quad(
-        [
-            c(-2., 0., -2.),
-            c(2., 0., -2.),
-            c(2., 0., 2.),
-            c(-2., 0., 2.),
-        ],
-        c(0., 1., 0.),
-    );
+    b.square(2.0, 0.0, c(0., 1., 0.));
     b.quad(
         [
             c(-2., 0., -2.),

@@ -225,15 +225,7 @@ fn checker_scene() -> String {
     let mut b = Builder::default();
     let floor = b.material("floor", Vec3::splat(0.5), Vec3::ZERO);
     let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
-    b.quad(
-        [
-            c(-3., 0., -3.),
-            c(3., 0., -3.),
-            c(3., 0., 3.),
-            c(-3., 0., 3.),
-        ],
-        c(0., 1., 0.),
-    );
+    b.square(3.0, 0.0, c(0., 1., 0.));
     let floor_mesh = b.finish_mesh(floor);
     let img = image::RgbaImage::from_fn(8, 8, |x, y| {
         let a = if (x + y) % 2 == 0 { 255 } else { 0 };

@@ -23,6 +23,26 @@ fn pool(name_or_text: &str, paths: usize, seed: u64) -> (bounce::scene::World, P
     (w, p)
 }
 
+/// `s` asked for `n` VPLs (at `frame`) from a pool of `paths` paths (seeded)
+/// that holds fewer: `n` VPLs (with repeats), every weight finite and
+/// positive.
+fn more_than_the_pool(
+    s: &mut dyn bounce::vpl::VplSampler,
+    (paths, seed): (usize, u64),
+    n: usize,
+    frame: u64,
+) {
+    let (_, p) = pool("cornell_box", paths, seed);
+    let imp = vec![1.0; p.candidates.len()];
+    let (chosen, _) = s.select(&p, &imp, n, frame, &|_| true);
+    assert_eq!(chosen.len(), n);
+    assert!(
+        chosen
+            .iter()
+            .all(|c| c.weight.is_finite() && c.weight > 0.0)
+    );
+}
+
 #[test]
 fn photon_paths_are_fixed_per_seed() {
     let (_, a) = pool("cornell_box", 500, 1);
@@ -172,15 +192,7 @@ fn empty_and_small_pools() {
     let mut s = vpl::make_sampler(SamplerKind::Cdf, 1, 0.1);
     assert!(s.select(&p, &[], 16, 0, &|_| true).0.is_empty());
     // N larger than the pool: N VPLs (with repeats), weights still unbiased.
-    let (_, p) = pool("cornell_box", 2, 7);
-    let imp = vec![1.0; p.candidates.len()];
-    let (chosen, _) = s.select(&p, &imp, 50, 0, &|_| true);
-    assert_eq!(chosen.len(), 50);
-    assert!(
-        chosen
-            .iter()
-            .all(|c| c.weight.is_finite() && c.weight > 0.0)
-    );
+    more_than_the_pool(s.as_mut(), (2, 7), 50, 0);
 }
 
 /// The MH sampler on a static pool: chains mostly stay (that is the point),
@@ -260,15 +272,7 @@ fn mh_hard_cases() {
     assert_eq!(chosen.len(), 32);
     assert!(chosen.iter().all(|c| c.weight.is_finite()));
     // N larger than the pool.
-    let (_, small) = pool("cornell_box", 3, 9);
-    let imp = vec![1.0; small.candidates.len()];
-    let (chosen, _) = s.select(&small, &imp, 100, 2, &|_| true);
-    assert_eq!(chosen.len(), 100);
-    assert!(
-        chosen
-            .iter()
-            .all(|c| c.weight.is_finite() && c.weight > 0.0)
-    );
+    more_than_the_pool(s.as_mut(), (3, 9), 100, 2);
     // Candidates that light no view point are left at once: every chain
     // proposes, so most leave within a frame.
     s.reset();

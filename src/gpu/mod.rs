@@ -530,9 +530,8 @@ pub fn bind_group(
 
 /// A raster pipeline over the scene's position-only vertex buffer with a
 /// depth test (`compare`, no depth bias), one bind group layout, and an
-/// optional colour target (entry
-/// points `vs` and, with a target, `fs`; with `masked`, `vs_masked` and
-/// `fs_masked`, the alpha-testing pair).
+/// optional colour target (entry points `vs` and, with a target, `fs`;
+/// with `masked`, `vs_masked` and `fs_masked`, the alpha-testing pair).
 pub fn position_pipeline(
     gpu: &Gpu,
     label: &str,
@@ -540,6 +539,40 @@ pub fn position_pipeline(
     bgl: &wgpu::BindGroupLayout,
     depth: wgpu::TextureFormat,
     compare: wgpu::CompareFunction,
+    color: Option<wgpu::TextureFormat>,
+) -> wgpu::RenderPipeline {
+    let entries = if masked {
+        ("vs_masked", "fs_masked")
+    } else {
+        ("vs", "fs")
+    };
+    let vertices = wgpu::VertexBufferLayout {
+        array_stride: 12,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &wgpu::vertex_attr_array![0 => Float32x3],
+    };
+    raster_pipeline(
+        gpu,
+        label,
+        (module, entries),
+        bgl,
+        vertices,
+        (depth, compare),
+        color,
+    )
+}
+
+/// A raster pipeline without culling: `vertices` into entry point
+/// `entries.0`, a depth test (`compare`, no depth bias, depth written), one
+/// bind group layout, and with a colour target the fragment entry
+/// `entries.1` writing it unblended.
+pub fn raster_pipeline(
+    gpu: &Gpu,
+    label: &str,
+    (module, (vs, fs)): (&wgpu::ShaderModule, (&str, &str)),
+    bgl: &wgpu::BindGroupLayout,
+    vertices: wgpu::VertexBufferLayout<'_>,
+    (depth, compare): (wgpu::TextureFormat, wgpu::CompareFunction),
     color: Option<wgpu::TextureFormat>,
 ) -> wgpu::RenderPipeline {
     let layout = gpu
@@ -560,13 +593,9 @@ pub fn position_pipeline(
             layout: Some(&layout),
             vertex: wgpu::VertexState {
                 module,
-                entry_point: Some(if masked { "vs_masked" } else { "vs" }),
+                entry_point: Some(vs),
                 compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: 12,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &wgpu::vertex_attr_array![0 => Float32x3],
-                })],
+                buffers: &[Some(vertices)],
             },
             primitive: wgpu::PrimitiveState {
                 cull_mode: None,
@@ -582,7 +611,7 @@ pub fn position_pipeline(
             multisample: Default::default(),
             fragment: color.map(|_| wgpu::FragmentState {
                 module,
-                entry_point: Some(if masked { "fs_masked" } else { "fs" }),
+                entry_point: Some(fs),
                 compilation_options: Default::default(),
                 targets: &targets,
             }),

@@ -127,56 +127,26 @@ impl Display {
                 label: Some("radiosity display"),
                 entries: &entries,
             });
-        let layout = gpu
-            .device
-            .create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("radiosity display"),
-                bind_group_layouts: &[Some(&bgl)],
-                immediate_size: 0,
-            });
-        let pipeline = gpu
-            .device
-            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some("radiosity display"),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &module,
-                    entry_point: Some("vs_display"),
-                    compilation_options: Default::default(),
-                    buffers: &[Some(wgpu::VertexBufferLayout {
-                        array_stride: DISPLAY_VERTEX_SIZE as u64,
-                        step_mode: wgpu::VertexStepMode::Vertex,
-                        attributes: &wgpu::vertex_attr_array![
-                            0 => Float32x3, 1 => Uint32, 2 => Float32x2,
-                            3 => Float32x3, 4 => Float32x3, 5 => Float32x3
-                        ],
-                    })],
-                },
-                primitive: wgpu::PrimitiveState {
-                    cull_mode: None,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: wgpu::TextureFormat::Depth32Float,
-                    depth_write_enabled: Some(true),
-                    depth_compare: Some(wgpu::CompareFunction::Less),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module: &module,
-                    entry_point: Some("fs_display"),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            });
+        let layout = wgpu::VertexBufferLayout {
+            array_stride: DISPLAY_VERTEX_SIZE as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &wgpu::vertex_attr_array![
+                0 => Float32x3, 1 => Uint32, 2 => Float32x2,
+                3 => Float32x3, 4 => Float32x3, 5 => Float32x3
+            ],
+        };
+        let pipeline = crate::gpu::raster_pipeline(
+            gpu,
+            "radiosity display",
+            (&module, ("vs_display", "fs_display")),
+            &bgl,
+            layout,
+            (
+                wgpu::TextureFormat::Depth32Float,
+                wgpu::CompareFunction::Less,
+            ),
+            Some(FORMAT),
+        );
         let incident: Vec<Vec3> = solved
             .solution
             .incident

@@ -384,65 +384,25 @@ mod tests {
     #[test]
     fn defaults_are_valid_and_every_range_is_checked() {
         assert_eq!(Settings::default().validate(), Ok(()));
-        let bad = [
-            Settings {
-                vpls: 0,
-                ..Default::default()
-            },
-            Settings {
-                vpls: 1 << 20,
-                ..Default::default()
-            },
-            Settings {
-                paths: Some(0),
-                ..Default::default()
-            },
-            Settings {
-                paths: Some(1_000_000_000),
-                ..Default::default()
-            },
-            Settings {
-                vpl_shadow_res: 2,
-                ..Default::default()
-            },
-            Settings {
-                light_shadow_res: 1 << 20,
-                ..Default::default()
-            },
-            Settings {
-                view_points: 0,
-                ..Default::default()
-            },
-            Settings {
-                normal_offset: f32::NAN,
-                ..Default::default()
-            },
-            Settings {
-                clamp: f32::INFINITY,
-                ..Default::default()
-            },
-            Settings {
-                clamp: -1.0,
-                ..Default::default()
-            },
-            Settings {
-                mh_rate: f64::NAN,
-                ..Default::default()
-            },
-            Settings {
-                width: 0,
-                ..Default::default()
-            },
-            Settings {
-                interleave: 5,
-                ..Default::default()
-            },
-            Settings {
-                interleave: 0,
-                ..Default::default()
-            },
+        let bad: [fn(&mut Settings); 14] = [
+            |s| s.vpls = 0,
+            |s| s.vpls = 1 << 20,
+            |s| s.paths = Some(0),
+            |s| s.paths = Some(1_000_000_000),
+            |s| s.vpl_shadow_res = 2,
+            |s| s.light_shadow_res = 1 << 20,
+            |s| s.view_points = 0,
+            |s| s.normal_offset = f32::NAN,
+            |s| s.clamp = f32::INFINITY,
+            |s| s.clamp = -1.0,
+            |s| s.mh_rate = f64::NAN,
+            |s| s.width = 0,
+            |s| s.interleave = 5,
+            |s| s.interleave = 0,
         ];
-        for s in bad {
+        for edit in bad {
+            let mut s = Settings::default();
+            edit(&mut s);
             assert!(s.validate().is_err(), "{s:?} passed");
         }
     }
