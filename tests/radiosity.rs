@@ -117,32 +117,10 @@ fn hemicube_form_factors_match_analytic_values() {
         eprintln!("{name}: {got:.5} vs {want}");
         (got - want).abs()
     };
-    let (z0, z1) = (0.0, 1.0);
-    let [parallel, perpendicular] = [
-        (
-            [
-                [0.0, 0.0, z1],
-                [1.0, 0.0, z1],
-                [1.0, 1.0, z1],
-                [0.0, 1.0, z1],
-            ],
-            [0.5, 0.5, 0.0],
-            0.199_82,
-            "parallel",
-        ),
-        (
-            [
-                [0.0, 0.0, z0],
-                [1.0, 0.0, z0],
-                [1.0, 0.0, z1],
-                [0.0, 0.0, z1],
-            ],
-            [0.5, 0.5, 0.5],
-            0.200_04,
-            "perpendicular",
-        ),
-    ]
-    .map(|(corners, towards, want, name)| square(corners, towards, want, name));
+    const PARALLEL: [[f32; 3]; 4] = [[0., 0., 1.], [1., 0., 1.], [1., 1., 1.], [0., 1., 1.]];
+    const PERPENDICULAR: [[f32; 3]; 4] = [[0., 0., 0.], [1., 0., 0.], [1., 0., 1.], [0., 0., 1.]];
+    let parallel = square(PARALLEL, [0.5, 0.5, 0.0], 0.199_82, "parallel");
+    let perpendicular = square(PERPENDICULAR, [0.5, 0.5, 0.5], 0.200_04, "perpendicular");
     // All three measured before any assertion, so a mutation shows in each.
     assert!(
         disc < 0.002 && parallel < 0.002 && perpendicular < 0.002,

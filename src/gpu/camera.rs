@@ -5,19 +5,17 @@ use super::projection;
 use crate::scene::{Camera, Sky};
 use glam::{Mat4, Vec2, Vec3};
 
-/// Must match `Camera` in `shaders/common.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct CameraU {
-    view_proj: [f32; 16],
-    position: [f32; 4],
-    size: [f32; 4],
-    inv_view_proj: [f32; 16],
-    sky_zenith: [f32; 4],
-    sky_horizon: [f32; 4],
+crate::gpu_struct! {
+    /// Must match `Camera` in `shaders/common.wgsl`.
+    pub struct CameraU [pub CAMERA_SIZE = 192] {
+        view_proj: [f32; 16],
+        position: [f32; 4],
+        size: [f32; 4],
+        inv_view_proj: [f32; 16],
+        sky_zenith: [f32; 4],
+        sky_horizon: [f32; 4],
+    }
 }
-pub const CAMERA_SIZE: usize = 192;
-const _: () = assert!(std::mem::size_of::<CameraU>() == CAMERA_SIZE);
 
 /// The camera uniform for an image of `(w, h)` pixels, its projection
 /// shifted by `jitter` pixels.

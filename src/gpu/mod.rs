@@ -6,6 +6,38 @@
 //! bounce runs on lavapipe (Mesa's software Vulkan, "llvmpipe"), on the GL
 //! fallback and on real GPUs. Optional features are detected, never assumed.
 
+/// A struct mirrored in WGSL: `#[repr(C)]`, `Pod`, with its size in bytes
+/// as a constant that the compiler checks against the struct (and
+/// `tests/shaders.rs` against naga's layout of its WGSL twin, through
+/// `render::LAYOUTS`):
+///
+/// ```ignore
+/// gpu_struct! {
+///     /// Must match `Light` in `shaders/common.wgsl`.
+///     pub struct GpuLight [pub LIGHT_SIZE = 64] {
+///         position: [f32; 4],
+///     }
+/// }
+/// ```
+#[macro_export]
+macro_rules! gpu_struct {
+    (
+        $(#[$m:meta])*
+        $vis:vis struct $name:ident [$svis:vis $size:ident = $bytes:expr] {
+            $($(#[$fm:meta])* $fvis:vis $field:ident: $ty:ty),* $(,)?
+        }
+    ) => {
+        $(#[$m])*
+        #[repr(C)]
+        #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+        $vis struct $name {
+            $($(#[$fm])* $fvis $field: $ty),*
+        }
+        $svis const $size: usize = $bytes;
+        const _: () = assert!(::std::mem::size_of::<$name>() == $size);
+    };
+}
+
 pub mod camera;
 pub mod projection;
 pub mod scene;
@@ -323,6 +355,9 @@ pub fn slots(kinds: &[Slot]) -> Vec<wgpu::BindGroupLayoutEntry> {
         .collect()
 }
 
+/// The entry point of a one-kernel module.
+pub const MAIN: &[&str] = &["main"];
+
 /// A compute kernel: the pipelines of one module's entry points on the
 /// same layouts (the `shared` groups first, then its own), and the caches
 /// of the bind groups of its own group.
@@ -334,25 +369,14 @@ pub struct Kernel {
 }
 
 impl Kernel {
-    /// The kernel of `source`'s entry `main`.
+    /// The kernel of `source`'s entry points (`MAIN`, or several: see
+    /// [`bind_entries`](Self::bind_entries)).
     pub fn new(
         gpu: &Gpu,
         label: &'static str,
-        source: &str,
+        (source, entry_points): (&str, &[&str]),
         groups: (&[&wgpu::BindGroupLayout], &[wgpu::BindGroupLayoutEntry]),
         constants: &[(&str, f64)],
-    ) -> Result<Self, GpuError> {
-        Self::with_entries(gpu, label, source, groups, constants, &["main"])
-    }
-
-    /// The kernel of several entry points.
-    pub fn with_entries(
-        gpu: &Gpu,
-        label: &'static str,
-        source: &str,
-        groups: (&[&wgpu::BindGroupLayout], &[wgpu::BindGroupLayoutEntry]),
-        constants: &[(&str, f64)],
-        entry_points: &[&str],
     ) -> Result<Self, GpuError> {
         let (pipelines, layout) =
             compute_pipelines(gpu, label, source, groups, constants, entry_points)?;
@@ -387,7 +411,7 @@ impl Kernel {
     }
 
     /// Every entry point's pipeline (in the order given to
-    /// [`with_entries`](Self::with_entries)) and the `n`-th bind group.
+    /// [`new`](Self::new)) and the `n`-th bind group.
     pub fn bind_entries(
         &mut self,
         gpu: &Gpu,

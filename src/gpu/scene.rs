@@ -10,16 +10,14 @@ use glam::{Vec2, Vec4};
 /// Layer size of the texture array; larger textures are resampled down.
 pub const MAX_TEXTURE_SIZE: u32 = 1024;
 
-/// Must match `Material` in `shaders/material.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct GpuMaterial {
-    albedo: [f32; 4],
-    emission: [f32; 4],
-    tex: [i32; 4],
+crate::gpu_struct! {
+    /// Must match `Material` in `shaders/material.wgsl`.
+    struct GpuMaterial [pub MATERIAL_SIZE = 48] {
+        albedo: [f32; 4],
+        emission: [f32; 4],
+        tex: [i32; 4],
+    }
 }
-pub const MATERIAL_SIZE: usize = 48;
-const _: () = assert!(std::mem::size_of::<GpuMaterial>() == MATERIAL_SIZE);
 
 /// vec4s per triangle in [`GpuScene::triangles`]. Must match `TRI_STRIDE`
 /// in `shaders/common.wgsl`.

@@ -24,20 +24,18 @@ pub const SOURCE: &str = concat!(
     include_str!("../../shaders/radiosity_display.wgsl")
 );
 
-/// Must match `DisplayVertex` in `shaders/radiosity_display.wgsl` (vertex
-/// attributes 0–5).
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct DisplayVertex {
-    pos: [f32; 3],
-    material: u32,
-    uv: [f32; 2],
-    color: [f32; 3],
-    front: [f32; 3],
-    back: [f32; 3],
+crate::gpu_struct! {
+    /// Must match `DisplayVertex` in `shaders/radiosity_display.wgsl` (vertex
+    /// attributes 0–5).
+    struct DisplayVertex [DISPLAY_VERTEX_SIZE = 60] {
+        pos: [f32; 3],
+        material: u32,
+        uv: [f32; 2],
+        color: [f32; 3],
+        front: [f32; 3],
+        back: [f32; 3],
+    }
 }
-const DISPLAY_VERTEX_SIZE: usize = 60;
-const _: () = assert!(std::mem::size_of::<DisplayVertex>() == DISPLAY_VERTEX_SIZE);
 
 const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 

@@ -30,17 +30,15 @@ use wgpu::ShaderStages as S;
 
 pub const SOURCE: &str = include_str!("../../shaders/radiosity.wgsl");
 const VIEW_STRIDE: u64 = 256;
-/// Must match `HemicubeView` in `shaders/radiosity.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct GpuView {
-    view_proj: [f32; 16],
-    /// x: the shooter's own leaf (u32::MAX: none).
-    skip: [u32; 4],
-    pad: [[f32; 4]; 11],
+crate::gpu_struct! {
+    /// Must match `HemicubeView` in `shaders/radiosity.wgsl`.
+    struct GpuView [pub VIEW_SIZE = VIEW_STRIDE as usize] {
+        view_proj: [f32; 16],
+        /// x: the shooter's own leaf (u32::MAX: none).
+        skip: [u32; 4],
+        pad: [[f32; 4]; 11],
+    }
 }
-pub const VIEW_SIZE: usize = VIEW_STRIDE as usize;
-const _: () = assert!(std::mem::size_of::<GpuView>() == VIEW_SIZE);
 
 /// The side faces start this far (tan of the elevation) above the
 /// shooter's plane: geometry in that plane, its own surface and coplanar

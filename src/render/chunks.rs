@@ -26,16 +26,17 @@ pub const fn chunk_size(chunk: usize) -> usize {
     HEADER_SIZE + chunk * VPL_SIZE
 }
 
-/// GPU layout of one VPL. Must match `Vpl` in `shaders/indirect.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct GpuVpl {
-    pub position: [f32; 4],
-    pub normal: [f32; 4],
-    pub tangent: [f32; 4],
-    pub bitangent: [f32; 4],
-    pub power: [f32; 4],
-    pub tiles: [[f32; 4]; 3],
+crate::gpu_struct! {
+    /// GPU layout of one VPL. Must match `Vpl` in `shaders/indirect.wgsl`.
+    #[derive(Default)]
+    pub struct GpuVpl [pub VPL_SIZE = 128] {
+        pub position: [f32; 4],
+        pub normal: [f32; 4],
+        pub tangent: [f32; 4],
+        pub bitangent: [f32; 4],
+        pub power: [f32; 4],
+        pub tiles: [[f32; 4]; 3],
+    }
 }
 
 /// Where a VPL's shadows come from.
@@ -70,22 +71,17 @@ impl GpuVpl {
     }
 }
 
-pub const VPL_SIZE: usize = 128;
-const _: () = assert!(std::mem::size_of::<GpuVpl>() == VPL_SIZE);
-
-/// Must match the fields of `Chunk` before `vpls` in `shaders/indirect.wgsl`;
-/// one VPL slot wide, so that the VPLs stay 128-byte aligned.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct ChunkHeader {
-    header: [u32; 4],
-    face_uv: [f32; 4],
-    view: [f32; 4],
-    ism: [f32; 4],
-    pad: [[f32; 4]; 4],
+crate::gpu_struct! {
+    /// Must match the fields of `Chunk` before `vpls` in `shaders/indirect.wgsl`;
+    /// one VPL slot wide, so that the VPLs stay 128-byte aligned.
+    struct ChunkHeader [HEADER_SIZE = VPL_SIZE] {
+        header: [u32; 4],
+        face_uv: [f32; 4],
+        view: [f32; 4],
+        ism: [f32; 4],
+        pad: [[f32; 4]; 4],
+    }
 }
-const HEADER_SIZE: usize = VPL_SIZE;
-const _: () = assert!(std::mem::size_of::<ChunkHeader>() == HEADER_SIZE);
 
 /// What every chunk's header tells the lookups (`Chunk` in
 /// `shaders/indirect.wgsl`; made by `prepare::chunk_lookups`).

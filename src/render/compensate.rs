@@ -36,7 +36,7 @@ use super::indirect::{Gather, GatherGroup};
 use super::pass::{Frame, Pass, PassConfig};
 use super::plan::COMPENSATION_STEPS_ACCUMULATING;
 use super::targets::GPIXEL_SIZE;
-use crate::gpu::{Gpu, GpuError, Kernel, Res, Slot, image_pass, slots};
+use crate::gpu::{Gpu, GpuError, Kernel, MAIN, Res, Slot, image_pass, slots};
 use crate::scene::World;
 
 pub const SOURCE: &str = concat!(
@@ -61,17 +61,16 @@ const RADIANCE: bool = false;
 /// Steps' uniform slots: at most this many reflected bounces.
 const STEPS_MAX: u32 = COMPENSATION_STEPS_ACCUMULATING;
 
-/// Must match `Compensation` in `shaders/compensate.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
-struct CompensationU {
-    /// step, 1 if it traces, seed, emitter count
-    step: [u32; 4],
-    /// the rays' reach 1/√g_max, how far rays start off surfaces
-    reach: [f32; 4],
+crate::gpu_struct! {
+    /// Must match `Compensation` in `shaders/compensate.wgsl`.
+    #[derive(Default)]
+    struct CompensationU [pub UNIFORM_SIZE = 32] {
+        /// step, 1 if it traces, seed, emitter count
+        step: [u32; 4],
+        /// the rays' reach 1/√g_max, how far rays start off surfaces
+        reach: [f32; 4],
+    }
 }
-pub const UNIFORM_SIZE: usize = 32;
-const _: () = assert!(std::mem::size_of::<CompensationU>() == UNIFORM_SIZE);
 /// One step's uniform slot (the dynamic-offset alignment).
 const SLOT: u64 = 256;
 
@@ -123,7 +122,13 @@ impl Pass for CompensatePass {
         let own = slots(&[Read, Dynamic, Read, Write, Write, Read]);
         let radiance = [("RADIANCE", if RADIANCE { 1.0 } else { 0.0 })];
         Ok(Self {
-            step: Kernel::new(gpu, "compensate", SOURCE, (&[c.lookup], &own), &radiance)?,
+            step: Kernel::new(
+                gpu,
+                "compensate",
+                (SOURCE, MAIN),
+                (&[c.lookup], &own),
+                &radiance,
+            )?,
             gather: Gather::new(gpu, c, false, false)?,
             uniforms: gpu.buffer(
                 "compensation steps",

@@ -2,7 +2,7 @@
 //! through its own shadow views.
 
 use super::pass::{Frame, Pass, PassConfig};
-use crate::gpu::{Gpu, GpuError, Kernel, Res, Slot, image_pass, slots};
+use crate::gpu::{Gpu, GpuError, Kernel, MAIN, Res, Slot, image_pass, slots};
 
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
@@ -20,7 +20,7 @@ impl Pass for DirectPass {
         Ok(Self(Kernel::new(
             gpu,
             "direct",
-            SOURCE,
+            (SOURCE, MAIN),
             (&[c.lookup], &own),
             &[],
         )?))

@@ -14,7 +14,7 @@
 //! pass is not run.
 
 use super::pass::{Frame, Pass, PassConfig};
-use crate::gpu::{Gpu, GpuError, Kernel, Res, Slot, image_pass, slots};
+use crate::gpu::{Gpu, GpuError, Kernel, MAIN, Res, Slot, image_pass, slots};
 
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
@@ -36,7 +36,7 @@ impl Pass for EdgesPass {
         Ok(Self(Kernel::new(
             gpu,
             "edges",
-            SOURCE,
+            (SOURCE, MAIN),
             (&[c.lookup], &own),
             &chunk,
         )?))

@@ -24,7 +24,7 @@
 //! after 64 frames in `interleaved_vpls_converge_to_the_reference`.)
 
 use super::pass::{Frame, Pass, PassConfig};
-use crate::gpu::{Gpu, GpuError, Kernel, Res, Slot, slots};
+use crate::gpu::{Gpu, GpuError, Kernel, MAIN, Res, Slot, slots};
 
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
@@ -46,7 +46,7 @@ impl Pass for FilterPass {
         let kernel = |label, compose: bool| {
             let flag = if compose { 1.0 } else { 0.0 };
             let constants = [("COMPOSE", flag), ("VERTICAL", flag)];
-            Kernel::new(gpu, label, SOURCE, (&[], &own), &constants)
+            Kernel::new(gpu, label, (SOURCE, MAIN), (&[], &own), &constants)
         };
         Ok(Self {
             horizontal: kernel("filter", false)?,

@@ -7,7 +7,7 @@ use super::pass::{Frame, Pass, PassConfig};
 use crate::gpu::layout::*;
 use crate::gpu::scene::raster_layout;
 use crate::gpu::{
-    BindGroupCache, Gpu, GpuError, Kernel, Res, image_pass, position_pipeline, texture_2d,
+    BindGroupCache, Gpu, GpuError, Kernel, MAIN, Res, image_pass, position_pipeline, texture_2d,
 };
 use wgpu::ShaderStages as S;
 
@@ -78,7 +78,7 @@ impl Pass for GBufferPass {
         let resolve = Kernel::new(
             gpu,
             "gbuffer resolve",
-            RESOLVE_SOURCE,
+            (RESOLVE_SOURCE, MAIN),
             (
                 &[],
                 &[

@@ -5,7 +5,7 @@
 
 use super::pass::{Frame, Pass, PassConfig};
 use super::targets::GPIXEL_SIZE;
-use crate::gpu::{Gpu, GpuError, Kernel, Res, Slot, image_pass, slots};
+use crate::gpu::{Gpu, GpuError, Kernel, MAIN, Res, Slot, image_pass, slots};
 
 pub const SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
@@ -81,7 +81,13 @@ impl Gather {
             ("DEINTERLEAVED", flag(deinterleaved)),
         ];
         let source = source(c.chunk)?;
-        let kernel = Kernel::new(gpu, "indirect", &source, (&[c.lookup], &own), &constants)?;
+        let kernel = Kernel::new(
+            gpu,
+            "indirect",
+            (&source, MAIN),
+            (&[c.lookup], &own),
+            &constants,
+        )?;
         Ok(Self(kernel))
     }
 
@@ -118,7 +124,7 @@ impl Pass for IndirectPass {
         let split = if s.deinterleave {
             let own = slots(&[Slot::Uniform, Slot::Read, Slot::Write]);
             Some((
-                Kernel::new(gpu, "split", SPLIT_SOURCE, (&[], &own), &[])?,
+                Kernel::new(gpu, "split", (SPLIT_SOURCE, MAIN), (&[], &own), &[])?,
                 None,
             ))
         } else {

@@ -54,29 +54,27 @@ const UNIFORM_STRIDE: u64 = 256;
 /// Uniform slots: the splat's, then one per pull and one per push level.
 const SLOTS: u64 = 1 + 2 * 9;
 
-/// Must match `Ism` in `shaders/ism.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
-struct IsmU {
-    counts: [u32; 4],
-    level: [u32; 4],
-    frame: [u32; 4],
-    pad: [[u32; 4]; 13],
+crate::gpu_struct! {
+    /// Must match `Ism` in `shaders/ism.wgsl`.
+    #[derive(Default)]
+    struct IsmU [pub UNIFORM_SIZE = UNIFORM_STRIDE as usize] {
+        counts: [u32; 4],
+        level: [u32; 4],
+        frame: [u32; 4],
+        pad: [[u32; 4]; 13],
+    }
 }
-pub const UNIFORM_SIZE: usize = UNIFORM_STRIDE as usize;
-const _: () = assert!(std::mem::size_of::<IsmU>() == UNIFORM_SIZE);
 
-/// Must match `IsmVpl` in `shaders/ism.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, Default, bytemuck::Pod, bytemuck::Zeroable)]
-struct IsmVpl {
-    eye: [f32; 4],
-    normal: [f32; 4],
-    tangent: [f32; 4],
-    bitangent: [f32; 4],
+crate::gpu_struct! {
+    /// Must match `IsmVpl` in `shaders/ism.wgsl`.
+    #[derive(Default)]
+    struct IsmVpl [pub VPL_SIZE = 64] {
+        eye: [f32; 4],
+        normal: [f32; 4],
+        tangent: [f32; 4],
+        bitangent: [f32; 4],
+    }
 }
-pub const VPL_SIZE: usize = 64;
-const _: () = assert!(std::mem::size_of::<IsmVpl>() == VPL_SIZE);
 
 /// A point sample on triangle `tri`: `(1 − b1 − b2) v0 + b1 v1 + b2 v2`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -208,7 +206,7 @@ impl Pass for IsmPass {
     fn new(gpu: &Gpu, _: &PassConfig) -> Result<Self, GpuError> {
         use Slot::*;
         let own = slots(&[Dynamic, Write, Read, Write, Read, Read]);
-        let kernel = Kernel::with_entries(gpu, "ism", SOURCE, (&[], &own), &[], &ENTRIES)?;
+        let kernel = Kernel::new(gpu, "ism", (SOURCE, &ENTRIES), (&[], &own), &[])?;
         let storage = wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST;
         let limits = gpu.limits();
         Ok(Self {

@@ -15,7 +15,7 @@
 //!
 //! ## Adding a pass
 //! 1. `src/render/NAME.rs`: a struct with `impl Pass`, its compute work a
-//!    `crate::gpu::Kernel::new(gpu, "NAME", SOURCE, (&[c.lookup], &own), …)`
+//!    `crate::gpu::Kernel::new(gpu, "NAME", (SOURCE, MAIN), (&[c.lookup], &own), …)`
 //!    if it reads the lookup set (its own bindings, `slots(&[…])`, are then
 //!    group 1; `(&[], &own)` otherwise);
 //! 2. `shaders/NAME.wgsl`: its entry point and its `@group(1)` bindings,

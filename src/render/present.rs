@@ -8,14 +8,12 @@ use wgpu::ShaderStages as S;
 
 pub const SOURCE: &str = include_str!("../../shaders/present.wgsl");
 
-/// Must match `Present` in `shaders/present.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct PresentU {
-    params: [f32; 4],
+crate::gpu_struct! {
+    /// Must match `Present` in `shaders/present.wgsl`.
+    struct PresentU [pub PARAMS_SIZE = 16] {
+        params: [f32; 4],
+    }
 }
-pub const PARAMS_SIZE: usize = 16;
-const _: () = assert!(std::mem::size_of::<PresentU>() == PARAMS_SIZE);
 
 const IMAGE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 

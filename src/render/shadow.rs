@@ -49,17 +49,15 @@ pub const NEAR: f32 = 1e-6;
 /// Views per VPL: the hemicube's full face and four half faces.
 pub const VPL_VIEWS: usize = 5;
 
-/// Must match `View` in `shaders/common.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-struct GpuView {
-    view_proj: [f32; 16],
-    tile: [f32; 4],
-    texel: [f32; 4],
-    pad: [[f32; 4]; 10],
+crate::gpu_struct! {
+    /// Must match `View` in `shaders/common.wgsl`.
+    struct GpuView [pub VIEW_SIZE = VIEW_STRIDE as usize] {
+        view_proj: [f32; 16],
+        tile: [f32; 4],
+        texel: [f32; 4],
+        pad: [[f32; 4]; 10],
+    }
 }
-pub const VIEW_SIZE: usize = VIEW_STRIDE as usize;
-const _: () = assert!(std::mem::size_of::<GpuView>() == VIEW_SIZE);
 
 struct Tile {
     w: u32,

@@ -38,43 +38,39 @@ pub fn slots(pixels: u64) -> u32 {
     (EDGE_BUDGET / (4 * pixels.max(1))).clamp(8, 64) as u32
 }
 
-/// Must match `Shading` in `shaders/common.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct ShadingU {
-    pub width: u32,
-    pub height: u32,
-    pub light_count: u32,
-    /// u32 per pixel in the edge buffer (`Targets::edge_slots`).
-    pub edge_slots: u32,
-    pub g_max: f32,
-    pub blend: f32,
-    pub normal_offset: f32,
-    /// K of the K×K interleaving pattern.
-    pub interleave: u32,
-    pub texel: [f32; 2],
-    /// Weight of the filter's neighbours relative to the pixel itself.
-    pub neighbours: f32,
-    pub pad: f32,
+crate::gpu_struct! {
+    /// Must match `Shading` in `shaders/common.wgsl`.
+    pub struct ShadingU [pub SHADING_SIZE = 48] {
+        pub width: u32,
+        pub height: u32,
+        pub light_count: u32,
+        /// u32 per pixel in the edge buffer (`Targets::edge_slots`).
+        pub edge_slots: u32,
+        pub g_max: f32,
+        pub blend: f32,
+        pub normal_offset: f32,
+        /// K of the K×K interleaving pattern.
+        pub interleave: u32,
+        pub texel: [f32; 2],
+        /// Weight of the filter's neighbours relative to the pixel itself.
+        pub neighbours: f32,
+        pub pad: f32,
+    }
 }
-pub const SHADING_SIZE: usize = 48;
 const _: () = {
-    assert!(std::mem::size_of::<ShadingU>() == SHADING_SIZE);
     assert!(std::mem::offset_of!(ShadingU, g_max) == 16);
     assert!(std::mem::offset_of!(ShadingU, texel) == 32);
 };
 
-/// Must match `Light` in `shaders/direct.wgsl`.
-#[repr(C)]
-#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct GpuLight {
-    pub position: [f32; 4],
-    pub direction: [f32; 4],
-    pub intensity: [f32; 4],
-    pub view: [u32; 4],
+crate::gpu_struct! {
+    /// Must match `Light` in `shaders/direct.wgsl`.
+    pub struct GpuLight [pub LIGHT_SIZE = 64] {
+        pub position: [f32; 4],
+        pub direction: [f32; 4],
+        pub intensity: [f32; 4],
+        pub view: [u32; 4],
+    }
 }
-pub const LIGHT_SIZE: usize = 64;
-const _: () = assert!(std::mem::size_of::<GpuLight>() == LIGHT_SIZE);
 
 /// Bytes per pixel of the G-buffer (one `GPixel` of `common.wgsl`).
 pub const GPIXEL_SIZE: u64 = 64;
