@@ -43,7 +43,7 @@ impl Pass for EdgesPass {
     }
 
     fn encode(&mut self, f: &Frame, encoder: &mut wgpu::CommandEncoder) {
-        if !f.plan.edges {
+        if !(f.settings.exact_edges && f.settings.shadows) {
             return;
         }
         let t = f.targets;

@@ -53,7 +53,7 @@ use shadow::ShadowPass;
 pub use stats::{FrameStats, GPU_STAGE, Laps, StageTimes};
 use std::time::Instant;
 use targets::Targets;
-pub use wgsl::{LAYOUTS, shaders};
+pub use wgsl::LAYOUTS;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
@@ -76,6 +76,27 @@ pub struct Output {
     /// Warnings raised since the last frame (resources the adapter could
     /// not hold, reduced sizes): each is said once.
     pub warnings: Vec<String>,
+}
+
+/// Every WGSL module as the passes compile it, for validation by naga
+/// (`tests/shaders.rs`): one line per pass, beside the encoder list.
+pub fn shaders() -> Vec<(&'static str, String)> {
+    vec![
+        ("gbuffer", gbuffer::RASTER_SOURCE.to_string()),
+        ("resolve", gbuffer::RESOLVE_SOURCE.to_string()),
+        ("shadow", shadow::SOURCE.to_string()),
+        ("ism", ism::SOURCE.to_string()),
+        ("direct", direct::SOURCE.to_string()),
+        (
+            "indirect",
+            indirect::source(chunks::DEFAULT_CHUNK).expect("the indirect shader composes"),
+        ),
+        ("split", indirect::SPLIT_SOURCE.to_string()),
+        ("edges", edges::SOURCE.to_string()),
+        ("compensate", compensate::SOURCE.to_string()),
+        ("filter", filter::SOURCE.to_string()),
+        ("present", present::SOURCE.to_string()),
+    ]
 }
 
 /// The passes a frame encodes, in order.
@@ -420,6 +441,7 @@ impl Renderer {
         );
         let f = Frame {
             gpu: &self.gpu,
+            settings: &self.settings,
             targets: &self.targets,
             scene: &self.scene,
             lookup,

@@ -3,8 +3,8 @@
 //! Every pass is made by [`Pass::new`] from the device and a
 //! [`PassConfig`] (the settings, the scene, the lookup set's layout), and
 //! records its work by [`Pass::encode`] from a [`Frame`], the frame's
-//! context: the targets, the lookup set's bind group, the VPL chunks, the
-//! scene, the [`FramePlan`] and the timer. A pass that must be told more
+//! context: the settings, the targets, the lookup set's bind group, the VPL
+//! chunks, the scene, the [`FramePlan`] and the timer. A pass that must be told more
 //! each frame than the plan says (where the shadow views landed, which VPLs
 //! get imperfect maps) has an `upload` method that only writes its own
 //! buffers; the renderer's upload phase calls it before encoding.
@@ -20,9 +20,11 @@
 //!    group 1; `(&[], &own)` otherwise);
 //! 2. `shaders/NAME.wgsl`: its entry point and its `@group(1)` bindings,
 //!    composed after [`super::lookup::PRELUDE`] if it reads the lookup set;
-//! 3. `src/render/mod.rs`: `pub mod NAME;`, the field, its `new` in
-//!    `Renderer::new` and its line in `Renderer::encode` (and the shader in
-//!    `wgsl.rs`'s list, so that naga validates it).
+//! 3. `src/render/mod.rs`: `pub mod NAME;`, its field in `Passes`, its
+//!    `new` in `Renderer::new`, its line in `Renderer::encode` and its
+//!    shader in `shaders()` (which naga validates in `tests/shaders.rs`).
+//!    A struct it mirrors in WGSL is a `gpu_struct!` in its file and a row
+//!    of `wgsl.rs`'s `LAYOUTS`.
 //!
 //! An option adds a field to `Settings` (with its flag in `cli/args.rs` and
 //! its control in `app/panel.rs`, as every option does); if the pass must
@@ -49,6 +51,7 @@ pub struct PassConfig<'a> {
 /// The frame's context, the same for every pass.
 pub struct Frame<'a> {
     pub gpu: &'a Gpu,
+    pub settings: &'a Settings,
     pub targets: &'a Targets,
     pub scene: &'a GpuScene,
     /// This frame's lookup set (group 0 of the shading passes).
@@ -62,7 +65,7 @@ pub struct Frame<'a> {
 pub trait Pass: Sized {
     fn new(gpu: &Gpu, config: &PassConfig) -> Result<Self, GpuError>;
 
-    /// Records this frame's work (nothing where the plan says the pass
-    /// does not run).
+    /// Records this frame's work (nothing where the settings or the plan
+    /// say the pass does not run).
     fn encode(&mut self, frame: &Frame, encoder: &mut wgpu::CommandEncoder);
 }

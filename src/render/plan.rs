@@ -52,8 +52,6 @@ pub struct FramePlan {
     /// The frame the sky's directions are drawn for (accumulating: afresh
     /// every frame), or none (the fixed strata of a coherent sequence).
     pub sky_frame: Option<u64>,
-    /// Exact rays for the pairs the maps leave undecided (`edges.rs`).
-    pub edges: bool,
     /// The bias compensation, if it runs (asked for, with a clamp).
     pub compensation: Option<Compensation>,
 }
@@ -109,7 +107,6 @@ impl FramePlan {
                 1.0
             },
             sky_frame: acc.then_some(frame),
-            edges: s.exact_edges && s.shadows,
             compensation,
         }
     }
@@ -185,7 +182,7 @@ mod tests {
     }
 
     #[test]
-    fn the_plan_owns_the_effective_interleave_and_the_switches() {
+    fn the_plan_owns_the_effective_interleave_and_the_compensation() {
         let s = Settings {
             interleave: 8,
             ..Default::default()
@@ -198,11 +195,5 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(FramePlan::new(&off, 0, 256).compensation, None);
-        let no_rays = Settings {
-            exact_edges: false,
-            ..Default::default()
-        };
-        assert!(!FramePlan::new(&no_rays, 0, 256).edges);
-        assert!(FramePlan::new(&Settings::default(), 0, 256).edges);
     }
 }

@@ -1,30 +1,9 @@
-//! Every WGSL module as the passes compile it, and the size of every Rust
-//! struct mirrored in WGSL: what `tests/shaders.rs` validates with naga.
+//! The size of every Rust struct mirrored in WGSL, which
+//! `tests/shaders.rs` checks against naga's layout of the WGSL (the
+//! shaders themselves are listed by [`super::shaders`]).
 
-use super::{
-    chunks, compensate, direct, edges, filter, gbuffer, indirect, ism, present, shadow, targets,
-};
+use super::{chunks, compensate, ism, present, shadow, targets};
 use crate::gpu::{camera, scene};
-
-/// Every WGSL module as the passes compile it, for validation.
-pub fn shaders() -> Vec<(&'static str, String)> {
-    vec![
-        ("gbuffer", gbuffer::RASTER_SOURCE.to_string()),
-        ("resolve", gbuffer::RESOLVE_SOURCE.to_string()),
-        ("shadow", shadow::SOURCE.to_string()),
-        ("ism", ism::SOURCE.to_string()),
-        ("direct", direct::SOURCE.to_string()),
-        (
-            "indirect",
-            indirect::source(chunks::DEFAULT_CHUNK).expect("the indirect shader composes"),
-        ),
-        ("split", indirect::SPLIT_SOURCE.to_string()),
-        ("edges", edges::SOURCE.to_string()),
-        ("compensate", compensate::SOURCE.to_string()),
-        ("filter", filter::SOURCE.to_string()),
-        ("present", present::SOURCE.to_string()),
-    ]
-}
 
 /// Every Rust struct mirrored in WGSL: (shader, WGSL struct, Rust size in
 /// bytes). `tests/shaders.rs` checks each against naga's layout of the WGSL.
