@@ -5,14 +5,14 @@
 override CHUNK: u32 = 511u;
 
 @group(1) @binding(0) var<storage, read> gbuf: array<GPixel>;
-// The indirect pass's chunks (`Chunk` in shaders/indirect.wgsl) as VPL
+// This frame's VPL chunks (`Chunk` in shaders/indirect.wgsl) as VPL
 // slots: a header slot (header, face_uv and view in the first three
 // fields), then CHUNK VPLs.
 @group(1) @binding(1) var<storage, read> chunks: array<Vpl>;
 @group(1) @binding(2) var<storage, read> edges: array<u32>;
 @group(1) @binding(3) var<storage, read_write> irradiance: array<vec4<f32>>;
 // Per interleaving subset: its first chunk and its VPLs
-// (`IndirectPass::subsets` in src/render/indirect.rs).
+// (`VplChunks::subsets` in src/render/chunks.rs).
 @group(1) @binding(4) var<storage, read> subsets: array<vec2<u32>>;
 
 fn vpl(k: u32) -> Vpl {

@@ -2,9 +2,13 @@
 //!
 //! 1. **CPU preparation** (`vpl::stage`): photons (BVH, rayon) → candidate
 //!    VPLs, view importance, selection of N VPLs and the kept share;
-//! 2. **upload** (`prepare.rs`): VPL frames, shadow views, lights and the
-//!    camera and shading uniforms;
-//! 3. **encoding**, one call per pass in its own file: G-buffer
+//! 2. **plan** (`plan.rs`): every per-frame decision, from the settings and
+//!    the frame number;
+//! 3. **upload** (`prepare.rs`, `chunks.rs`, the passes' `upload`): VPL
+//!    chunks, shadow views, lights and the camera and shading uniforms,
+//!    as the plan says;
+//! 4. **encoding**, one `Pass` per file (`pass.rs`), in the order of
+//!    `Renderer::encode`: G-buffer
 //!    (`gbuffer.rs`), shadow atlas (`shadow.rs`) and imperfect shadow
 //!    maps (`ism.rs`), punctual direct light
 //!    (`direct.rs`), the VPL sum over each pixel's interleaving subset
@@ -12,7 +16,7 @@
 //!    (`edges.rs`), the clamp's bias compensation (`compensate.rs`), and
 //!    the reconstruction filter with the composition and
 //!    the running mean (`filter.rs`);
-//! 4. **readback** of the linear frame.
+//! 5. **readback** of the linear frame.
 //!
 //! The same `Renderer` serves the headless frame writer and the window.
 //! Its options live in [`Settings`] (`settings.rs`), validated once.
