@@ -1,4 +1,4 @@
-//! Developer tool: the hard cases of issue 11 (README "Hard cases"), GPU
+//! Developer tool: the hard cases of issue 11 (docs/visibility.md, "Hard cases"), GPU
 //! renderer against the reference path tracer. Prints one table row per
 //! case: thin-wall leak into a dark room, the thin wall lit from both sides,
 //! the Cornell box at the origin and 2·10⁴ m away (baked into its vertices),

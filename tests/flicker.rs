@@ -22,7 +22,7 @@ use glam::Vec3;
 const SEEDS: u64 = 24;
 
 /// Seeds to run: `SEEDS`, or `BOUNCE_FLICKER_SEEDS` for a measurement (the
-/// README's figures use 96).
+/// figures in docs/sampling-and-flicker.md use 96).
 fn seeds() -> u64 {
     std::env::var("BOUNCE_FLICKER_SEEDS")
         .ok()
@@ -215,7 +215,7 @@ fn compare(name: &str, case: &Case, refs: &[Frame], static_view: bool) -> [Pairs
     out
 }
 
-/// The bounds (README, Flicker, for the figures over 96 seeds):
+/// The bounds (docs/sampling-and-flicker.md, Flicker, for the figures over 96 seeds):
 ///
 /// - TE: MH's at most `te` times either baseline's: 0.3 in every moving
 ///   case, 0.5 in the still view (where `cdf`'s own TE is pure noise and
@@ -233,7 +233,7 @@ fn compare(name: &str, case: &Case, refs: &[Frame], static_view: bool) -> [Pairs
 ///   1.10. On the 32² box at 128 VPLs one MH sequence keeps most of one
 ///   VPL set, so 24 seeds are few sets and the ratio's 5–95 % interval is
 ///   about ±15 %: there the bounds stay 1.1 and 1.3 (measured ratios and
-///   96-seed figures in the README, Flicker).
+///   96-seed figures in docs/sampling-and-flicker.md, Flicker).
 fn check(name: &str, r: [Pairs; 2], te: f64, rel: [f64; 2]) {
     for (k, base, rel_bound) in [(0, "cdf", rel[0]), (1, "stratified", rel[1])] {
         let (te_b, te_mh) = Pairs::mean(&r[k].te);

@@ -129,7 +129,7 @@ fn accumulated(scene: &Scene, v: Visibility, points: u32, size: (u32, u32)) -> F
 /// 2048 points, where a map has holes for pull-push to fill: relMSE 0.0101
 /// (1.86×), and in the darkest fifth of the reference's lit pixels (the
 /// shadows behind and beside the blocks) 1.18 of the reference's light
-/// (exact 1.15: its own contact leak, see README). Bounds: at 8192 points
+/// (exact 1.15: its own contact leak, see docs/visibility.md). Bounds: at 8192 points
 /// relMSE ≤ 1.5 × exact's and the mean within 2.5 %; at 2048 relMSE ≤
 /// 2.2 × exact's and the dark region ≤ 1.25. Mutation checks: the depth
 /// bias removed (`bias = 0` in `vpl_term`: acne) darkens the mean to 0.965;

@@ -99,7 +99,7 @@ fn dark_region_ratio(img: &Frame, truth: &Frame) -> f64 {
 }
 
 /// Keller's accumulation with clamping off converges to the reference path
-/// tracer. Measured on lavapipe at 32×32, 256 VPLs per frame (see README):
+/// tracer. Measured on lavapipe at 32×32, 256 VPLs per frame (see docs/renderer.md, Convergence):
 /// SMAPE 0.086, 0.049, 0.030 and relMSE 0.036, 0.016, 0.008 after 4, 16 and
 /// 64 frames, image mean within 1 % of the reference, dark-region mean within
 /// 10 %. Unclamped VPLs have heavy-tailed noise (corner singularities), so

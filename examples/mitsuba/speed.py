@@ -1,5 +1,5 @@
 """Speed against error of Mitsuba 3's path tracer (not part of CI), for the
-README's comparison with bounce on the same CPU cores.
+docs/renderer.md's comparison with bounce on the same CPU cores.
 
 Renders a glTF scene as written by bounce's scene generator (see
 cross_check.py, whose scene conversion it reuses) at W×H with each sample

@@ -69,7 +69,7 @@ pub enum Command {
     },
 }
 
-/// Light from outside the file (README, Sky, sun and the default light).
+/// Light from outside the file (docs/scenes.md, Sky, sun and the default light).
 #[derive(Args, Debug, Clone, Copy, Default)]
 pub struct LightArgs {
     /// Sky light, added to the file's lights: a uniform radiance R,G,B, or

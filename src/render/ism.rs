@@ -45,7 +45,7 @@ const MAX_POINTS: usize = 1 << 22;
 pub const MAX_RES: u32 = 256;
 /// Depth bias, in point spacings sqrt(area / S), divided by the receiver's
 /// cosine: the depth a hole-filled texel may err by on the receiver's own
-/// surface. Measured on the Cornell box (README, Scalable visibility):
+/// surface. Measured on the Cornell box (docs/visibility.md):
 /// below 1 acne darkens open floor, above 2 contact shadows fade.
 pub const BIAS: f32 = 1.0;
 

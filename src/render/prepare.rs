@@ -162,7 +162,7 @@ pub fn gpu_vpls(
 }
 
 /// Directions the sky's direct light on the GPU is gathered from: each a
-/// directional light with its own shadow map (README, Sky, sun and the
+/// directional light with its own shadow map (docs/scenes.md, Sky, sun and the
 /// default light). The photons sample the sky itself, not these.
 pub const SKY_DIRECTIONS: usize = 32;
 

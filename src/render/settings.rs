@@ -100,7 +100,7 @@ impl Default for Settings {
 /// paper's 8 k).
 pub const DEFAULT_ISM_POINTS: u32 = 8192;
 
-/// The default interleaving factor K: measured (README, Interleaved
+/// The default interleaving factor K: measured (docs/renderer.md, Interleaved
 /// sampling), 4 reaches relMSE 0.02 4.7× sooner than K = 1 at 640×360 and
 /// costs no error at equal N; 8 is faster still at 640×360 but blurs more
 /// and doubles the error at equal N at 128×96.
@@ -136,15 +136,14 @@ pub enum Visibility {
 }
 
 /// Above this many triangles `auto` uses imperfect shadow maps. Measured
-/// on lavapipe at 256², 1024 VPLs (README, Scalable visibility): the whole
+/// on lavapipe at 256², 1024 VPLs (docs/visibility.md): the whole
 /// frame costs the same both ways at about 110 triangles (exact hemicubes
 /// add their edge rays), the shadow stage alone at about 750; 500 keeps
 /// exact's accuracy (no leaks) on rooms of a few hundred triangles, at
 /// most 1.4× the maps' frame time.
 pub const AUTO_ISM_TRIANGLES: usize = 500;
 
-/// The share of VPLs `hybrid` gives exact hemicubes (README, Scalable
-/// visibility).
+/// The share of VPLs `hybrid` gives exact hemicubes (docs/visibility.md).
 pub const HYBRID_EXACT_SHARE: f64 = 0.125;
 
 impl Visibility {

@@ -1,7 +1,7 @@
 //! Light from outside the file: a sky and a sun, and the default pair a
 //! file without any light of its own gets.
 //!
-//! Units (README, "Sky, sun and the default light"):
+//! Units (docs/scenes.md, "Sky, sun and the default light"):
 //! - the sky is radiance in W·sr⁻¹·m⁻², like emission, arriving from every
 //!   direction ω: `L(ω) = horizon + (zenith − horizon)·max(ω·up, 0)`, up = +Y
 //!   (glTF's up). One colour is a uniform sky (the same from below). A

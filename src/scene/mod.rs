@@ -1,6 +1,6 @@
 //! The scene model: only what diffuse global illumination uses.
 //!
-//! Units (see README, "Units"):
+//! Units (see docs/scenes.md, "Scene model and units"):
 //! - emitted radiance `L_e = emissiveFactor × emissiveTexture × emissiveStrength`,
 //!   in W·sr⁻¹·m⁻², linear RGB, front side (counter-clockwise winding) only;
 //! - point and spot lights: `color × intensity` is radiant intensity in W/sr

@@ -35,7 +35,7 @@
 //!   set renews itself; every move is a jump that costs flicker, so the
 //!   default is low (0.02: TE MH/cdf on `cornell_room` 0.338 at 0.1, 0.278
 //!   at 0.05, 0.247 at 0.02, with per-frame relMSE 0.95, 0.95, 0.92 of
-//!   cdf's; README, Flicker). A state that lights none of the view points
+//!   cdf's; docs/sampling-and-flicker.md, Flicker). A state that lights none of the view points
 //!   (shadows included, `importance::lights_any`) proposes every frame
 //!   (r = 1): it spends a VPL on nothing.
 //! - **Acceptance.** A proposing chain moves from x to y ~ q with
