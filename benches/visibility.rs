@@ -1,9 +1,11 @@
 //! Scalable visibility: `cargo bench --bench visibility [-- --quick]
-//! [--only cost|stages|error] [--out DIR] [--force]`.
+//! [--only cost|stages|error|targets] [--out DIR] [--force]`.
 //!
 //! 1. **cost**: shadow-stage ms (hemicube raster + ISM splat + pull-push,
 //!    run again alone and waited for: lavapipe's timestamps miss most of
-//!    the splat) and whole-frame ms (wall clock), for `--shadows exact|ism|hybrid` and what
+//!    the splat) and whole-frame ms (wall clock), frames 2–3, for
+//!    `--shadows exact` (every map drawn each frame, and kept maps: the
+//!    steady state of a still view), `rays`, `ism`, `hybrid`, and what
 //!    `auto` picks, at N ∈ {256, 1024, 4096} VPLs, 256², on `cornell_box`
 //!    (32 triangles), `hall_coarse` (832), `hall` (100 380) and `terrain`
 //!    (999 700); with the shadow stage's GPU memory. Exact hemicubes on the
@@ -15,6 +17,15 @@
 //!    64²) for each mode, one frame and accumulated, on the Cornell box
 //!    (1024 VPLs, 32 frames) and the hall (256 VPLs, 16 frames; exact one
 //!    frame only, 12 s a frame there).
+//!
+//! 4. **targets**: issue 28's targets at the defaults (128×96, 1024 VPLs,
+//!    `auto`): the 10⁵-triangle `hall` (lit through louvres) against the
+//!    40-triangle `cornell_room` held still, first frame, steady frames
+//!    9–16, and the camera moving 1 % of the scene's diagonal a frame; the
+//!    Cornell room's shadow stage in the steady state with kept maps and
+//!    with every map drawn; and the hall's one-frame error against the
+//!    reference (128×96, 1024 spp at pixel centres) for auto and exact
+//!    hemicubes (a minute a frame on lavapipe; skipped with `--quick`).
 //!
 //! Prints Markdown tables and writes them to `DIR/report.md` (default
 //! `out/bench-visibility`, kept unless `--force`; written atomically).
@@ -73,38 +84,62 @@ fn settings(size: u32, vpls: usize, v: Visibility) -> Settings {
     }
 }
 
+/// The modes of the cost table: (label, shadows, keep maps).
+const MODES: [(&str, Visibility, bool); 5] = [
+    ("exact, every map drawn", Visibility::Exact, false),
+    ("exact, kept maps", Visibility::Exact, true),
+    ("rays", Visibility::Rays, true),
+    ("ism", Visibility::Ism, true),
+    ("hybrid", Visibility::Hybrid, true),
+];
+
 fn cost(report: &mut String, quick: bool) {
     let scenes = ["cornell_box", "hall_coarse", "hall", "terrain"];
     let ns: &[usize] = if quick { &[256] } else { &[256, 1024, 4096] };
-    let modes = [Visibility::Exact, Visibility::Ism, Visibility::Hybrid];
     writeln!(
         report,
-        "\n### Shadow stage and frame, 256², ms (GPU memory of the shadow stage, MB)\n"
+        "\n### Shadow stage and frame, 256², ms (GPU memory of the shadow stage, MB), frames 2–3\n"
     )
     .unwrap();
-    writeln!(report, "| scene | triangles | N | auto → | exact shadow / frame | ism shadow / frame | hybrid shadow / frame |").unwrap();
-    writeln!(report, "|---|---|---|---|---|---|---|").unwrap();
+    let heads: Vec<String> = MODES
+        .iter()
+        .map(|(l, _, _)| format!("{l} shadow / frame"))
+        .collect();
+    writeln!(
+        report,
+        "| scene | triangles | N | auto → | {} |",
+        heads.join(" | ")
+    )
+    .unwrap();
+    writeln!(report, "|---|---|---|---|{}", "---|".repeat(MODES.len())).unwrap();
     for name in scenes {
         let scene = open(name).expect("built-in scene");
         let world = scene.world(0.0);
         let tris = world.triangles.len();
-        let mut base: Vec<Option<Timing>> = vec![None, None, None];
+        let mut base: Vec<Option<Timing>> = (0..MODES.len()).map(|_| None).collect();
         for &n in ns {
             let mut cells = Vec::new();
-            for (m, &mode) in modes.iter().enumerate() {
-                // Exact hemicubes over 10⁵+ triangles: extrapolate past N = 256.
-                let slow = mode != Visibility::Ism && tris > 50_000;
+            for (m, &(label, mode, keep)) in MODES.iter().enumerate() {
+                // Hemicubes over 10⁵+ triangles: every map drawn is
+                // extrapolated past N = 256 (cost ∝ N); kept maps' first
+                // frame draws them all (minutes), measured at N = 256 only.
+                let maps = matches!(mode, Visibility::Exact | Visibility::Hybrid);
+                let slow = maps && tris > 50_000;
                 let cell = if slow && (n > 256 || tris > 500_000) {
                     match &base[m] {
-                        Some(b) => format!(
+                        Some(b) if !keep || mode == Visibility::Hybrid => format!(
                             "{:.0} / {:.0} (est.)",
                             b.shadow_ms * n as f64 / 256.0,
                             b.frame_ms * n as f64 / 256.0
                         ),
-                        None => "— (minutes a frame)".into(),
+                        _ => "— (minutes a frame)".into(),
                     }
                 } else {
-                    let t = time(&world, &scene, settings(256, n, mode), 3);
+                    let s = Settings {
+                        keep_maps: keep,
+                        ..settings(256, n, mode)
+                    };
+                    let t = time(&world, &scene, s, 3);
                     let c = format!(
                         "{:.0} / {:.0} ({:.0})",
                         t.shadow_ms, t.frame_ms, t.memory_mb
@@ -114,14 +149,21 @@ fn cost(report: &mut String, quick: bool) {
                     }
                     c
                 };
-                eprintln!("{name} N={n} {}: {cell}", mode.name());
+                eprintln!("{name} N={n} {label}: {cell}");
                 cells.push(cell);
             }
-            let auto = Visibility::Auto.resolve(tris).name();
+            let scale = bounce::render::cost::Scale {
+                triangles: tris,
+                vpls: n,
+                pixels: 256 * 256,
+                interleave: bounce::render::settings::DEFAULT_INTERLEAVE,
+                accumulate: false,
+            };
+            let auto = Visibility::Auto.resolve(&scale).name();
             writeln!(
                 report,
-                "| {name} | {tris} | {n} | {auto} | {} | {} | {} |",
-                cells[0], cells[1], cells[2]
+                "| {name} | {tris} | {n} | {auto} | {} |",
+                cells.join(" | ")
             )
             .unwrap();
         }
@@ -270,6 +312,135 @@ fn error(report: &mut String, quick: bool) {
     }
 }
 
+/// Per-frame wall ms and GPU shadow-stage ms of `frames` frames of `name`
+/// at the defaults (128×96, 1024 VPLs, `auto` unless `v`), the scene held
+/// at t = 0 and the camera moved `step` × the diagonal a frame along its
+/// right vector.
+fn run_frames(
+    name: &str,
+    v: Visibility,
+    keep: bool,
+    frames: usize,
+    step: f32,
+) -> (Vec<f64>, Vec<f64>, String) {
+    let scene = open(name).expect("built-in scene");
+    let world = scene.world(0.0);
+    let s = Settings {
+        width: 128,
+        height: 96,
+        vpls: 1024,
+        visibility: v,
+        keep_maps: keep,
+        ..Default::default()
+    };
+    let gpu = bounce::gpu::Gpu::new().expect("a GPU adapter");
+    let mut r = Renderer::new(gpu, &scene, &world, s).expect("renderer");
+    let used = r.visibility().name().to_string();
+    let cam0 = world.camera(None);
+    let (mut wall, mut shadow) = (Vec::new(), Vec::new());
+    for f in 0..frames {
+        let mut cam = cam0;
+        cam.position += cam.right * (step * world.diagonal() * f as f32);
+        let t = Instant::now();
+        let out = r.render(&world, &cam).expect("frame");
+        wall.push(t.elapsed().as_secs_f64() * 1e3);
+        let sh: f64 = out
+            .stats
+            .gpu_ms
+            .iter()
+            .filter(|(k, _)| *k == "shadow")
+            .map(|(_, v)| v)
+            .sum();
+        shadow.push(sh);
+    }
+    (wall, shadow, used)
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+fn targets(report: &mut String, quick: bool) {
+    writeln!(
+        report,
+        "\n### Issue 28's targets at the defaults (128×96, 1024 VPLs, auto), wall ms a frame\n"
+    )
+    .unwrap();
+    writeln!(
+        report,
+        "| scene | auto → | first frame | steady (frames 9–16), still | camera moving 1 % a frame (frames 9–16) |"
+    )
+    .unwrap();
+    writeln!(report, "|---|---|---|---|---|").unwrap();
+    let mut rows = Vec::new();
+    for name in ["cornell_room", "hall"] {
+        let (still, _, used) = run_frames(name, Visibility::Auto, true, 16, 0.0);
+        let (moving, _, _) = run_frames(name, Visibility::Auto, true, 16, 0.01);
+        let row = (still[0], mean(&still[8..]), mean(&moving[8..]));
+        eprintln!("{name}: {row:?}");
+        writeln!(
+            report,
+            "| {name} | {used} | {:.0} | {:.0} | {:.0} |",
+            row.0, row.1, row.2
+        )
+        .unwrap();
+        rows.push(row);
+    }
+    let (room, hall) = (rows[0], rows[1]);
+    writeln!(
+        report,
+        "| hall ÷ room | | {:.2}× (target ≤ 10×) | {:.2}× (≤ 3×) | {:.2}× (≤ 4×) |",
+        hall.0 / room.0,
+        hall.1 / room.1,
+        hall.2 / room.2
+    )
+    .unwrap();
+    let (_, kept, _) = run_frames("cornell_room", Visibility::Exact, true, 16, 0.0);
+    let (_, drawn, _) = run_frames("cornell_room", Visibility::Exact, false, 16, 0.0);
+    let (k, d) = (mean(&kept[8..]), mean(&drawn[8..]));
+    writeln!(
+        report,
+        "\nStill `cornell_room`, exact hemicubes, shadow stage (GPU ms, frames 9–16): kept maps {k:.1}, every map drawn {d:.1}: {:.1} % (target ≤ 15 %).",
+        100.0 * k / d
+    )
+    .unwrap();
+    if quick {
+        return;
+    }
+    let scene = open("hall").expect("built-in scene");
+    let world = scene.world(0.0);
+    let bvh = world.bvh();
+    let rs = bounce::reference::Settings {
+        width: 128,
+        height: 96,
+        spp: 1024,
+        box_filter: false,
+        ..Default::default()
+    };
+    let reference = bounce::reference::render(&world, &bvh, &rs, &|| {}).expect("reference");
+    writeln!(
+        report,
+        "\n`hall`, one frame at the defaults against the reference (128×96, 1024 spp at pixel centres):\n\n| mode | relMSE | energy |\n|---|---|---|"
+    )
+    .unwrap();
+    for v in [Visibility::Auto, Visibility::Exact, Visibility::Ism] {
+        let s = Settings {
+            width: 128,
+            height: 96,
+            vpls: 1024,
+            visibility: v,
+            ..Default::default()
+        };
+        let gpu = bounce::gpu::Gpu::new().expect("a GPU adapter");
+        let mut r = Renderer::new(gpu, &scene, &world, s).expect("renderer");
+        let img = r.render(&world, &world.camera(None)).expect("frame").image;
+        let e = bounce::metrics::relmse(&img, &reference).expect("sizes");
+        let ratio = img.mean() / reference.mean();
+        eprintln!("hall {}: relMSE {e:.4}, energy {ratio:.4}", v.name());
+        writeln!(report, "| {} | {e:.4} | {ratio:.4} |", v.name()).unwrap();
+    }
+}
+
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let force = std::env::args().any(|a| a == "--force");
@@ -295,6 +466,9 @@ fn main() {
     }
     if run("error") {
         error(&mut report, quick);
+    }
+    if run("targets") {
+        targets(&mut report, quick);
     }
     println!("{report}");
     std::fs::create_dir_all(&dir).expect("output folder");

@@ -41,10 +41,17 @@ fn bvh_hit(k: u32, o: vec3<f32>, d: vec3<f32>, reach: f32) -> vec3<f32> {
     let inv = 1.0 / det;
     let s = o - a;
     let u = dot(s, p) * inv;
+    // Most triangles a segment meets in a leaf miss it here already.
+    if (u < 0.0 || u > 1.0) {
+        return vec3<f32>(-1.0, 0.0, 0.0);
+    }
     let q = cross(s, e1);
     let v = dot(d, q) * inv;
+    if (v < 0.0 || u + v > 1.0) {
+        return vec3<f32>(-1.0, 0.0, 0.0);
+    }
     let t = dot(e2, q) * inv;
-    if (u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t > 0.0 && t < reach) {
+    if (t > 0.0 && t < reach) {
         return vec3<f32>(t, u, v);
     }
     return vec3<f32>(-1.0, 0.0, 0.0);

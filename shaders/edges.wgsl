@@ -66,7 +66,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             for (var k = 0u; k < range.y; k++) {
                 let v = vpl(range.x * CHUNK + k);
                 let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x, ism);
-                if (t.z > 0.0) {
+                if (t.z == UNDECIDED) {
                     seen++;
                     if (seen > count) {
                         let l = ray_light(v, o, t.x);

@@ -1,5 +1,6 @@
 // A VPL's hemicube or imperfect-shadow-map lookup and its term at a
-// receiver, for the passes that bind `sh`, `atlas` (reversed-Z depth),
+// receiver, or its shadow ray through the BVH (shaders/bvh.wgsl, with
+// shaders/material.wgsl), for the passes that bind `sh`, `atlas` (reversed-Z depth),
 // `atlas_ids`, `atlas_gather`, `planes` (each surface's plane (n, n · p),
 // by id) and `ism_maps` (src/render/ism.rs).
 
@@ -16,7 +17,8 @@ struct Vpl {
     power: vec4<f32>,
     // atlas uv origins of the faces: (f0, f1), (f2, f3), (f4, ISM); ISM:
     // (0, unused) for a hemicube, (1, map index) for an imperfect map, (2,
-    // map index) for one whose undecided lookups ask for exact rays
+    // map index) for one whose undecided lookups ask for exact rays, (3,
+    // unused) for none: a shadow ray per receiver
     tiles: array<vec4<f32>, 3>,
 }
 
@@ -171,9 +173,15 @@ fn ism_shadow(v: Vpl, x: vec3<f32>, ism: vec4<f32>, bias: f32) -> vec2<f32> {
     return vec2<f32>(vis, f32(mixed));
 }
 
+// What `vpl_term`'s third component says of the map's answer: it stands
+// (0), it is undecided and a ray should decide (1, `UNDECIDED`), or the
+// VPL has no map and only a ray can answer (`RAY`).
+const UNDECIDED: f32 = 1.0;
+const RAY: f32 = 2.0;
+
 // One VPL's term at receiver `x` (normal `n`, surface id `surface`):
-// (G clamped to `sh.g_max`, the shadow map's visibility, 1 if undecided),
-// or G = 0 where either side faces away. `texel_angle`: the angle of one
+// (G clamped to `sh.g_max`, the shadow map's visibility, `UNDECIDED` or
+// `RAY` where a ray must answer), or G = 0 where either side faces away. `texel_angle`: the angle of one
 // hemicube texel; `face_uv`, `near` and `ism` as the chunk header holds them.
 fn vpl_term(v: Vpl, x: vec3<f32>, n: vec3<f32>, surface: u32, shadows: bool,
             texel_angle: f32, face_uv: vec4<f32>, near: f32, ism: vec4<f32>) -> vec3<f32> {
@@ -191,6 +199,10 @@ fn vpl_term(v: Vpl, x: vec3<f32>, n: vec3<f32>, surface: u32, shadows: bool,
     }
     if (!shadows) {
         return vec3<f32>(g, 1.0, 0.0);
+    }
+    // A VPL without a map (`VplShadow::Ray`): the caller traces the ray.
+    if (v.tiles[2].z > 2.5) {
+        return vec3<f32>(g, 1.0, RAY);
     }
     // Push the receiver off its surface by `normal_offset` texels. It then
     // stands off by offset / cos along the ray, and a texel's sample is up
@@ -212,4 +224,14 @@ fn vpl_term(v: Vpl, x: vec3<f32>, n: vec3<f32>, surface: u32, shadows: bool,
     let lift = max(offset, 1e-3 * texel);
     let s = vpl_shadow(v, x + n * offset, surface, margin, face_uv, near, lift, n);
     return vec3<f32>(g, s.x, s.y);
+}
+
+// VPL `v`'s visibility from receiver `x` (normal `n`) by one shadow ray,
+// started `offset` off the surface: 1 or 0. A tree too deep for the stack
+// (no scene the loader accepts) counts as lit.
+// Used by every exact answer of a gather: `RAY` VPLs and, in the
+// compensation's gathers, undecided lookups (the edges pass traces its own).
+fn ray_visibility(v: Vpl, x: vec3<f32>, n: vec3<f32>, offset: f32) -> f32 {
+    let o = x + n * offset;
+    return select(1.0, 0.0, occluded(o, v.position.xyz - o) == 1);
 }

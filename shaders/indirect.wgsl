@@ -21,6 +21,11 @@ override SHADOWS: bool = true;
 // floor; the ray can.
 override EXACT_EDGES: bool = true;
 
+// Trace the ray where the map is undecided here, in the gather, rather
+// than leaving it to the edges pass (the compensation's gathers over their
+// secondary points, which have no edges pass).
+override INLINE_RAYS: bool = false;
+
 // Read the pixels from the deinterleaved G-buffer (shaders/split.wgsl)
 // rather than straight from the G-buffer, every K-th pixel.
 override DEINTERLEAVED: bool = false;
@@ -87,7 +92,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             let v = chunk.vpls[j];
             let t = vpl_term(v, x, n, surface, SHADOWS, chunk.view.z, chunk.face_uv, chunk.view.x, chunk.ism);
             var vis = t.y;
-            if (EXACT_EDGES && t.z > 0.0) {
+            if (t.z == RAY || (INLINE_RAYS && t.z == UNDECIDED)) {
+                // A VPL without a map, or an undecided lookup decided here.
+                vis = ray_visibility(v, x, n, chunk.view.w);
+            } else if (EXACT_EDGES && t.z == UNDECIDED) {
                 if (recorded < sh.edge_slots - 1u) {
                     // Left to the edges pass, which adds it with the ray's
                     // visibility.

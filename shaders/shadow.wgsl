@@ -54,3 +54,18 @@ fn fs_masked(in: VOutMasked) -> @location(0) vec4<u32> {
     }
     return vec4<u32>(in.surface, 0u, 0u, 0u);
 }
+
+// Clears one tile before it is drawn again (kept maps: the rest of the
+// atlas keeps what it holds): a triangle over the viewport at reversed
+// depth 0 (infinitely far), surface id 0 (nothing seen).
+@vertex
+fn vs_clear(@builtin(vertex_index) vi: u32) -> @builtin(position) vec4<f32> {
+    let x = f32(vi & 1u) * 4.0 - 1.0;
+    let y = f32(vi >> 1u) * 4.0 - 1.0;
+    return vec4<f32>(x, y, 0.0, 1.0);
+}
+
+@fragment
+fn fs_clear() -> @location(0) vec4<u32> {
+    return vec4<u32>(0u);
+}

@@ -198,7 +198,9 @@ fn ism_accumulates_close_to_the_reference() {
 /// nothing to 447 while the VPL chunks, the atlas and the targets stay)
 /// draws the same frame, bit for bit, as one made for `hybrid` from the
 /// start. K = 1, so that pixels by the blocks overflow their edge slots and
-/// the edges pass re-gathers them through the imperfect maps.
+/// the edges pass re-gathers them through the imperfect maps. Kept maps
+/// off: kept, the first frame's hemicubes would stay in their places in
+/// the atlas, and their lookups round differently in the last bit.
 ///
 /// Before bind groups were keyed by the resources they bind, the edges
 /// pass's key shifted the ISM generation out of its u64 and kept a bind
@@ -214,6 +216,7 @@ fn replaced_resources_are_never_read_stale() {
         vpls: 511,
         interleave: 1,
         visibility,
+        keep_maps: false,
         ..Settings::default()
     };
     let mut switched = renderer(&scene, &world, s(Visibility::Exact));

@@ -579,15 +579,17 @@ fn far_from_the_origin_renders_the_same_image() {
 /// 3.3·10⁻², and the standard-Z map with its depth bias (before issue 11)
 /// 5.4·10⁻³ and 0.31 at 128×96 (`examples/hard_cases.rs`): both fail.
 /// The dark room's bounds per shadow mode: (mode, mean, max), as fractions
-/// of the lit room's mean. Only exact hemicubes hold a 1 mm wall; the
+/// of the lit room's mean. Exact hemicubes and rays hold a 1 mm wall
+/// (rays: a shadow ray per pair, measured 0 and 0); the
 /// imperfect maps' bounds are their measured leaks with a margin, so that
 /// they cannot grow unnoticed: ism 4.1·10⁻² and 0.67 (the wall's sparse
 /// points let room B's points show through, and within the depth bias
 /// behind the wall a receiver is lit); hybrid 7.6·10⁻³ and 0.51 (its
 /// undecided lookups' exact rays close most gaps). Mutation check: hybrid
 /// without those rays leaks 3.0·10⁻² and fails its bound.
-const LEAK_BOUNDS: [(Visibility, f64, f64); 3] = [
+const LEAK_BOUNDS: [(Visibility, f64, f64); 4] = [
     (Visibility::Exact, 1e-4, 1e-3),
+    (Visibility::Rays, 1e-4, 1e-3),
     (Visibility::Hybrid, 1.2e-2, 0.8),
     (Visibility::Ism, 6e-2, 0.9),
 ];
@@ -626,7 +628,7 @@ fn a_thin_wall_keeps_the_dark_room_dark() {
 /// map alone passes here: its seam leak is below this view's resolution
 /// next to B's own light; the dark-room test above is the one that
 /// catches it. Per `--shadows` mode (mode, ratio tolerance, SMAPE, relMSE):
-/// exact as above; hybrid measured 1.038 and red 1.049 (SMAPE 0.031,
+/// exact and rays as above; hybrid measured 1.038 and red 1.049 (SMAPE 0.031,
 /// relMSE 0.010), within 6 %; ism leaks, 1.153 and red 1.189 (SMAPE
 /// 0.079, relMSE 0.048): its bounds are those figures with a margin.
 #[test]
@@ -637,6 +639,7 @@ fn a_thin_wall_lit_from_both_sides_matches_the_reference() {
     let truth = reference_view(&scene, 0, size, 2048);
     for (shadows, tolerance, max_smape, max_relmse) in [
         (Visibility::Exact, 0.03, 0.06, 0.02),
+        (Visibility::Rays, 0.03, 0.06, 0.02),
         (Visibility::Hybrid, 0.06, 0.06, 0.02),
         (Visibility::Ism, 0.25, 0.12, 0.07),
     ] {
@@ -675,7 +678,8 @@ fn a_thin_wall_lit_from_both_sides_matches_the_reference() {
 /// `exact_edges: false`: 0.0230). Mutation check: a receiver offset of 8
 /// texels instead of 1 lifts receivers over the blocks' feet
 /// (peter-panning): relMSE 0.289, so this test fails. Per `--shadows`
-/// mode: hybrid measured 0.0133 and holds the same bound; ism 0.0360 (its
+/// mode: rays hold the same bound (a ray per pair, nothing to offset but
+/// the ray's start); hybrid measured 0.0133 and holds it too; ism 0.0360 (its
 /// depth bias of a texel footprint or a point spacing hides contact),
 /// bounded at 0.05. Mutation check: hybrid without its exact rays at
 /// undecided lookups measures 0.031 and fails.
@@ -692,6 +696,7 @@ fn contact_shadows_stay_tight() {
     const BEFORE: f64 = 0.0181;
     for (shadows, bound) in [
         (Visibility::Exact, BEFORE),
+        (Visibility::Rays, BEFORE),
         (Visibility::Hybrid, BEFORE),
         (Visibility::Ism, 0.05),
     ] {
@@ -774,7 +779,8 @@ fn dark_edge_pixels(
 /// dark side of a geometric edge (the blocks' shadowed faces against the
 /// lit floor and walls and their top faces, the walls' corners) keep the
 /// brightness of the K = 1 image at K = 4. Measured on lavapipe: 1041
-/// pixels at 1.058 of K = 1's. What is left is blur within a surface: the
+/// pixels at 1.058 of K = 1's (Mesa 22.3); on Mesa 25.0.7, 1165 pixels at
+/// 1.098, the same before and after issue 28 (exact hemicubes both). What is left is blur within a surface: the
 /// darkest line of a room's corner, next to brighter pixels of its own
 /// wall. The block's front face under its lit top, across the edge, is
 /// 0.0033 against K = 1's 0.0040 (column 80). Bound: 1.10. Mutation check:
@@ -792,6 +798,11 @@ fn the_filter_does_not_bleed_across_edges() {
             height: size.1,
             vpls: 1024,
             interleave,
+            // One visibility for both: `auto` may trace rays for some VPLs
+            // at K = 4 (the map budget) and none at K = 1, and at the
+            // dark side of an edge a ray's answer differs from the map's
+            // offset lookup by up to 10 %; this test is about the filter.
+            visibility: Visibility::Exact,
             ..Settings::default()
         };
         one_frame(&scene, &world, &cam, s)

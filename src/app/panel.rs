@@ -134,8 +134,8 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                     ui.label(format!("kept {:.1} %", 100.0 * s.kept));
                 }
                 ui.label(format!(
-                    "shadows: {} ({} exact, {} imperfect)",
-                    s.shadows, s.exact_vpls, s.ism_vpls
+                    "shadows: {} ({} hemicubes, {} drawn now; {} rays; {} imperfect)",
+                    s.shadows, s.exact_vpls, s.maps_drawn, s.ray_vpls, s.ism_vpls
                 ));
                 ui.label(format!("frame {:.1} ms on the render thread", f.wall_ms));
                 egui::Grid::new("stages").striped(true).show(ui, |ui| {
@@ -176,12 +176,20 @@ fn renderer(ui: &mut egui::Ui, s: &mut Settings) {
     use crate::render::settings::Visibility;
     ui.horizontal(|ui| {
         ui.label("shadows").on_hover_text(
-            "exact: hemicubes from every triangle; ism: imperfect maps from points (fast on big scenes, leaks near occluders); hybrid: exact for the most important VPLs; auto: by the scene's size",
+            "Exact: auto (kept hemicubes and rays, by a cost model), exact (hemicubes from every triangle), rays (a shadow ray per pixel and VPL). Approximate: ism (imperfect maps from points; leaks near thin occluders), hybrid (exact for the most important VPLs, ism for the rest)",
         );
-        for v in [Visibility::Auto, Visibility::Exact, Visibility::Ism, Visibility::Hybrid] {
+        for v in [
+            Visibility::Auto,
+            Visibility::Exact,
+            Visibility::Rays,
+            Visibility::Ism,
+            Visibility::Hybrid,
+        ] {
             ui.radio_value(&mut s.visibility, v, v.name());
         }
     });
+    ui.checkbox(&mut s.keep_maps, "keep shadow maps across frames")
+        .on_hover_text("Draw a VPL's hemicube only when it is new, moved, or moved geometry may show in it; off: every map every frame (the same image)");
     ui.add(
         egui::Slider::new(&mut s.ism_points, Settings::ISM_POINTS)
             .logarithmic(true)

@@ -17,9 +17,9 @@ use std::path::PathBuf;
     about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.",
     long_about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.\n\n\
         SCENE is a .gltf/.glb file or the name of a built-in scene: cornell_box, \
-        cornell_box_animated, cornell_room, furnace, two_rooms, corridor, tiny_lamp, and the large \
-        hall_coarse (832 triangles), hall (100 380) and terrain (999 700), generated when \
-        loaded.\n\n\
+        cornell_box_animated, cornell_room, furnace, two_rooms, corridor, tiny_lamp, louvres (a room lit \
+        through 2 mm louvre slats), and the large hall_coarse (832 triangles), hall (100 380) and \
+        terrain (999 700), generated when loaded.\n\n\
         With no command, bounce opens the window on the built-in Cornell box when a display \
         is present (DISPLAY or WAYLAND_DISPLAY set; the same as `bounce view`), and otherwise \
         renders it headless (the same as `bounce render`)."
@@ -275,9 +275,12 @@ pub struct ShadingArgs {
     /// Geometry-term clamp, in units of 1/diagonal² of the scene bounds; 0 = off (unbiased).
     #[arg(long, default_value_t = Settings::default().clamp, allow_negative_numbers = true)]
     pub clamp: f32,
-    /// VPL shadows: exact hemicubes (cost VPLs × triangles), ism (imperfect shadow maps from a point set, cost independent of the triangle count; leaks near occluders), hybrid (exact for the VPLs most important to the view, ism for the rest with exact rays where a map is undecided: far fewer leaks, slower), or auto (exact up to 500 triangles, ism above).
+    /// VPL shadows. Exact: auto (kept hemicubes, the new ones drawn within a per-frame budget and shadow rays for the VPLs still waiting, or rays alone where a cost model of triangles, VPLs, pixels and K says maps never pay), exact (a hemicube per VPL, all drawn in the frame they are needed, kept across frames), rays (a shadow ray per pixel and VPL through the BVH). Approximate, on request only: ism (imperfect shadow maps from a point set; leaks through walls and occluders thinner than the points' spacing, without bound), hybrid (exact for the VPLs most important to the view, ism with edge rays for the rest; leaks less).
     #[arg(long, value_enum, default_value_t = Settings::default().visibility)]
     pub shadows: crate::render::settings::Visibility,
+    /// Keep each VPL's hemicube from frame to frame while its position, normal and the geometry in its view are unchanged; off: draw every map every frame (the same image, slower).
+    #[arg(long, value_enum, default_value_t = Switch::from(Settings::default().keep_maps))]
+    pub keep_maps: Switch,
     /// Points each VPL's imperfect shadow map splats (64 to 1048576).
     #[arg(long, default_value_t = Settings::default().ism_points)]
     pub ism_points: u32,
@@ -370,6 +373,7 @@ impl ShadingArgs {
             mh_rate: self.mh_rate,
             seed: self.seed,
             visibility: self.shadows,
+            keep_maps: self.keep_maps == Switch::On,
             ism_points: self.ism_points,
             exact_edges: self.exact_edges == Switch::On,
             compensate: self.compensate == Switch::On,

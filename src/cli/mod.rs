@@ -206,11 +206,14 @@ fn png_beside(exr: &Path) -> PathBuf {
 
 /// The `note:` line that says where VPL shadows come from, `auto` resolved.
 pub fn shadows_note(r: &crate::render::Renderer, triangles: usize) -> String {
-    use crate::render::settings::{AUTO_ISM_TRIANGLES, Visibility};
+    use crate::render::settings::Visibility;
     let used = r.visibility().name();
     match r.settings().visibility {
         Visibility::Auto => format!(
-            "note: shadows: {used} (--shadows auto: exact up to {AUTO_ISM_TRIANGLES} triangles, ism above; this scene has {triangles})"
+            "note: shadows: {used} (--shadows auto: exact, kept hemicubes or rays by the cost model; this scene has {triangles} triangles)"
+        ),
+        v if !v.is_exact() => format!(
+            "note: shadows: {used} is approximate: light can leak through walls and occluders thinner than its points' spacing; --shadows auto is exact"
         ),
         _ => format!("note: shadows: {used}"),
     }

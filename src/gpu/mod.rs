@@ -644,14 +644,14 @@ pub fn raster_pipeline(
         })
 }
 
-/// A render pass over one colour target cleared to `clear` and a depth
-/// target cleared to `depth_clear` (kept after the pass only with
+/// A render pass over one colour target loaded by `load` and a depth
+/// target loaded by `depth_load` (kept after the pass only with
 /// `depth_store` Store).
 pub fn color_depth_pass<'e>(
     encoder: &'e mut wgpu::CommandEncoder,
     label: &str,
-    (color, clear): (&wgpu::TextureView, wgpu::Color),
-    (depth, depth_clear, depth_store): (&wgpu::TextureView, f32, wgpu::StoreOp),
+    (color, load): (&wgpu::TextureView, wgpu::LoadOp<wgpu::Color>),
+    (depth, depth_load, depth_store): (&wgpu::TextureView, wgpu::LoadOp<f32>, wgpu::StoreOp),
     timestamp_writes: Option<wgpu::RenderPassTimestampWrites<'_>>,
 ) -> wgpu::RenderPass<'e> {
     encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
@@ -661,14 +661,14 @@ pub fn color_depth_pass<'e>(
             depth_slice: None,
             resolve_target: None,
             ops: wgpu::Operations {
-                load: wgpu::LoadOp::Clear(clear),
+                load,
                 store: wgpu::StoreOp::Store,
             },
         })],
         depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
             view: depth,
             depth_ops: Some(wgpu::Operations {
-                load: wgpu::LoadOp::Clear(depth_clear),
+                load: depth_load,
                 store: depth_store,
             }),
             stencil_ops: None,
@@ -679,18 +679,19 @@ pub fn color_depth_pass<'e>(
     })
 }
 
-/// Draws `count` vertices of `vertices` once per tile of `rects` (x, y,
-/// width, height in pixels), each with `bind_group` at dynamic offset
-/// i × `stride`: one shadow view or hemicube face per draw, on any backend.
+/// Draws `count` vertices of `vertices` once per tile of `rects` (view i;
+/// x, y, width, height in pixels), each with `bind_group` at dynamic
+/// offset i × `stride`: one shadow view or hemicube face per draw, on any
+/// backend.
 pub fn draw_tiles(
     pass: &mut wgpu::RenderPass<'_>,
     bind_group: &wgpu::BindGroup,
     (vertices, count): (&wgpu::Buffer, u32),
-    rects: &[[u32; 4]],
+    rects: &[(u32, [u32; 4])],
     stride: u64,
 ) {
     pass.set_vertex_buffer(0, vertices.slice(..));
-    for (i, r) in rects.iter().enumerate() {
+    for &(i, r) in rects {
         pass.set_bind_group(0, bind_group, &[(i as u64 * stride) as u32]);
         pass.set_viewport(r[0] as f32, r[1] as f32, r[2] as f32, r[3] as f32, 0.0, 1.0);
         pass.set_scissor_rect(r[0], r[1], r[2], r[3]);
@@ -716,8 +717,12 @@ pub fn draw_and_read(
         let mut pass = color_depth_pass(
             &mut enc,
             label,
-            (color, clear),
-            (depth, depth_clear, wgpu::StoreOp::Discard),
+            (color, wgpu::LoadOp::Clear(clear)),
+            (
+                depth,
+                wgpu::LoadOp::Clear(depth_clear),
+                wgpu::StoreOp::Discard,
+            ),
             None,
         );
         draw(&mut pass);

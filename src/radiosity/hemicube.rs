@@ -260,10 +260,10 @@ impl Hemicube {
             let (t, b) = rotated_basis(c, normal);
             let x = k as u32 * r;
             views.push(top * look_to(c, normal, b));
-            rects.push([x, 0, r, r]);
+            rects.push((rects.len() as u32, [x, 0, r, r]));
             for (f, dir) in [t, -t, b, -b].into_iter().enumerate() {
                 views.push(half * look_to(c, dir, normal));
-                rects.push([x, r + f as u32 * r / 2, r, r / 2]);
+                rects.push((rects.len() as u32, [x, r + f as u32 * r / 2, r, r / 2]));
             }
         }
         let mut data = vec![0u8; views.len() * VIEW_STRIDE as usize];

@@ -47,6 +47,9 @@ pub enum VplShadow<'a> {
     /// Its imperfect shadow map, by index (`ism.rs`), and whether lookups
     /// the map cannot decide ask for exact rays (`hybrid`).
     Ism(u32, bool),
+    /// None: a shadow ray per receiver (`rays`, or a hemicube not drawn
+    /// yet).
+    Ray,
 }
 
 impl GpuVpl {
@@ -54,6 +57,7 @@ impl GpuVpl {
         let (tiles, ism) = match shadow {
             VplShadow::Hemicube(t) => (*t, [0.0, 0.0]),
             VplShadow::Ism(i, rays) => ([[0.0; 2]; 5], [if rays { 2.0 } else { 1.0 }, i as f32]),
+            VplShadow::Ray => ([[0.0; 2]; 5], [3.0, 0.0]),
         };
         let p = if power.is_finite() { power } else { Vec3::ZERO };
         Self {

@@ -22,8 +22,9 @@
 //! recursion stops after that many reflected bounces, which is the only
 //! thing left out: the residual of the residual of the residual, measured
 //! in docs/renderer.md (Bias compensation). At the secondary points the
-//! map's depth answer stands where the indirect pass would trace an exact
-//! edge ray.
+//! visibility is the primary gather's: where a map is undecided the gather
+//! traces the ray itself (the edges pass covers only the G-buffer), so no
+//! map-only answer reaches the image (a 1 mm wall leaked through them).
 //!
 //! The random numbers are keyed by (pixel, step, seed) and, when
 //! accumulating, by the frame, so a still real-time view keeps the same
@@ -32,7 +33,7 @@
 //! sum before the filter, which smooths it with the VPLs over the
 //! interleaving tile.
 
-use super::indirect::{Gather, GatherGroup};
+use super::indirect::{Gather, GatherGroup, Undecided};
 use super::pass::{Frame, Pass, PassConfig};
 use super::plan::COMPENSATION_STEPS_ACCUMULATING;
 use super::targets::GPIXEL_SIZE;
@@ -105,7 +106,9 @@ pub struct CompensatePass {
     /// One step; its bind groups: 0 for step 0 (from the G-buffer), 1 for
     /// the later steps.
     step: Kernel,
-    /// The indirect pass's gather without exact edges, over `points`.
+    /// The indirect pass's gather over `points`, with the primary gather's
+    /// visibility: rays for VPLs without maps, and (with exact edges) a
+    /// ray in the gather itself where a map is undecided.
     gather: Gather,
     uniforms: wgpu::Buffer,
     /// Per emissive triangle: index (bits), CDF, probability per area.
@@ -129,7 +132,12 @@ impl Pass for CompensatePass {
                 (&[c.lookup], &own),
                 &radiance,
             )?,
-            gather: Gather::new(gpu, c, false, false)?,
+            gather: Gather::new(
+                gpu,
+                c,
+                Undecided::of(c.settings.exact_edges, Undecided::Ray),
+                false,
+            )?,
             uniforms: gpu.buffer(
                 "compensation steps",
                 SLOT * (STEPS_MAX as u64 + 1),

@@ -126,8 +126,12 @@ impl Pass for GBufferPass {
             let mut pass = crate::gpu::color_depth_pass(
                 encoder,
                 "gbuffer raster",
-                (&r.vis_view, wgpu::Color::TRANSPARENT),
-                (&r.depth_view, 1.0, wgpu::StoreOp::Discard),
+                (&r.vis_view, wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)),
+                (
+                    &r.depth_view,
+                    wgpu::LoadOp::Clear(1.0),
+                    wgpu::StoreOp::Discard,
+                ),
                 f.timer.render("gbuffer"),
             );
             pass.set_pipeline(&self.raster.0);

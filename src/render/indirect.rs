@@ -13,6 +13,8 @@ pub const SOURCE: &str = concat!(
     include_str!("../../shaders/lookup.wgsl"),
     include_str!("../../shaders/paraboloid.wgsl"),
     include_str!("../../shaders/hemicube.wgsl"),
+    include_str!("../../shaders/bvh.wgsl"),
+    include_str!("../../shaders/material.wgsl"),
     include_str!("../../shaders/indirect.wgsl")
 );
 pub const SPLIT_SOURCE: &str = concat!(
@@ -56,20 +58,39 @@ impl GatherGroup<'_> {
     }
 }
 
+/// Who answers where a shadow map is undecided (`--exact-edges`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Undecided {
+    /// The map's depth answer stands (`--exact-edges off`).
+    Map,
+    /// A ray traced by the edges pass (the G-buffer's gather).
+    EdgesPass,
+    /// A ray traced in the gather (the compensation's gathers).
+    Ray,
+}
+
+impl Undecided {
+    /// Rays (by `ray`) where the settings ask for exact edges, else the map.
+    pub fn of(exact_edges: bool, ray: Self) -> Self {
+        if exact_edges { ray } else { Self::Map }
+    }
+}
+
 /// The gather over a set of points (the G-buffer, or the compensation's).
 pub struct Gather(Kernel);
 
 impl Gather {
     /// The gather for chunks of `c.chunk` VPLs: `shadows = false` skips
-    /// every shadow lookup (benchmarks of the roof only); `exact_edges`
-    /// records a VPL for an exact ray where the shadow map is undecided;
-    /// `deinterleaved` reads the pixels from a deinterleaved copy of the
-    /// G-buffer (`Settings::deinterleave`). The bias compensation
-    /// (`compensate.rs`) runs one without exact edges over its own points.
+    /// every shadow lookup (benchmarks of the roof only). Where a shadow
+    /// map is undecided, `undecided` says who answers. `deinterleaved`
+    /// reads the pixels from a deinterleaved copy of the G-buffer
+    /// (`Settings::deinterleave`). VPLs without a map take a ray here. The
+    /// bias compensation (`compensate.rs`) runs one over its own points,
+    /// deciding undecided lookups by rays in the gather itself.
     pub fn new(
         gpu: &Gpu,
         c: &PassConfig,
-        exact_edges: bool,
+        undecided: Undecided,
         deinterleaved: bool,
     ) -> Result<Self, GpuError> {
         use Slot::*;
@@ -77,7 +98,8 @@ impl Gather {
         let own = slots(&[Read, Dynamic, Write, Write, Read]);
         let constants = [
             ("SHADOWS", flag(c.settings.shadows)),
-            ("EXACT_EDGES", flag(exact_edges)),
+            ("EXACT_EDGES", flag(undecided == Undecided::EdgesPass)),
+            ("INLINE_RAYS", flag(undecided == Undecided::Ray)),
             ("DEINTERLEAVED", flag(deinterleaved)),
         ];
         let source = source(c.chunk)?;
@@ -120,7 +142,8 @@ type SplitCopy = ((u32, u32), u32, wgpu::Buffer);
 impl Pass for IndirectPass {
     fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
         let s = c.settings;
-        let gather = Gather::new(gpu, c, s.exact_edges, s.deinterleave)?;
+        let undecided = Undecided::of(s.exact_edges, Undecided::EdgesPass);
+        let gather = Gather::new(gpu, c, undecided, s.deinterleave)?;
         let split = if s.deinterleave {
             let own = slots(&[Slot::Uniform, Slot::Read, Slot::Write]);
             Some((

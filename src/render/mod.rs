@@ -23,6 +23,7 @@
 
 pub mod chunks;
 pub mod compensate;
+pub mod cost;
 pub mod direct;
 pub mod edges;
 pub mod filter;
@@ -131,8 +132,9 @@ pub struct Renderer {
     /// sequence replays exactly after a reset.
     frames: u64,
     diag: f32,
-    /// This frame's VPLs with exact hemicubes.
-    exact_vpls: usize,
+    /// This frame's VPLs by shadow source: (hemicubes, rays, imperfect
+    /// maps, hemicubes drawn).
+    sources: (usize, usize, usize, usize),
 }
 
 impl Renderer {
@@ -180,7 +182,7 @@ impl Renderer {
             targets,
             settings,
             frames: 0,
-            exact_vpls: 0,
+            sources: (0, 0, 0, 0),
         })
     }
 
@@ -234,11 +236,29 @@ impl Renderer {
     }
 
     /// Where this renderer's VPL shadows come from: the setting, with
-    /// `auto` resolved for the scene's triangle count.
+    /// `auto` resolved by the cost model (`cost.rs`).
     pub fn visibility(&self) -> settings::Visibility {
-        self.settings
-            .visibility
-            .resolve(self.scene.triangle_count as usize)
+        self.settings.visibility.resolve(&self.scale())
+    }
+
+    /// What the visibility costs depend on, for this scene and settings.
+    pub fn scale(&self) -> cost::Scale {
+        let s = &self.settings;
+        cost::Scale {
+            triangles: self.scene.triangle_count as usize,
+            vpls: s.vpls,
+            pixels: s.width as usize * s.height as usize,
+            interleave: settings::effective_interleave(s.interleave, s.vpls),
+            accumulate: s.accumulate,
+        }
+    }
+
+    /// Hemicubes a frame may draw: `auto`'s budget, or all of them.
+    fn map_budget(&self) -> usize {
+        match self.settings.visibility {
+            settings::Visibility::Auto => cost::budget(&self.scale()),
+            _ => usize::MAX,
+        }
     }
 
     /// GPU memory the shadow stage holds: the hemicube atlas (depth and
@@ -272,6 +292,7 @@ impl Renderer {
             self.bvh.refit(&world.triangles);
             self.gpu_bvh.update(&self.gpu, &self.bvh);
             self.passes.ism.geometry_moved();
+            self.passes.shadow.geometry_moved(&world.triangles);
             self.passes.compensate.upload_emitters(&self.gpu, world);
         }
         laps.lap("geometry");
@@ -310,8 +331,10 @@ impl Renderer {
                 vpls: sel.chosen.len(),
                 acceptance: sel.stats.acceptance,
                 kept: sel.kept,
-                exact_vpls: self.exact_vpls,
-                ism_vpls: sel.chosen.len() - self.exact_vpls,
+                exact_vpls: self.sources.0,
+                ray_vpls: self.sources.1,
+                ism_vpls: self.sources.2,
+                maps_drawn: self.sources.3,
                 shadows: self.visibility().name(),
             },
         })
@@ -383,16 +406,17 @@ impl Renderer {
         plan: &FramePlan,
     ) -> Result<Vec<Vec3>, RenderError> {
         let visibility = self.visibility();
+        let budget = self.map_budget();
         let g_max = self.g_max(self.settings.clamp);
         let (gpu, s, t, p) = (&self.gpu, &self.settings, &self.targets, &mut self.passes);
         let frames = prepare::vpl_frames(sel, world.ray_offset());
-        let exact = prepare::exact_shadows(visibility, importance);
-        let (exact_frames, ism_vpls) = prepare::split_frames(sel, &frames, &exact);
-        self.exact_vpls = exact_frames.len();
+        let sources = prepare::shadow_sources(visibility, importance);
+        let split = prepare::split_frames(sel, &frames, (&sources, importance));
+        let (map_frames, priority, ism_vpls) = (&split.maps, &split.priority, &split.ism);
         let ism = p.ism.upload(
             gpu,
             world,
-            &ism_vpls,
+            ism_vpls,
             s.vpl_shadow_res,
             s.ism_points as usize,
             s.seed,
@@ -402,14 +426,28 @@ impl Renderer {
         let sky_lights = lights.len().saturating_sub(world.lights.len());
         let layout = p.shadow.upload(
             gpu,
-            &exact_frames,
-            (&lights, sky_lights),
-            world.bounding_sphere(),
-            (s.vpl_shadow_res, s.light_shadow_res),
+            &shadow::Upload {
+                vpls: map_frames,
+                priority,
+                budget,
+                keep: s.keep_maps,
+                lights: (&lights, sky_lights),
+                sphere: world.bounding_sphere(),
+                res: (s.vpl_shadow_res, s.light_shadow_res),
+            },
         )?;
         let k = plan.interleave;
-        let rays = visibility == settings::Visibility::Hybrid;
-        let shadows = prepare::vpl_shadows(&exact, &layout, rays);
+        let edge_rays = visibility == settings::Visibility::Hybrid;
+        let shadows = prepare::vpl_shadows(&sources, &layout, edge_rays);
+        let maps = shadows
+            .iter()
+            .filter(|v| matches!(v, chunks::VplShadow::Hemicube(_)))
+            .count();
+        let rays = shadows
+            .iter()
+            .filter(|v| matches!(v, chunks::VplShadow::Ray))
+            .count();
+        self.sources = (maps, rays, ism_vpls.len(), layout.drawn);
         let (vpls, subsets) = prepare::gpu_vpls(sel, &frames, &shadows, (k, plan.rotation));
         let lookups = prepare::chunk_lookups(&layout, &ism, world.ray_offset());
         self.chunks.upload(gpu, &vpls, &subsets, k, &lookups);

@@ -33,62 +33,100 @@ pub fn vpl_frames(sel: &Selection, offset: f32) -> Vec<VplFrame> {
         .collect()
 }
 
-/// Which VPLs get exact hemicubes (the rest imperfect maps), from each
-/// one's importance to the view: all for `exact`, none for `ism`, and for
-/// `hybrid` the [`HYBRID_EXACT_SHARE`] with the most importance (ties by
-/// order). `auto` must be resolved first.
-pub fn exact_shadows(visibility: Visibility, importance: &[f64]) -> Vec<bool> {
+/// Where one VPL's shadows come from this frame (before the shadow pass
+/// says which hemicubes exist yet).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// A hemicube: kept, drawn now, or waiting (then rays this frame).
+    Map,
+    /// An imperfect shadow map.
+    Ism,
+    /// Shadow rays.
+    Ray,
+}
+
+/// Each VPL's shadow source, from its importance to the view: hemicubes
+/// for `exact`, rays for `rays`, imperfect maps for `ism`, and for
+/// `hybrid` hemicubes for the [`HYBRID_EXACT_SHARE`] with the most
+/// importance (ties by order). `auto` must be resolved first.
+pub fn shadow_sources(visibility: Visibility, importance: &[f64]) -> Vec<Source> {
     let n = importance.len();
     match visibility {
-        Visibility::Exact | Visibility::Auto => vec![true; n],
-        Visibility::Ism => vec![false; n],
+        Visibility::Exact | Visibility::Auto => vec![Source::Map; n],
+        Visibility::Rays => vec![Source::Ray; n],
+        Visibility::Ism => vec![Source::Ism; n],
         Visibility::Hybrid => {
             let m = ((n as f64 * HYBRID_EXACT_SHARE).ceil() as usize).min(n);
             let mut order: Vec<usize> = (0..n).collect();
             order.sort_by(|&a, &b| importance[b].total_cmp(&importance[a]).then(a.cmp(&b)));
-            let mut exact = vec![false; n];
+            let mut sources = vec![Source::Ism; n];
             for &i in &order[..m] {
-                exact[i] = true;
+                sources[i] = Source::Map;
             }
-            exact
+            sources
         }
     }
 }
 
-/// The frames of the VPLs with exact hemicubes (in order), and those of
-/// the rest with their slots (for their imperfect maps' point subsets).
+/// The VPLs with hemicubes (frames and importance, in order) and those
+/// with imperfect maps (frames with their slots, for the maps' point
+/// subsets), as [`split_frames`] sorts them.
+pub struct Split {
+    pub maps: Vec<VplFrame>,
+    pub priority: Vec<f64>,
+    pub ism: Vec<(VplFrame, usize)>,
+}
+
+/// Sorts the frames by shadow source: see [`Split`].
 pub fn split_frames(
     sel: &Selection,
     frames: &[VplFrame],
-    exact: &[bool],
-) -> (Vec<VplFrame>, Vec<(VplFrame, usize)>) {
-    let mut hemicubes = Vec::new();
+    (sources, importance): (&[Source], &[f64]),
+) -> Split {
+    let (mut hemicubes, mut priority) = (Vec::new(), Vec::new());
     let mut maps = Vec::new();
-    for ((f, c), &e) in frames.iter().zip(&sel.chosen).zip(exact) {
-        if e {
-            hemicubes.push(*f);
-        } else {
-            maps.push((*f, c.slot));
+    for (((f, c), &s), &w) in frames.iter().zip(&sel.chosen).zip(sources).zip(importance) {
+        match s {
+            Source::Map => {
+                hemicubes.push(*f);
+                priority.push(w);
+            }
+            Source::Ism => maps.push((*f, c.slot)),
+            Source::Ray => {}
         }
     }
-    (hemicubes, maps)
+    Split {
+        maps: hemicubes,
+        priority,
+        ism: maps,
+    }
 }
 
-/// Each VPL's shadow source: its hemicube's tiles in `layout` or its
-/// imperfect map, numbered in order; `rays`: the maps' undecided lookups
-/// ask for exact rays (`hybrid`).
-pub fn vpl_shadows<'a>(exact: &[bool], layout: &'a Layout, rays: bool) -> Vec<VplShadow<'a>> {
+/// Each VPL's shadow source for the gathers: its hemicube's tiles in
+/// `layout` (rays if it has none yet), its imperfect map, numbered in
+/// order, or rays; `edge_rays`: the imperfect maps' undecided lookups ask
+/// for exact rays (`hybrid`).
+pub fn vpl_shadows<'a>(
+    sources: &[Source],
+    layout: &'a Layout,
+    edge_rays: bool,
+) -> Vec<VplShadow<'a>> {
     let (mut h, mut m) = (0, 0);
-    exact
+    sources
         .iter()
-        .map(|&e| {
-            if e {
+        .map(|&s| match s {
+            Source::Map => {
                 h += 1;
-                VplShadow::Hemicube(&layout.vpl_tiles[h - 1])
-            } else {
-                m += 1;
-                VplShadow::Ism(m - 1, rays)
+                match &layout.vpl_tiles[h - 1] {
+                    Some(t) => VplShadow::Hemicube(t),
+                    None => VplShadow::Ray,
+                }
             }
+            Source::Ism => {
+                m += 1;
+                VplShadow::Ism(m - 1, edge_rays)
+            }
+            Source::Ray => VplShadow::Ray,
         })
         .collect()
 }

@@ -36,9 +36,13 @@ pub struct Settings {
     pub accumulate: bool,
     /// VPL shadows; off only to benchmark the unshadowed roof.
     pub shadows: bool,
-    /// How VPL shadows are found: exact hemicubes, imperfect shadow maps,
-    /// both (`hybrid`), or chosen by the scene's size (`auto`).
+    /// How VPL shadows are found: exact hemicubes, shadow rays, imperfect
+    /// shadow maps, both maps (`hybrid`), or the exact methods chosen by
+    /// a cost model (`auto`).
     pub visibility: Visibility,
+    /// Keep each VPL's hemicube from frame to frame while it stays valid
+    /// (`render/shadow.rs`); false: draw every map every frame.
+    pub keep_maps: bool,
     /// Points each VPL's imperfect shadow map splats.
     pub ism_points: u32,
     /// Trace an exact ray where a VPL's shadow map is undecided (its
@@ -87,6 +91,7 @@ impl Default for Settings {
             accumulate: false,
             shadows: true,
             visibility: Visibility::Auto,
+            keep_maps: true,
             ism_points: DEFAULT_ISM_POINTS,
             exact_edges: true,
             compensate: true,
@@ -117,49 +122,61 @@ pub fn effective_interleave(k: u32, vpls: usize) -> u32 {
         .unwrap_or(1)
 }
 
-/// Where VPL shadows come from (`--shadows`).
+/// Where VPL shadows come from (`--shadows`). `auto`, `exact` and `rays`
+/// are exact (each pixel–VPL pair is decided by the scene's triangles);
+/// `ism` and `hybrid` are approximate and can leak light without bound
+/// near occluders, so they are used only on request.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Visibility {
-    /// `exact` up to [`AUTO_ISM_TRIANGLES`] triangles, `ism` above.
+    /// Exact, by the cost model (`render/cost.rs`): kept hemicubes, the new
+    /// ones drawn within a per-frame budget and shadow rays for the VPLs
+    /// still waiting for theirs; or rays alone where maps never pay.
     #[default]
     Auto,
     /// A hemicube per VPL, rasterised from every triangle (cost VPLs ×
-    /// triangles), with exact rays where a map is undecided.
+    /// triangles, once per map while it is kept), with exact rays where a
+    /// map is undecided. Every map is drawn in the frame it is needed.
     Exact,
-    /// An imperfect shadow map per VPL, splatted from a point set (cost
-    /// VPLs × points, whatever the triangle count).
+    /// A shadow ray through the scene's BVH for every pixel–VPL pair (cost
+    /// pixels × VPLs / K² × log triangles, every frame).
+    Rays,
+    /// Approximate: an imperfect shadow map per VPL, splatted from a point
+    /// set (cost VPLs × points, whatever the triangle count). Leaks near
+    /// occluders thinner than the points' spacing.
     Ism,
-    /// Exact hemicubes for the [`HYBRID_EXACT_SHARE`] of VPLs with the most
-    /// importance to the view, imperfect maps for the rest, and exact rays
-    /// where a map cannot decide (lit and shadowed texels side by side).
+    /// Approximate: exact hemicubes for the [`HYBRID_EXACT_SHARE`] of VPLs
+    /// with the most importance to the view, imperfect maps for the rest,
+    /// and exact rays where a map cannot decide (lit and shadowed texels
+    /// side by side); leaks where a map is wrong but decided.
     Hybrid,
 }
-
-/// Above this many triangles `auto` uses imperfect shadow maps. Measured
-/// on lavapipe at 256², 1024 VPLs (docs/visibility.md): the whole
-/// frame costs the same both ways at about 110 triangles (exact hemicubes
-/// add their edge rays), the shadow stage alone at about 750; 500 keeps
-/// exact's accuracy (no leaks) on rooms of a few hundred triangles, at
-/// most 1.4× the maps' frame time.
-pub const AUTO_ISM_TRIANGLES: usize = 500;
 
 /// The share of VPLs `hybrid` gives exact hemicubes (docs/visibility.md).
 pub const HYBRID_EXACT_SHARE: f64 = 0.125;
 
 impl Visibility {
-    /// What `auto` means for a scene of `triangles`; the others as they are.
-    pub fn resolve(self, triangles: usize) -> Self {
+    /// What `auto` means at `scale` (`cost::choose`); the others as they
+    /// are.
+    pub fn resolve(self, scale: &super::cost::Scale) -> Self {
         match self {
-            Self::Auto if triangles > AUTO_ISM_TRIANGLES => Self::Ism,
-            Self::Auto => Self::Exact,
+            Self::Auto => match super::cost::choose(scale) {
+                super::cost::Method::Maps => Self::Exact,
+                super::cost::Method::Rays => Self::Rays,
+            },
             v => v,
         }
+    }
+
+    /// Exact whatever the scene (the default may be only one of these).
+    pub fn is_exact(self) -> bool {
+        matches!(self, Self::Auto | Self::Exact | Self::Rays)
     }
 
     pub fn name(self) -> &'static str {
         match self {
             Self::Auto => "auto",
             Self::Exact => "exact",
+            Self::Rays => "rays",
             Self::Ism => "ism",
             Self::Hybrid => "hybrid",
         }
@@ -285,6 +302,7 @@ impl Settings {
             accumulate,
             shadows,
             visibility,
+            keep_maps,
             ism_points,
             exact_edges,
             compensate,
@@ -292,8 +310,10 @@ impl Settings {
             deinterleave,
         } = self;
         // Fields that keep the history (listed so that a new field must be
-        // placed here or below).
+        // placed here or below). Kept maps give the same image as drawn
+        // ones.
         let _ = (
+            keep_maps,
             clamp,
             vpl_shadow_res,
             light_shadow_res,

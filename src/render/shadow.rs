@@ -1,5 +1,25 @@
 //! Shadow pass: a depth map for every VPL and punctual light, packed into
-//! one depth atlas and re-rendered every frame from the full geometry.
+//! one depth atlas, each drawn from the full geometry and kept from frame
+//! to frame while it stays valid (Laine et al., "Incremental Instant
+//! Radiosity", EGSR 2007).
+//!
+//! **Kept maps.** VPL maps live in fixed slots of the atlas (slot s at a
+//! fixed place, 5 faces). A VPL keeps its slot while its eye and normal
+//! are unchanged bit for bit (its tangent frame follows from the normal)
+//! and nothing that moved can lie in its view. Each frame draws maps only
+//! for the VPLs without one, at most the frame's budget of them
+//! ([`Upload::budget`]); the others have no map this frame and the gathers
+//! trace a shadow ray per receiver for them (`VplShadow::Ray`), so every
+//! frame is exact. The lights' maps (the sky's directions among them) are
+//! kept while their views are unchanged and the geometry is still.
+//!
+//! **What moved geometry invalidates** ([`ShadowPass::geometry_moved`]):
+//! the bounding box of every triangle that changed, before and after the
+//! move. A VPL's hemicube sees only the half-space in front of its plane
+//! (and a segment from the VPL to a receiver it lights lies in it), so a
+//! map is dropped when any corner of that box lies in front of (or within
+//! the near plane of) the VPL's plane. A changed triangle count drops
+//! every map. The lights' maps are redrawn on any move.
 //!
 //! A VPL emits into a hemisphere, covered by a hemicube: the full face along
 //! its normal plus the upper halves of the four side faces (3 R² texels).
@@ -23,10 +43,13 @@ use super::pass::{Frame, Pass, PassConfig};
 use crate::gpu::layout::*;
 use crate::gpu::projection::{frustum_reversed, look_to, orthographic_reversed};
 use crate::gpu::scene::raster_layout;
-use crate::gpu::{BindGroupCache, Gpu, GpuError, Res, draw_tiles, position_pipeline, texture_2d};
+use crate::gpu::{
+    BindGroupCache, Gpu, GpuError, Res, draw_tiles, position_pipeline, raster_pipeline, texture_2d,
+};
 use crate::scene::{WorldLight, WorldLightKind};
 use crate::vpl::VplFrame;
 use glam::{Mat4, Vec3};
+use std::collections::HashMap;
 use wgpu::ShaderStages as S;
 
 pub const SOURCE: &str = concat!(
@@ -69,8 +92,9 @@ struct Tile {
 pub struct Layout {
     /// First view of each punctual light.
     pub light_views: Vec<u32>,
-    /// Atlas uv origin of each VPL's five faces.
-    pub vpl_tiles: Vec<[[f32; 2]; 5]>,
+    /// Atlas uv origin of each VPL's five faces, or none: the VPL waits
+    /// for its map (over the frame's budget) and takes shadow rays.
+    pub vpl_tiles: Vec<Option<[[f32; 2]; 5]>>,
     /// uv size of a full face and of a half face.
     pub full_uv: [f32; 2],
     pub half_uv: [f32; 2],
@@ -78,6 +102,9 @@ pub struct Layout {
     pub near: f32,
     /// Hemicube face size actually used (reduced if the atlas would not fit).
     pub vpl_res: u32,
+    /// VPL maps drawn this frame, and kept from an earlier frame.
+    pub drawn: usize,
+    pub kept: usize,
 }
 
 /// Shelf packing: tiles in order, left to right, a new shelf when a row is
@@ -101,8 +128,62 @@ fn pack(tiles: &[Tile], width: u32) -> (Vec<(u32, u32)>, u32) {
     (pos, y + shelf)
 }
 
+/// A VPL map's identity: its eye and normal, bit for bit (the tangent frame
+/// follows from the normal: `sampling::basis`).
+type MapKey = [u32; 6];
+
+fn map_key(v: &VplFrame) -> MapKey {
+    let (e, n) = (v.eye, v.n);
+    [e.x, e.y, e.z, n.x, n.y, n.z].map(f32::to_bits)
+}
+
+/// The VPL maps kept in the atlas: slot s holds the map of `slots[s]`.
+#[derive(Default)]
+struct Kept {
+    /// Face size the slots were drawn at.
+    res: u32,
+    slots: Vec<Option<(MapKey, VplFrame)>>,
+    by_key: HashMap<MapKey, usize>,
+    /// The lights' views as last drawn (matrix and tile), or none: redraw.
+    lights: Option<Vec<[f32; 20]>>,
+}
+
+impl Kept {
+    fn clear(&mut self) {
+        self.slots.iter_mut().for_each(|s| *s = None);
+        self.by_key.clear();
+        self.lights = None;
+    }
+
+    fn drop_slot(&mut self, s: usize) {
+        if let Some((k, _)) = self.slots[s].take() {
+            self.by_key.remove(&k);
+        }
+    }
+}
+
+/// What one frame's shadow upload is given.
+pub struct Upload<'a> {
+    /// The VPLs with hemicubes (kept or to draw), and each one's priority
+    /// for the budget (its importance to the view).
+    pub vpls: &'a [VplFrame],
+    pub priority: &'a [f64],
+    /// Maps drawn this frame at most (the rest wait, with rays).
+    pub budget: usize,
+    /// Keep maps between frames; false: draw every map every frame.
+    pub keep: bool,
+    /// The punctual lights; the last `sky` are the sky's directions.
+    pub lights: (&'a [WorldLight], usize),
+    /// The scene's bounding sphere.
+    pub sphere: (Vec3, f32),
+    /// Hemicube face and light cube face sizes, texels.
+    pub res: (u32, u32),
+}
+
 pub struct ShadowPass {
     pipeline: wgpu::RenderPipeline,
+    /// Clears one tile (depth 0, id 0) before it is drawn again.
+    clear: wgpu::RenderPipeline,
     bgl: wgpu::BindGroupLayout,
     bind_group: BindGroupCache,
     pub views: wgpu::Buffer,
@@ -115,8 +196,15 @@ pub struct ShadowPass {
     pub sampler: wgpu::Sampler,
     /// Nearest, for gathering depths and ids.
     pub gather: wgpu::Sampler,
-    /// Pixel rectangles of this frame's views.
-    rects: Vec<[u32; 4]>,
+    /// This frame's draws: (view index, pixel rectangle).
+    rects: Vec<(u32, [u32; 4])>,
+    /// Tiles cleared before this frame's draws (unless `clear_all`).
+    clears: Vec<[u32; 4]>,
+    /// Clear the whole atlas: nothing in it is kept.
+    clear_all: bool,
+    kept: Kept,
+    /// The triangles the kept maps were drawn from.
+    seen: Vec<[Vec3; 3]>,
     max_dim: u32,
     warned: bool,
     /// Warnings not yet handed to the caller (see `Renderer::render`).
@@ -140,6 +228,20 @@ impl Pass for ShadowPass {
             wgpu::CompareFunction::Greater,
             Some(ID_FORMAT),
         );
+        let vertices = wgpu::VertexBufferLayout {
+            array_stride: 12,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &[],
+        };
+        let clear = raster_pipeline(
+            gpu,
+            "shadow clear",
+            (&module, ("vs_clear", "fs_clear")),
+            &bgl,
+            vertices,
+            (FORMAT, wgpu::CompareFunction::Always),
+            Some(ID_FORMAT),
+        );
         let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("shadow compare"),
             mag_filter: wgpu::FilterMode::Linear,
@@ -158,6 +260,7 @@ impl Pass for ShadowPass {
         let ids_view = ids.create_view(&Default::default());
         Ok(Self {
             pipeline,
+            clear,
             bgl,
             bind_group: BindGroupCache::default(),
             views,
@@ -169,6 +272,10 @@ impl Pass for ShadowPass {
             sampler,
             gather,
             rects: Vec::new(),
+            clears: Vec::new(),
+            clear_all: true,
+            kept: Kept::default(),
+            seen: Vec::new(),
             max_dim: gpu.limits().max_texture_dimension_2d,
             warned: false,
             warnings: Vec::new(),
@@ -177,23 +284,43 @@ impl Pass for ShadowPass {
 
     fn encode(&mut self, f: &Frame, encoder: &mut wgpu::CommandEncoder) {
         let scene = f.scene;
-        // Reversed Z: the depth clears to 0, infinitely far.
+        // Reversed Z: the depth clears to 0, infinitely far. Kept maps load
+        // what the atlas holds and clear only the tiles drawn again.
+        let (ids, depth) = if self.clear_all {
+            (
+                wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                wgpu::LoadOp::Clear(0.0),
+            )
+        } else {
+            (wgpu::LoadOp::Load, wgpu::LoadOp::Load)
+        };
         let mut pass = crate::gpu::color_depth_pass(
             encoder,
             "shadow",
-            (&self.ids_view, wgpu::Color::TRANSPARENT),
-            (&self.atlas_view, 0.0, wgpu::StoreOp::Store),
+            (&self.ids_view, ids),
+            (&self.atlas_view, depth, wgpu::StoreOp::Store),
             f.timer.render("shadow"),
         );
-        if scene.triangle_count == 0 {
-            return;
-        }
         // The materials only where the scene is alpha-tested: the opaque
         // pipeline binds what it did before masks existed.
         let mut res = vec![Res::BufSized(&self.views, VIEW_STRIDE)];
         res.extend(scene.material_resources());
         let n = if scene.masked { 5 } else { 2 };
         let bind_group = self.bind_group.get(f.gpu, "shadow", &self.bgl, &res[..n]);
+        if !self.clear_all && !self.clears.is_empty() {
+            pass.set_pipeline(&self.clear);
+            let clears: Vec<(u32, [u32; 4])> = self.clears.iter().map(|&r| (0, r)).collect();
+            draw_tiles(
+                &mut pass,
+                bind_group,
+                (&scene.vertices, 3),
+                &clears,
+                VIEW_STRIDE,
+            );
+        }
+        if scene.triangle_count == 0 {
+            return;
+        }
         pass.set_pipeline(&self.pipeline);
         let vertices = (&scene.vertices, scene.triangle_count * 3);
         draw_tiles(&mut pass, bind_group, vertices, &self.rects, VIEW_STRIDE);
@@ -223,64 +350,80 @@ impl ShadowPass {
         (self.atlas.width(), self.atlas.height())
     }
 
-    /// Lays out and uploads this frame's views: 5 per VPL (in VPL order,
-    /// starting at view 0), then each light's; the last `sky` lights are the
-    /// sky's directions, with maps half the size of a light's cube face. `(centre, radius)` is the
-    /// scene's bounding sphere. `vpl_res` is the hemicube
-    /// face size in texels, `light_res` a light's cube face size.
-    pub fn upload(
-        &mut self,
-        gpu: &Gpu,
-        vpls: &[VplFrame],
-        (lights, sky): (&[WorldLight], usize),
-        (centre, radius): (Vec3, f32),
-        (mut vpl_res, light_res): (u32, u32),
-    ) -> Result<Layout, GpuError> {
+    /// The scene's triangles are now `triangles`: drops the kept maps that
+    /// what changed may affect (see the module doc) and the lights' maps.
+    /// Does nothing if nothing changed.
+    pub fn geometry_moved(&mut self, triangles: &[[Vec3; 3]]) {
+        let changed = changed_bounds(&self.seen, triangles);
+        self.seen.clear();
+        self.seen.extend_from_slice(triangles);
+        let Some(bounds) = changed else {
+            return;
+        };
+        self.kept.lights = None;
+        let Some((lo, hi)) = bounds else {
+            self.kept.clear();
+            return;
+        };
+        for s in 0..self.kept.slots.len() {
+            if let Some((_, v)) = self.kept.slots[s]
+                && box_in_front(lo, hi, v.eye, v.n)
+            {
+                self.kept.drop_slot(s);
+            }
+        }
+    }
+
+    /// Lays out and uploads this frame's views: the lights' first (the
+    /// last `sky` lights are the sky's directions, with maps half the size
+    /// of a light's cube face), then 5 per VPL map drawn this frame.
+    /// VPL maps are kept where they can be (see the module doc).
+    pub fn upload(&mut self, gpu: &Gpu, u: &Upload) -> Result<Layout, GpuError> {
+        let ((lights, sky), (centre, radius)) = (u.lights, u.sphere);
+        let (mut vpl_res, light_res) = u.res;
         let near = NEAR * radius;
         let width = self.max_dim.min(4096);
         let light_res = light_res.min(width / 2).max(4);
         // The sky's many directions share the light: smaller maps each.
         let sky_res = (light_res / 2).max(4);
-        // Shrink the VPL faces until the atlas fits the adapter.
-        let (tiles, pos, height) = loop {
-            let mut tiles = Vec::new();
-            for _ in vpls {
-                tiles.push(Tile {
-                    w: vpl_res,
-                    h: vpl_res,
+        let mut light_tiles = Vec::new();
+        for (i, l) in lights.iter().enumerate() {
+            let (n, r) = if i + sky >= lights.len() {
+                (1, sky_res)
+            } else if l.kind == WorldLightKind::Directional {
+                (1, 2 * light_res)
+            } else {
+                (6, light_res)
+            };
+            for _ in 0..n {
+                light_tiles.push(Tile {
+                    w: r.min(width),
+                    h: r.min(width),
                 });
-                for _ in 0..4 {
-                    tiles.push(Tile {
-                        w: vpl_res,
-                        h: vpl_res.div_ceil(2),
-                    });
-                }
             }
-            for (i, l) in lights.iter().enumerate() {
-                let (n, r) = if i + sky >= lights.len() {
-                    (1, sky_res)
-                } else if l.kind == WorldLightKind::Directional {
-                    (1, 2 * light_res)
-                } else {
-                    (6, light_res)
-                };
-                for _ in 0..n {
-                    tiles.push(Tile {
-                        w: r.min(width),
-                        h: r.min(width),
-                    });
-                }
-            }
-            let (pos, height) = pack(&tiles, width);
+        }
+        let (light_pos, light_h) = pack(&light_tiles, width);
+        // VPL slots: a full face over four half faces, in rows across the
+        // atlas, above the lights. Shrink the faces until the atlas fits
+        // the adapter.
+        let wanted = u
+            .vpls
+            .len()
+            .max(if u.keep { self.kept.slots.len() } else { 0 });
+        let (slot, per_row, region) = loop {
+            let slot = (vpl_res, vpl_res + 4 * vpl_res.div_ceil(2));
+            let per_row = (width / vpl_res).max(1) as usize;
+            let region = wanted.div_ceil(per_row) as u32 * slot.1;
+            let height = region + light_h;
             if height <= self.max_dim || vpl_res <= 4 {
                 if height > self.max_dim {
                     return Err(GpuError::Unsupported(format!(
                         "{} VPLs do not fit a {}-texel shadow atlas even at 4×4 texels a face",
-                        vpls.len(),
+                        u.vpls.len(),
                         self.max_dim
                     )));
                 }
-                break (tiles, pos, height.max(1));
+                break (slot, per_row, region);
             }
             vpl_res /= 2;
             if !self.warned {
@@ -290,43 +433,94 @@ impl ShadowPass {
                 self.warned = true;
             }
         };
+        let height = (region + light_h).max(1);
+        let mut fresh = !u.keep || self.kept.res != vpl_res;
         if self.atlas.width() < width || self.atlas.height() < height {
             let h = height.next_power_of_two().min(self.max_dim).max(height);
             (self.atlas, self.ids) = Self::atlas_textures(gpu, width, h);
             self.atlas_view = self.atlas.create_view(&Default::default());
             self.ids_view = self.ids.create_view(&Default::default());
+            fresh = true;
         }
-        if tiles.len() > self.view_capacity {
-            self.view_capacity = tiles.len().next_power_of_two();
-            self.views = Self::view_buffer(gpu, self.view_capacity);
+        if fresh {
+            self.kept.clear();
         }
+        self.kept.res = vpl_res;
+        self.kept
+            .slots
+            .resize(wanted.div_ceil(per_row) * per_row, None);
+        self.clear_all = fresh;
         let (aw, ah) = (self.atlas.width() as f32, self.atlas.height() as f32);
-        let mut out = Vec::with_capacity(tiles.len());
-        let push = |vp: Mat4, texel: [f32; 4], out: &mut Vec<GpuView>| {
-            let k = out.len();
-            let (x, y) = pos[k];
-            let t = &tiles[k];
-            out.push(GpuView {
-                view_proj: vp.to_cols_array(),
-                tile: [
-                    x as f32 / aw,
-                    y as f32 / ah,
-                    t.w as f32 / aw,
-                    t.h as f32 / ah,
-                ],
-                texel,
-                pad: [[0.0; 4]; 10],
-            });
+        let slot_at = |s: usize| ((s % per_row) as u32 * slot.0, (s / per_row) as u32 * slot.1);
+        let face_at = |s: usize, face: u32| {
+            let (x, y) = slot_at(s);
+            let half = vpl_res.div_ceil(2);
+            match face {
+                0 => [x, y, vpl_res, vpl_res],
+                f => [x, y + vpl_res + (f - 1) * half, vpl_res, half],
+            }
+        };
+
+        // Which VPLs keep a map, and which get one now (most important
+        // first, within the budget).
+        let k = &mut self.kept;
+        let mut slot_of: Vec<Option<usize>> = vec![None; u.vpls.len()];
+        let mut used = vec![false; k.slots.len()];
+        for (i, v) in u.vpls.iter().enumerate() {
+            if let Some(&s) = k.by_key.get(&map_key(v)) {
+                slot_of[i] = Some(s);
+                used[s] = true;
+            }
+        }
+        let kept = slot_of.iter().filter(|s| s.is_some()).count();
+        // Free slots, empty ones first (a stale map may yet come back).
+        let mut free: Vec<usize> = (0..k.slots.len()).filter(|&s| !used[s]).collect();
+        free.sort_by_key(|&s| std::cmp::Reverse((k.slots[s].is_some(), s)));
+        let mut waiting: Vec<usize> = (0..u.vpls.len())
+            .filter(|&i| slot_of[i].is_none())
+            .collect();
+        waiting.sort_by(|&a, &b| u.priority[b].total_cmp(&u.priority[a]).then(a.cmp(&b)));
+        let mut drawn = Vec::new();
+        for i in waiting {
+            let key = map_key(&u.vpls[i]);
+            if let Some(&s) = k.by_key.get(&key) {
+                // The same VPL twice: its first copy's new map.
+                slot_of[i] = Some(s);
+                continue;
+            }
+            if drawn.len() >= u.budget {
+                continue;
+            }
+            let Some(s) = free.pop() else {
+                break;
+            };
+            k.drop_slot(s);
+            k.slots[s] = Some((key, u.vpls[i]));
+            k.by_key.insert(key, s);
+            slot_of[i] = Some(s);
+            drawn.push((i, s));
+        }
+
+        // Views: the lights' (every frame, so that their indices hold),
+        // then the drawn VPLs' faces.
+        let mut out = Vec::with_capacity(light_tiles.len() + 5 * drawn.len());
+        let view = |vp: Mat4, rect: [u32; 4], texel: [f32; 4]| GpuView {
+            view_proj: vp.to_cols_array(),
+            tile: [
+                rect[0] as f32 / aw,
+                rect[1] as f32 / ah,
+                rect[2] as f32 / aw,
+                rect[3] as f32 / ah,
+            ],
+            texel,
+            pad: [[0.0; 4]; 10],
+        };
+        let light_rect = |k: usize| {
+            let ((x, y), t) = (light_pos[k], &light_tiles[k]);
+            [x, region + y, t.w, t.h]
         };
         let full = frustum_reversed(-near, near, -near, near, near);
         let half = frustum_reversed(-near, near, 0.0, near, near);
-        let vpl_texel = [2.0 / vpl_res as f32, 0.0, 0.0, 0.0];
-        for v in vpls {
-            push(full * look_to(v.eye, v.n, v.b), vpl_texel, &mut out);
-            for dir in [v.t, -v.t, v.b, -v.b] {
-                push(half * look_to(v.eye, dir, v.n), vpl_texel, &mut out);
-            }
-        }
         let mut firsts = Vec::with_capacity(lights.len());
         for (i, l) in lights.iter().enumerate() {
             firsts.push(out.len() as u32);
@@ -338,14 +532,11 @@ impl ShadowPass {
                 };
                 let d = l.direction.normalize();
                 let up = if d.y.abs() < 0.9 { Vec3::Y } else { Vec3::X };
-                let view = look_to(centre - d * (2.0 * radius), d, up);
+                let look = look_to(centre - d * (2.0 * radius), d, up);
                 let proj =
                     orthographic_reversed(-radius, radius, -radius, radius, 0.0, 4.0 * radius);
-                push(
-                    proj * view,
-                    [0.0, 2.0 * radius / res as f32, 0.0, 0.0],
-                    &mut out,
-                );
+                let texel = [0.0, 2.0 * radius / res as f32, 0.0, 0.0];
+                out.push(view(proj * look, light_rect(out.len()), texel));
             } else {
                 let texel = [2.0 / light_res as f32, 0.0, 0.0, 0.0];
                 for (dir, up) in [
@@ -356,30 +547,57 @@ impl ShadowPass {
                     (Vec3::Z, Vec3::Y),
                     (Vec3::NEG_Z, Vec3::Y),
                 ] {
-                    push(full * look_to(l.position, dir, up), texel, &mut out);
+                    let vp = full * look_to(l.position, dir, up);
+                    out.push(view(vp, light_rect(out.len()), texel));
                 }
             }
+        }
+        let light_views: Vec<[f32; 20]> = out
+            .iter()
+            .map(|v| {
+                let mut a = [0.0; 20];
+                a[..16].copy_from_slice(&v.view_proj);
+                a[16..].copy_from_slice(&v.tile);
+                a
+            })
+            .collect();
+        let lights_drawn = self.clear_all || k.lights.as_ref() != Some(&light_views);
+        k.lights = Some(light_views);
+        self.rects.clear();
+        self.clears.clear();
+        if lights_drawn {
+            self.rects
+                .extend((0..out.len()).map(|i| (i as u32, light_rect(i))));
+            if light_h > 0 {
+                self.clears.push([0, region, width, light_h]);
+            }
+        }
+        let vpl_texel = [2.0 / vpl_res as f32, 0.0, 0.0, 0.0];
+        for &(i, s) in &drawn {
+            let v = &u.vpls[i];
+            let vp = full * look_to(v.eye, v.n, v.b);
+            self.rects.push((out.len() as u32, face_at(s, 0)));
+            out.push(view(vp, face_at(s, 0), vpl_texel));
+            for (f, dir) in (1..).zip([v.t, -v.t, v.b, -v.b]) {
+                let vp = half * look_to(v.eye, dir, v.n);
+                self.rects.push((out.len() as u32, face_at(s, f)));
+                out.push(view(vp, face_at(s, f), vpl_texel));
+            }
+            let (x, y) = slot_at(s);
+            self.clears.push([x, y, slot.0, slot.1]);
+        }
+        if out.len() > self.view_capacity {
+            self.view_capacity = out.len().next_power_of_two();
+            self.views = Self::view_buffer(gpu, self.view_capacity);
         }
         if !out.is_empty() {
             gpu.queue
                 .write_buffer(&self.views, 0, bytemuck::cast_slice(&out));
         }
-        self.rects = pos
+        let uv = |r: [u32; 4]| [r[0] as f32 / aw, r[1] as f32 / ah];
+        let vpl_tiles = slot_of
             .iter()
-            .zip(&tiles)
-            .map(|(&(x, y), t)| [x, y, t.w, t.h])
-            .collect();
-        let uv = |k: usize| [pos[k].0 as f32 / aw, pos[k].1 as f32 / ah];
-        let vpl_tiles = (0..vpls.len())
-            .map(|i| {
-                [
-                    uv(5 * i),
-                    uv(5 * i + 1),
-                    uv(5 * i + 2),
-                    uv(5 * i + 3),
-                    uv(5 * i + 4),
-                ]
-            })
+            .map(|s| s.map(|s| [0, 1, 2, 3, 4].map(|f| uv(face_at(s, f)))))
             .collect();
         Ok(Layout {
             light_views: firsts,
@@ -388,13 +606,70 @@ impl ShadowPass {
             half_uv: [vpl_res as f32 / aw, vpl_res.div_ceil(2) as f32 / ah],
             near,
             vpl_res,
+            drawn: drawn.len(),
+            kept,
         })
     }
+}
+
+/// What changed from `old` to `new`: none if nothing, `Some(None)` if the
+/// triangle count did (everything may have), else the bounding box of
+/// every changed triangle before and after.
+fn changed_bounds(old: &[[Vec3; 3]], new: &[[Vec3; 3]]) -> Option<Option<(Vec3, Vec3)>> {
+    if old.len() != new.len() {
+        return Some(None);
+    }
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    let mut any = false;
+    for (a, b) in old.iter().zip(new) {
+        if a != b {
+            any = true;
+            for p in a.iter().chain(b) {
+                lo = lo.min(*p);
+                hi = hi.max(*p);
+            }
+        }
+    }
+    any.then_some(Some((lo, hi)))
+}
+
+/// Does any part of the box [lo, hi] lie in front of the plane through
+/// `eye` with normal `n` (or on it)? Non-finite boxes always do.
+fn box_in_front(lo: Vec3, hi: Vec3, eye: Vec3, n: Vec3) -> bool {
+    // The corner farthest along n.
+    let c = Vec3::select(n.cmpge(Vec3::ZERO), hi, lo);
+    let d = (c - eye).dot(n);
+    d >= 0.0 || d.is_nan()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn moved_geometry_invalidates_what_it_can_reach() {
+        let tri = |z: f32| {
+            [
+                Vec3::new(0.0, 0.0, z),
+                Vec3::new(1.0, 0.0, z),
+                Vec3::new(0.0, 1.0, z),
+            ]
+        };
+        let old = vec![tri(0.0), tri(5.0)];
+        assert_eq!(changed_bounds(&old, &old), None);
+        assert_eq!(changed_bounds(&old, &old[..1]), Some(None));
+        let new = vec![tri(0.0), tri(6.0)];
+        let (lo, hi) = changed_bounds(&old, &new).unwrap().unwrap();
+        assert_eq!((lo.z, hi.z), (5.0, 6.0));
+        // A VPL at z = 1 facing +z sees it; facing -z it does not.
+        assert!(box_in_front(lo, hi, Vec3::Z, Vec3::Z));
+        assert!(!box_in_front(lo, hi, Vec3::Z, -Vec3::Z));
+        // A box that reaches the plane counts.
+        assert!(box_in_front(lo, hi, Vec3::new(0.0, 0.0, 6.0), Vec3::Z));
+        let nan = Vec3::splat(f32::NAN);
+        assert!(box_in_front(nan, nan, Vec3::ZERO, Vec3::Z));
+    }
 
     #[test]
     fn shelf_packing_has_no_overlaps() {

@@ -17,9 +17,13 @@ pub struct FrameStats {
     pub vpls: usize,
     pub acceptance: f64,
     pub kept: f64,
-    /// VPLs whose shadows came from exact hemicubes and from imperfect maps.
+    /// VPLs whose shadows came from exact hemicubes, from shadow rays and
+    /// from imperfect maps.
     pub exact_vpls: usize,
+    pub ray_vpls: usize,
     pub ism_vpls: usize,
+    /// Hemicubes drawn this frame (the rest of `exact_vpls` were kept).
+    pub maps_drawn: usize,
     /// The shadow mode used (`auto` resolved).
     pub shadows: &'static str,
 }

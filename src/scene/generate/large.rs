@@ -175,3 +175,90 @@ pub fn terrain() -> String {
     ];
     b.finish(&roots)
 }
+
+/// Built-in `louvres` (324 triangles): a closed 8 × 3.5 × 6 m room
+/// lit only by a 2 × 2 m skylight (radiance 40) in a light well, under 14
+/// tilted louvre slats 2 mm thick that overlap seen from straight below,
+/// with four 16-sided columns. Light reaches the room between the slats at
+/// a slant and off their faces: a scene of thin occluders where the
+/// imperfect maps leak without bound and exact visibility must hold.
+pub fn louvres() -> String {
+    louvres_with(0.002, 16)
+}
+
+/// [`louvres`] with slats `thickness` m thick and columns of `segments`.
+pub fn louvres_with(thickness: f32, segments: u32) -> String {
+    let mut b = Builder::default();
+    let white = b.material("white", Vec3::splat(0.7), Vec3::ZERO);
+    let stone = b.material("stone", Vec3::new(0.6, 0.55, 0.45), Vec3::ZERO);
+    let sky = b.material("skylight", Vec3::splat(0.8), Vec3::splat(40.0));
+    let v = Vec3::new;
+    let (lo, hi) = (v(0.0, 0.0, 0.0), v(8.0, 3.5, 6.0));
+    // The ceiling has a 2 × 2 m hole over the well; the rest of it in four
+    // pieces around the hole.
+    box_faces(&mut b, lo, hi, 0.5 * (lo + hi), &[(1, true)]);
+    let (x0, x1, z0, z1) = (3.0f32, 5.0f32, 2.0f32, 4.0f32);
+    let ceiling = |b: &mut Builder, xa: f32, xb: f32, za: f32, zb: f32| {
+        let q = [
+            v(xa, hi.y, za),
+            v(xb, hi.y, za),
+            v(xb, hi.y, zb),
+            v(xa, hi.y, zb),
+        ];
+        b.quad(q, v(0.5 * (xa + xb), 0.0, 0.5 * (za + zb)));
+    };
+    ceiling(&mut b, lo.x, x0, lo.z, hi.z);
+    ceiling(&mut b, x1, hi.x, lo.z, hi.z);
+    ceiling(&mut b, x0, x1, lo.z, z0);
+    ceiling(&mut b, x0, x1, z1, hi.z);
+    // The well: 1 m high, walls facing in, the skylight its top.
+    let top = hi.y + 1.0;
+    let well = v(0.5 * (x0 + x1), hi.y + 0.5, 0.5 * (z0 + z1));
+    for (a, c) in [
+        (v(x0, hi.y, z0), v(x1, top, z0)),
+        (v(x0, hi.y, z1), v(x1, top, z1)),
+    ] {
+        b.quad([a, v(c.x, a.y, a.z), c, v(a.x, c.y, c.z)], well);
+    }
+    for (a, c) in [
+        (v(x0, hi.y, z0), v(x0, top, z1)),
+        (v(x1, hi.y, z0), v(x1, top, z1)),
+    ] {
+        b.quad([a, v(a.x, a.y, c.z), c, v(a.x, c.y, a.z)], well);
+    }
+    // Slats: 14 across x, each 25 cm wide, tilted 45° about z, 15 cm apart
+    // (so that they overlap by 2.7 cm seen from below), just under the hole.
+    let (width, gap, tilt) = (0.25f32, 0.15f32, std::f32::consts::FRAC_PI_4);
+    let across = Vec3::new(tilt.cos(), tilt.sin(), 0.0) * (0.5 * width);
+    let normal = Vec3::new(-tilt.sin(), tilt.cos(), 0.0) * (0.5 * thickness);
+    for i in 0..14 {
+        let c = v(x0 - 0.05 + gap * i as f32, hi.y - 0.12, 0.0);
+        let corner = |s: f32, t: f32, z: f32| c + across * s + normal * t + Vec3::Z * z;
+        let face = |t: f32| {
+            [
+                corner(-1.0, t, z0 - 0.05),
+                corner(1.0, t, z0 - 0.05),
+                corner(1.0, t, z1 + 0.05),
+                corner(-1.0, t, z1 + 0.05),
+            ]
+        };
+        let bottom = face(-1.0);
+        b.block(bottom, face(1.0));
+        b.quad(bottom, c + across * 0.0 - normal * 4.0 + Vec3::Z * 3.0);
+    }
+    let room = b.finish_mesh(white);
+    for (x, z) in [(1.5f32, 1.5f32), (6.5, 1.5), (1.5, 4.5), (6.5, 4.5)] {
+        column(&mut b, v(x, 0.0, z), 0.12, hi.y, segments, 1);
+    }
+    let columns = b.finish_mesh(stone);
+    lamp_facing_down(&mut b, v(4.0, top, 3.0), 1.0);
+    let light = b.finish_mesh(sky);
+    let camera = look(&mut b, 70.0, v(0.6, 1.6, 3.0), v(5.0, 0.6, 3.0));
+    let roots = vec![
+        b.node(json!({ "name": "room", "mesh": room })),
+        b.node(json!({ "name": "columns", "mesh": columns })),
+        b.node(json!({ "name": "skylight", "mesh": light })),
+        camera,
+    ];
+    b.finish(&roots)
+}

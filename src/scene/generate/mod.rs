@@ -7,7 +7,7 @@ mod large;
 mod rooms;
 
 pub use bias::{corridor, lamp_in_corner, tiny_lamp};
-pub use large::{hall, hall_coarse, terrain};
+pub use large::{hall, hall_coarse, louvres, louvres_with, terrain};
 pub use rooms::{two_rooms, two_rooms_door};
 
 use base64::Engine;
@@ -25,10 +25,11 @@ pub const BUILTIN: &[&str] = &[
     "tiny_lamp",
 ];
 
-/// Built-in scenes too large to commit, generated when loaded: `hall`
-/// (about 10⁵ triangles) and `terrain` (about 10⁶), with `hall_coarse`
-/// (about 10³) beside them for the scaling measurements.
-pub const GENERATED: &[&str] = &["hall_coarse", "hall", "terrain"];
+/// Built-in scenes generated when loaded, not committed: `hall` (about 10⁵
+/// triangles) and `terrain` (about 10⁶), with `hall_coarse` (about 10³)
+/// beside them for the scaling measurements, and `louvres`, the
+/// thin-occluder case of the visibility tests.
+pub const GENERATED: &[&str] = &["hall_coarse", "hall", "terrain", "louvres"];
 
 /// The glTF text of a built-in scene.
 pub fn builtin(name: &str) -> Option<String> {
@@ -43,6 +44,7 @@ pub fn builtin(name: &str) -> Option<String> {
         "hall" => Some(hall()),
         "hall_coarse" => Some(hall_coarse()),
         "terrain" => Some(terrain()),
+        "louvres" => Some(louvres()),
         _ => None,
     }
 }

@@ -1,0 +1,236 @@
+//! Exact visibility at the defaults (issue 28): the thin-wall and louvre
+//! cases with every default on (clamp, bias compensation, K = 4, `auto`),
+//! and kept shadow maps, which must give the image drawn maps give.
+
+mod common;
+
+use bounce::frame::Frame;
+use bounce::metrics;
+use bounce::render::Settings;
+use bounce::render::settings::Visibility;
+use bounce::scene::generate::{self, Motion};
+use bounce::scene::{Scene, open};
+use common::*;
+
+/// The defaults at `w`×`h` with `vpls` VPLs and `shadows`, accumulating.
+fn defaults((w, h): (u32, u32), vpls: usize, shadows: Visibility) -> Settings {
+    Settings {
+        width: w,
+        height: h,
+        vpls,
+        visibility: shadows,
+        accumulate: true,
+        ..Settings::default()
+    }
+}
+
+/// The last of `frames` accumulated frames of `scene` from camera `camera`.
+fn accumulated(scene: &Scene, camera: usize, s: Settings, frames: u32) -> Frame {
+    let world = scene.world(0.0);
+    let mut r = renderer(scene, &world, s);
+    let cam = world.camera(Some(camera));
+    last_frame(&mut r, &world, &cam, frames)
+}
+
+/// Two closed rooms sharing a 1 mm wall, the light in room A, the camera
+/// in room B (whose true image is 0), at the defaults: clamp, bias
+/// compensation and K = 4 on, 32 accumulated frames, in every exact mode
+/// (and K = 1). The dark room must read a mean of at most 10⁻⁴ and no
+/// pixel above 10⁻² of the lit room's mean. The issue measured 4.5·10⁻³
+/// and 0.44 at the defaults: the compensation's secondary gathers took the
+/// map's depth answer where it was undecided. Mutation check: with those
+/// gathers back on the map's answer (`Undecided::Map` in
+/// `CompensatePass::new`) exact hemicubes read a mean of 4.8·10⁻⁴ and a
+/// pixel of 1.7·10⁻², and this fails. Measured: 0 (auto and rays, which
+/// trace every pair), 1.7·10⁻⁸ and 8.8·10⁻⁶ (exact hemicubes, kept or
+/// not), 4.0·10⁻⁸ and 1.8·10⁻⁵ (K = 1).
+#[test]
+fn a_thin_wall_holds_at_the_defaults_in_every_exact_mode() {
+    let _g = device();
+    let scene = scene_from(&generate::two_rooms(0.001, false));
+    let lit = reference_view(&scene, 1, (32, 24), 32).mean();
+    assert!(lit > 0.01, "the lit room is dark: {lit}");
+    for (shadows, k, keep) in [
+        (Visibility::Auto, 4, true),
+        (Visibility::Exact, 4, true),
+        (Visibility::Exact, 4, false),
+        (Visibility::Rays, 4, true),
+        (Visibility::Exact, 1, true),
+    ] {
+        let s = Settings {
+            interleave: k,
+            keep_maps: keep,
+            ..defaults((64, 48), 256, shadows)
+        };
+        assert!(s.compensate && s.clamp > 0.0);
+        let img = accumulated(&scene, 0, s, 32);
+        let max = img
+            .pixels
+            .iter()
+            .map(|p| p.max_element())
+            .fold(0.0f32, f32::max) as f64;
+        let (mean, max) = (img.mean() / lit, max / lit);
+        let m = format!("{} K={k} keep={keep}", shadows.name());
+        eprintln!("{m}: dark room mean {mean:.2e}, max {max:.2e}");
+        assert!(
+            mean <= 1e-4 && max <= 1e-2,
+            "{m}: light leaks through the 1 mm wall: mean {mean:.2e}, max {max:.2e} of the lit room's mean"
+        );
+    }
+}
+
+fn reference_view(scene: &Scene, camera: usize, (w, h): (u32, u32), spp: u32) -> Frame {
+    let (world, bvh) = world_and_bvh(scene, 0.0);
+    let s = bounce::reference::Settings {
+        width: w,
+        height: h,
+        spp,
+        camera: Some(camera),
+        seed: 7,
+        ..Default::default()
+    };
+    bounce::reference::render(&world, &bvh, &s, &|| {}).unwrap()
+}
+
+/// A room lit only through 14 louvre slats 2 mm thick (built-in
+/// `louvres`), at the defaults (accumulated, 256 VPLs, 48×36, 32 frames),
+/// against the reference (2048 spp): energy within 3 % and relMSE within
+/// 1.2× of exact hemicubes' (plus the reference's own noise floor). The
+/// issue's held-out louvred hall was 2.68× too bright at the defaults
+/// (`auto` chose imperfect maps). Measured here: auto (rays) energy 0.996,
+/// relMSE 0.046; exact hemicubes 1.010, 0.046 (the reference's noise
+/// dominates). Mutation check: with `cost::choose` returning `Ism`,
+/// auto's energy is 2.53× (relMSE 4.6) and this fails.
+#[test]
+fn a_louvred_room_is_right_at_the_defaults() {
+    let _g = device();
+    let scene = open("louvres").unwrap();
+    let size = (48, 36);
+    let truth = reference_view(&scene, 0, size, 2048);
+    let run = |v| accumulated(&scene, 0, defaults(size, 256, v), 32);
+    let exact = run(Visibility::Exact);
+    let auto = run(Visibility::Auto);
+    let e_exact = metrics::relmse(&exact, &truth).unwrap();
+    for (name, img) in [("exact", &exact), ("auto", &auto)] {
+        let e = metrics::relmse(img, &truth).unwrap();
+        let ratio = img.mean() / truth.mean();
+        eprintln!("{name}: energy {ratio:.4}, relMSE {e:.4}");
+        assert!(
+            (ratio - 1.0).abs() < 0.03,
+            "{name}: energy ratio {ratio:.4}"
+        );
+        assert!(
+            e <= 1.2 * e_exact + 0.005,
+            "{name}: relMSE {e:.4} against exact hemicubes' {e_exact:.4}"
+        );
+    }
+}
+
+/// The largest difference between two images, relative to `b`'s mean.
+fn max_difference(a: &Frame, b: &Frame) -> f64 {
+    let d = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .map(|(p, q)| (*p - *q).abs().max_element())
+        .fold(0.0f32, f32::max);
+    d as f64 / b.mean()
+}
+
+/// Renders `frames` frames of `scene` (times t = f / 12 s, the camera
+/// turned by `turn(f)` radians about y) with exact hemicubes, `keep_maps`
+/// on or off. Returns each frame and the maps it drew.
+fn sequence(
+    scene: &Scene,
+    keep: bool,
+    frames: u32,
+    turn: impl Fn(u32) -> f32,
+) -> Vec<(Frame, usize)> {
+    let world = scene.world(0.0);
+    let s = Settings {
+        width: 48,
+        height: 48,
+        vpls: 128,
+        visibility: Visibility::Exact,
+        keep_maps: keep,
+        ..Settings::default()
+    };
+    let mut r = renderer(scene, &world, s);
+    (0..frames)
+        .map(|f| {
+            let world = scene.world(f as f32 / 12.0);
+            let mut cam = world.camera(None);
+            let q = glam::Quat::from_rotation_y(turn(f));
+            (cam.forward, cam.right, cam.up) = (q * cam.forward, q * cam.right, q * cam.up);
+            let out = r.render(&world, &cam).unwrap();
+            (out.image, out.stats.maps_drawn)
+        })
+        .collect()
+}
+
+/// A kept map is the map that would be drawn: with the camera turning
+/// (MH moves some chains to new VPLs every frame), frames with kept maps
+/// match frames that draw every map, and after the first frame most maps
+/// are kept. Measured: the largest difference 8·10⁻⁶ of the mean (the
+/// same texels at another place in the atlas), 3 to 6 of 126 maps drawn
+/// a frame. Mutation check: a VPL taking any kept map of its normal (the
+/// lookup in `ShadowPass::upload` by normal alone), a moved VPL keeps its
+/// old map: a difference of 0.41 of the mean, and this fails.
+#[test]
+fn a_moved_vpl_never_keeps_its_old_map() {
+    let _g = device();
+    let scene = open("cornell_box").unwrap();
+    let turn = |f: u32| 0.02 * f as f32;
+    let kept = sequence(&scene, true, 8, turn);
+    let drawn = sequence(&scene, false, 8, turn);
+    for (f, ((a, na), (b, nb))) in kept.iter().zip(&drawn).enumerate() {
+        let d = max_difference(a, b);
+        eprintln!("frame {f}: {na} maps drawn (all: {nb}), largest difference {d:.2e}");
+        assert!(
+            d < 1e-3,
+            "frame {f}: kept maps differ by {d:.3e} of the mean"
+        );
+        // Without keeping, every map is drawn (two chains on one VPL
+        // share one).
+        assert!(*nb > 120, "frame {f}: {nb} maps drawn without keeping");
+        if f > 0 {
+            assert!(
+                *na < nb / 4,
+                "frame {f}: {na} of {nb} maps drawn: maps are not kept"
+            );
+        }
+    }
+}
+
+/// A changed mesh drops the maps it can affect: the short block of the
+/// Cornell box moving (the light still), kept maps match drawn ones frame
+/// for frame, and maps are drawn again after each move. Measured: the
+/// largest difference 1.5·10⁻⁵ of the mean, 115 to 127 of 128 maps drawn
+/// a frame (nearly every VPL sees the block's swept box). Mutation check:
+/// with `ShadowPass::geometry_moved` dropping nothing, 12 maps are drawn
+/// and the rest show the block where it was: a difference of 0.11 of the
+/// mean, and this fails.
+#[test]
+fn a_changed_mesh_invalidates_the_maps_that_see_it() {
+    let _g = device();
+    let scene = scene_from(&generate::cornell_box_moving(
+        Motion {
+            light: false,
+            block: true,
+        },
+        false,
+    ));
+    let kept = sequence(&scene, true, 6, |_| 0.0);
+    let drawn = sequence(&scene, false, 6, |_| 0.0);
+    for (f, ((a, na), (b, _))) in kept.iter().zip(&drawn).enumerate() {
+        let d = max_difference(a, b);
+        eprintln!("frame {f}: {na} maps drawn, largest difference {d:.2e}");
+        assert!(
+            d < 1e-3,
+            "frame {f}: kept maps differ by {d:.3e} of the mean"
+        );
+        if f > 0 {
+            assert!(*na > 0, "frame {f}: the block moved and no map was drawn");
+        }
+    }
+}
