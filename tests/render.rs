@@ -472,17 +472,8 @@ fn accumulate_view_with(
     last_frame(&mut r, &world, &cam, frames)
 }
 
-fn reference_view(scene: &Scene, camera: usize, (w, h): (u32, u32), spp: u32) -> Frame {
-    let (world, bvh) = world_and_bvh(scene, 0.0);
-    let s = bounce::reference::Settings {
-        width: w,
-        height: h,
-        spp,
-        seed: 4243,
-        camera: Some(camera),
-        ..Default::default()
-    };
-    bounce::reference::render(&world, &bvh, &s, &|| {}).unwrap()
+fn reference_view(scene: &Scene, camera: usize, size: (u32, u32), spp: u32) -> Frame {
+    common::reference_view(scene, camera, size, spp, 4243)
 }
 
 /// The Cornell box moved `offset` metres along x and −z (its camera and light
@@ -602,12 +593,7 @@ fn a_thin_wall_keeps_the_dark_room_dark() {
     assert!(lit > 0.01, "the lit room is dark: {lit}");
     for (shadows, max_mean, max_max) in LEAK_BOUNDS {
         let img = accumulate_view_with(&scene, 0, (64, 48), 128, 8, shadows);
-        let max = img
-            .pixels
-            .iter()
-            .map(|p| p.max_element())
-            .fold(0.0f32, f32::max) as f64;
-        let (mean, max) = (img.mean() / lit, max / lit);
+        let (mean, max) = (img.mean() / lit, brightest(&img) / lit);
         eprintln!("{}: mean {mean:.2e}, max {max:.2e}", shadows.name());
         assert!(
             mean <= max_mean && max <= max_max,

@@ -64,12 +64,7 @@ fn a_thin_wall_holds_at_the_defaults_in_every_exact_mode() {
         };
         assert!(s.compensate && s.clamp > 0.0);
         let img = accumulated(&scene, 0, s, 32);
-        let max = img
-            .pixels
-            .iter()
-            .map(|p| p.max_element())
-            .fold(0.0f32, f32::max) as f64;
-        let (mean, max) = (img.mean() / lit, max / lit);
+        let (mean, max) = (img.mean() / lit, brightest(&img) / lit);
         let m = format!("{} K={k} keep={keep}", shadows.name());
         eprintln!("{m}: dark room mean {mean:.2e}, max {max:.2e}");
         assert!(
@@ -79,17 +74,8 @@ fn a_thin_wall_holds_at_the_defaults_in_every_exact_mode() {
     }
 }
 
-fn reference_view(scene: &Scene, camera: usize, (w, h): (u32, u32), spp: u32) -> Frame {
-    let (world, bvh) = world_and_bvh(scene, 0.0);
-    let s = bounce::reference::Settings {
-        width: w,
-        height: h,
-        spp,
-        camera: Some(camera),
-        seed: 7,
-        ..Default::default()
-    };
-    bounce::reference::render(&world, &bvh, &s, &|| {}).unwrap()
+fn reference_view(scene: &Scene, camera: usize, size: (u32, u32), spp: u32) -> Frame {
+    common::reference_view(scene, camera, size, spp, 7)
 }
 
 /// A room lit only through 14 louvre slats 2 mm thick (built-in
@@ -144,7 +130,7 @@ fn sequence(
     scene: &Scene,
     keep: bool,
     frames: u32,
-    turn: impl Fn(u32) -> f32,
+    turn: &impl Fn(u32) -> f32,
 ) -> Vec<(Frame, usize)> {
     let world = scene.world(0.0);
     let s = Settings {
@@ -168,6 +154,29 @@ fn sequence(
         .collect()
 }
 
+/// Renders `scene` with kept maps and with every map drawn ([`sequence`]),
+/// asserts that each frame matches (within 10⁻³ of the mean), and returns
+/// the maps each drew per frame (kept, all).
+fn kept_against_drawn(
+    scene: &Scene,
+    frames: u32,
+    turn: impl Fn(u32) -> f32,
+) -> Vec<(usize, usize)> {
+    let kept = sequence(scene, true, frames, &turn);
+    let drawn = sequence(scene, false, frames, &turn);
+    let mut counts = Vec::new();
+    for (f, ((a, na), (b, nb))) in kept.iter().zip(&drawn).enumerate() {
+        let d = max_difference(a, b);
+        eprintln!("frame {f}: {na} maps drawn (all: {nb}), largest difference {d:.2e}");
+        assert!(
+            d < 1e-3,
+            "frame {f}: kept maps differ by {d:.3e} of the mean"
+        );
+        counts.push((*na, *nb));
+    }
+    counts
+}
+
 /// A kept map is the map that would be drawn: with the camera turning
 /// (MH moves some chains to new VPLs every frame), frames with kept maps
 /// match frames that draw every map, and after the first frame most maps
@@ -180,22 +189,14 @@ fn sequence(
 fn a_moved_vpl_never_keeps_its_old_map() {
     let _g = device();
     let scene = open("cornell_box").unwrap();
-    let turn = |f: u32| 0.02 * f as f32;
-    let kept = sequence(&scene, true, 8, turn);
-    let drawn = sequence(&scene, false, 8, turn);
-    for (f, ((a, na), (b, nb))) in kept.iter().zip(&drawn).enumerate() {
-        let d = max_difference(a, b);
-        eprintln!("frame {f}: {na} maps drawn (all: {nb}), largest difference {d:.2e}");
-        assert!(
-            d < 1e-3,
-            "frame {f}: kept maps differ by {d:.3e} of the mean"
-        );
+    let counts = kept_against_drawn(&scene, 8, |f| 0.02 * f as f32);
+    for (f, &(na, nb)) in counts.iter().enumerate() {
         // Without keeping, every map is drawn (two chains on one VPL
         // share one).
-        assert!(*nb > 120, "frame {f}: {nb} maps drawn without keeping");
+        assert!(nb > 120, "frame {f}: {nb} maps drawn without keeping");
         if f > 0 {
             assert!(
-                *na < nb / 4,
+                na < nb / 4,
                 "frame {f}: {na} of {nb} maps drawn: maps are not kept"
             );
         }
@@ -220,17 +221,8 @@ fn a_changed_mesh_invalidates_the_maps_that_see_it() {
         },
         false,
     ));
-    let kept = sequence(&scene, true, 6, |_| 0.0);
-    let drawn = sequence(&scene, false, 6, |_| 0.0);
-    for (f, ((a, na), (b, _))) in kept.iter().zip(&drawn).enumerate() {
-        let d = max_difference(a, b);
-        eprintln!("frame {f}: {na} maps drawn, largest difference {d:.2e}");
-        assert!(
-            d < 1e-3,
-            "frame {f}: kept maps differ by {d:.3e} of the mean"
-        );
-        if f > 0 {
-            assert!(*na > 0, "frame {f}: the block moved and no map was drawn");
-        }
+    let counts = kept_against_drawn(&scene, 6, |_| 0.0);
+    for (f, &(na, _)) in counts.iter().enumerate().skip(1) {
+        assert!(na > 0, "frame {f}: the block moved and no map was drawn");
     }
 }

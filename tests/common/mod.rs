@@ -59,16 +59,47 @@ pub fn one_frame(scene: &Scene, world: &World, cam: &Camera, s: Settings) -> Fra
 
 /// The reference image of `scene` at t = 0 from its first camera,
 /// `w`×`h` at `spp`, box-filtered, seeded.
-pub fn reference_image(scene: &Scene, (width, height): (u32, u32), spp: u32, seed: u64) -> Frame {
+pub fn reference_image(scene: &Scene, size: (u32, u32), spp: u32, seed: u64) -> Frame {
+    reference_from(scene, None, size, spp, seed)
+}
+
+/// The reference image of `scene` at t = 0 from camera `camera`, `w`×`h`
+/// at `spp`, box-filtered, seeded.
+pub fn reference_view(
+    scene: &Scene,
+    camera: usize,
+    size: (u32, u32),
+    spp: u32,
+    seed: u64,
+) -> Frame {
+    reference_from(scene, Some(camera), size, spp, seed)
+}
+
+fn reference_from(
+    scene: &Scene,
+    camera: Option<usize>,
+    (width, height): (u32, u32),
+    spp: u32,
+    seed: u64,
+) -> Frame {
     let (w, bvh) = world_and_bvh(scene, 0.0);
     let s = bounce::reference::Settings {
         width,
         height,
         spp,
         seed,
+        camera,
         ..Default::default()
     };
     bounce::reference::render(&w, &bvh, &s, &|| {}).unwrap()
+}
+
+/// The largest channel of any pixel of `img`.
+pub fn brightest(img: &Frame) -> f64 {
+    img.pixels
+        .iter()
+        .map(|p| p.max_element())
+        .fold(0.0f32, f32::max) as f64
 }
 
 /// [`reference_image`], `size`².
