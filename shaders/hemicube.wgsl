@@ -227,11 +227,12 @@ fn vpl_term(v: Vpl, x: vec3<f32>, n: vec3<f32>, surface: u32, shadows: bool,
 }
 
 // VPL `v`'s visibility from receiver `x` (normal `n`) by one shadow ray,
-// started `offset` off the surface: 1 or 0. A tree too deep for the stack
-// (no scene the loader accepts) counts as lit.
+// started `offset` off the surface: 1 or 0. `segment_blocked` is the
+// software BVH's (shaders/segment.wgsl) or a hardware ray query's
+// (shaders/segment_rq.wgsl).
 // Used by every exact answer of a gather: `RAY` VPLs and, in the
 // compensation's gathers, undecided lookups (the edges pass traces its own).
 fn ray_visibility(v: Vpl, x: vec3<f32>, n: vec3<f32>, offset: f32) -> f32 {
     let o = x + n * offset;
-    return select(1.0, 0.0, occluded(o, v.position.xyz - o) == 1);
+    return select(1.0, 0.0, segment_blocked(o, v.position.xyz - o));
 }

@@ -5,12 +5,15 @@
 fn module(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
     let module = naga::front::wgsl::parse_str(source)
         .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
-    let info = naga::valid::Validator::new(
-        naga::valid::ValidationFlags::all(),
-        naga::valid::Capabilities::default(),
-    )
-    .validate(&module)
-    .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+    // Ray queries only where the pass asks the adapter for them.
+    let caps = if source.contains("enable wgpu_ray_query;") {
+        naga::valid::Capabilities::RAY_QUERY
+    } else {
+        naga::valid::Capabilities::default()
+    };
+    let info = naga::valid::Validator::new(naga::valid::ValidationFlags::all(), caps)
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
     (module, info)
 }
 
@@ -29,7 +32,7 @@ fn every_shader_validates() {
     }
     // Other chunk sizes (smaller uniform-buffer limits) compile too.
     for chunk in [1, 7, 255] {
-        let s = bounce::render::indirect::source(chunk).unwrap();
+        let s = bounce::render::indirect::source(chunk, false).unwrap();
         assert!(s.contains(&format!("const VPL_CHUNK: u32 = {chunk}u;")));
         module("indirect", &s);
     }

@@ -226,3 +226,49 @@ fn a_changed_mesh_invalidates_the_maps_that_see_it() {
         assert!(na > 0, "frame {f}: the block moved and no map was drawn");
     }
 }
+
+/// Ray queries as detected, against the software BVH forced: the same
+/// shadow rays, so the same frame (`--shadows rays`, one frame and after
+/// an accumulated few, on the Cornell box and `louvres`). Where the adapter
+/// has no ray queries (Debian 12's own Mesa), `on` falls back to the BVH.
+/// Measured on Mesa 25.0.7's lavapipe: relMSE 0 between the two (every
+/// ray's answer the same). Mutation check: a ray query that reports every
+/// segment blocked (`segment_blocked` in shaders/segment_rq.wgsl
+/// returning true) leaves only the light that needs no ray: relMSE 0.36
+/// on the Cornell box, and this fails.
+#[test]
+fn ray_queries_give_the_software_bvh_answers() {
+    use bounce::render::settings::RayQueries;
+    let _g = device();
+    for name in ["cornell_box", "louvres"] {
+        let (scene, world, cam) = at_rest(name);
+        let run = |q| {
+            let s = Settings {
+                width: 48,
+                height: 36,
+                vpls: 256,
+                visibility: Visibility::Rays,
+                ray_queries: q,
+                accumulate: true,
+                ..Settings::default()
+            };
+            let mut r = renderer(&scene, &world, s);
+            let used = r.ray_queries();
+            (last_frame(&mut r, &world, &cam, 4), used)
+        };
+        let (hw, used) = run(RayQueries::On);
+        let (sw, none) = run(RayQueries::Off);
+        assert!(!none, "off must take the software BVH");
+        assert_eq!(
+            used,
+            common::gpu().caps.ray_queries,
+            "on must use ray queries exactly where the adapter has them"
+        );
+        let e = metrics::relmse(&hw, &sw).unwrap();
+        eprintln!("{name}: ray queries used: {used}; relMSE against the BVH {e:.2e}");
+        assert!(
+            e < 1e-4,
+            "{name}: ray queries differ from the BVH: relMSE {e:.3e}"
+        );
+    }
+}

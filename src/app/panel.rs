@@ -188,6 +188,15 @@ fn renderer(ui: &mut egui::Ui, s: &mut Settings) {
             ui.radio_value(&mut s.visibility, v, v.name());
         }
     });
+    ui.horizontal(|ui| {
+        use crate::render::settings::RayQueries;
+        ui.label("ray queries").on_hover_text(
+            "How shadow rays are traced: auto (the adapter's ray queries on a GPU, the software BVH on a CPU adapter), on (ray queries wherever the adapter has them), off (the software BVH). Alpha-tested scenes always take the BVH",
+        );
+        for q in [RayQueries::Auto, RayQueries::On, RayQueries::Off] {
+            ui.radio_value(&mut s.ray_queries, q, q.name());
+        }
+    });
     ui.checkbox(&mut s.keep_maps, "keep shadow maps across frames")
         .on_hover_text("Draw a VPL's hemicube only when it is new, moved, or moved geometry may show in it; off: every map every frame (the same image)");
     ui.add(

@@ -281,6 +281,9 @@ pub struct ShadingArgs {
     /// Keep each VPL's hemicube from frame to frame while its position, normal and the geometry in its view are unchanged; off: draw every map every frame (the same image, slower).
     #[arg(long, value_enum, default_value_t = Switch::from(Settings::default().keep_maps))]
     pub keep_maps: Switch,
+    /// How shadow rays are traced: auto (hardware ray queries on a GPU that has them, the software BVH on a CPU adapter such as lavapipe, where its ray queries measured 3× slower), on (ray queries wherever the adapter has them: Mesa 25's lavapipe does), off (the software BVH). Alpha-tested scenes always take the BVH. The `note:` line says which is used.
+    #[arg(long, value_enum, default_value_t = Settings::default().ray_queries)]
+    pub ray_queries: crate::render::settings::RayQueries,
     /// Points each VPL's imperfect shadow map splats (64 to 1048576).
     #[arg(long, default_value_t = Settings::default().ism_points)]
     pub ism_points: u32,
@@ -374,6 +377,7 @@ impl ShadingArgs {
             seed: self.seed,
             visibility: self.shadows,
             keep_maps: self.keep_maps == Switch::On,
+            ray_queries: self.ray_queries,
             ism_points: self.ism_points,
             exact_edges: self.exact_edges == Switch::On,
             compensate: self.compensate == Switch::On,

@@ -207,7 +207,12 @@ fn png_beside(exr: &Path) -> PathBuf {
 /// The `note:` line that says where VPL shadows come from, `auto` resolved.
 pub fn shadows_note(r: &crate::render::Renderer, triangles: usize) -> String {
     use crate::render::settings::Visibility;
-    let used = r.visibility().name();
+    let rays = if r.ray_queries() {
+        "hardware ray queries"
+    } else {
+        "the software BVH"
+    };
+    let used = format!("{}, rays by {rays}", r.visibility().name());
     match r.settings().visibility {
         Visibility::Auto => format!(
             "note: shadows: {used} (--shadows auto: exact, kept hemicubes or rays by the cost model; this scene has {triangles} triangles)"

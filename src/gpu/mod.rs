@@ -38,6 +38,7 @@ macro_rules! gpu_struct {
     };
 }
 
+pub mod accel;
 pub mod camera;
 pub mod projection;
 pub mod scene;
@@ -71,6 +72,11 @@ pub enum GpuError {
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Capabilities {
     pub timestamps: bool,
+    /// Hardware ray queries (`Features::EXPERIMENTAL_RAY_QUERY`; Mesa 25's
+    /// lavapipe has them, Debian 12's own Mesa does not). The device is
+    /// made with them where the adapter offers them; `--ray-queries` says
+    /// whether the shadow rays use them.
+    pub ray_queries: bool,
 }
 
 pub struct Gpu {
@@ -108,10 +114,20 @@ impl Gpu {
         let features = adapter.features();
         let caps = Capabilities {
             timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
+            ray_queries: features.contains(wgpu::Features::EXPERIMENTAL_RAY_QUERY),
         };
         let mut required_features = wgpu::Features::empty();
         if caps.timestamps {
             required_features |= wgpu::Features::TIMESTAMP_QUERY;
+        }
+        let mut experimental_features = wgpu::ExperimentalFeatures::disabled();
+        if caps.ray_queries {
+            required_features |= wgpu::Features::EXPERIMENTAL_RAY_QUERY;
+            // SAFETY: wgpu asks callers of its experimental ray queries to
+            // accept that they may have bugs; bounce uses them only for
+            // any-hit shadow rays against one opaque triangle BLAS, and
+            // tests them against the software BVH (tests/visibility.rs).
+            experimental_features = unsafe { wgpu::ExperimentalFeatures::enabled() };
         }
         // Ask for what the adapter really has: the shadow atlas is sized from
         // these limits, not from WebGPU's defaults.
@@ -120,6 +136,7 @@ impl Gpu {
             label: Some("bounce"),
             required_features,
             required_limits,
+            experimental_features,
             ..Default::default()
         }))
         .map_err(|e| GpuError::Device(info.name.clone(), e.to_string()))?;
@@ -330,6 +347,8 @@ pub mod layout {
 pub enum Slot {
     /// `var<storage, read>`.
     Read,
+    /// `var ...: acceleration_structure` (ray queries).
+    Accel,
     /// `var<storage, read_write>`.
     Write,
     /// `var<uniform>`.
@@ -348,6 +367,14 @@ pub fn slots(kinds: &[Slot]) -> Vec<wgpu::BindGroupLayoutEntry> {
         .zip(0u32..)
         .map(|(k, i)| match k {
             Slot::Read => storage(i, true, c),
+            Slot::Accel => wgpu::BindGroupLayoutEntry {
+                binding: i,
+                visibility: c,
+                ty: wgpu::BindingType::AccelerationStructure {
+                    vertex_return: false,
+                },
+                count: None,
+            },
             Slot::Write => storage(i, false, c),
             Slot::Uniform => uniform(i, false, c),
             Slot::Dynamic => uniform(i, true, c),
@@ -479,6 +506,9 @@ pub enum Res<'a> {
     BufSized(&'a wgpu::Buffer, u64),
     View(&'a wgpu::TextureView),
     Sampler(&'a wgpu::Sampler),
+    /// A TLAS, known by the BLAS it was made for (a TLAS has no clonable
+    /// handle to key a cached bind group by).
+    Accel(&'a wgpu::Tlas, &'a wgpu::Blas),
 }
 
 /// Workgroup size (per side) of the compute passes that run over the image.
@@ -542,6 +572,7 @@ pub fn bind_group(
                 }),
                 Res::View(v) => wgpu::BindingResource::TextureView(v),
                 Res::Sampler(s) => wgpu::BindingResource::Sampler(s),
+                Res::Accel(t, _) => wgpu::BindingResource::AccelerationStructure(t),
             },
         })
         .collect();
@@ -795,6 +826,7 @@ enum Bound {
     Buf(wgpu::Buffer, Option<u64>),
     View(wgpu::TextureView),
     Sampler(wgpu::Sampler),
+    Accel(wgpu::Blas),
 }
 
 impl Bound {
@@ -804,6 +836,7 @@ impl Bound {
             Res::BufSized(b, size) => Self::Buf((*b).clone(), Some(*size)),
             Res::View(v) => Self::View((*v).clone()),
             Res::Sampler(s) => Self::Sampler((*s).clone()),
+            Res::Accel(_, b) => Self::Accel((*b).clone()),
         }
     }
 }

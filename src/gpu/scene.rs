@@ -44,6 +44,9 @@ pub struct GpuScene {
     /// Whether any triangle is alpha-tested: the raster passes then use
     /// their alpha-testing entry points (`fs_masked`).
     pub masked: bool,
+    /// The hardware acceleration structure, once [`Self::ensure_accel`]
+    /// made it.
+    pub accel: Option<super::accel::Accel>,
 }
 
 /// Layout entries for the scene's triangles, materials, textures and their
@@ -139,10 +142,20 @@ impl GpuScene {
             )));
         }
         // Storage too: the imperfect shadow maps place their points from it.
+        // Ray queries build their BLAS from it.
+        let rq = gpu.caps.ray_queries && n > 0;
+        let blas_input = if rq {
+            wgpu::BufferUsages::BLAS_INPUT
+        } else {
+            wgpu::BufferUsages::empty()
+        };
         let vertices = gpu.buffer(
             "vertices",
             vsize,
-            wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+            wgpu::BufferUsages::VERTEX
+                | wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_DST
+                | blas_input,
         );
         let triangles = gpu.buffer(
             "triangles",
@@ -279,9 +292,26 @@ impl GpuScene {
             uploaded: Vec::new(),
             warnings,
             masked: (0..n).any(|t| world.is_masked(t)),
+            accel: None,
         };
         s.update(gpu, world);
         Ok(s)
+    }
+
+    /// Whether ray queries can trace this scene: the adapter has them and
+    /// no triangle is alpha-tested.
+    pub fn ray_queries_possible(&self, gpu: &Gpu) -> bool {
+        gpu.caps.ray_queries && !self.masked && self.triangle_count > 0
+    }
+
+    /// Makes the acceleration structure, if ray queries can trace the
+    /// scene and it is not made yet (only the renderers that use them pay
+    /// for its build and memory).
+    pub fn ensure_accel(&mut self, gpu: &Gpu) {
+        if self.accel.is_none() && self.ray_queries_possible(gpu) {
+            let a = super::accel::Accel::new(gpu, &self.vertices, self.triangle_count);
+            self.accel = Some(a);
+        }
     }
 
     /// Uploads the world's triangles that changed since the last upload
@@ -342,6 +372,9 @@ impl GpuScene {
         for (id, p) in planes {
             gpu.queue
                 .write_buffer(&self.planes, id as u64 * 16, bytemuck::bytes_of(&p));
+        }
+        if let Some(a) = &self.accel {
+            a.build(gpu, &self.vertices);
         }
         true
     }

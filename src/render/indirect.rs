@@ -17,6 +17,13 @@ pub const SOURCE: &str = concat!(
     include_str!("../../shaders/material.wgsl"),
     include_str!("../../shaders/indirect.wgsl")
 );
+/// How the gather's shadow rays are traced: the software BVH, or a
+/// hardware ray query (with the directive the module must begin with).
+const SEGMENT: &str = include_str!("../../shaders/segment.wgsl");
+const SEGMENT_RQ: (&str, &str) = (
+    "enable wgpu_ray_query;\n",
+    include_str!("../../shaders/segment_rq.wgsl"),
+);
 pub const SPLIT_SOURCE: &str = concat!(
     include_str!("../../shaders/common.wgsl"),
     include_str!("../../shaders/split.wgsl")
@@ -25,16 +32,22 @@ pub const SPLIT_SOURCE: &str = concat!(
 /// [`source`].
 const CHUNK_DECL: &str = "const VPL_CHUNK: u32 = 511u;";
 
-/// The indirect shader with `VPL_CHUNK` set to `chunk`. Fails if the WGSL
-/// no longer declares it exactly as [`CHUNK_DECL`], so the substitution can
-/// never silently do nothing.
-pub fn source(chunk: usize) -> Result<String, GpuError> {
+/// The indirect shader with `VPL_CHUNK` set to `chunk`, its shadow rays
+/// by ray query if `ray_queries`. Fails if the WGSL no longer declares the
+/// chunk exactly as [`CHUNK_DECL`], so the substitution can never silently
+/// do nothing.
+pub fn source(chunk: usize, ray_queries: bool) -> Result<String, GpuError> {
     if SOURCE.matches(CHUNK_DECL).count() != 1 {
         return Err(GpuError::Unsupported(format!(
             "shaders/indirect.wgsl must declare `{CHUNK_DECL}` exactly once"
         )));
     }
-    Ok(SOURCE.replace(CHUNK_DECL, &format!("const VPL_CHUNK: u32 = {chunk}u;")))
+    let body = SOURCE.replace(CHUNK_DECL, &format!("const VPL_CHUNK: u32 = {chunk}u;"));
+    Ok(if ray_queries {
+        format!("{}{body}{}", SEGMENT_RQ.0, SEGMENT_RQ.1)
+    } else {
+        format!("{body}{SEGMENT}")
+    })
 }
 
 /// The gather's own group (group 1 of `shaders/indirect.wgsl`): the points
@@ -47,15 +60,32 @@ pub struct GatherGroup<'a> {
 }
 
 impl GatherGroup<'_> {
-    fn resources<'a>(&'a self, f: &'a Frame) -> [Res<'a>; 5] {
-        [
+    /// The group's resources, with the scene's TLAS last if `accel`.
+    fn resources<'a>(&'a self, f: &'a Frame, accel: bool) -> Vec<Res<'a>> {
+        let mut res = vec![
             Res::Buf(self.points),
             Res::BufSized(f.vpls.buffer(), f.vpls.stride()),
             Res::Buf(self.out),
             Res::Buf(&f.targets.edges),
             Res::Buf(self.split),
-        ]
+        ];
+        if let Some(a) = f.scene.accel.as_ref().filter(|_| accel) {
+            res.push(Res::Accel(&a.tlas, &a.blas));
+        }
+        res
     }
+}
+
+/// Whether the gathers trace their shadow rays by ray query: the setting
+/// (`auto`: on a GPU, not a CPU adapter), where the scene has the
+/// structure (the adapter has ray queries, no material is alpha-tested).
+pub fn uses_ray_queries(
+    gpu: &Gpu,
+    s: &super::Settings,
+    scene: &crate::gpu::scene::GpuScene,
+) -> bool {
+    let cpu = gpu.info.device_type == wgpu::DeviceType::Cpu;
+    scene.ray_queries_possible(gpu) && s.ray_queries.wanted(cpu)
 }
 
 /// Who answers where a shadow map is undecided (`--exact-edges`).
@@ -76,8 +106,9 @@ impl Undecided {
     }
 }
 
-/// The gather over a set of points (the G-buffer, or the compensation's).
-pub struct Gather(Kernel);
+/// The gather over a set of points (the G-buffer, or the compensation's),
+/// and whether its shadow rays are ray queries.
+pub struct Gather(Kernel, bool);
 
 impl Gather {
     /// The gather for chunks of `c.chunk` VPLs: `shadows = false` skips
@@ -95,14 +126,21 @@ impl Gather {
     ) -> Result<Self, GpuError> {
         use Slot::*;
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
-        let own = slots(&[Read, Dynamic, Write, Write, Read]);
+        // Ray queries where the settings ask for them and the scene has
+        // the structure (the adapter has them, no alpha-tested material).
+        let rq = uses_ray_queries(gpu, c.settings, c.scene) && c.scene.accel.is_some();
+        let mut kinds = vec![Read, Dynamic, Write, Write, Read];
+        if rq {
+            kinds.push(Accel);
+        }
+        let own = slots(&kinds);
         let constants = [
             ("SHADOWS", flag(c.settings.shadows)),
             ("EXACT_EDGES", flag(undecided == Undecided::EdgesPass)),
             ("INLINE_RAYS", flag(undecided == Undecided::Ray)),
             ("DEINTERLEAVED", flag(deinterleaved)),
         ];
-        let source = source(c.chunk)?;
+        let source = source(c.chunk, rq)?;
         let kernel = Kernel::new(
             gpu,
             "indirect",
@@ -110,7 +148,7 @@ impl Gather {
             (&[c.lookup], &own),
             &constants,
         )?;
-        Ok(Self(kernel))
+        Ok(Self(kernel, rq))
     }
 
     /// One dispatch per chunk over its subset's pixels.
@@ -121,7 +159,7 @@ impl Gather {
         label: &'static str,
         encoder: &mut wgpu::CommandEncoder,
     ) {
-        let (pipeline, own) = self.0.bind(f.gpu, &group.resources(f));
+        let (pipeline, own) = self.0.bind(f.gpu, &group.resources(f, self.1));
         let groups = [f.lookup, own];
         let size = f.targets.size;
         (f.vpls.dispatch()).dispatch(encoder, f.timer, label, (pipeline, &groups), size);

@@ -94,7 +94,11 @@ pub fn shaders() -> Vec<(&'static str, String)> {
         ("direct", direct::SOURCE.to_string()),
         (
             "indirect",
-            indirect::source(chunks::DEFAULT_CHUNK).expect("the indirect shader composes"),
+            indirect::source(chunks::DEFAULT_CHUNK, false).expect("the indirect shader composes"),
+        ),
+        (
+            "indirect (ray queries)",
+            indirect::source(chunks::DEFAULT_CHUNK, true).expect("the indirect shader composes"),
         ),
         ("split", indirect::SPLIT_SOURCE.to_string()),
         ("edges", edges::SOURCE.to_string()),
@@ -145,7 +149,10 @@ impl Renderer {
         settings: Settings,
     ) -> Result<Self, RenderError> {
         settings.validate()?;
-        let gscene = GpuScene::new(&gpu, scene, world)?;
+        let mut gscene = GpuScene::new(&gpu, scene, world)?;
+        if indirect::uses_ray_queries(&gpu, &settings, &gscene) {
+            gscene.ensure_accel(&gpu);
+        }
         let lights = prepare::light_count(world);
         let targets = Targets::new(&gpu, settings.width, settings.height, lights)?;
         let lookup = LookupSet::new(&gpu);
@@ -216,6 +223,9 @@ impl Renderer {
             self.vpl.set_sampler(s.sampler, s.seed, s.mh_rate);
         }
         if changes.gather {
+            if indirect::uses_ray_queries(&self.gpu, s, &self.scene) {
+                self.scene.ensure_accel(&self.gpu);
+            }
             let c = PassConfig {
                 settings: s,
                 scene: &self.scene,
@@ -233,6 +243,12 @@ impl Renderer {
             self.reset();
         }
         Ok(())
+    }
+
+    /// Whether the gathers' shadow rays are hardware ray queries rather
+    /// than the software BVH (`indirect::uses_ray_queries`).
+    pub fn ray_queries(&self) -> bool {
+        indirect::uses_ray_queries(&self.gpu, &self.settings, &self.scene)
     }
 
     /// Where this renderer's VPL shadows come from: the setting, with

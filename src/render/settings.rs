@@ -43,6 +43,9 @@ pub struct Settings {
     /// Keep each VPL's hemicube from frame to frame while it stays valid
     /// (`render/shadow.rs`); false: draw every map every frame.
     pub keep_maps: bool,
+    /// Whether the gathers' shadow rays are hardware ray queries
+    /// (`gpu/accel.rs`) or the software BVH.
+    pub ray_queries: RayQueries,
     /// Points each VPL's imperfect shadow map splats.
     pub ism_points: u32,
     /// Trace an exact ray where a VPL's shadow map is undecided (its
@@ -92,6 +95,7 @@ impl Default for Settings {
             shadows: true,
             visibility: Visibility::Auto,
             keep_maps: true,
+            ray_queries: RayQueries::Auto,
             ism_points: DEFAULT_ISM_POINTS,
             exact_edges: true,
             compensate: true,
@@ -149,6 +153,41 @@ pub enum Visibility {
     /// and exact rays where a map cannot decide (lit and shadowed texels
     /// side by side); leaks where a map is wrong but decided.
     Hybrid,
+}
+
+/// How shadow rays are traced (`--ray-queries`). Ray queries need the
+/// adapter's `EXPERIMENTAL_RAY_QUERY` and a scene without alpha-tested
+/// materials; elsewhere every mode is the software BVH.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum RayQueries {
+    /// Ray queries on a GPU; the software BVH on a CPU adapter (lavapipe's
+    /// ray queries measured 3× slower than the BVH there, docs/visibility.md).
+    #[default]
+    Auto,
+    /// Ray queries wherever the adapter has them.
+    On,
+    /// The software BVH everywhere.
+    Off,
+}
+
+impl RayQueries {
+    /// Whether to use them on an adapter that has them (`cpu`: a software
+    /// one).
+    pub fn wanted(self, cpu: bool) -> bool {
+        match self {
+            Self::Auto => !cpu,
+            Self::On => true,
+            Self::Off => false,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::On => "on",
+            Self::Off => "off",
+        }
+    }
 }
 
 /// The share of VPLs `hybrid` gives exact hemicubes (docs/visibility.md).
@@ -273,7 +312,8 @@ pub struct Changes {
     pub sampler: bool,
     /// New gather passes: the indirect pass, the edges pass and the
     /// compensation, which bind the same VPL chunks and are built from the
-    /// same switches (`shadows`, `exact_edges`, `deinterleave`).
+    /// same switches (`shadows`, `exact_edges`, `deinterleave`,
+    /// `ray_queries`).
     pub gather: bool,
     /// Temporal history (the sampler's chains, the accumulation) starts
     /// again.
@@ -303,6 +343,7 @@ impl Settings {
             shadows,
             visibility,
             keep_maps,
+            ray_queries,
             ism_points,
             exact_edges,
             compensate,
@@ -322,8 +363,13 @@ impl Settings {
         );
         let resize = (*width, *height) != (old.width, old.height);
         let sampler = (*sampler, *seed, *mh_rate) != (old.sampler, old.seed, old.mh_rate);
-        let gather = (*shadows, *exact_edges, *deinterleave)
-            != (old.shadows, old.exact_edges, old.deinterleave);
+        let gather = (*shadows, *exact_edges, *deinterleave, *ray_queries)
+            != (
+                old.shadows,
+                old.exact_edges,
+                old.deinterleave,
+                old.ray_queries,
+            );
         // `paths` counts through `paths()`: None and Some(4 N) are the same.
         let history = (*vpls, *accumulate, self.paths()) != (old.vpls, old.accumulate, old.paths())
             || (*visibility, *ism_points) != (old.visibility, old.ism_points)
@@ -388,6 +434,10 @@ mod tests {
         assert!(seed.sampler && seed.reset && !seed.resize);
         let edges = c(|s| s.exact_edges = false);
         assert!(edges.gather && edges.reset);
+        let rq = c(|s| s.ray_queries = RayQueries::Off);
+        assert!(rq.gather && rq.reset);
+        // Kept maps give the image drawn maps give: no history lost.
+        assert_eq!(c(|s| s.keep_maps = false), Changes::default());
         for edit in [
             (|s: &mut Settings| s.vpls = 64) as fn(&mut Settings),
             |s| s.interleave = 1,
