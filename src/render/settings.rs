@@ -132,9 +132,9 @@ pub fn effective_interleave(k: u32, vpls: usize) -> u32 {
 /// near occluders, so they are used only on request.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum Visibility {
-    /// Exact, by the cost model (`render/cost.rs`): kept hemicubes, the new
-    /// ones drawn within a per-frame budget and shadow rays for the VPLs
-    /// still waiting for theirs; or rays alone where maps never pay.
+    /// Exact, by a cost model: kept hemicubes, the new ones drawn within a
+    /// per-frame budget and shadow rays for the VPLs still waiting for
+    /// theirs; or rays alone where maps never pay.
     #[default]
     Auto,
     /// A hemicube per VPL, rasterised from every triangle (cost VPLs ×
@@ -148,7 +148,7 @@ pub enum Visibility {
     /// set (cost VPLs × points, whatever the triangle count). Leaks near
     /// occluders thinner than the points' spacing.
     Ism,
-    /// Approximate: exact hemicubes for the [`HYBRID_EXACT_SHARE`] of VPLs
+    /// Approximate: exact hemicubes for the 12.5 % of VPLs
     /// with the most importance to the view, imperfect maps for the rest,
     /// and exact rays where a map cannot decide (lit and shadowed texels
     /// side by side); leaks where a map is wrong but decided.
