@@ -183,7 +183,7 @@ fn kept_against_drawn(
 /// are kept. Measured: the largest difference 8·10⁻⁶ of the mean (the
 /// same texels at another place in the atlas), 3 to 6 of 126 maps drawn
 /// a frame. Mutation check: a VPL taking any kept map of its normal (the
-/// lookup in `ShadowPass::upload` by normal alone), a moved VPL keeps its
+/// lookup in `Kept::assign` by normal alone), a moved VPL keeps its
 /// old map: a difference of 0.41 of the mean, and this fails.
 #[test]
 fn a_moved_vpl_never_keeps_its_old_map() {

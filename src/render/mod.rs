@@ -30,6 +30,7 @@ pub mod filter;
 pub mod gbuffer;
 pub mod indirect;
 pub mod ism;
+pub mod kept;
 pub mod lookup;
 pub mod pass;
 pub mod plan;

@@ -13,7 +13,8 @@
 //! frame is exact. The lights' maps (the sky's directions among them) are
 //! kept while their views are unchanged and the geometry is still.
 //!
-//! **What moved geometry invalidates** ([`ShadowPass::geometry_moved`]):
+//! **What moved geometry invalidates** ([`ShadowPass::geometry_moved`],
+//! `kept.rs`):
 //! the bounding box of every triangle that changed, before and after the
 //! move. A VPL's hemicube sees only the half-space in front of its plane
 //! (and a segment from the VPL to a receiver it lights lies in it), so a
@@ -39,6 +40,7 @@
 //! is bounded by the geometry, not by depth units: light cannot pass a
 //! closed wall of any thickness the depth precision resolves.
 
+use super::kept::{Assignment, Kept, box_in_front, changed_bounds};
 use super::pass::{Frame, Pass, PassConfig};
 use crate::gpu::layout::*;
 use crate::gpu::projection::{frustum_reversed, look_to, orthographic_reversed};
@@ -49,7 +51,6 @@ use crate::gpu::{
 use crate::scene::{WorldLight, WorldLightKind};
 use crate::vpl::VplFrame;
 use glam::{Mat4, Vec3};
-use std::collections::HashMap;
 use wgpu::ShaderStages as S;
 
 pub const SOURCE: &str = concat!(
@@ -126,40 +127,6 @@ fn pack(tiles: &[Tile], width: u32) -> (Vec<(u32, u32)>, u32) {
         shelf = shelf.max(t.h);
     }
     (pos, y + shelf)
-}
-
-/// A VPL map's identity: its eye and normal, bit for bit (the tangent frame
-/// follows from the normal: `sampling::basis`).
-type MapKey = [u32; 6];
-
-fn map_key(v: &VplFrame) -> MapKey {
-    let (e, n) = (v.eye, v.n);
-    [e.x, e.y, e.z, n.x, n.y, n.z].map(f32::to_bits)
-}
-
-/// The VPL maps kept in the atlas: slot s holds the map of `slots[s]`.
-#[derive(Default)]
-struct Kept {
-    /// Face size the slots were drawn at.
-    res: u32,
-    slots: Vec<Option<(MapKey, VplFrame)>>,
-    by_key: HashMap<MapKey, usize>,
-    /// The lights' views as last drawn (matrix and tile), or none: redraw.
-    lights: Option<Vec<[f32; 20]>>,
-}
-
-impl Kept {
-    fn clear(&mut self) {
-        self.slots.iter_mut().for_each(|s| *s = None);
-        self.by_key.clear();
-        self.lights = None;
-    }
-
-    fn drop_slot(&mut self, s: usize) {
-        if let Some((k, _)) = self.slots[s].take() {
-            self.by_key.remove(&k);
-        }
-    }
 }
 
 /// What one frame's shadow upload is given.
@@ -461,45 +428,12 @@ impl ShadowPass {
             }
         };
 
-        // Which VPLs keep a map, and which get one now (most important
-        // first, within the budget).
         let k = &mut self.kept;
-        let mut slot_of: Vec<Option<usize>> = vec![None; u.vpls.len()];
-        let mut used = vec![false; k.slots.len()];
-        for (i, v) in u.vpls.iter().enumerate() {
-            if let Some(&s) = k.by_key.get(&map_key(v)) {
-                slot_of[i] = Some(s);
-                used[s] = true;
-            }
-        }
-        let kept = slot_of.iter().filter(|s| s.is_some()).count();
-        // Free slots, empty ones first (a stale map may yet come back).
-        let mut free: Vec<usize> = (0..k.slots.len()).filter(|&s| !used[s]).collect();
-        free.sort_by_key(|&s| std::cmp::Reverse((k.slots[s].is_some(), s)));
-        let mut waiting: Vec<usize> = (0..u.vpls.len())
-            .filter(|&i| slot_of[i].is_none())
-            .collect();
-        waiting.sort_by(|&a, &b| u.priority[b].total_cmp(&u.priority[a]).then(a.cmp(&b)));
-        let mut drawn = Vec::new();
-        for i in waiting {
-            let key = map_key(&u.vpls[i]);
-            if let Some(&s) = k.by_key.get(&key) {
-                // The same VPL twice: its first copy's new map.
-                slot_of[i] = Some(s);
-                continue;
-            }
-            if drawn.len() >= u.budget {
-                continue;
-            }
-            let Some(s) = free.pop() else {
-                break;
-            };
-            k.drop_slot(s);
-            k.slots[s] = Some((key, u.vpls[i]));
-            k.by_key.insert(key, s);
-            slot_of[i] = Some(s);
-            drawn.push((i, s));
-        }
+        let Assignment {
+            slot_of,
+            drawn,
+            kept,
+        } = k.assign(u.vpls, u.priority, u.budget);
 
         // Views: the lights' (every frame, so that their indices hold),
         // then the drawn VPLs' faces.
@@ -612,64 +546,9 @@ impl ShadowPass {
     }
 }
 
-/// What changed from `old` to `new`: none if nothing, `Some(None)` if the
-/// triangle count did (everything may have), else the bounding box of
-/// every changed triangle before and after.
-fn changed_bounds(old: &[[Vec3; 3]], new: &[[Vec3; 3]]) -> Option<Option<(Vec3, Vec3)>> {
-    if old.len() != new.len() {
-        return Some(None);
-    }
-    let mut lo = Vec3::splat(f32::INFINITY);
-    let mut hi = Vec3::splat(f32::NEG_INFINITY);
-    let mut any = false;
-    for (a, b) in old.iter().zip(new) {
-        if a != b {
-            any = true;
-            for p in a.iter().chain(b) {
-                lo = lo.min(*p);
-                hi = hi.max(*p);
-            }
-        }
-    }
-    any.then_some(Some((lo, hi)))
-}
-
-/// Does any part of the box [lo, hi] lie in front of the plane through
-/// `eye` with normal `n` (or on it)? Non-finite boxes always do.
-fn box_in_front(lo: Vec3, hi: Vec3, eye: Vec3, n: Vec3) -> bool {
-    // The corner farthest along n.
-    let c = Vec3::select(n.cmpge(Vec3::ZERO), hi, lo);
-    let d = (c - eye).dot(n);
-    d >= 0.0 || d.is_nan()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn moved_geometry_invalidates_what_it_can_reach() {
-        let tri = |z: f32| {
-            [
-                Vec3::new(0.0, 0.0, z),
-                Vec3::new(1.0, 0.0, z),
-                Vec3::new(0.0, 1.0, z),
-            ]
-        };
-        let old = vec![tri(0.0), tri(5.0)];
-        assert_eq!(changed_bounds(&old, &old), None);
-        assert_eq!(changed_bounds(&old, &old[..1]), Some(None));
-        let new = vec![tri(0.0), tri(6.0)];
-        let (lo, hi) = changed_bounds(&old, &new).unwrap().unwrap();
-        assert_eq!((lo.z, hi.z), (5.0, 6.0));
-        // A VPL at z = 1 facing +z sees it; facing -z it does not.
-        assert!(box_in_front(lo, hi, Vec3::Z, Vec3::Z));
-        assert!(!box_in_front(lo, hi, Vec3::Z, -Vec3::Z));
-        // A box that reaches the plane counts.
-        assert!(box_in_front(lo, hi, Vec3::new(0.0, 0.0, 6.0), Vec3::Z));
-        let nan = Vec3::splat(f32::NAN);
-        assert!(box_in_front(nan, nan, Vec3::ZERO, Vec3::Z));
-    }
 
     #[test]
     fn shelf_packing_has_no_overlaps() {
