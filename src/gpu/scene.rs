@@ -316,8 +316,10 @@ impl GpuScene {
 
     /// Uploads the world's triangles that changed since the last upload
     /// (runs of consecutive changed triangles, so an animated node's
-    /// triangles and not the whole scene's). Returns true if any did.
-    pub fn update(&mut self, gpu: &Gpu, world: &World) -> bool {
+    /// triangles and not the whole scene's). Returns, if any did, the
+    /// bounding box of the changed triangles before and after (NaN on the
+    /// first upload: everything changed).
+    pub fn update(&mut self, gpu: &Gpu, world: &World) -> Option<(glam::Vec3, glam::Vec3)> {
         assert_eq!(
             world.triangles.len(),
             self.triangle_count as usize,
@@ -329,8 +331,9 @@ impl GpuScene {
         }
         let runs = changed_runs(&self.uploaded, &world.triangles);
         if runs.is_empty() {
-            return false;
+            return None;
         }
+        let moved = changed_box(&self.uploaded, &world.triangles, &runs);
         let mut planes: Vec<(u32, Vec4)> = Vec::new();
         for &(a, b) in &runs {
             let tris = &world.triangles[a..b];
@@ -376,7 +379,30 @@ impl GpuScene {
         if let Some(a) = &self.accel {
             a.build(gpu, &self.vertices);
         }
-        true
+        Some(moved)
+    }
+}
+
+/// The bounding box of the triangles in `runs`, as they were in `old` and
+/// are in `new` (NaN corners where `old` held NaN: not uploaded yet).
+fn changed_box(
+    old: &[[glam::Vec3; 3]],
+    new: &[[glam::Vec3; 3]],
+    runs: &[(usize, usize)],
+) -> (glam::Vec3, glam::Vec3) {
+    let mut lo = glam::Vec3::splat(f32::INFINITY);
+    let mut hi = glam::Vec3::splat(f32::NEG_INFINITY);
+    let mut nan = false;
+    for &(a, b) in runs {
+        for p in old[a..b].iter().chain(&new[a..b]).flatten() {
+            nan |= p.is_nan();
+            (lo, hi) = (lo.min(*p), hi.max(*p));
+        }
+    }
+    if nan {
+        (glam::Vec3::NAN, glam::Vec3::NAN)
+    } else {
+        (lo, hi)
     }
 }
 
@@ -510,5 +536,35 @@ impl GpuBvh {
             data.resize(3, Vec4::ZERO);
         }
         (nodes, data)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    #[test]
+    fn the_changed_box_holds_what_moved_before_and_after() {
+        let tri = |z: f32| {
+            [
+                Vec3::new(0.0, 0.0, z),
+                Vec3::new(1.0, 0.0, z),
+                Vec3::new(0.0, 1.0, z),
+            ]
+        };
+        let old = vec![tri(0.0), tri(5.0), tri(9.0)];
+        let new = vec![tri(0.0), tri(6.0), tri(9.0)];
+        let runs = changed_runs(&old, &new);
+        assert_eq!(runs, vec![(1, 2)]);
+        let (lo, hi) = changed_box(&old, &new, &runs);
+        assert_eq!(
+            (lo, hi),
+            (Vec3::new(0.0, 0.0, 5.0), Vec3::new(1.0, 1.0, 6.0))
+        );
+        // Not uploaded yet: anywhere.
+        let fresh = vec![[Vec3::NAN; 3]; 3];
+        let (lo, _) = changed_box(&fresh, &new, &changed_runs(&fresh, &new));
+        assert!(lo.is_nan());
     }
 }

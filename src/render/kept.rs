@@ -97,28 +97,6 @@ impl Kept {
     }
 }
 
-/// What changed from `old` to `new`: none if nothing, `Some(None)` if the
-/// triangle count did (everything may have), else the bounding box of
-/// every changed triangle before and after.
-pub fn changed_bounds(old: &[[Vec3; 3]], new: &[[Vec3; 3]]) -> Option<Option<(Vec3, Vec3)>> {
-    if old.len() != new.len() {
-        return Some(None);
-    }
-    let mut lo = Vec3::splat(f32::INFINITY);
-    let mut hi = Vec3::splat(f32::NEG_INFINITY);
-    let mut any = false;
-    for (a, b) in old.iter().zip(new) {
-        if a != b {
-            any = true;
-            for p in a.iter().chain(b) {
-                lo = lo.min(*p);
-                hi = hi.max(*p);
-            }
-        }
-    }
-    any.then_some(Some((lo, hi)))
-}
-
 /// Does any part of the box [lo, hi] lie in front of the plane through
 /// `eye` with normal `n` (or on it)? Non-finite boxes always do.
 pub fn box_in_front(lo: Vec3, hi: Vec3, eye: Vec3, n: Vec3) -> bool {
@@ -134,20 +112,8 @@ mod tests {
 
     #[test]
     fn moved_geometry_invalidates_what_it_can_reach() {
-        let tri = |z: f32| {
-            [
-                Vec3::new(0.0, 0.0, z),
-                Vec3::new(1.0, 0.0, z),
-                Vec3::new(0.0, 1.0, z),
-            ]
-        };
-        let old = vec![tri(0.0), tri(5.0)];
-        assert_eq!(changed_bounds(&old, &old), None);
-        assert_eq!(changed_bounds(&old, &old[..1]), Some(None));
-        let new = vec![tri(0.0), tri(6.0)];
-        let (lo, hi) = changed_bounds(&old, &new).unwrap().unwrap();
-        assert_eq!((lo.z, hi.z), (5.0, 6.0));
-        // A VPL at z = 1 facing +z sees it; facing -z it does not.
+        let (lo, hi) = (Vec3::new(0.0, 0.0, 5.0), Vec3::new(1.0, 1.0, 6.0));
+        // A VPL at z = 1 facing +z sees the box; facing -z it does not.
         assert!(box_in_front(lo, hi, Vec3::Z, Vec3::Z));
         assert!(!box_in_front(lo, hi, Vec3::Z, -Vec3::Z));
         // A box that reaches the plane counts.

@@ -305,11 +305,11 @@ impl Renderer {
         let start = Instant::now();
         let mut laps = Laps::start();
         // Geometry: upload and refit only when the scene moved.
-        if self.scene.update(&self.gpu, world) {
+        if let Some(moved) = self.scene.update(&self.gpu, world) {
             self.bvh.refit(&world.triangles);
             self.gpu_bvh.update(&self.gpu, &self.bvh);
             self.passes.ism.geometry_moved();
-            self.passes.shadow.geometry_moved(&world.triangles);
+            self.passes.shadow.geometry_moved(moved);
             self.passes.compensate.upload_emitters(&self.gpu, world);
         }
         laps.lap("geometry");

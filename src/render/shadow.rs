@@ -14,13 +14,12 @@
 //! kept while their views are unchanged and the geometry is still.
 //!
 //! **What moved geometry invalidates** ([`ShadowPass::geometry_moved`],
-//! `kept.rs`):
-//! the bounding box of every triangle that changed, before and after the
-//! move. A VPL's hemicube sees only the half-space in front of its plane
-//! (and a segment from the VPL to a receiver it lights lies in it), so a
-//! map is dropped when any corner of that box lies in front of (or within
-//! the near plane of) the VPL's plane. A changed triangle count drops
-//! every map. The lights' maps are redrawn on any move.
+//! `kept.rs`): the bounding box of every triangle that changed, before and
+//! after the move (`GpuScene::update` finds them). A VPL's hemicube sees
+//! only the half-space in front of its plane (and a segment from the VPL
+//! to a receiver it lights lies in it), so a map is dropped when any
+//! corner of that box lies in front of or on the VPL's plane. The lights'
+//! maps are redrawn on any move.
 //!
 //! A VPL emits into a hemisphere, covered by a hemicube: the full face along
 //! its normal plus the upper halves of the four side faces (3 R² texels).
@@ -40,7 +39,7 @@
 //! is bounded by the geometry, not by depth units: light cannot pass a
 //! closed wall of any thickness the depth precision resolves.
 
-use super::kept::{Assignment, Kept, box_in_front, changed_bounds};
+use super::kept::{Assignment, Kept, box_in_front};
 use super::pass::{Frame, Pass, PassConfig};
 use crate::gpu::layout::*;
 use crate::gpu::projection::{frustum_reversed, look_to, orthographic_reversed};
@@ -170,8 +169,6 @@ pub struct ShadowPass {
     /// Clear the whole atlas: nothing in it is kept.
     clear_all: bool,
     kept: Kept,
-    /// The triangles the kept maps were drawn from.
-    seen: Vec<[Vec3; 3]>,
     max_dim: u32,
     warned: bool,
     /// Warnings not yet handed to the caller (see `Renderer::render`).
@@ -242,7 +239,6 @@ impl Pass for ShadowPass {
             clears: Vec::new(),
             clear_all: true,
             kept: Kept::default(),
-            seen: Vec::new(),
             max_dim: gpu.limits().max_texture_dimension_2d,
             warned: false,
             warnings: Vec::new(),
@@ -317,21 +313,11 @@ impl ShadowPass {
         (self.atlas.width(), self.atlas.height())
     }
 
-    /// The scene's triangles are now `triangles`: drops the kept maps that
-    /// what changed may affect (see the module doc) and the lights' maps.
-    /// Does nothing if nothing changed.
-    pub fn geometry_moved(&mut self, triangles: &[[Vec3; 3]]) {
-        let changed = changed_bounds(&self.seen, triangles);
-        self.seen.clear();
-        self.seen.extend_from_slice(triangles);
-        let Some(bounds) = changed else {
-            return;
-        };
+    /// The geometry moved within the box `lo`..`hi` (before and after;
+    /// NaN: anywhere): drops the kept maps that what moved may affect (see
+    /// the module doc) and the lights' maps.
+    pub fn geometry_moved(&mut self, (lo, hi): (Vec3, Vec3)) {
         self.kept.lights = None;
-        let Some((lo, hi)) = bounds else {
-            self.kept.clear();
-            return;
-        };
         for s in 0..self.kept.slots.len() {
             if let Some((_, v)) = self.kept.slots[s]
                 && box_in_front(lo, hi, v.eye, v.n)
