@@ -226,7 +226,7 @@ fn replaced_resources_are_never_read_stale() {
     let b = renderer(&scene, &world, s(Visibility::Hybrid))
         .render(&world, &camera)
         .unwrap();
-    assert_eq!((a.stats.ism_vpls, b.stats.ism_vpls), (447, 447));
+    assert_eq!((a.stats.sources.ism, b.stats.sources.ism), (447, 447));
     let differ = a
         .image
         .pixels

@@ -149,7 +149,7 @@ fn sequence(
             let q = glam::Quat::from_rotation_y(turn(f));
             (cam.forward, cam.right, cam.up) = (q * cam.forward, q * cam.right, q * cam.up);
             let out = r.render(&world, &cam).unwrap();
-            (out.image, out.stats.maps_drawn)
+            (out.image, out.stats.sources.drawn)
         })
         .collect()
 }

@@ -134,8 +134,8 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                     ui.label(format!("kept {:.1} %", 100.0 * s.kept));
                 }
                 ui.label(format!(
-                    "shadows: {} ({} hemicubes, {} drawn now; {} rays; {} imperfect)",
-                    s.shadows, s.exact_vpls, s.maps_drawn, s.ray_vpls, s.ism_vpls
+                    "shadows: {} ({})",
+                    s.shadows, s.sources
                 ));
                 ui.label(format!("frame {:.1} ms on the render thread", f.wall_ms));
                 egui::Grid::new("stages").striped(true).show(ui, |ui| {

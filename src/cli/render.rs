@@ -85,7 +85,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
                 .map(|(k, v)| format!("{k} {v:.2}"))
                 .collect();
             let line = format!(
-                "frame {i}: {:.1} ms | cpu ms: {} | gpu ms: {} | {} candidates, {} vpls, accepted {:.2}, kept {:.2} | shadows: {} hemicubes ({} drawn), {} rays, {} imperfect",
+                "frame {i}: {:.1} ms | cpu ms: {} | gpu ms: {} | {} candidates, {} vpls, accepted {:.2}, kept {:.2} | shadows: {}",
                 s.total_ms,
                 cpu.join(", "),
                 if gpu.is_empty() {
@@ -97,10 +97,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
                 s.vpls,
                 s.acceptance,
                 s.kept,
-                s.exact_vpls,
-                s.maps_drawn,
-                s.ray_vpls,
-                s.ism_vpls
+                s.sources
             );
             // A hidden bar (no terminal) swallows println; print directly then.
             if pb.is_hidden() {

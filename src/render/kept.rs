@@ -22,8 +22,8 @@ pub struct Kept {
     pub res: u32,
     pub slots: Vec<Option<(MapKey, VplFrame)>>,
     pub by_key: HashMap<MapKey, usize>,
-    /// The lights' views as last drawn (matrix and tile), or none: redraw.
-    pub lights: Option<Vec<[f32; 20]>>,
+    /// The lights' views as last uploaded (their bytes), or none: redraw.
+    pub lights: Option<Vec<u8>>,
 }
 
 impl Kept {

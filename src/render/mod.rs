@@ -137,9 +137,8 @@ pub struct Renderer {
     /// sequence replays exactly after a reset.
     frames: u64,
     diag: f32,
-    /// This frame's VPLs by shadow source: (hemicubes, rays, imperfect
-    /// maps, hemicubes drawn).
-    sources: (usize, usize, usize, usize),
+    /// This frame's VPLs by shadow source.
+    sources: stats::VplSources,
 }
 
 impl Renderer {
@@ -190,7 +189,7 @@ impl Renderer {
             targets,
             settings,
             frames: 0,
-            sources: (0, 0, 0, 0),
+            sources: Default::default(),
         })
     }
 
@@ -348,10 +347,7 @@ impl Renderer {
                 vpls: sel.chosen.len(),
                 acceptance: sel.stats.acceptance,
                 kept: sel.kept,
-                exact_vpls: self.sources.0,
-                ray_vpls: self.sources.1,
-                ism_vpls: self.sources.2,
-                maps_drawn: self.sources.3,
+                sources: self.sources,
                 shadows: self.visibility().name(),
             },
         })
@@ -456,15 +452,13 @@ impl Renderer {
         let k = plan.interleave;
         let edge_rays = visibility == settings::Visibility::Hybrid;
         let shadows = prepare::vpl_shadows(&sources, &layout, edge_rays);
-        let maps = shadows
-            .iter()
-            .filter(|v| matches!(v, chunks::VplShadow::Hemicube(_)))
-            .count();
-        let rays = shadows
-            .iter()
-            .filter(|v| matches!(v, chunks::VplShadow::Ray))
-            .count();
-        self.sources = (maps, rays, ism_vpls.len(), layout.drawn);
+        let count = |f: fn(&chunks::VplShadow) -> bool| shadows.iter().filter(|v| f(v)).count();
+        self.sources = stats::VplSources {
+            maps: count(|v| matches!(v, chunks::VplShadow::Hemicube(_))),
+            rays: count(|v| matches!(v, chunks::VplShadow::Ray)),
+            ism: ism_vpls.len(),
+            drawn: layout.drawn,
+        };
         let (vpls, subsets) = prepare::gpu_vpls(sel, &frames, &shadows, (k, plan.rotation));
         let lookups = prepare::chunk_lookups(&layout, &ism, world.ray_offset());
         self.chunks.upload(gpu, &vpls, &subsets, k, &lookups);

@@ -164,8 +164,9 @@ pub struct ShadowPass {
     pub gather: wgpu::Sampler,
     /// This frame's draws: (view index, pixel rectangle).
     rects: Vec<(u32, [u32; 4])>,
-    /// Tiles cleared before this frame's draws (unless `clear_all`).
-    clears: Vec<[u32; 4]>,
+    /// Tiles cleared before this frame's draws (unless `clear_all`), as
+    /// `draw_tiles` takes them (the clear reads no view: view 0).
+    clears: Vec<(u32, [u32; 4])>,
     /// Clear the whole atlas: nothing in it is kept.
     clear_all: bool,
     kept: Kept,
@@ -272,12 +273,11 @@ impl Pass for ShadowPass {
         let bind_group = self.bind_group.get(f.gpu, "shadow", &self.bgl, &res[..n]);
         if !self.clear_all && !self.clears.is_empty() {
             pass.set_pipeline(&self.clear);
-            let clears: Vec<(u32, [u32; 4])> = self.clears.iter().map(|&r| (0, r)).collect();
             draw_tiles(
                 &mut pass,
                 bind_group,
                 (&scene.vertices, 3),
-                &clears,
+                &self.clears,
                 VIEW_STRIDE,
             );
         }
@@ -472,15 +472,8 @@ impl ShadowPass {
                 }
             }
         }
-        let light_views: Vec<[f32; 20]> = out
-            .iter()
-            .map(|v| {
-                let mut a = [0.0; 20];
-                a[..16].copy_from_slice(&v.view_proj);
-                a[16..].copy_from_slice(&v.tile);
-                a
-            })
-            .collect();
+        // The lights' views as uploaded (matrix, tile and texel), bit for bit.
+        let light_views: Vec<u8> = bytemuck::cast_slice(&out).to_vec();
         let lights_drawn = self.clear_all || k.lights.as_ref() != Some(&light_views);
         k.lights = Some(light_views);
         self.rects.clear();
@@ -489,7 +482,7 @@ impl ShadowPass {
             self.rects
                 .extend((0..out.len()).map(|i| (i as u32, light_rect(i))));
             if light_h > 0 {
-                self.clears.push([0, region, width, light_h]);
+                self.clears.push((0, [0, region, width, light_h]));
             }
         }
         let vpl_texel = [2.0 / vpl_res as f32, 0.0, 0.0, 0.0];
@@ -504,7 +497,7 @@ impl ShadowPass {
                 out.push(view(vp, face_at(s, f), vpl_texel));
             }
             let (x, y) = slot_at(s);
-            self.clears.push([x, y, slot.0, slot.1]);
+            self.clears.push((0, [x, y, slot.0, slot.1]));
         }
         if out.len() > self.view_capacity {
             self.view_capacity = out.len().next_power_of_two();

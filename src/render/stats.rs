@@ -17,13 +17,8 @@ pub struct FrameStats {
     pub vpls: usize,
     pub acceptance: f64,
     pub kept: f64,
-    /// VPLs whose shadows came from exact hemicubes, from shadow rays and
-    /// from imperfect maps.
-    pub exact_vpls: usize,
-    pub ray_vpls: usize,
-    pub ism_vpls: usize,
-    /// Hemicubes drawn this frame (the rest of `exact_vpls` were kept).
-    pub maps_drawn: usize,
+    /// Where this frame's VPL shadows came from.
+    pub sources: VplSources,
     /// The shadow mode used (`auto` resolved).
     pub shadows: &'static str,
 }
@@ -142,5 +137,28 @@ mod tests {
         assert!((t.cpu_share() - 0.15).abs() < 1e-12);
         let zero = FrameStats { total_ms: 0.0, ..s };
         assert_eq!(zero.cpu_share(), 0.0);
+    }
+}
+
+/// A frame's VPLs by shadow source.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct VplSources {
+    /// Exact hemicubes (kept or drawn this frame).
+    pub maps: usize,
+    /// Shadow rays.
+    pub rays: usize,
+    /// Imperfect shadow maps.
+    pub ism: usize,
+    /// Hemicubes drawn this frame (the rest of `maps` were kept).
+    pub drawn: usize,
+}
+
+impl std::fmt::Display for VplSources {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} hemicubes ({} drawn), {} rays, {} imperfect",
+            self.maps, self.drawn, self.rays, self.ism
+        )
     }
 }
