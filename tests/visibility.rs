@@ -81,7 +81,7 @@ fn reference_view(scene: &Scene, camera: usize, size: (u32, u32), spp: u32) -> F
 /// A room lit only through 14 louvre slats 2 mm thick (built-in
 /// `louvres`), at the defaults (accumulated, 256 VPLs, 48×36, 32 frames),
 /// against the reference (2048 spp): energy within 3 % and relMSE within
-/// 1.2× of exact hemicubes' (plus the reference's own noise floor). The
+/// 1.2× of exact hemicubes' (the target, no slack). The
 /// issue's held-out louvred hall was 2.68× too bright at the defaults
 /// (`auto` chose imperfect maps). Measured here: auto (rays) energy 0.996,
 /// relMSE 0.046; exact hemicubes 1.010, 0.046 (the reference's noise
@@ -106,7 +106,7 @@ fn a_louvred_room_is_right_at_the_defaults() {
             "{name}: energy ratio {ratio:.4}"
         );
         assert!(
-            e <= 1.2 * e_exact + 0.005,
+            e <= 1.2 * e_exact,
             "{name}: relMSE {e:.4} against exact hemicubes' {e_exact:.4}"
         );
     }
