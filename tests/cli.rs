@@ -9,13 +9,84 @@ use std::process::{Command, Output};
 /// Runs the binary headless: without a display, plain `bounce` renders
 /// instead of opening a window.
 fn bounce(args: &[&str], dir: &Path) -> Output {
+    // The cost cache (`cli/costs.rs`) of these tests, not the user's: on a
+    // device without built-in costs it is measured once for all of them.
+    let cache = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-cache");
+    bounce_cached(args, dir, &cache)
+}
+
+fn bounce_cached(args: &[&str], dir: &Path, cache: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_bounce"))
         .args(args)
         .current_dir(dir)
         .env_remove("DISPLAY")
         .env_remove("WAYLAND_DISPLAY")
+        .env("XDG_CACHE_HOME", cache)
         .output()
         .expect("runs the binary")
+}
+
+/// `bounce calibrate` measures the device's costs into the cache, and
+/// `--shadows auto` then weighs the cache's constants: made to say that
+/// rays cost nothing, the Cornell box (kept hemicubes by the built-in
+/// constants) takes rays, and with rays that cost a second it takes
+/// hemicubes. Mutation-checked: with `costs::apply` not
+/// called in `render`, the note stays "exact".
+#[test]
+fn calibrate_measures_the_device_and_auto_weighs_its_costs() {
+    let _gpu = common::device();
+    let dir = temp_dir("cli-calibrate");
+    let cache = dir.join("cache");
+    let o = bounce_cached(&["calibrate"], &dir, &cache);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("measured: hemicube") && out.contains("kept in"),
+        "{out}"
+    );
+    let file = cache.join("bounce/costs.tsv");
+    let text = std::fs::read_to_string(&file).unwrap();
+    let line: Vec<&str> = text.trim_end().split('\t').collect();
+    assert_eq!(line.len(), 5, "{text}");
+    for v in &line[1..] {
+        let v: f64 = v.parse().unwrap();
+        assert!(v.is_finite() && v > 0.0, "{text}");
+    }
+    let render = [
+        "render",
+        "cornell_box",
+        "--size",
+        "32x24",
+        "--vpls",
+        "64",
+        "--out",
+        "f",
+        "--force",
+    ];
+    let o = bounce_cached(&render, &dir, &cache);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("cached in"), "{}", stderr(&o));
+    // Rays that cost nothing, then rays that cost a second: auto must
+    // follow the cache both ways.
+    for (ray_ns, mode) in [("1e-9", "rays"), ("1e9", "exact")] {
+        std::fs::write(&file, format!("{}\t1e5\t400\t50\t{ray_ns}\n", line[0])).unwrap();
+        let o = bounce_cached(&render, &dir, &cache);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!("note: shadows: {mode}")),
+            "{}",
+            stderr(&o)
+        );
+    }
+    // A cache it cannot read is said, and the render goes on.
+    std::fs::write(&file, "not a cost line\n").unwrap();
+    let o = bounce_cached(&render, &dir, &cache);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("warning: the cost cache"),
+        "{}",
+        stderr(&o)
+    );
 }
 
 fn stderr(o: &Output) -> String {

@@ -69,6 +69,8 @@ pub struct Options {
     /// A radiosity solution (`--radiosity`), shown instead of live IR
     /// while the panel's toggle is on (it starts on).
     pub radiosity: Option<Arc<crate::radiosity::Solved>>,
+    /// The device's costs for `--shadows auto` (`cli/costs.rs` finds them).
+    pub costs: crate::render::cost::Constants,
 }
 
 /// Opens the window and runs until it is closed (or `--frames` are done).
@@ -233,6 +235,7 @@ impl App {
             Limits {
                 accumulate_limit: o.accumulate_limit.max(1),
                 stop_after: o.frames,
+                costs: o.costs,
             },
             move || {
                 let _ = proxy.send_event(Wake);

@@ -85,6 +85,8 @@ pub struct Limits {
     pub accumulate_limit: u64,
     /// Stop after this many frames (for `--frames`).
     pub stop_after: Option<u64>,
+    /// The device's costs for `--shadows auto` (`render/cost.rs`).
+    pub costs: crate::render::cost::Constants,
 }
 
 impl Worker {
@@ -198,6 +200,7 @@ fn run(
     set_sun(scene, &mut world, first.sun);
     let mut renderer =
         Renderer::new(gpu, scene, &world, settings_for(&first, true)).map_err(|e| err(&e))?;
+    renderer.set_costs(limits.costs);
     // The solved mesh is view-independent: uploaded once, drawn per view.
     let mut display = match &solved {
         Some(s) => Some(Display::new(renderer.gpu(), scene, &world, s).map_err(|e| err(&e))?),

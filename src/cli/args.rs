@@ -59,6 +59,12 @@ pub enum Command {
     /// Speed against error: sweep sampler × VPL count over an animated sequence
     /// (ms/frame per stage, relMSE against the reference, TE); CSV, Markdown, PNG.
     Bench(BenchArgs),
+    /// Measure this device's visibility costs for `--shadows auto` (hemicubes,
+    /// lookups, shadow rays; about 10 s on a software device) and keep them
+    /// in the cost cache ($XDG_CACHE_HOME/bounce/costs.tsv), replacing this
+    /// device's line. `render`, `view` and `bench` measure once by themselves
+    /// on a device with no line and none built in.
+    Calibrate,
     /// Describe a scene: geometry, lights, cameras, animation and what the loader ignored.
     Info {
         /// A .gltf/.glb file or a built-in scene name.
@@ -275,7 +281,7 @@ pub struct ShadingArgs {
     /// Geometry-term clamp, in units of 1/diagonal² of the scene bounds; 0 = off (unbiased).
     #[arg(long, default_value_t = Settings::default().clamp, allow_negative_numbers = true)]
     pub clamp: f32,
-    /// VPL shadows. Exact: auto (kept hemicubes, the new ones drawn within a per-frame budget and shadow rays for the VPLs still waiting, or rays alone where a cost model of triangles, VPLs, pixels and K says maps never pay), exact (a hemicube per VPL, all drawn in the frame they are needed, kept across frames), rays (a shadow ray per pixel and VPL through the BVH). Approximate, on request only: ism (imperfect shadow maps from a point set; leaks through walls and occluders thinner than the points' spacing, without bound), hybrid (exact for the VPLs most important to the view, ism with edge rays for the rest; leaks less).
+    /// VPL shadows. Exact: auto (kept hemicubes, the new ones drawn within a per-frame budget and shadow rays for the VPLs still waiting, or rays alone where a cost model of triangles, VPLs, pixels and K says maps never pay), exact (a hemicube per VPL, all drawn in the frame they are needed, kept across frames), rays (a shadow ray per pixel and VPL through the BVH). auto weighs this device's costs: measured once per device (`bounce calibrate`) and cached. Approximate, on request only: ism (imperfect shadow maps from a point set; leaks through walls and occluders thinner than the points' spacing, without bound), hybrid (exact for the VPLs most important to the view, ism with edge rays for the rest; leaks less).
     #[arg(long, value_enum, default_value_t = Settings::default().visibility)]
     pub shadows: crate::render::settings::Visibility,
     /// Keep each VPL's hemicube from frame to frame while its position, normal and the geometry in its view are unchanged; off: draw every map every frame (the same image, slower).

@@ -90,6 +90,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     pb.finish_and_clear();
     let mut device = String::new();
+    let (costs, _, warnings) = super::costs::resolve(&crate::gpu::Gpu::new()?);
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
     let mut points = Vec::new();
     let runs = a.samplers.len() * a.interleave.len() * a.vpls.len();
     let pb = super::progress_bar(runs as u64, "sampler x K x N", "runs");
@@ -111,6 +115,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 ..point(n, k, sampler)
             };
             let mut r = Renderer::new(gpu, &scene, &world0, s)?;
+            r.set_costs(costs);
             // Warm-up outside the timings (pipelines, first allocations).
             let warm = r.render(&world0, &world0.camera(None))?;
             for w in warm.warnings {

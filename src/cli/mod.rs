@@ -5,6 +5,7 @@
 
 mod args;
 mod bench;
+mod costs;
 pub use bench::plot_font;
 mod inspect;
 mod radiosity;
@@ -83,6 +84,7 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Compare { test, reference }) => inspect::compare(&test, &reference),
         Some(Command::Info { scene, light }) => inspect::info(&scene, &light),
         Some(Command::Bench(a)) => bench::run(a),
+        Some(Command::Calibrate) => costs::calibrate(),
         Some(Command::Flicker { dir, reference }) => inspect::flicker(&dir, reference.as_deref()),
     }
 }
@@ -205,7 +207,11 @@ fn png_beside(exr: &Path) -> PathBuf {
 }
 
 /// The `note:` line that says where VPL shadows come from, `auto` resolved.
-pub fn shadows_note(r: &crate::render::Renderer, triangles: usize) -> String {
+pub fn shadows_note(
+    r: &crate::render::Renderer,
+    triangles: usize,
+    costs: Option<&costs::Source>,
+) -> String {
     use crate::render::settings::Visibility;
     let rays = if r.ray_queries() {
         "hardware ray queries"
@@ -215,7 +221,8 @@ pub fn shadows_note(r: &crate::render::Renderer, triangles: usize) -> String {
     let used = format!("{}, rays by {rays}", r.visibility().name());
     match r.settings().visibility {
         Visibility::Auto => format!(
-            "note: shadows: {used} (--shadows auto: exact, kept hemicubes or rays by the cost model; this scene has {triangles} triangles)"
+            "note: shadows: {used} (--shadows auto: exact, kept hemicubes or rays by the cost model; this scene has {triangles} triangles; the device's costs: {})",
+            costs.map_or_else(|| "lavapipe's built-in ones".to_string(), |c| c.to_string())
         ),
         v if !v.is_exact() => format!(
             "note: shadows: {used} is approximate: light can leak through walls and occluders thinner than its points' spacing; --shadows auto is exact"

@@ -45,9 +45,10 @@ pub fn run(a: RenderArgs) -> Result<()> {
     let gpu = crate::gpu::Gpu::new()?;
     eprintln!("device: {}", gpu.describe());
     let mut renderer = Renderer::new(gpu, &scene, &world0, settings)?;
+    let costs = super::costs::apply(&mut renderer);
     eprintln!(
         "{}",
-        crate::cli::shadows_note(&renderer, world0.triangles.len())
+        crate::cli::shadows_note(&renderer, world0.triangles.len(), costs.as_ref())
     );
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create '{}'", dir.display()))?;
     let pb = progress_bar(a.frames as u64, "render", "frames");

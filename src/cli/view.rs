@@ -37,6 +37,12 @@ pub fn run(a: ViewArgs) -> Result<()> {
     } else {
         None
     };
+    // The panel can switch to auto at any time: find the costs now (on a
+    // headless device of the same adapter; cached after the first time).
+    let (costs, _, warnings) = super::costs::resolve(&crate::gpu::Gpu::new()?);
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
     let opts = crate::app::Options {
         size: a.size,
         scale: a.scale,
@@ -51,6 +57,7 @@ pub fn run(a: ViewArgs) -> Result<()> {
         force: a.force,
         accumulate_limit: a.accumulate_limit,
         radiosity,
+        costs,
     };
     crate::app::run(scene, world, opts)?;
     Ok(())

@@ -84,6 +84,8 @@ pub struct Capabilities {
     pub ray_queries: bool,
 }
 
+/// The device handles (each a cheap clone of a shared handle).
+#[derive(Clone)]
 pub struct Gpu {
     pub adapter: wgpu::Adapter,
     pub device: wgpu::Device,

@@ -5,37 +5,107 @@
 //! triangles; they differ only in cost. Per VPL, with P pixels, K×K
 //! interleaving (each VPL lights P/K² pixels) and T triangles:
 //!
-//! - a hemicube costs `MAP_FIXED + MAP_PER_TRIANGLE · T` once, to draw,
-//!   and `LOOKUP · P/K²` every frame it is used (kept maps, `shadow.rs`);
-//! - rays cost `RAY · (1 + log₂ T) · P/K²` every frame.
+//! - a hemicube costs `map_fixed + map_per_triangle · T` once, to draw,
+//!   and `lookup · P/K²` every frame it is used (kept maps, `shadow.rs`);
+//! - rays cost `ray_per_level · (1 + log₂ T) · P/K²` every frame.
 //!
 //! A VPL lives one frame when accumulating (new light paths every frame)
 //! and about [`KEPT_FRAMES`] otherwise (a still light: MH keeps most of
 //! its chains). Maps pay when drawing one and looking it up over that life
-//! costs less than tracing over it. The constants were measured on
-//! lavapipe (Mesa 25.0.7, llvmpipe, 2 cores) with `bounce render --stats`
-//! at 128×96, 1024 VPLs, K = 4 (docs/visibility.md); a GPU rasterises
+//! costs less than tracing over it.
+//!
+//! **The constants** ([`Constants`]) are the running device's: measured
+//! on it by `calibrate.rs` (the command line does so once per device and
+//! keeps them in a cache, `cli/costs.rs`), or [`Constants::LAVAPIPE`],
+//! measured by hand on the project's software device. A GPU rasterises
 //! far faster than it traverses a software BVH, so there the crossover
-//! moves towards maps. Measuring them on the running device is left open.
+//! moves towards maps.
 //!
 //! **The budget.** A frame draws new maps only while their cost stays
 //! below that of tracing rays for every VPL of the frame: the first frame
 //! of a large scene costs at most about two ray-traced frames, and the
 //! maps fill in over the next frames (the VPLs waiting trace rays).
 
-/// Drawing one hemicube, fixed part (five draws), ns: 190 ms for 1018
-/// maps of the 32-triangle Cornell room.
-pub const MAP_FIXED_NS: f64 = 190_000.0;
-/// Drawing one hemicube, per scene triangle, ns: 4.06 s for 64 maps of
-/// the 100 380-triangle hall.
-pub const MAP_PER_TRIANGLE_NS: f64 = 630.0;
-/// One pixel–VPL lookup in a kept hemicube with its share of the edges
-/// pass, ns: 46 + 20 ms for 786 k pairs in the Cornell room.
-pub const LOOKUP_NS: f64 = 83.0;
-/// One pixel–VPL shadow ray, per level of the BVH (1 + log₂ T), ns: 90 ms
-/// for 786 k pairs in the Cornell room (6 levels), 260 ms in the hall
-/// (17.6 levels).
-pub const RAY_PER_LEVEL_NS: f64 = 19.0;
+/// The device's costs, ns, that the model weighs (each measured with
+/// `bounce render --stats`-style GPU timestamps; see `calibrate.rs`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Constants {
+    /// Drawing one hemicube, fixed part (five draws).
+    pub map_fixed_ns: f64,
+    /// Drawing one hemicube, per scene triangle.
+    pub map_per_triangle_ns: f64,
+    /// One pixel–VPL lookup in a kept hemicube with its share of the
+    /// edges pass.
+    pub lookup_ns: f64,
+    /// One pixel–VPL shadow ray, per level of the BVH (1 + log₂ T).
+    pub ray_per_level_ns: f64,
+}
+
+impl Constants {
+    /// Measured by hand on lavapipe (Mesa 25.0.7, llvmpipe, 2 cores) at
+    /// 128×96, 1024 VPLs, K = 4 (docs/visibility.md): 190 ms for 1018 maps
+    /// of the 32-triangle Cornell room; 4.06 s for 64 maps of the
+    /// 100 380-triangle hall; 46 + 20 ms of gather and edges for 786 k
+    /// pairs in the Cornell room; rays 90 ms for those pairs (6 levels)
+    /// and 260 ms in the hall (17.6 levels). `--shadows auto` uses them on
+    /// that device and until a device has measured its own.
+    pub const LAVAPIPE: Self = Self {
+        map_fixed_ns: 190_000.0,
+        map_per_triangle_ns: 630.0,
+        lookup_ns: 83.0,
+        ray_per_level_ns: 19.0,
+    };
+
+    /// Whether [`Constants::LAVAPIPE`] was measured on the device `info`
+    /// describes (its driver and version).
+    pub fn lavapipe_matches(info: &wgpu::AdapterInfo) -> bool {
+        info.name.starts_with("llvmpipe") && info.driver_info.starts_with("Mesa 25.0.7")
+    }
+
+    /// All four finite and positive (a cache line or a measurement that
+    /// is not is refused).
+    pub fn is_valid(&self) -> bool {
+        self.to_array().iter().all(|v| v.is_finite() && *v > 0.0)
+    }
+
+    pub fn to_array(&self) -> [f64; 4] {
+        [
+            self.map_fixed_ns,
+            self.map_per_triangle_ns,
+            self.lookup_ns,
+            self.ray_per_level_ns,
+        ]
+    }
+
+    pub fn from_array(a: [f64; 4]) -> Self {
+        Self {
+            map_fixed_ns: a[0],
+            map_per_triangle_ns: a[1],
+            lookup_ns: a[2],
+            ray_per_level_ns: a[3],
+        }
+    }
+}
+
+impl Default for Constants {
+    fn default() -> Self {
+        Self::LAVAPIPE
+    }
+}
+
+impl std::fmt::Display for Constants {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "hemicube {:.1} µs + {:.3} ns/triangle, lookup {:.2} ns/pair, ray {:.2} ns/pair/level",
+            self.map_fixed_ns / 1e3,
+            self.map_per_triangle_ns,
+            self.lookup_ns,
+            self.ray_per_level_ns
+        )
+    }
+}
+
 /// Frames a VPL is expected to live outside accumulation.
 pub const KEPT_FRAMES: f64 = 16.0;
 
@@ -49,27 +119,34 @@ pub struct Scale {
     pub interleave: u32,
     /// New VPLs every frame.
     pub accumulate: bool,
+    /// The running device's costs.
+    pub costs: Constants,
 }
 
 impl Scale {
     /// Pixels one VPL lights.
-    fn pairs(&self) -> f64 {
+    pub fn pairs(&self) -> f64 {
         self.pixels as f64 / (self.interleave.max(1) as f64).powi(2)
     }
 
     /// Drawing one hemicube, ns.
     pub fn map_ns(&self) -> f64 {
-        MAP_FIXED_NS + MAP_PER_TRIANGLE_NS * self.triangles as f64
+        self.costs.map_fixed_ns + self.costs.map_per_triangle_ns * self.triangles as f64
     }
 
     /// Looking one kept hemicube up over a frame, ns.
     pub fn lookup_ns(&self) -> f64 {
-        LOOKUP_NS * self.pairs()
+        self.costs.lookup_ns * self.pairs()
     }
 
     /// Tracing one VPL's rays over a frame, ns.
     pub fn rays_ns(&self) -> f64 {
-        RAY_PER_LEVEL_NS * (1.0 + (self.triangles.max(1) as f64).log2()) * self.pairs()
+        self.costs.ray_per_level_ns * self.levels() * self.pairs()
+    }
+
+    /// Levels of the BVH a ray descends, 1 + log₂ T.
+    pub fn levels(&self) -> f64 {
+        1.0 + (self.triangles.max(1) as f64).log2()
     }
 
     /// Frames a VPL is expected to live.
@@ -116,6 +193,7 @@ mod tests {
             pixels: 128 * 96,
             interleave: 4,
             accumulate,
+            costs: Constants::LAVAPIPE,
         }
     }
 
@@ -134,6 +212,32 @@ mod tests {
                 let r = choose(&scale(t, acc)) == Method::Rays;
                 assert!(!rays || r, "back to maps at {t} triangles");
                 rays = r;
+            }
+        }
+    }
+
+    #[test]
+    fn the_choice_follows_the_devices_constants() {
+        // A device that rasterises 100× faster than lavapipe and traces at
+        // its speed: maps pay on the 100 k-triangle hall too.
+        let mut s = scale(100_000, false);
+        s.costs.map_fixed_ns /= 100.0;
+        s.costs.map_per_triangle_ns /= 100.0;
+        assert_eq!(choose(&s), Method::Maps);
+        // and rays that cost nothing against lookups win everywhere.
+        let mut s = scale(40, false);
+        s.costs.ray_per_level_ns = 1e-6;
+        assert_eq!(choose(&s), Method::Rays);
+    }
+
+    #[test]
+    fn constants_refuse_what_is_not_a_cost() {
+        assert!(Constants::LAVAPIPE.is_valid());
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            for i in 0..4 {
+                let mut a = Constants::LAVAPIPE.to_array();
+                a[i] = bad;
+                assert!(!Constants::from_array(a).is_valid(), "{i} = {bad}");
             }
         }
     }

@@ -21,6 +21,7 @@
 //! The same `Renderer` serves the headless frame writer and the window.
 //! Its options live in [`Settings`] (`settings.rs`), validated once.
 
+pub mod calibrate;
 pub mod chunks;
 pub mod compensate;
 pub mod cost;
@@ -139,6 +140,8 @@ pub struct Renderer {
     diag: f32,
     /// This frame's VPLs by shadow source.
     sources: stats::VplSources,
+    /// The device's costs that `--shadows auto` weighs (`cost.rs`).
+    costs: cost::Constants,
 }
 
 impl Renderer {
@@ -190,6 +193,7 @@ impl Renderer {
             settings,
             frames: 0,
             sources: Default::default(),
+            costs: cost::Constants::LAVAPIPE,
         })
     }
 
@@ -257,6 +261,17 @@ impl Renderer {
         self.settings.visibility.resolve(&self.scale())
     }
 
+    /// Gives `--shadows auto` the device's measured costs (`calibrate.rs`;
+    /// [`cost::Constants::LAVAPIPE`] until then). Takes effect from the
+    /// next frame; a renderer's choice is reproducible for given constants.
+    pub fn set_costs(&mut self, costs: cost::Constants) {
+        self.costs = costs;
+    }
+
+    pub fn costs(&self) -> cost::Constants {
+        self.costs
+    }
+
     /// What the visibility costs depend on, for this scene and settings.
     pub fn scale(&self) -> cost::Scale {
         let s = &self.settings;
@@ -266,6 +281,7 @@ impl Renderer {
             pixels: s.width as usize * s.height as usize,
             interleave: settings::effective_interleave(s.interleave, s.vpls),
             accumulate: s.accumulate,
+            costs: self.costs,
         }
     }
 
