@@ -20,7 +20,7 @@
 //! Without GPU timestamps a run's whole frame time stands for its stage
 //! (the lookups and rays then include the frame's common passes, which
 //! makes the two methods' per-pair costs closer than they are). On lavapipe
-//! the whole measurement takes about 10 s; on a GPU well under one.
+//! the whole measurement takes about 20 s; on a GPU well under one.
 
 use super::cost::{Constants, Scale};
 use super::settings::{RayQueries, Visibility};
@@ -41,7 +41,7 @@ pub enum CalibrateError {
     Unusable(String),
 }
 
-/// The runs, in order, for a progress bar: (label, frames).
+/// The runs, in order, for a progress bar.
 pub const STEPS: [&str; 5] = [
     "hemicubes (cornell_box)",
     "lookups (cornell_box)",
@@ -95,9 +95,11 @@ struct Bench<'a> {
     triangles: usize,
 }
 
-/// Frames each run renders before it measures, and measures.
+/// Frames each run renders before it measures, and measures (their
+/// least: interference only adds time, and lavapipe's pass times vary
+/// by a third from frame to frame).
 const WARM: usize = 2;
-const MEASURED: usize = 3;
+const MEASURED: usize = 5;
 
 impl<'a> Bench<'a> {
     fn new(gpu: &'a Gpu, name: &str) -> Result<Self, CalibrateError> {
@@ -130,7 +132,7 @@ impl<'a> Bench<'a> {
         }
     }
 
-    /// Mean ms a frame of `stages` (GPU timestamps; the whole frame
+    /// Least ms a frame of `stages` (GPU timestamps; the whole frame
     /// without them) over [`MEASURED`] frames after [`WARM`], and the
     /// renderer's scale and last VPL sources.
     fn run(
@@ -139,24 +141,25 @@ impl<'a> Bench<'a> {
         stages: &[&str],
     ) -> Result<(f64, Scale, super::stats::VplSources), CalibrateError> {
         let mut r = Renderer::new(self.gpu.clone(), &self.scene, &self.world, s)?;
-        let (mut sum, mut sources) = (0.0, Default::default());
+        let (mut ms, mut sources) = (Vec::new(), Default::default());
         for i in 0..WARM + MEASURED {
             let out = r.render(&self.world, &self.camera)?;
             if i >= WARM {
                 let st = &out.stats;
-                sum += if st.gpu_ms.is_empty() {
+                ms.push(if st.gpu_ms.is_empty() {
                     st.total_ms
                 } else {
                     st.gpu_ms
                         .iter()
                         .filter(|(k, _)| stages.contains(k))
                         .map(|(_, v)| v)
-                        .sum()
-                };
+                        .sum::<f64>()
+                });
                 sources = st.sources;
             }
         }
-        Ok((sum / MEASURED as f64, r.scale(), sources))
+        ms.sort_by(f64::total_cmp);
+        Ok((ms[0], r.scale(), sources))
     }
 
     /// ns to draw one hemicube, every map drawn every frame; and the maps.
