@@ -20,38 +20,13 @@
 //! `out/bench-compensate`; an existing report there is kept unless
 //! `--force` is given (files are written atomically).
 
+mod common;
+
 use bounce::frame::Frame;
 use bounce::render::{Renderer, Settings};
-use bounce::scene::{Scene, World, open};
+use bounce::scene::{World, open};
 use bounce::trace::Bvh;
-use std::time::Instant;
-
-fn arg(name: &str) -> Option<String> {
-    let args: Vec<String> = std::env::args().collect();
-    let i = args.iter().position(|a| a == name)?;
-    args.get(i + 1).cloned()
-}
-
-/// The path-traced reference; `box_filter` false samples pixel centres,
-/// as a real-time frame does (accumulated frames jitter over the pixel).
-fn reference(
-    world: &World,
-    bvh: &Bvh,
-    (w, h): (u32, u32),
-    spp: u32,
-    seed: u64,
-    box_filter: bool,
-) -> Frame {
-    let s = bounce::reference::Settings {
-        width: w,
-        height: h,
-        spp,
-        seed,
-        box_filter,
-        ..Default::default()
-    };
-    bounce::reference::render(world, bvh, &s, &|| {}).expect("reference")
-}
+use common::{Curve, accumulate, arg, gpu, reference};
 
 /// Pixels none of whose 4×4 sub-pixel rays sees the front of an emitter
 /// (the reference box-filters the pixel; the real-time frame samples its
@@ -84,10 +59,6 @@ fn masked_mean(f: &Frame, mask: &[bool]) -> f64 {
         .map(|(p, _)| p.element_sum() as f64)
         .sum();
     s / mask.iter().filter(|m| **m).count().max(1) as f64
-}
-
-fn gpu() -> bounce::gpu::Gpu {
-    bounce::gpu::Gpu::new().expect("a GPU adapter")
 }
 
 fn realtime(quick: bool) -> anyhow::Result<()> {
@@ -214,34 +185,6 @@ fn cost(quick: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-struct Curve {
-    name: &'static str,
-    /// (seconds, relMSE, frames or spp)
-    points: Vec<(f64, f64, u32)>,
-}
-
-fn accumulate(
-    scene: &Scene,
-    world: &World,
-    truth: &Frame,
-    s: Settings,
-    last: u32,
-    name: &'static str,
-) -> anyhow::Result<Curve> {
-    let cam = world.camera(None);
-    let mut r = Renderer::new(gpu(), scene, world, s)?;
-    let start = Instant::now();
-    let mut points = Vec::new();
-    for f in 1..=last {
-        let img = r.render(world, &cam)?.image;
-        if f.is_power_of_two() {
-            let t = start.elapsed().as_secs_f64();
-            points.push((t, bounce::metrics::relmse(&img, truth)?, f));
-        }
-    }
-    Ok(Curve { name, points })
-}
-
 fn slope(c: &Curve, from: u32, to: u32) -> f64 {
     let at = |n: u32| {
         c.points
@@ -288,24 +231,17 @@ fn accumulation(quick: bool, dir: &std::path::Path) -> anyhow::Result<()> {
     ];
     let mut curves = variants
         .into_iter()
-        .map(|(name, s)| accumulate(&scene, &world, &truth, s, last, name))
+        .map(|(name, s)| accumulate(&scene, &world, &truth, s, (last, f64::INFINITY), name))
         .collect::<anyhow::Result<Vec<_>>>()?;
-    let mut refc = Curve {
-        name: "bounce reference",
-        points: Vec::new(),
-    };
-    let mut spp = 1;
-    while spp <= if quick { 64 } else { 512 } {
-        let start = Instant::now();
-        let img = reference(&world, &bvh, size, spp, 7, true);
-        refc.points.push((
-            start.elapsed().as_secs_f64(),
-            bounce::metrics::relmse(&img, &truth)?,
-            spp,
-        ));
-        spp *= 2;
-    }
-    curves.push(refc);
+    let max_spp = if quick { 64 } else { 512 };
+    curves.push(common::reference_curve(
+        &world,
+        &bvh,
+        size,
+        &truth,
+        (max_spp, f64::INFINITY),
+        7,
+    )?);
     println!(
         "\n### Accumulation: Cornell box {}x{}, relMSE against a {truth_spp}-spp reference\n",
         size.0, size.1
@@ -328,80 +264,15 @@ fn accumulation(quick: bool, dir: &std::path::Path) -> anyhow::Result<()> {
         );
     }
     std::fs::create_dir_all(dir)?;
-    let mut csv = String::from("estimator,count,seconds,relmse\n");
-    for c in &curves {
-        for p in &c.points {
-            csv += &format!("{},{},{},{}\n", c.name, p.2, p.0, p.1);
-        }
-    }
-    let force = std::env::args().any(|a| a == "--force");
-    bounce::frame::write_atomic(&dir.join("accumulation.csv"), force, |tmp| {
-        std::fs::write(tmp, &csv).map_err(image::ImageError::IoError)
-    })?;
-    plot(&dir.join("accumulation.png"), &curves, force)?;
+    let force = common::flag("--force");
+    common::write_text(&dir.join("accumulation.csv"), force, &common::csv(&curves))?;
+    common::plot(
+        &dir.join("accumulation.png"),
+        "relMSE against time, Cornell box 128x96",
+        &curves,
+        force,
+    )?;
     println!("\nwrote {}", dir.join("accumulation.png").display());
-    Ok(())
-}
-
-fn plot(path: &std::path::Path, curves: &[Curve], force: bool) -> anyhow::Result<()> {
-    use plotters::prelude::*;
-    if !bounce::cli::plot_font()? {
-        println!("no DejaVu Sans font (apt-get install fonts-dejavu-core): no plot");
-        return Ok(());
-    }
-    let (w, h) = (900u32, 600u32);
-    let mut buf = vec![255u8; (w * h * 3) as usize];
-    let e = |e: &dyn std::fmt::Display| anyhow::anyhow!("plot: {e}");
-    {
-        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
-        let all = curves.iter().flat_map(|c| &c.points);
-        let (t0, t1) = all
-            .clone()
-            .fold((f64::INFINITY, 0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
-        let (e0, e1) = all.fold((f64::INFINITY, 0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                "relMSE against time, Cornell box 128x96",
-                ("sans-serif", 22),
-            )
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(
-                (t0 * 0.8..t1 * 1.25).log_scale(),
-                (e0 * 0.8..e1 * 1.25).log_scale(),
-            )
-            .map_err(|x| e(&x))?;
-        chart
-            .configure_mesh()
-            .x_desc("seconds (this machine)")
-            .y_desc("relMSE")
-            .draw()
-            .map_err(|x| e(&x))?;
-        for (i, c) in curves.iter().enumerate() {
-            let colour = Palette99::pick(i).to_rgba();
-            chart
-                .draw_series(LineSeries::new(
-                    c.points.iter().map(|p| (p.0, p.1)),
-                    colour.stroke_width(2),
-                ))
-                .map_err(|x| e(&x))?
-                .label(c.name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour));
-        }
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 14))
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|x| e(&x))?;
-        root.present().map_err(|x| e(&x))?;
-    }
-    let img = image::RgbImage::from_raw(w, h, buf).ok_or_else(|| anyhow::anyhow!("plot buffer"))?;
-    bounce::frame::write_atomic(path, force, |tmp| {
-        img.save_with_format(tmp, image::ImageFormat::Png)
-    })?;
     Ok(())
 }
 
