@@ -472,6 +472,16 @@ fn bench_writes_csv_markdown_and_plot() {
             );
         }
     }
+    // Every row's VPLs by shadow route add up to all of them.
+    let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let routes = ["vpls_hemicube", "vpls_rays", "vpls_ism"].map(col);
+    for row in csv.lines().skip(1) {
+        let f: Vec<f64> = row.split(',').skip(3).map(|v| v.parse().unwrap()).collect();
+        let sum: f64 = routes.iter().map(|&i| f[i - 3]).sum();
+        assert!((sum - 1.0).abs() < 1e-3, "{row}");
+        assert!(f[col("compensate_ms") - 3] > 0.0, "{row}");
+    }
     let md = std::fs::read_to_string(dir.join("b/bench.md")).unwrap();
     assert!(
         md.contains("| mh | 1 | 16 |") && md.contains("| mh | 4 | 32 |"),

@@ -28,6 +28,9 @@ struct Point {
     te: f64,
     acceptance: f64,
     kept: f64,
+    /// Mean share of a frame's VPLs by shadow route: hemicube (kept or
+    /// drawn), shadow rays, imperfect map; and hemicubes drawn that frame.
+    routes: [f64; 4],
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
@@ -106,6 +109,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     for (sampler, k, n) in sweep {
         let mut stages = crate::render::StageTimes::default();
         let (mut acc, mut kept, mut relmse, mut te) = (0.0, 0.0, 0.0, 0.0);
+        let mut routes = [0.0; 4];
         for seed in (0..a.seeds).map(|i| a.shading.seed.wrapping_add(i)) {
             let gpu = crate::gpu::Gpu::new()?;
             device = gpu.describe();
@@ -127,6 +131,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 let world = scene.world(t);
                 let out = r.render(&world, &world.camera(None))?;
                 stages.add(&out.stats);
+                let (v, n) = (out.stats.sources, out.stats.vpls.max(1) as f64);
+                for (r, c) in routes.iter_mut().zip([v.maps, v.rays, v.ism, v.drawn]) {
+                    *r += c as f64 / n;
+                }
                 if i > 0 {
                     acc += out.stats.acceptance;
                     kept += out.stats.kept;
@@ -154,6 +162,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             te,
             acceptance: acc / steps,
             kept: kept / steps,
+            routes: routes.map(|r| r / (seeds * times.len() as f64)),
         });
         pb.inc(1);
     }
@@ -229,7 +238,12 @@ const COLUMNS: &[Column] = &[
     Column { csv: "direct_ms", md: None, value: |p| stage(p, "direct"), kind: Kind::Ms },
     Column { csv: "indirect_ms", md: Some("indirect"), value: |p| stage(p, "indirect"), kind: Kind::Ms },
     Column { csv: "edges_ms", md: Some("edge rays"), value: |p| stage(p, "edges"), kind: Kind::Ms },
+    Column { csv: "compensate_ms", md: Some("compensation"), value: |p| stage(p, "compensate") + stage(p, "compensate gather"), kind: Kind::Ms },
     Column { csv: "filter_ms", md: Some("filter"), value: |p| stage(p, "filter"), kind: Kind::Ms },
+    Column { csv: "vpls_hemicube", md: Some("VPLs: hemicube"), value: |p| p.routes[0], kind: Kind::Ratio },
+    Column { csv: "vpls_rays", md: Some("rays"), value: |p| p.routes[1], kind: Kind::Ratio },
+    Column { csv: "vpls_ism", md: Some("ISM"), value: |p| p.routes[2], kind: Kind::Ratio },
+    Column { csv: "vpls_drawn", md: Some("maps drawn"), value: |p| p.routes[3], kind: Kind::Ratio },
     Column { csv: "relmse", md: Some("relMSE"), value: |p| p.relmse, kind: Kind::Error },
     Column { csv: "te", md: Some("TE"), value: |p| p.te, kind: Kind::Error },
     Column { csv: "acceptance", md: Some("accepted"), value: |p| p.acceptance, kind: Kind::Ratio },
