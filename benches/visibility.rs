@@ -158,6 +158,7 @@ fn cost(report: &mut String, quick: bool) {
                 pixels: 256 * 256,
                 interleave: bounce::render::settings::DEFAULT_INTERLEAVE,
                 accumulate: false,
+                survival: None,
                 costs: Default::default(),
             };
             let auto = Visibility::Auto.resolve(&scale).name();

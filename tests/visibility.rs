@@ -203,6 +203,44 @@ fn a_moved_vpl_never_keeps_its_old_map() {
     }
 }
 
+/// `auto` weighs how long VPLs live, as the renderer sees it: the
+/// Cornell room's light moves (every VPL moves with it, so a map lives one
+/// frame) and it takes shadow rays from the second frame; the still
+/// Cornell box keeps its hemicubes. 192×144, 256 VPLs, K = 4: kept maps by
+/// the built-in constants. Measured: the room exact, then rays in frames
+/// 1–3; the box exact in all four (256×192, 1024 VPLs: the room's frame
+/// 556 → 241 ms, the box's still 200 ms). Mutation check: with the
+/// survival never observed (`Renderer::observe_vpls` a no-op), the room
+/// stays on hemicubes redrawn every frame, and this fails.
+#[test]
+fn moving_vpls_take_rays_and_still_ones_keep_maps() {
+    let _g = device();
+    for (name, moving) in [("cornell_room", true), ("cornell_box", false)] {
+        let scene = open(name).unwrap();
+        assert_eq!(scene.is_animated(), moving);
+        let world = scene.world(0.0);
+        let s = Settings {
+            width: 192,
+            height: 144,
+            vpls: 256,
+            ..Settings::default()
+        };
+        let mut r = renderer(&scene, &world, s);
+        let modes: Vec<&str> = (0..4)
+            .map(|f| {
+                let world = scene.world(f as f32 / 12.0);
+                r.render(&world, &world.camera(None)).unwrap().stats.shadows
+            })
+            .collect();
+        let want = if moving {
+            ["exact", "rays", "rays", "rays"]
+        } else {
+            ["exact"; 4]
+        };
+        assert_eq!(modes, want, "{name}");
+    }
+}
+
 /// A changed mesh drops the maps it can affect: the short block of the
 /// Cornell box moving (the light still), kept maps match drawn ones frame
 /// for frame, and maps are drawn again after each move. Measured: the

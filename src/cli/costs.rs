@@ -223,6 +223,7 @@ pub fn calibrate() -> anyhow::Result<()> {
             pixels: (w * h) as usize,
             interleave: crate::render::settings::DEFAULT_INTERLEAVE,
             accumulate: false,
+            survival: None,
             costs: c,
         };
         while t < 1 << 26 && choose(&scale(t)) == Method::Rays {

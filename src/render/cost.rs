@@ -9,9 +9,11 @@
 //!   and `lookup · P/K²` every frame it is used (kept maps, `shadow.rs`);
 //! - rays cost `ray_per_level · (1 + log₂ T) · P/K²` every frame.
 //!
-//! A VPL lives one frame when accumulating (new light paths every frame)
-//! and about [`KEPT_FRAMES`] otherwise (a still light: MH keeps most of
-//! its chains). Maps pay when drawing one and looking it up over that life
+//! A VPL lives one frame when accumulating (new light paths every frame);
+//! otherwise as long as the renderer sees it live: the share of each
+//! frame's VPLs that the last frame had too, s, gives a life of 1/(1 − s)
+//! frames, at most [`KEPT_FRAMES`] (a still light: MH keeps most of its
+//! chains; a moving light moves every VPL, and its maps live one frame). Maps pay when drawing one and looking it up over that life
 //! costs less than tracing over it.
 //!
 //! **The constants** ([`Constants`]) are the running device's: measured
@@ -119,6 +121,11 @@ pub struct Scale {
     pub interleave: u32,
     /// New VPLs every frame.
     pub accumulate: bool,
+    /// The share of a frame's VPLs that were the last frame's too (eye and
+    /// normal bit for bit), smoothed over frames; none before a second
+    /// frame. A moving light or moving geometry moves the VPLs: their maps
+    /// live one frame.
+    pub survival: Option<f64>,
     /// The running device's costs.
     pub costs: Constants,
 }
@@ -149,9 +156,15 @@ impl Scale {
         1.0 + (self.triangles.max(1) as f64).log2()
     }
 
-    /// Frames a VPL is expected to live.
+    /// Frames a VPL is expected to live: one when accumulating; 1/(1 − s)
+    /// for a per-frame survival s (a geometric life), at most
+    /// [`KEPT_FRAMES`]; [`KEPT_FRAMES`] before it is known.
     pub fn life(&self) -> f64 {
-        if self.accumulate { 1.0 } else { KEPT_FRAMES }
+        match (self.accumulate, self.survival) {
+            (true, _) => 1.0,
+            (false, None) => KEPT_FRAMES,
+            (false, Some(s)) => (1.0 / (1.0 - s.clamp(0.0, 1.0)).max(1e-9)).clamp(1.0, KEPT_FRAMES),
+        }
     }
 }
 
@@ -193,6 +206,7 @@ mod tests {
             pixels: 128 * 96,
             interleave: 4,
             accumulate,
+            survival: None,
             costs: Constants::LAVAPIPE,
         }
     }
@@ -228,6 +242,23 @@ mod tests {
         let mut s = scale(40, false);
         s.costs.ray_per_level_ns = 1e-6;
         assert_eq!(choose(&s), Method::Rays);
+    }
+
+    #[test]
+    fn vpls_that_move_every_frame_take_rays() {
+        // The Cornell box, still: maps pay; its light moving (no VPL
+        // survives a frame): rays, as when accumulating.
+        let mut s = scale(40, false);
+        assert_eq!(s.life(), KEPT_FRAMES);
+        s.survival = Some(0.98);
+        assert_eq!(choose(&s), Method::Maps);
+        s.survival = Some(0.0);
+        assert_eq!(s.life(), 1.0);
+        assert_eq!(choose(&s), Method::Rays);
+        s.survival = Some(0.5);
+        assert_eq!(s.life(), 2.0);
+        s.survival = Some(1.0);
+        assert_eq!(s.life(), KEPT_FRAMES);
     }
 
     #[test]

@@ -142,6 +142,10 @@ pub struct Renderer {
     sources: stats::VplSources,
     /// The device's costs that `--shadows auto` weighs (`cost.rs`).
     costs: cost::Constants,
+    /// The last frame's VPL map keys, and the smoothed share of a frame's
+    /// VPLs found among them (`cost::Scale::survival`).
+    last_keys: std::collections::HashSet<kept::MapKey>,
+    survival: Option<f64>,
 }
 
 impl Renderer {
@@ -194,6 +198,8 @@ impl Renderer {
             frames: 0,
             sources: Default::default(),
             costs: cost::Constants::LAVAPIPE,
+            last_keys: Default::default(),
+            survival: None,
         })
     }
 
@@ -209,6 +215,19 @@ impl Renderer {
     pub fn reset(&mut self) {
         self.vpl.reset();
         self.frames = 0;
+        self.last_keys.clear();
+        self.survival = None;
+    }
+
+    /// Updates [`Self::survival`] with this frame's VPLs: the share that
+    /// the last frame had (by map key), averaged with the last estimate.
+    fn observe_vpls(&mut self, frames: &[crate::vpl::VplFrame]) {
+        let keys: std::collections::HashSet<_> = frames.iter().map(kept::map_key).collect();
+        if self.frames > 0 && !keys.is_empty() {
+            let s = keys.intersection(&self.last_keys).count() as f64 / keys.len() as f64;
+            self.survival = Some(self.survival.map_or(s, |old| 0.5 * (old + s)));
+        }
+        self.last_keys = keys;
     }
 
     /// Takes new settings, doing what [`Settings::changes`] says they need
@@ -281,6 +300,7 @@ impl Renderer {
             pixels: s.width as usize * s.height as usize,
             interleave: settings::effective_interleave(s.interleave, s.vpls),
             accumulate: s.accumulate,
+            survival: self.survival,
             costs: self.costs,
         }
     }
@@ -434,11 +454,12 @@ impl Renderer {
         importance: &[f64],
         plan: &FramePlan,
     ) -> Result<Vec<Vec3>, RenderError> {
+        let frames = prepare::vpl_frames(sel, world.ray_offset());
+        self.observe_vpls(&frames);
         let visibility = self.visibility();
         let budget = self.map_budget();
         let g_max = self.g_max(self.settings.clamp);
         let (gpu, s, t, p) = (&self.gpu, &self.settings, &self.targets, &mut self.passes);
-        let frames = prepare::vpl_frames(sel, world.ray_offset());
         let sources = prepare::shadow_sources(visibility, importance);
         let split = prepare::split_frames(sel, &frames, (&sources, importance));
         let (map_frames, priority, ism_vpls) = (&split.maps, &split.priority, &split.ism);
