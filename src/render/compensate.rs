@@ -59,6 +59,14 @@ pub const SOURCE: &str = concat!(
 /// the filter's weights at creases (where the residual peaks) cost the
 /// image up to 3.5 % before it; after it, nothing. Before, then.
 const RADIANCE: bool = false;
+/// The secondary gathers sum one VPL in this many of each chunk (a random
+/// offset a frame, the key of the steps' streams), weighted by it: an
+/// unbiased estimate of the VPL sum at the secondary points for a quarter
+/// of the work (`SUBSAMPLE` in `shaders/indirect.wgsl`). The residual is
+/// one cosine ray per pixel and step; measured in docs/renderer.md (Bias
+/// compensation). Mutation check: without the weight `tests/compensate.rs`
+/// fails (`tiny_lamp`'s energy 0.932, a bias floor in accumulation).
+pub const SUBSAMPLE: u32 = 4;
 /// Steps' uniform slots: at most this many reflected bounces.
 const STEPS_MAX: u32 = COMPENSATION_STEPS_ACCUMULATING;
 
@@ -137,6 +145,7 @@ impl Pass for CompensatePass {
                 c,
                 Undecided::of(c.settings.exact_edges, Undecided::Ray),
                 false,
+                SUBSAMPLE,
             )?,
             uniforms: gpu.buffer(
                 "compensation steps",

@@ -123,6 +123,7 @@ impl Gather {
         c: &PassConfig,
         undecided: Undecided,
         deinterleaved: bool,
+        subsample: u32,
     ) -> Result<Self, GpuError> {
         use Slot::*;
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
@@ -139,6 +140,7 @@ impl Gather {
             ("EXACT_EDGES", flag(undecided == Undecided::EdgesPass)),
             ("INLINE_RAYS", flag(undecided == Undecided::Ray)),
             ("DEINTERLEAVED", flag(deinterleaved)),
+            ("SUBSAMPLE", subsample.max(1) as f64),
         ];
         let source = source(c.chunk, rq)?;
         let kernel = Kernel::new(
@@ -181,7 +183,7 @@ impl Pass for IndirectPass {
     fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
         let s = c.settings;
         let undecided = Undecided::of(s.exact_edges, Undecided::EdgesPass);
-        let gather = Gather::new(gpu, c, undecided, s.deinterleave)?;
+        let gather = Gather::new(gpu, c, undecided, s.deinterleave, 1)?;
         let split = if s.deinterleave {
             let own = slots(&[Slot::Uniform, Slot::Read, Slot::Write]);
             Some((

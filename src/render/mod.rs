@@ -497,7 +497,10 @@ impl Renderer {
             drawn: layout.drawn,
         };
         let (vpls, subsets) = prepare::gpu_vpls(sel, &frames, &shadows, (k, plan.rotation));
-        let lookups = prepare::chunk_lookups(&layout, &ism, world.ray_offset());
+        let mut lookups = prepare::chunk_lookups(&layout, &ism, world.ray_offset());
+        // The compensation's gathers' offset into each chunk (SUBSAMPLE).
+        // An integer below 2²³, exact in an f32.
+        lookups.view[1] = (plan.compensation.as_ref().map_or(0, |c| c.seed) >> 9) as f32;
         self.chunks.upload(gpu, &vpls, &subsets, k, &lookups);
         prepare::upload_lights(gpu, t, &lights, &layout);
         if let Some(c) = &plan.compensation {
