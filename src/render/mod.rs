@@ -222,12 +222,17 @@ impl Renderer {
     /// Updates [`Self::survival`] with this frame's VPLs: the share that
     /// the last frame had (by map key), averaged with the last estimate.
     fn observe_vpls(&mut self, frames: &[crate::vpl::VplFrame]) {
-        let keys: std::collections::HashSet<_> = frames.iter().map(kept::map_key).collect();
-        if self.frames > 0 && !keys.is_empty() {
-            let s = keys.intersection(&self.last_keys).count() as f64 / keys.len() as f64;
+        if self.frames > 0 && !frames.is_empty() {
+            let found = frames
+                .iter()
+                .filter(|f| self.last_keys.contains(&kept::map_key(f)))
+                .count();
+            let s = found as f64 / frames.len() as f64;
             self.survival = Some(self.survival.map_or(s, |old| 0.5 * (old + s)));
         }
-        self.last_keys = keys;
+        // The set keeps its capacity: no allocation a frame.
+        self.last_keys.clear();
+        self.last_keys.extend(frames.iter().map(kept::map_key));
     }
 
     /// Takes new settings, doing what [`Settings::changes`] says they need
