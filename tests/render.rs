@@ -873,3 +873,73 @@ fn settings_applied_in_place_match_a_new_renderer() {
     r.reset();
     assert_eq!(r.render(&world, &cam).unwrap().image, fresh);
 }
+
+/// A still frame re-uses exact work (the G-buffer, the photons and their
+/// importance) and is the same bit for bit as recomputing it: a renderer
+/// that re-uses and one told to forget before every frame
+/// (`Renderer::forget_reuse`) render the same images through a still view,
+/// a camera move and back, and the short block of the Cornell box moving
+/// and stopping. And re-use happens: the still frames draw no G-buffer.
+/// Mutation checks: with the G-buffer kept across a camera move (its key
+/// without the camera bytes) the frame after the move differs; with the
+/// photons kept across moved geometry (`shot` not cleared in `render`), the
+/// frames after the block moves differ; each fails here.
+#[test]
+fn still_frames_reuse_exact_work_bit_for_bit() {
+    let _g = device();
+    let scene = bounce::scene::load_bytes(
+        bounce::scene::generate::cornell_box_moving(
+            bounce::scene::generate::Motion {
+                light: false,
+                block: true,
+            },
+            false,
+        )
+        .as_bytes(),
+        Path::new("<moving block>"),
+        Path::new("."),
+        "moving block".into(),
+    )
+    .unwrap();
+    let world0 = scene.world(0.0);
+    let s = Settings {
+        width: 48,
+        height: 36,
+        vpls: 64,
+        ..Settings::default()
+    };
+    let mut reuse = renderer(&scene, &world0, s.clone());
+    let mut fresh = renderer(&scene, &world0, s);
+    let cam = world0.camera(None);
+    let mut moved = cam;
+    moved.position += 0.05 * moved.right;
+    // (scene time, camera): still, moved, back, still; then the block
+    // moves for two frames and stops.
+    let steps = [
+        (0.0, cam),
+        (0.0, cam),
+        (0.0, moved),
+        (0.0, cam),
+        (0.0, cam),
+        (0.3, cam),
+        (0.6, cam),
+        (0.6, cam),
+        (0.6, cam),
+    ];
+    let timed = reuse.gpu().caps.timestamps;
+    for (f, (t, c)) in steps.iter().enumerate() {
+        let world = scene.world(*t);
+        let a = reuse.render(&world, c).unwrap();
+        fresh.forget_reuse();
+        let b = fresh.render(&world, c).unwrap();
+        assert!(
+            a.image.pixels == b.image.pixels,
+            "frame {f}: re-using differs from recomputing"
+        );
+        let drew = a.stats.gpu_ms.iter().any(|(k, _)| *k == "gbuffer");
+        let still = f > 0 && steps[f - 1] == steps[f];
+        if timed {
+            assert_eq!(drew, !still, "frame {f}: G-buffer drawn {drew}");
+        }
+    }
+}

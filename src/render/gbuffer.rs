@@ -112,6 +112,9 @@ impl Pass for GBufferPass {
     }
 
     fn encode(&mut self, f: &Frame, encoder: &mut wgpu::CommandEncoder) {
+        if !f.plan.gbuffer {
+            return;
+        }
         let (gpu, t, scene) = (f.gpu, f.targets, f.scene);
         if self.targets.as_ref().is_none_or(|r| r.size != t.size) {
             self.targets = Some(Raster::new(gpu, t.size));

@@ -146,6 +146,29 @@ pub struct Renderer {
     /// VPLs found among them (`cost::Scale::survival`).
     last_keys: std::collections::HashSet<kept::MapKey>,
     survival: Option<f64>,
+    /// The camera bytes the G-buffer holds, none when it must be drawn
+    /// (first frame, moved geometry).
+    gbuffer_of: Option<Vec<u8>>,
+    /// The last frame's photons and importance, and what they depend on
+    /// besides the geometry (none when it moved): re-used, not re-traced,
+    /// while nothing changes (the light paths are fixed by the seed).
+    shot: Option<Shot>,
+}
+
+/// A frame's photons and their importance to the view ([`Renderer::select`]).
+struct Shot {
+    /// Lights, sky, materials, textures, the first light path.
+    lights: (Vec<crate::scene::WorldLight>, Option<crate::scene::Sky>),
+    assets: (
+        std::sync::Arc<[crate::scene::Material]>,
+        std::sync::Arc<[crate::scene::texture::Texture]>,
+    ),
+    first_path: u64,
+    pool: crate::vpl::Pool,
+    /// The view the importance is for: camera, size, view points, g_max.
+    view: (Camera, (u32, u32), usize, f32),
+    points: Vec<crate::vpl::importance::ViewPoint>,
+    importance: Vec<f64>,
 }
 
 impl Renderer {
@@ -200,6 +223,8 @@ impl Renderer {
             costs: cost::Constants::LAVAPIPE,
             last_keys: Default::default(),
             survival: None,
+            gbuffer_of: None,
+            shot: None,
         })
     }
 
@@ -217,6 +242,16 @@ impl Renderer {
         self.frames = 0;
         self.last_keys.clear();
         self.survival = None;
+        self.gbuffer_of = None;
+        self.shot = None;
+    }
+
+    /// Makes the next frame recompute what a still frame re-uses (the
+    /// G-buffer, the photons and their importance), changing nothing else:
+    /// its image is the same bit for bit (`tests/render.rs` checks that).
+    pub fn forget_reuse(&mut self) {
+        self.gbuffer_of = None;
+        self.shot = None;
     }
 
     /// Updates [`Self::survival`] with this frame's VPLs: the share that
@@ -267,6 +302,8 @@ impl Renderer {
             p.compensate.take_emitters(compensate);
         }
         self.settings = s.clone();
+        // New targets, passes or options: recompute before re-using.
+        self.forget_reuse();
         if changes.reset {
             self.reset();
         }
@@ -351,11 +388,13 @@ impl Renderer {
             self.passes.ism.geometry_moved();
             self.passes.shadow.geometry_moved(moved);
             self.passes.compensate.upload_emitters(&self.gpu, world);
+            self.gbuffer_of = None;
+            self.shot = None;
         }
         laps.lap("geometry");
         let (sel, importance) = self.select(world, camera, &mut laps);
-        let plan = FramePlan::new(&self.settings, self.frames, sel.chosen.len());
-        let eyes = self.upload(world, camera, &sel, &importance, &plan)?;
+        let mut plan = FramePlan::new(&self.settings, self.frames, sel.chosen.len());
+        let eyes = self.upload(world, camera, &sel, &importance, &mut plan)?;
         laps.lap("upload");
         self.timer.begin_frame();
         let mut enc = self.gpu.device.create_command_encoder(&Default::default());
@@ -414,7 +453,19 @@ impl Renderer {
     fn select(&mut self, world: &World, camera: &Camera, laps: &mut Laps) -> (Selection, Vec<f64>) {
         let s = &self.settings;
         let first_path = FramePlan::first_path(s, self.frames);
-        let pool = stage::shoot(world, &self.bvh, s.paths(), s.seed, first_path);
+        let lights = (world.lights.clone(), world.sky);
+        let assets = (world.materials.clone(), world.textures.clone());
+        // The same light paths through the same scene: the same photons.
+        let shot = self.shot.take().filter(|c| {
+            c.first_path == first_path
+                && c.lights == lights
+                && std::sync::Arc::ptr_eq(&c.assets.0, &assets.0)
+                && std::sync::Arc::ptr_eq(&c.assets.1, &assets.1)
+        });
+        let pool = match &shot {
+            Some(c) => c.pool.clone(),
+            None => stage::shoot(world, &self.bvh, s.paths(), s.seed, first_path),
+        };
         laps.lap("photons");
         // With the clamp off, importance still clamps (at the default) so
         // that selection never chases singular VPLs.
@@ -423,17 +474,27 @@ impl Renderer {
         } else {
             settings::DEFAULT_CLAMP
         };
-        let size = (s.width, s.height);
-        let (points, imp) = stage::view_importance(
-            world,
-            &self.bvh,
-            camera,
-            size,
+        let view = (
+            *camera,
+            (s.width, s.height),
             s.view_points,
-            &pool,
             self.g_max(clamp),
         );
+        // and seen from the same view, the same importance.
+        let (points, imp) = match shot.filter(|c| c.view == view) {
+            Some(c) => (c.points, c.importance),
+            None => stage::view_importance(world, &self.bvh, camera, view.1, view.2, &pool, view.3),
+        };
         laps.lap("importance");
+        self.shot = Some(Shot {
+            lights,
+            assets,
+            first_path,
+            pool: pool.clone(),
+            view,
+            points: points.clone(),
+            importance: imp.clone(),
+        });
         let sel = self.vpl.select(
             world,
             &self.bvh,
@@ -457,7 +518,7 @@ impl Renderer {
         camera: &Camera,
         sel: &Selection,
         importance: &[f64],
-        plan: &FramePlan,
+        plan: &mut FramePlan,
     ) -> Result<Vec<Vec3>, RenderError> {
         let frames = prepare::vpl_frames(sel, world.ray_offset());
         self.observe_vpls(&frames);
@@ -511,7 +572,12 @@ impl Renderer {
         if let Some(c) = &plan.compensation {
             p.compensate.upload(gpu, g_max, world.ray_offset(), c);
         }
-        prepare::upload_camera(gpu, t, camera, plan.jitter, world.sky);
+        let cam = prepare::upload_camera(gpu, t, camera, plan.jitter, world.sky);
+        // The G-buffer is the camera's and the geometry's alone: kept while
+        // neither changes (`gbuffer_of` is cleared when geometry moves).
+        let cam = bytemuck::bytes_of(&cam);
+        plan.gbuffer = self.gbuffer_of.as_deref() != Some(cam);
+        self.gbuffer_of = Some(cam.to_vec());
         prepare::upload_shading(
             gpu,
             t,

@@ -54,6 +54,10 @@ pub struct FramePlan {
     pub sky_frame: Option<u64>,
     /// The bias compensation, if it runs (asked for, with a clamp).
     pub compensation: Option<Compensation>,
+    /// Rasterise the G-buffer: false only where the renderer knows that
+    /// it holds this frame's already (`Renderer::render`: the same camera
+    /// bytes, jitter included, and no geometry moved since it was drawn).
+    pub gbuffer: bool,
 }
 
 impl FramePlan {
@@ -108,6 +112,7 @@ impl FramePlan {
             },
             sky_frame: acc.then_some(frame),
             compensation,
+            gbuffer: true,
         }
     }
 }

@@ -285,10 +285,18 @@ pub fn upload_lights(gpu: &Gpu, t: &Targets, lights: &[WorldLight], layout: &Lay
 
 /// Uploads the camera, its projection shifted by `jitter` pixels, and the
 /// sky that pixels which miss the scene see.
-pub fn upload_camera(gpu: &Gpu, t: &Targets, camera: &Camera, jitter: Vec2, sky: Option<Sky>) {
+/// Uploads the camera; returns its bytes (the G-buffer's key).
+pub fn upload_camera(
+    gpu: &Gpu,
+    t: &Targets,
+    camera: &Camera,
+    jitter: Vec2,
+    sky: Option<Sky>,
+) -> crate::gpu::camera::CameraU {
     let cam = camera_uniform(camera, t.size, jitter, sky);
     gpu.queue
         .write_buffer(&t.camera, 0, bytemuck::bytes_of(&cam));
+    cam
 }
 
 /// What the shading passes need besides the buffers.
