@@ -210,7 +210,7 @@ fn a_moved_vpl_never_keeps_its_old_map() {
 /// the built-in constants. Measured: the room exact, then rays in frames
 /// 1–3; the box exact in all four (256×192, 1024 VPLs: the room's frame
 /// 556 → 241 ms, the box's still 200 ms). Mutation check: with the
-/// survival never observed (`Renderer::observe_vpls` a no-op), the room
+/// survival never observed (`Reuse::observe_vpls` a no-op), the room
 /// stays on hemicubes redrawn every frame, and this fails.
 #[test]
 fn moving_vpls_take_rays_and_still_ones_keep_maps() {

@@ -37,6 +37,7 @@ pub mod pass;
 pub mod plan;
 pub mod prepare;
 pub mod present;
+pub mod reuse;
 pub mod settings;
 pub mod shadow;
 pub mod stats;
@@ -142,33 +143,8 @@ pub struct Renderer {
     sources: stats::VplSources,
     /// The device's costs that `--shadows auto` weighs (`cost.rs`).
     costs: cost::Constants,
-    /// The last frame's VPL map keys, and the smoothed share of a frame's
-    /// VPLs found among them (`cost::Scale::survival`).
-    last_keys: std::collections::HashSet<kept::MapKey>,
-    survival: Option<f64>,
-    /// The camera bytes the G-buffer holds, none when it must be drawn
-    /// (first frame, moved geometry).
-    gbuffer_of: Option<Vec<u8>>,
-    /// The last frame's photons and importance, and what they depend on
-    /// besides the geometry (none when it moved): re-used, not re-traced,
-    /// while nothing changes (the light paths are fixed by the seed).
-    shot: Option<Shot>,
-}
-
-/// A frame's photons and their importance to the view ([`Renderer::select`]).
-struct Shot {
-    /// Lights, sky, materials, textures, the first light path.
-    lights: (Vec<crate::scene::WorldLight>, Option<crate::scene::Sky>),
-    assets: (
-        std::sync::Arc<[crate::scene::Material]>,
-        std::sync::Arc<[crate::scene::texture::Texture]>,
-    ),
-    first_path: u64,
-    pool: crate::vpl::Pool,
-    /// The view the importance is for: camera, size, view points, g_max.
-    view: (Camera, (u32, u32), usize, f32),
-    points: Vec<crate::vpl::importance::ViewPoint>,
-    importance: Vec<f64>,
+    /// What a frame re-uses from the last (`reuse.rs`).
+    reuse: reuse::Reuse,
 }
 
 impl Renderer {
@@ -221,10 +197,7 @@ impl Renderer {
             frames: 0,
             sources: Default::default(),
             costs: cost::Constants::LAVAPIPE,
-            last_keys: Default::default(),
-            survival: None,
-            gbuffer_of: None,
-            shot: None,
+            reuse: Default::default(),
         })
     }
 
@@ -240,34 +213,14 @@ impl Renderer {
     pub fn reset(&mut self) {
         self.vpl.reset();
         self.frames = 0;
-        self.last_keys.clear();
-        self.survival = None;
-        self.gbuffer_of = None;
-        self.shot = None;
+        self.reuse.clear();
     }
 
     /// Makes the next frame recompute what a still frame re-uses (the
     /// G-buffer, the photons and their importance), changing nothing else:
     /// its image is the same bit for bit (`tests/render.rs` checks that).
     pub fn forget_reuse(&mut self) {
-        self.gbuffer_of = None;
-        self.shot = None;
-    }
-
-    /// Updates [`Self::survival`] with this frame's VPLs: the share that
-    /// the last frame had (by map key), averaged with the last estimate.
-    fn observe_vpls(&mut self, frames: &[crate::vpl::VplFrame]) {
-        if self.frames > 0 && !frames.is_empty() {
-            let found = frames
-                .iter()
-                .filter(|f| self.last_keys.contains(&kept::map_key(f)))
-                .count();
-            let s = found as f64 / frames.len() as f64;
-            self.survival = Some(self.survival.map_or(s, |old| 0.5 * (old + s)));
-        }
-        // The set keeps its capacity: no allocation a frame.
-        self.last_keys.clear();
-        self.last_keys.extend(frames.iter().map(kept::map_key));
+        self.reuse.forget();
     }
 
     /// Takes new settings, doing what [`Settings::changes`] says they need
@@ -342,7 +295,7 @@ impl Renderer {
             pixels: s.width as usize * s.height as usize,
             interleave: settings::effective_interleave(s.interleave, s.vpls),
             accumulate: s.accumulate,
-            survival: self.survival,
+            survival: self.reuse.survival(),
             costs: self.costs,
         }
     }
@@ -388,8 +341,7 @@ impl Renderer {
             self.passes.ism.geometry_moved();
             self.passes.shadow.geometry_moved(moved);
             self.passes.compensate.upload_emitters(&self.gpu, world);
-            self.gbuffer_of = None;
-            self.shot = None;
+            self.reuse.forget();
         }
         laps.lap("geometry");
         let (sel, importance) = self.select(world, camera, &mut laps);
@@ -453,15 +405,9 @@ impl Renderer {
     fn select(&mut self, world: &World, camera: &Camera, laps: &mut Laps) -> (Selection, Vec<f64>) {
         let s = &self.settings;
         let first_path = FramePlan::first_path(s, self.frames);
-        let lights = (world.lights.clone(), world.sky);
-        let assets = (world.materials.clone(), world.textures.clone());
         // The same light paths through the same scene: the same photons.
-        let shot = self.shot.take().filter(|c| {
-            c.first_path == first_path
-                && c.lights == lights
-                && std::sync::Arc::ptr_eq(&c.assets.0, &assets.0)
-                && std::sync::Arc::ptr_eq(&c.assets.1, &assets.1)
-        });
+        let key = reuse::ShotKey::of(world, first_path);
+        let shot = self.reuse.take_shot(&key);
         let pool = match &shot {
             Some(c) => c.pool.clone(),
             None => stage::shoot(world, &self.bvh, s.paths(), s.seed, first_path),
@@ -486,10 +432,8 @@ impl Renderer {
             None => stage::view_importance(world, &self.bvh, camera, view.1, view.2, &pool, view.3),
         };
         laps.lap("importance");
-        self.shot = Some(Shot {
-            lights,
-            assets,
-            first_path,
+        self.reuse.keep_shot(reuse::Shot {
+            key,
             pool: pool.clone(),
             view,
             points: points.clone(),
@@ -521,7 +465,7 @@ impl Renderer {
         plan: &mut FramePlan,
     ) -> Result<Vec<Vec3>, RenderError> {
         let frames = prepare::vpl_frames(sel, world.ray_offset());
-        self.observe_vpls(&frames);
+        self.reuse.observe_vpls(&frames, self.frames == 0);
         let visibility = self.visibility();
         let budget = self.map_budget();
         let g_max = self.g_max(self.settings.clamp);
@@ -574,10 +518,8 @@ impl Renderer {
         }
         let cam = prepare::upload_camera(gpu, t, camera, plan.jitter, world.sky);
         // The G-buffer is the camera's and the geometry's alone: kept while
-        // neither changes (`gbuffer_of` is cleared when geometry moves).
-        let cam = bytemuck::bytes_of(&cam);
-        plan.gbuffer = self.gbuffer_of.as_deref() != Some(cam);
-        self.gbuffer_of = Some(cam.to_vec());
+        // neither changes (moved geometry makes `reuse` forget it).
+        plan.gbuffer = self.reuse.draw_gbuffer(bytemuck::bytes_of(&cam));
         prepare::upload_shading(
             gpu,
             t,
