@@ -432,13 +432,17 @@ impl Renderer {
             None => stage::view_importance(world, &self.bvh, camera, view.1, view.2, &pool, view.3),
         };
         laps.lap("importance");
-        self.reuse.keep_shot(reuse::Shot {
-            key,
-            pool: pool.clone(),
-            view,
-            points: points.clone(),
-            importance: imp.clone(),
-        });
+        // Accumulating, every frame shoots new light paths: a kept shot
+        // could never match, so it is not copied.
+        if !s.accumulate {
+            self.reuse.keep_shot(reuse::Shot {
+                key,
+                pool: pool.clone(),
+                view,
+                points: points.clone(),
+                importance: imp.clone(),
+            });
+        }
         let sel = self.vpl.select(
             world,
             &self.bvh,
