@@ -59,6 +59,23 @@ pub fn uniform2(rng: &mut Rng) -> Vec2 {
     Vec2::new(rng.random::<f32>(), rng.random::<f32>())
 }
 
+/// Point `n` of Roberts' R2 sequence, shifted by `shift` (a
+/// Cranley–Patterson rotation) and wrapped into [0, 1)²: the additive
+/// recurrence n·(1/φ₂, 1/φ₂²) on the plastic number φ₂, a low-discrepancy
+/// sequence that stays well spread at every prefix length. With a uniform
+/// `shift` each point is uniform on its own, so a frame it jitters stays
+/// unbiased; being irrational, it is equidistributed jointly with any
+/// periodic schedule (the interleaving's K² rotation).
+pub fn r2(n: u64, shift: Vec2) -> Vec2 {
+    const G: f64 = 1.324_717_957_244_746;
+    let a = (1.0 / G, 1.0 / (G * G));
+    let n = n as f64;
+    let wrap = |x: f64| (x - x.floor()) as f32;
+    let p = Vec2::new(wrap(shift.x as f64 + n * a.0), wrap(shift.y as f64 + n * a.1));
+    // f32 rounding can give exactly 1.0 from just below it.
+    p.min(Vec2::splat(1.0 - f32::EPSILON / 2.0))
+}
+
 /// An orthonormal basis around `n` (Duff et al. 2017, branchless).
 pub fn basis(n: Vec3) -> (Vec3, Vec3) {
     let sign = 1.0f32.copysign(n.z);
@@ -155,7 +172,7 @@ impl Distribution {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -201,5 +218,34 @@ mod tests {
             }
         }
         assert!((inside_half as f32 / 1e5 - 0.5).abs() < 0.01);
+    }
+
+    /// Smallest toroidal distance between any two of `points`.
+    pub(crate) fn min_distance(points: &[Vec2]) -> f32 {
+        let mut m = f32::INFINITY;
+        for (i, a) in points.iter().enumerate() {
+            for b in &points[i + 1..] {
+                let d = (*a - *b).abs();
+                m = m.min(d.min(Vec2::ONE - d).length());
+            }
+        }
+        m
+    }
+
+    /// R2 stays in [0, 1)² and is well spread at every prefix: 64 of its
+    /// points lie at least 0.07 apart (0.0786 measured), where 64 uniform
+    /// points are 0.011 apart in the median and 0.033 at the 99.9th
+    /// percentile. Mutation: independent uniform points instead fail it.
+    #[test]
+    fn r2_points_are_spread_and_wrap() {
+        let shift = Vec2::new(0.93, 0.41);
+        let pts: Vec<Vec2> = (0..64).map(|n| r2(n, shift)).collect();
+        assert!(pts.iter().all(|p| p.cmpge(Vec2::ZERO).all() && p.cmplt(Vec2::ONE).all()));
+        assert_eq!(pts[0], shift);
+        assert!(min_distance(&pts) > 0.07, "{}", min_distance(&pts));
+        assert!(min_distance(&pts[..16]) > 0.15, "{}", min_distance(&pts[..16]));
+        // Far along the sequence it is still in range (f64 arithmetic).
+        let far = r2(u64::MAX / 3, Vec2::splat(0.999_999));
+        assert!(far.cmplt(Vec2::ONE).all() && far.cmpge(Vec2::ZERO).all());
     }
 }

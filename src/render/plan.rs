@@ -95,11 +95,13 @@ impl FramePlan {
             first_path: Self::first_path(s, frame),
             interleave: k,
             rotation: if acc { (frame % k2 as u64) as u32 } else { 0 },
+            // Stratified over frames (R2 with a seeded shift) rather than
+            // independent: at 128×96 most of the error of the first
+            // frames is edge pixels' coverage, which strata average out
+            // faster than independent offsets (docs/renderer.md).
             jitter: if acc {
-                uniform2(&mut sampling::stream(
-                    s.seed ^ sampling::salt::JITTER,
-                    frame,
-                )) - 0.5
+                let shift = uniform2(&mut sampling::stream(s.seed ^ sampling::salt::JITTER, 0));
+                sampling::r2(frame, shift) - 0.5
             } else {
                 Vec2::ZERO
             },
@@ -183,6 +185,14 @@ mod tests {
             );
         }
         assert_ne!(plans[1].jitter, plans[2].jitter);
+        // The jitter is stratified across frames (R2), not independent:
+        // the first 16 offsets lie at least 0.15 pixels apart, where 16
+        // independent ones would be 0.044 apart in the median and closer
+        // than 0.121 in 999 of 1000 draws. Mutation: the old independent
+        // draw per frame fails it.
+        let offsets: Vec<Vec2> = plans[..16].iter().map(|p| p.jitter).collect();
+        let spread = sampling::tests::min_distance(&offsets);
+        assert!(spread > 0.15, "jitter offsets {spread} apart");
         assert_ne!(plans[1].compensation, plans[2].compensation);
     }
 

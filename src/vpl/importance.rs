@@ -81,26 +81,35 @@ pub fn geometry(c_pos: Vec3, c_n: Vec3, x: Vec3, x_n: Vec3, g_max: f32) -> f32 {
 }
 
 /// Unshadowed importance of every candidate for the view points.
+///
+/// The inner loop is `geometry` over the points with each point's
+/// reflectance weight hoisted out (it runs for every candidate and point of
+/// every accumulated frame: 2 900 × 256 on the Cornell box), summed in f32
+/// per candidate (256 terms; the f64 sum it replaced differs by ~1e-7).
 pub fn importance(cands: &[Candidate], points: &[ViewPoint], g_max: f32) -> Vec<f64> {
     if points.is_empty() {
         return vec![0.0; cands.len()];
     }
+    // (position, normal, albedo luminance / π) of the points that reflect.
+    let pts: Vec<(Vec3, Vec3, f32)> = points
+        .iter()
+        .map(|x| (x.pos, x.normal, luminance(x.albedo) as f32 * FRAC_1_PI))
+        .filter(|p| p.2 > 0.0)
+        .collect();
+    let n = points.len() as f64;
     cands
         .par_iter()
-        .with_min_len(32)
+        .with_min_len(64)
         .map(|c| {
             let p = luminance(c.power);
             if p <= 0.0 {
                 return 0.0;
             }
-            let mut s = 0.0f64;
-            for x in points {
-                let g = geometry(c.pos, c.normal, x.pos, x.normal, g_max);
-                if g > 0.0 {
-                    s += (g * FRAC_1_PI) as f64 * luminance(x.albedo);
-                }
-            }
-            p * s / points.len() as f64
+            let s: f32 = pts
+                .iter()
+                .map(|&(x, xn, w)| geometry(c.pos, c.normal, x, xn, g_max) * w)
+                .sum();
+            p * s as f64 / n
         })
         .collect()
 }
