@@ -71,7 +71,10 @@ pub fn r2(n: u64, shift: Vec2) -> Vec2 {
     let a = (1.0 / G, 1.0 / (G * G));
     let n = n as f64;
     let wrap = |x: f64| (x - x.floor()) as f32;
-    let p = Vec2::new(wrap(shift.x as f64 + n * a.0), wrap(shift.y as f64 + n * a.1));
+    let p = Vec2::new(
+        wrap(shift.x as f64 + n * a.0),
+        wrap(shift.y as f64 + n * a.1),
+    );
     // f32 rounding can give exactly 1.0 from just below it.
     p.min(Vec2::splat(1.0 - f32::EPSILON / 2.0))
 }
@@ -240,10 +243,17 @@ pub(crate) mod tests {
     fn r2_points_are_spread_and_wrap() {
         let shift = Vec2::new(0.93, 0.41);
         let pts: Vec<Vec2> = (0..64).map(|n| r2(n, shift)).collect();
-        assert!(pts.iter().all(|p| p.cmpge(Vec2::ZERO).all() && p.cmplt(Vec2::ONE).all()));
+        assert!(
+            pts.iter()
+                .all(|p| p.cmpge(Vec2::ZERO).all() && p.cmplt(Vec2::ONE).all())
+        );
         assert_eq!(pts[0], shift);
         assert!(min_distance(&pts) > 0.07, "{}", min_distance(&pts));
-        assert!(min_distance(&pts[..16]) > 0.15, "{}", min_distance(&pts[..16]));
+        assert!(
+            min_distance(&pts[..16]) > 0.15,
+            "{}",
+            min_distance(&pts[..16])
+        );
         // Far along the sequence it is still in range (f64 arithmetic).
         let far = r2(u64::MAX / 3, Vec2::splat(0.999_999));
         assert!(far.cmplt(Vec2::ONE).all() && far.cmpge(Vec2::ZERO).all());

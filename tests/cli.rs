@@ -168,6 +168,8 @@ fn bad_scenes_are_clear_errors() {
         ("missing.gltf", "missing.gltf"),
         ("broken.gltf", "broken.gltf"),
         ("not_a_scene", "built-ins"),
+        ("family:seven", "not a scene number"),
+        ("family:7:spin", "unknown motion 'spin'"),
     ] {
         let o = bounce(
             &[
@@ -190,6 +192,22 @@ fn bad_scenes_are_clear_errors() {
         );
         assert!(!e.contains("panicked"));
     }
+    // A family scene renders by its name.
+    let o = bounce(
+        &[
+            "reference",
+            "family:7:light",
+            "--size",
+            "8x8",
+            "--spp",
+            "1",
+            "--out",
+            "f.exr",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.join("f.exr").exists());
     let o = bounce(&["reference", "--out", "x.png"], &dir);
     assert!(stderr(&o).contains(".exr"));
     let o = bounce(&["compare", "nope.exr", "nope2.exr"], &dir);

@@ -67,7 +67,7 @@ pub enum Command {
     Calibrate,
     /// Describe a scene: geometry, lights, cameras, animation and what the loader ignored.
     Info {
-        /// A .gltf/.glb file or a built-in scene name.
+        /// A .gltf/.glb file, a built-in scene name, or family:N[:still|light|camera|block|all] for scene N of the seeded random family (docs/scene-family.md).
         #[arg(default_value = DEFAULT_SCENE)]
         scene: String,
         #[command(flatten)]
@@ -107,7 +107,7 @@ impl LightArgs {
 
 #[derive(Args, Debug)]
 pub struct ReferenceArgs {
-    /// A .gltf/.glb file or a built-in scene name.
+    /// A .gltf/.glb file, a built-in scene name, or family:N[:still|light|camera|block|all] for scene N of the seeded random family (docs/scene-family.md).
     #[arg(default_value = DEFAULT_SCENE)]
     pub scene: String,
     #[command(flatten)]
@@ -159,7 +159,7 @@ pub struct ReferenceArgs {
 The window accumulates while nothing moves (any change of camera, time or setting restarts it); \
 exposure and the VPL overlay are display-only."))]
 pub struct ViewArgs {
-    /// A .gltf/.glb file or a built-in scene name.
+    /// A .gltf/.glb file, a built-in scene name, or family:N[:still|light|camera|block|all] for scene N of the seeded random family (docs/scene-family.md).
     #[arg(default_value = DEFAULT_SCENE)]
     pub scene: String,
     #[command(flatten)]
@@ -212,7 +212,7 @@ pub struct ViewArgs {
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// A .gltf/.glb file or a built-in scene name.
+    /// A .gltf/.glb file, a built-in scene name, or family:N[:still|light|camera|block|all] for scene N of the seeded random family (docs/scene-family.md).
     #[arg(default_value = DEFAULT_SCENE)]
     pub scene: String,
     #[command(flatten)]
@@ -412,7 +412,7 @@ impl RendererArgs {
 /// `bounce bench`: its sweep, and the renderer flags it keeps fixed.
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
-    /// A .gltf/.glb file or a built-in scene name.
+    /// A .gltf/.glb file, a built-in scene name, or family:N[:still|light|camera|block|all] for scene N of the seeded random family (docs/scene-family.md).
     #[arg(default_value = "cornell_box_animated")]
     pub scene: String,
     #[command(flatten)]
@@ -519,7 +519,7 @@ impl SolveArgs {
 
 #[derive(Args, Debug)]
 pub struct RadiosityArgs {
-    /// A .gltf/.glb file or a built-in scene name.
+    /// A .gltf/.glb file, a built-in scene name, or family:N[:still|light|camera|block|all] for scene N of the seeded random family (docs/scene-family.md).
     #[arg(default_value = DEFAULT_SCENE)]
     pub scene: String,
     #[command(flatten)]

@@ -139,3 +139,29 @@ pub fn temp_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// Ratio of sums Σb/Σa over seeds and its 5–95 % bootstrap interval
+/// (resampling seeds; fixed generator, so the interval is reproducible).
+pub fn ratio_interval(pairs: &[(f64, f64)]) -> (f64, f64, f64) {
+    let ratio = |ix: &mut dyn Iterator<Item = usize>| {
+        let (mut a, mut b) = (0.0, 0.0);
+        for i in ix {
+            a += pairs[i].0;
+            b += pairs[i].1;
+        }
+        b / a
+    };
+    let r = ratio(&mut (0..pairs.len()));
+    let mut state = 0x853c_49e6_748f_ea9bu64;
+    let mut next = || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 33) as usize % pairs.len()
+    };
+    let mut rs: Vec<f64> = (0..2000)
+        .map(|_| ratio(&mut (0..pairs.len()).map(|_| next())))
+        .collect();
+    rs.sort_by(f64::total_cmp);
+    (r, rs[rs.len() / 20], rs[rs.len() * 19 / 20])
+}

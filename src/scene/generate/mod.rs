@@ -3,6 +3,7 @@
 //! `scenes/`; a test checks that the committed files match this code.
 
 mod bias;
+pub mod family;
 mod large;
 mod rooms;
 

@@ -44,8 +44,10 @@ pub enum LoadError {
          please file it as a bounce bug"
     )]
     Internal { path: PathBuf, message: String },
-    #[error("no scene file '{0}', and no built-in scene of that name (built-ins: {built_ins})", built_ins = [super::generate::BUILTIN, super::generate::GENERATED].concat().join(", "))]
+    #[error("no scene file '{0}', and no built-in scene of that name (built-ins: {built_ins}, and family:N[:MOTION] for scene N of the random family)", built_ins = [super::generate::BUILTIN, super::generate::GENERATED].concat().join(", "))]
     NotFound(String),
+    #[error("'{spec}': {problem}")]
+    Family { spec: String, problem: String },
 }
 
 /// Opens a scene by file path, or by built-in name when no such file exists.
@@ -53,6 +55,19 @@ pub fn open(spec: &str) -> Result<Scene, LoadError> {
     let path = Path::new(spec);
     if path.exists() {
         return load_file(path);
+    }
+    if let Some(family) = super::generate::family::parse(spec) {
+        let (n, moving) = family.map_err(|problem| LoadError::Family {
+            spec: spec.into(),
+            problem,
+        })?;
+        let (text, _) = super::generate::family::family(n, moving);
+        return load_bytes(
+            text.as_bytes(),
+            Path::new(&format!("<{spec}>")),
+            Path::new("."),
+            spec.replace(':', "_"),
+        );
     }
     match super::generate::builtin(spec) {
         Some(text) => load_bytes(
