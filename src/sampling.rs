@@ -79,6 +79,20 @@ pub fn r2(n: u64, shift: Vec2) -> Vec2 {
     p.min(Vec2::splat(1.0 - f32::EPSILON / 2.0))
 }
 
+/// Point `n` of the Halton sequence in bases 2 and 3 (radical inverses).
+pub fn halton23(n: u64) -> Vec2 {
+    let inverse = |mut n: u64, base: u64| {
+        let (mut x, mut f) = (0.0f64, 1.0f64);
+        while n > 0 {
+            f /= base as f64;
+            x += f * (n % base) as f64;
+            n /= base;
+        }
+        x as f32
+    };
+    Vec2::new(inverse(n, 2), inverse(n, 3))
+}
+
 /// An orthonormal basis around `n` (Duff et al. 2017, branchless).
 pub fn basis(n: Vec3) -> (Vec3, Vec3) {
     let sign = 1.0f32.copysign(n.z);

@@ -95,13 +95,20 @@ impl FramePlan {
             first_path: Self::first_path(s, frame),
             interleave: k,
             rotation: if acc { (frame % k2 as u64) as u32 } else { 0 },
-            // Stratified over frames (R2 with a seeded shift) rather than
-            // independent: at 128×96 most of the error of the first
-            // frames is edge pixels' coverage, which strata average out
-            // faster than independent offsets (docs/renderer.md).
+            // Stratified over frames rather than independent: at 128×96
+            // most of the first frames' error is edge pixels' coverage,
+            // which strata average out faster (docs/renderer.md). Within
+            // one turn of the K² subsets the offsets are R2's first K²
+            // points; each turn adds a Halton (2, 3) step, so that every
+            // subset, which a pixel gathers once a turn, is itself sampled
+            // at well-spread offsets (R2 alone brings frame f + K² back
+            // within 0.14 px of frame f, and the 32 frames of a contact
+            // shadow sampled each subset at one spot: relMSE 0.0198
+            // against 0.0125 for independent offsets).
             jitter: if acc {
                 let shift = uniform2(&mut sampling::stream(s.seed ^ sampling::salt::JITTER, 0));
-                sampling::r2(frame, shift) - 0.5
+                let (turn, within) = (frame / k2 as u64, frame % k2 as u64);
+                sampling::r2(within, shift + sampling::halton23(turn)) - 0.5
             } else {
                 Vec2::ZERO
             },
@@ -156,7 +163,7 @@ mod tests {
     #[test]
     fn accumulation_draws_anew_and_turns_every_subset() {
         let s = accumulating();
-        let plans: Vec<FramePlan> = (0..32).map(|f| FramePlan::new(&s, f, s.vpls)).collect();
+        let plans: Vec<FramePlan> = (0..64).map(|f| FramePlan::new(&s, f, s.vpls)).collect();
         let k2 = (s.interleave * s.interleave) as usize;
         // Paths do not repeat, and consecutive frames' paths abut.
         for w in plans.windows(2) {
@@ -185,6 +192,15 @@ mod tests {
             );
         }
         assert_ne!(plans[1].jitter, plans[2].jitter);
+        // Each subset (one frame a turn) is sampled at well-spread
+        // offsets too: the first 4 turns' offsets of one subset lie at
+        // least 0.2 px apart (0.27 with the Halton step; R2 alone brings
+        // them within 0.14 px). Mutation: the turn's step removed fails it.
+        for r in 0..k2 {
+            let own: Vec<Vec2> = (0..4).map(|t| plans[t * k2 + r].jitter).collect();
+            let spread = sampling::tests::min_distance(&own);
+            assert!(spread > 0.2, "subset {r}: offsets {spread} apart");
+        }
         // The jitter is stratified across frames (R2), not independent:
         // the first 16 offsets lie at least 0.15 pixels apart, where 16
         // independent ones would be 0.044 apart in the median and closer
