@@ -9,7 +9,7 @@
 mod common;
 
 use bounce::frame::Frame;
-use bounce::metrics::{self, flicker};
+use bounce::metrics::flicker;
 use bounce::render::{Renderer, Settings};
 use bounce::scene::generate::family::{self, FPS, Layout, Moving};
 use bounce::scene::{Camera, Scene, World};
@@ -140,15 +140,6 @@ impl SceneFigures {
     fn rel_ratio(&self) -> f64 {
         ratio_interval(&self.rel).0
     }
-}
-
-fn mean_relmse(frames: &[Frame], refs: &[Frame]) -> f64 {
-    frames
-        .iter()
-        .zip(refs)
-        .map(|(f, r)| metrics::relmse(f, r).unwrap())
-        .sum::<f64>()
-        / frames.len() as f64
 }
 
 /// TE(MH)/TE(CDF) and relMSE(MH)/relMSE(CDF) of every scene with `moving`;

@@ -8,7 +8,7 @@ mod common;
 
 use bounce::frame::Frame;
 use bounce::gpu::Gpu;
-use bounce::metrics::{self, flicker};
+use bounce::metrics::flicker;
 use bounce::render::{Renderer, Settings};
 use bounce::scene::generate::{Motion, cornell_box_moving, cornell_room};
 use bounce::scene::{Camera, Scene, World};
@@ -124,15 +124,6 @@ impl Case {
             })
             .collect()
     }
-}
-
-fn mean_relmse(frames: &[Frame], refs: &[Frame]) -> f64 {
-    frames
-        .iter()
-        .zip(refs)
-        .map(|(f, r)| metrics::relmse(f, r).unwrap())
-        .sum::<f64>()
-        / frames.len() as f64
 }
 
 /// Per-seed TE and mean relMSE of MH and a baseline, as (baseline, MH) pairs.

@@ -165,3 +165,13 @@ pub fn ratio_interval(pairs: &[(f64, f64)]) -> (f64, f64, f64) {
     rs.sort_by(f64::total_cmp);
     (r, rs[rs.len() / 20], rs[rs.len() * 19 / 20])
 }
+
+/// Mean per-frame relMSE of `frames` against `refs`.
+pub fn mean_relmse(frames: &[Frame], refs: &[Frame]) -> f64 {
+    frames
+        .iter()
+        .zip(refs)
+        .map(|(f, r)| bounce::metrics::relmse(f, r).unwrap())
+        .sum::<f64>()
+        / frames.len() as f64
+}

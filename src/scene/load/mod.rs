@@ -57,17 +57,14 @@ pub fn open(spec: &str) -> Result<Scene, LoadError> {
         return load_file(path);
     }
     if let Some(family) = super::generate::family::parse(spec) {
+        let spec = spec.to_owned();
         let (n, moving) = family.map_err(|problem| LoadError::Family {
-            spec: spec.into(),
+            spec: spec.clone(),
             problem,
         })?;
-        let (text, _) = super::generate::family::family(n, moving);
-        return load_bytes(
-            text.as_bytes(),
-            Path::new(&format!("<{spec}>")),
-            Path::new("."),
-            spec.replace(':', "_"),
-        );
+        let text = super::generate::family::family(n, moving).0;
+        let (path, name) = (format!("<{spec}>"), spec.replace(':', "_"));
+        return load_bytes(text.as_bytes(), Path::new(&path), Path::new("."), name);
     }
     match super::generate::builtin(spec) {
         Some(text) => load_bytes(
