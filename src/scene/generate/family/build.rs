@@ -213,8 +213,9 @@ pub(super) fn build(seed: u64, moving: Moving) -> (String, Draw) {
         let size = Vec2::new(side, side * between(r, 1.0, 2.0))
             .min(Vec2::splat(0.6 * rs.x.min(rs.z).min(rs.y)));
         let power = log_between(r, 20.0, 500.0) * (span / 4.0).powi(2);
+        let hue = uniform(r) * TAU;
         let sat = between(r, 0.0, 0.4);
-        let radiance = tint(r, sat) * power / (PI * size.x * size.y);
+        let radiance = tint(hue, sat) * power / (PI * size.x * size.y);
         let near_wall = uniform(r) < 1.0 / 3.0;
         let gap = between(r, 0.01, 0.05);
         let on_ceiling = uniform(r) < 0.6;

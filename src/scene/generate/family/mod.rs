@@ -182,14 +182,14 @@ fn albedo(rng: &mut Rng) -> Vec3 {
     if uniform(rng) < 0.5 {
         return Vec3::splat(g);
     }
+    let hue = uniform(rng) * TAU;
     let sat = between(rng, 0.3, 0.9);
-    (tint(rng, sat) * g).min(Vec3::splat(0.95))
+    (tint(hue, sat) * g).min(Vec3::splat(0.95))
 }
 
-/// A colour of mean about 1 at a random hue, `sat` from grey (0) to fully
+/// A colour of mean 1 at `hue` (radians), `sat` from grey (0) to fully
 /// saturated (1).
-fn tint(rng: &mut Rng, sat: f32) -> Vec3 {
-    let hue = uniform(rng) * TAU;
+fn tint(hue: f32, sat: f32) -> Vec3 {
     Vec3::new(
         1.0 + sat * hue.cos(),
         1.0 + sat * (hue - TAU / 3.0).cos(),
