@@ -297,17 +297,21 @@ fn moving_light_flicker_over_the_family() {
     check("light", &figs, 0.30, 0.40, 1.05);
 }
 
-/// Camera motion over the family. The target (median ≤ 0.30) is
-/// not met at 12 fps: a kept VPL set has a fixed error field on the
-/// surfaces, and a moving camera sweeps the pixels across it, so MH's TE
-/// grows with the camera's speed in pixels per frame (median 0.58, 0.40 and
-/// 0.23 with the same paths sampled at 12, 36 and 120 fps; 3 scenes × 2
-/// seeds). The bound is the measured figure with a margin: it still fails
-/// when MH loses its coherence (fresh draws give about 1).
+/// Camera motion over the family, against 512-spp references (with the
+/// camera moving, a reference's pixels see new points every frame, so its
+/// own noise is not correlated from frame to frame: at 128 spp it added a
+/// floor that read 0.514 here). The target (median ≤ 0.30) is not
+/// met at 12 fps: measured median 0.461, worst 0.796 (family:3). A kept VPL
+/// set has a fixed error field on the surfaces, and a moving camera sweeps
+/// the pixels across it, so MH's TE grows with the camera's speed in
+/// pixels per frame (median 0.58, 0.40 and 0.23 with the same paths
+/// sampled at 12, 36 and 120 fps; 3 scenes × 2 seeds, 128 spp). The bounds
+/// are the measured figures with a margin: they still fail when MH loses
+/// its coherence (fresh draws give about 1).
 #[test]
 fn moving_camera_flicker_over_the_family() {
-    let figs = flicker_over_family("camera", Moving::CAMERA, 128);
-    check("camera", &figs, 0.65, 0.90, 1.05);
+    let figs = flicker_over_family("camera", Moving::CAMERA, 512);
+    check("camera", &figs, 0.55, 0.90, 1.05);
 }
 
 /// A moving block over the family (the target: median ≤ 0.30),
