@@ -40,8 +40,10 @@ fn seeds() -> u64 {
     env("BOUNCE_FAMILY_SEEDS", SEEDS)
 }
 
-fn open(n: u64, moving: Moving) -> Scene {
-    scene_from(&family::family(n, moving).0)
+/// Scene `n` with `moving` parts in motion, and what it drew.
+fn open(n: u64, moving: Moving) -> (Scene, family::Draw) {
+    let (text, draw) = family::family(n, moving);
+    (scene_from(&text), draw)
 }
 
 /// World and camera of frame `i` (scene time i / FPS).
@@ -148,11 +150,11 @@ fn flicker_over_family(what: &str, moving: Moving, spp: u32) -> Vec<SceneFigures
     let _g = device();
     let mut out = Vec::new();
     for n in 0..scenes() {
-        if moving.block && family::family(n, moving).1.blocks == 0 {
+        let (scene, draw) = open(n, moving);
+        if moving.block && draw.blocks == 0 {
             // Nothing moves: not a moving-block case.
             continue;
         }
-        let scene = open(n, moving);
         let refs = reference(&scene, FRAMES, spp);
         let mut f = SceneFigures {
             n,
@@ -170,7 +172,7 @@ fn flicker_over_family(what: &str, moving: Moving, spp: u32) -> Vec<SceneFigures
         let (_, lo, hi) = ratio_interval(&f.te);
         eprintln!(
             "{what}: {} | TE MH/CDF {:.3} [{lo:.3}, {hi:.3}] | relMSE MH/CDF {:.3}",
-            family::family(n, moving).1.describe(),
+            draw.describe(),
             f.te_ratio(),
             f.rel_ratio()
         );
@@ -253,8 +255,8 @@ fn the_family_is_seeded_and_spans_its_distributions() {
             .filter(|&t| w.mean_emission(t).max_element() > 0.0)
             .count();
         assert!(emitters >= 2, "family:{n} has no area light");
-        let still = open(n, Moving::NONE);
-        let moving = open(n, Moving::ALL);
+        let (still, _) = open(n, Moving::NONE);
+        let (moving, _) = open(n, Moving::ALL);
         assert_eq!(
             still.world(0.0).triangles,
             w.triangles,
@@ -377,7 +379,9 @@ fn energy_over_the_family() {
     // a lamp a few cm across covers a fraction of a pixel, and 16 jittered
     // samples of its coverage swing the image's total by more than the
     // whole indirect light (the same pixels in a one-frame image are
-    // sampled at their centres by both estimators).
+    // sampled at their centres by both estimators). No lamp is in view in
+    // family:0..7 (the mask keeps every pixel there; on the Cornell box it
+    // drops the 40 around the light); it guards the scenes where one is.
     let masked = |f: &Frame, keep: &[bool]| {
         f.pixels
             .iter()
@@ -388,7 +392,7 @@ fn energy_over_the_family() {
     };
     let (mut one, mut acc) = (Vec::new(), Vec::new());
     for n in 0..scenes() {
-        let scene = open(n, Moving::NONE);
+        let (scene, draw) = open(n, Moving::NONE);
         let e_ref = total(&reference(&scene, 1, 512)[0]);
         let per_seed: Vec<f64> = (0..6)
             .map(|seed| total(&render(&scene, 1, SamplerKind::Mh, seed)[0]) / e_ref)
@@ -402,7 +406,7 @@ fn energy_over_the_family() {
         ) / e_box;
         eprintln!(
             "energy: {} | one frame {m:.3} (seeds {}) | 16 accumulated {a:.3}",
-            family::family(n, Moving::NONE).1.describe(),
+            draw.describe(),
             per_seed
                 .iter()
                 .map(|x| format!("{x:.3}"))
@@ -425,24 +429,12 @@ fn energy_over_the_family() {
         median(&da),
         worst(&da)
     );
-    assert!(
-        median(&d1) <= 0.03,
-        "one frame: median scene off by {:.3}",
-        median(&d1)
-    );
-    assert!(
-        worst(&d1) <= 0.08,
-        "one frame: worst scene off by {:.3}",
-        worst(&d1)
-    );
-    assert!(
-        median(&da) <= 0.015,
-        "accumulated: median scene off by {:.3}",
-        median(&da)
-    );
-    assert!(
-        worst(&da) <= 0.15,
-        "accumulated: worst scene off by {:.3}",
-        worst(&da)
-    );
+    for (what, dev, median_bound, worst_bound) in [
+        ("one frame", &d1, 0.03, 0.08),
+        ("accumulated", &da, 0.015, 0.15),
+    ] {
+        let (m, w) = (median(dev), worst(dev));
+        assert!(m <= median_bound, "{what}: median scene off by {m:.3}");
+        assert!(w <= worst_bound, "{what}: worst scene off by {w:.3}");
+    }
 }
