@@ -1,9 +1,12 @@
 //! Developer tool: classical radiosity against the path tracer and
 //! instant radiosity, speed against error, on one scene.
-//! `cargo run --release --example radiosity_error -- SCENE SIZE REF_SPP MAX_UNSHOT ELEMENTS...`
-//! (e.g. `cornell_box 128 1024 0.001 500 2000 8000 32000`). For each element
-//! count: the solve's time, steps and relMSE against the reference (pixel
-//! centres, as the radiosity display samples), and its display time. Then
+//! `cargo run --release --example radiosity_error -- SCENE SIZE REF_SPP MAX_UNSHOT SOLVES...`
+//! (e.g. `cornell_box 128 1024 0.001 500 2000 8000 2000@4 2000#1e-5`). A
+//! solve is an element count N (progressive shooting to MAX_UNSHOT), N@M
+//! (the stochastic solver with M million particles) or N#E (the
+//! hierarchical solver, finest level N's, --link-error E). For each: the solve's time,
+//! steps and relMSE against the reference (pixel centres, as the radiosity
+//! display samples), and its display time. Then
 //! instant radiosity at its defaults (one frame, and accumulated until the
 //! slowest solve's time) and the path tracer at the spp that takes the
 //! same time, each against the reference of its own pixel filter (the
@@ -18,14 +21,22 @@ fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     anyhow::ensure!(
         args.len() >= 5,
-        "usage: SCENE SIZE REF_SPP MAX_UNSHOT ELEMENTS..."
+        "usage: SCENE SIZE REF_SPP MAX_UNSHOT SOLVES... (N: shooting; N@M: stochastic, M million particles)"
     );
     let size: u32 = args[1].parse()?;
     let ref_spp: u32 = args[2].parse()?;
     let max_unshot: f64 = args[3].parse()?;
-    let counts: Vec<usize> = args[4..]
+    let solves: Vec<(usize, radiosity::Solver, f64)> = args[4..]
         .iter()
-        .map(|s| s.parse())
+        .map(|s| -> anyhow::Result<_> {
+            Ok(if let Some((n, m)) = s.split_once('@') {
+                (n.parse()?, radiosity::Solver::Stochastic, m.parse()?)
+            } else if let Some((n, e)) = s.split_once('#') {
+                (n.parse()?, radiosity::Solver::Hierarchical, e.parse()?)
+            } else {
+                (s.parse()?, radiosity::Solver::Shoot, 0.0)
+            })
+        })
         .collect::<Result<_, _>>()?;
     let scene = bounce::scene::open(&args[0])?;
     let world = scene.world(0.0);
@@ -55,15 +66,21 @@ fn main() -> anyhow::Result<()> {
     let centres = reference(false)?;
     let gpu = bounce::gpu::Gpu::new()?;
     println!("device: {}", gpu.describe());
-    println!("| elements | steps | solve s | relMSE | display ms |");
-    println!("|---|---|---|---|---|");
+    println!("| solver | elements | steps | solve s | relMSE | display ms |");
+    println!("|---|---|---|---|---|---|");
     let mut slowest = 0.0f64;
-    for &n in &counts {
-        let o = Options {
+    for &(n, solver, x) in &solves {
+        let mut o = Options {
             elements: n,
             max_unshot,
+            solver,
             ..Options::default()
         };
+        match solver {
+            radiosity::Solver::Stochastic => o.particles = (x * 1e6) as u64,
+            radiosity::Solver::Hierarchical => o.link_error = x,
+            _ => {}
+        }
         let t = Instant::now();
         let solved = radiosity::solve(&gpu, &world, &bvh, &o, &mut |_| {})?;
         let solve_s = t.elapsed().as_secs_f64();
@@ -79,7 +96,8 @@ fn main() -> anyhow::Result<()> {
         let show_ms = t.elapsed().as_secs_f64() * 1e3 / reps as f64;
         let err = bounce::metrics::relmse(&img.unwrap(), &centres)?;
         println!(
-            "| {} | {} | {solve_s:.2} | {err:.4} | {show_ms:.1} |",
+            "| {} | {} | {} | {solve_s:.2} | {err:.4} | {show_ms:.1} |",
+            format!("{solver:?}").to_lowercase(),
             solved.mesh.elements.len(),
             solved.solution.steps
         );

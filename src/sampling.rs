@@ -35,6 +35,8 @@ pub mod salt {
     pub const COMPENSATE: u64 = 0x636f_6d70_656e_7338;
     /// "sky_latt": the sky's directions per accumulated frame.
     pub const SKY: u64 = 0x736b_795f_6c61_7474;
+    /// "walk_rad": particle k of the stochastic radiosity solver.
+    pub const WALK: u64 = 0x7761_6c6b_5f72_6164;
 }
 
 /// A seeded stream for one-off uses (tests, generators).

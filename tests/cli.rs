@@ -731,6 +731,8 @@ fn radiosity_writes_exr_and_png_and_refuses_bad_options() {
         ("--hemicube", "33", "--hemicube"),
         ("--max-unshot", "1.5", "--max-unshot"),
         ("--elements", "1", "--elements"),
+        ("--particles", "3", "--particles"),
+        ("--link-error", "0", "--link-error"),
     ] {
         let o = bounce(
             &[
@@ -752,6 +754,73 @@ fn radiosity_writes_exr_and_png_and_refuses_bad_options() {
         assert_eq!(e.trim_end().lines().count(), 1, "{e}");
         assert!(!dir.join("r/bad.exr").exists());
     }
+    // The stochastic solver: no hemicube, the standard error reported.
+    let o = bounce(
+        &[
+            "radiosity",
+            "cornell_box",
+            "--solver",
+            "stochastic",
+            "--particles",
+            "50000",
+            "--elements",
+            "300",
+            "--size",
+            "24x16",
+            "--out",
+            "r/walk.exr",
+        ],
+        &dir,
+    );
+    let e = stderr(&o);
+    assert!(o.status.success(), "{e}");
+    assert!(
+        e.contains("50000 particles") && e.contains("standard error"),
+        "{e}"
+    );
+    let walk = bounce::frame::Frame::read_exr(&dir.join("r/walk.exr")).unwrap();
+    assert!(walk.is_finite() && (walk.mean() / img.mean() - 1.0).abs() < 0.1);
+    // The hierarchical solver: its links reported; it refines its own
+    // hierarchy, so --adaptive is refused.
+    let o = bounce(
+        &[
+            "radiosity",
+            "cornell_box",
+            "--solver",
+            "hierarchical",
+            "--link-error",
+            "1e-3",
+            "--elements",
+            "300",
+            "--size",
+            "24x16",
+            "--out",
+            "r/hier.exr",
+        ],
+        &dir,
+    );
+    let e = stderr(&o);
+    assert!(o.status.success(), "{e}");
+    assert!(e.contains(" links"), "{e}");
+    let hier = bounce::frame::Frame::read_exr(&dir.join("r/hier.exr")).unwrap();
+    assert!(hier.is_finite() && (hier.mean() / img.mean() - 1.0).abs() < 0.15);
+    let o = bounce(
+        &[
+            "radiosity",
+            "cornell_box",
+            "--solver",
+            "hierarchical",
+            "--adaptive",
+            "1",
+            "--out",
+            "r/bad.exr",
+        ],
+        &dir,
+    );
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.starts_with("error:") && e.contains("--adaptive"), "{e}");
+    assert!(!dir.join("r/bad.exr").exists());
     // The solve's flags mean nothing to the window without --radiosity.
     let o = bounce(&["view", "cornell_box", "--elements", "300"], &dir);
     assert_eq!(o.status.code(), Some(1));

@@ -487,8 +487,12 @@ pub struct SolveArgs {
     /// Hemicube face resolution in texels (even).
     #[arg(long, default_value_t = crate::radiosity::Options::default().hemicube)]
     pub hemicube: u32,
-    /// shoot: progressive refinement; jacobi: gathering with every row
-    /// held (small scenes, a cross-check).
+    /// shoot: progressive refinement (a hemicube per shot; O(n²) to
+    /// converge); jacobi: gathering with every row held (n² memory, at most
+    /// 20 000 elements, a cross-check); hierarchical: links between quadtree
+    /// nodes refined by --link-error (O(n) links, 4 rays each; at most 6000
+    /// triangles, no clustering); stochastic: random walks through the
+    /// BVH, no form factors (O(--particles) rays, O(n) memory, noisy).
     #[arg(long, value_enum, default_value = "shoot")]
     pub solver: crate::radiosity::Solver,
     /// Stop when this share of the injected power is left unshot (jacobi:
@@ -498,6 +502,17 @@ pub struct SolveArgs {
     /// Most shots (jacobi: sweeps).
     #[arg(long, default_value_t = crate::radiosity::Options::default().iterations)]
     pub iterations: usize,
+    /// Particles of --solver stochastic (the standard error falls as
+    /// 1/√particles; about 1 s per million on 2 cores in a room).
+    #[arg(long, default_value_t = crate::radiosity::Options::default().particles)]
+    pub particles: u64,
+    /// Seed of --solver stochastic's walks.
+    #[arg(long, default_value_t = crate::radiosity::Options::default().seed)]
+    pub walk_seed: u64,
+    /// --solver hierarchical refines a link that carries more than this
+    /// share of the injected power (smaller: more links, finer leaves).
+    #[arg(long, default_value_t = crate::radiosity::Options::default().link_error)]
+    pub link_error: f64,
 }
 
 impl SolveArgs {
@@ -511,6 +526,9 @@ impl SolveArgs {
             solver: self.solver,
             max_unshot: self.max_unshot,
             iterations: self.iterations,
+            particles: self.particles,
+            seed: self.walk_seed,
+            link_error: self.link_error,
         };
         o.validate()?;
         Ok(o)

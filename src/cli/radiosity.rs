@@ -38,7 +38,8 @@ pub fn run(a: RadiosityArgs) -> Result<()> {
 }
 
 /// Solves with a progress bar over the unshot share (log scale, from 1 down
-/// to --max-unshot) or, for Jacobi, the sweeps.
+/// to --max-unshot), for Jacobi the sweeps' change, and for the stochastic
+/// solver its batches (with the standard error so far).
 pub fn solve_with_bar(
     gpu: &crate::gpu::Gpu,
     scene: &Scene,
@@ -46,20 +47,22 @@ pub fn solve_with_bar(
     options: &radiosity::Options,
 ) -> Result<Solved> {
     let bvh = world.bvh();
-    let jacobi = options.solver == radiosity::Solver::Jacobi;
+    let what = match options.solver {
+        radiosity::Solver::Shoot => "unshot",
+        radiosity::Solver::Jacobi | radiosity::Solver::Hierarchical => "change",
+        radiosity::Solver::Stochastic => "std. error",
+    };
     let steps = 1000u64;
     let pb = progress_bar(steps, &format!("radiosity {}", scene.name), "");
     let floor = options.max_unshot.max(1e-9).ln();
     let mut report = |p: Progress| {
         pb.set_message(format!(
             "radiosity {} pass {} · {} elements · {} {:.2e}",
-            scene.name,
-            p.pass,
-            p.elements,
-            if jacobi { "change" } else { "unshot" },
-            p.residual
+            scene.name, p.pass, p.elements, what, p.residual
         ));
-        if p.residual > 0.0 {
+        if let Some(done) = p.done {
+            pb.set_position((done.clamp(0.0, 1.0) * steps as f64) as u64);
+        } else if p.residual > 0.0 {
             let done = (p.residual.ln() / floor).clamp(0.0, 1.0);
             pb.set_position((done * steps as f64) as u64);
         }
@@ -83,11 +86,63 @@ pub fn summary(s: &Solved, seconds: f64) -> String {
     } else {
         String::new()
     };
+    let noise = match noise(s) {
+        Some((mean, worst)) => format!(
+            "; standard error of B {:.2} % (area-weighted RMS over the lit elements), largest {:.1} %",
+            100.0 * mean,
+            100.0 * worst
+        ),
+        None => String::new(),
+    };
+    let links = if sol.links > 0 {
+        format!(", {} links", sol.links)
+    } else {
+        String::new()
+    };
     format!(
-        "radiosity: {} elements ({} pass(es): {}), {} steps in {seconds:.2} s{books}",
+        "radiosity: {} elements ({} pass(es): {}){links}, {} {} in {seconds:.2} s{books}{noise}",
         s.mesh.elements.len(),
         s.passes.len(),
         p.join(" → "),
-        sol.steps
+        sol.steps,
+        if sol.std_error.is_empty() {
+            "steps"
+        } else {
+            "particles"
+        }
     )
+}
+
+/// A stochastic solution's relative standard error of B: the area-weighted
+/// RMS over the elements with light, relative to their mean B, and the
+/// largest relative error of an element with at least 1 % of the mean.
+pub fn noise(s: &Solved) -> Option<(f64, f64)> {
+    let sol = &s.solution;
+    if sol.std_error.is_empty() {
+        return None;
+    }
+    let sum = |v: glam::Vec3| (v.x + v.y + v.z) as f64;
+    let (mut var, mut level, mut area) = (0.0, 0.0, 0.0);
+    for (j, e) in s.mesh.elements.iter().enumerate() {
+        let b = sum(sol.radiosity[j]);
+        if b > 0.0 {
+            let a = e.area as f64;
+            var += sum(sol.std_error[j] * sol.std_error[j]) * a;
+            level += b * a;
+            area += a;
+        }
+    }
+    if level <= 0.0 {
+        return Some((0.0, 0.0));
+    }
+    let mean_b = level / area;
+    let worst = s
+        .mesh
+        .elements
+        .iter()
+        .enumerate()
+        .filter(|(j, _)| sum(sol.radiosity[*j]) > 0.01 * mean_b)
+        .map(|(j, _)| sum(sol.std_error[j]).abs() / sum(sol.radiosity[j]))
+        .fold(0.0, f64::max);
+    Some(((var / area).sqrt() / mean_b, worst))
 }

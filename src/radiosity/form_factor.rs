@@ -102,7 +102,7 @@ pub fn point_to_patch(x: Vec3, n: Vec3, to: &Patch, samples: usize, visible: Vis
 /// Lambert's formula for the unoccluded form factor from dA at x (normal n)
 /// to the part of triangle `t` in front of x's tangent plane:
 /// (1/2π) Σ_edges γ_k n·(R_k × R_{k+1})/|R_k × R_{k+1}|.
-fn lambert(x: Vec3, n: Vec3, t: &[Vec3; 3]) -> f64 {
+pub(crate) fn lambert(x: Vec3, n: Vec3, t: &[Vec3; 3]) -> f64 {
     let n = n.as_dvec3();
     let rel: Vec<glam::DVec3> = t.iter().map(|v| (*v - x).as_dvec3()).collect();
     // Clip against the plane n·r ≥ 0 (Sutherland–Hodgman).

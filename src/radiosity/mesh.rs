@@ -59,7 +59,7 @@ pub struct Leaf {
 }
 
 impl Leaf {
-    fn split(&self) -> [Leaf; 4] {
+    pub(crate) fn split(&self) -> [Leaf; 4] {
         let mp = |i: usize, j: usize| (self.p[i] + self.p[j]) * 0.5;
         let mb = |i: usize, j: usize| (self.b[i] + self.b[j]) * 0.5;
         let (p01, p12, p20) = (mp(0, 1), mp(1, 2), mp(2, 0));
@@ -399,7 +399,7 @@ fn subdivide(l: Leaf, levels: u8, out: &mut Vec<Leaf>) {
 }
 
 /// Mean albedo and front emission over 16 stratified points of a leaf.
-fn means(world: &World, l: &Leaf) -> (Vec3, Vec3) {
+pub(crate) fn means(world: &World, l: &Leaf) -> (Vec3, Vec3) {
     let tri = l.tri as usize;
     let (mut a, mut e) = (Vec3::ZERO, Vec3::ZERO);
     const K: usize = 16;

@@ -11,6 +11,10 @@
 //!   analytic cross-check;
 //! - `solve`: direct light from punctual lights and the sky, progressive
 //!   refinement (shooting) and Jacobi gathering;
+//! - `hierarchical`: links between the nodes of each triangle's quadtree,
+//!   refined by the power they carry, gathered and push-pulled;
+//! - `stochastic`: random-walk shooting through the BVH, no form factors
+//!   (`locate` maps a ray's hit to its element);
 //! - `display`: vertex radiosities, Gouraud-shaded on the GPU.
 //!
 //! Its options live in [`Options`], validated once.
@@ -18,8 +22,11 @@
 pub mod display;
 pub mod form_factor;
 pub mod hemicube;
+pub mod hierarchical;
+pub mod locate;
 pub mod mesh;
 pub mod solve;
+pub mod stochastic;
 
 use crate::gpu::{Gpu, GpuError};
 use crate::scene::World;
@@ -53,6 +60,8 @@ pub enum RadiosityError {
     Mesh(#[from] MeshError),
     #[error(transparent)]
     Gpu(#[from] GpuError),
+    #[error(transparent)]
+    Hierarchy(#[from] hierarchical::HierarchyError),
     #[error("{0}")]
     Options(String),
     #[error(
@@ -61,15 +70,32 @@ pub enum RadiosityError {
     TooBigForJacobi(usize),
 }
 
+/// Fewest particles (one per batch) and most of `Solver::Stochastic`.
+pub const BATCHES_MIN: u64 = stochastic::BATCHES;
+pub const MAX_PARTICLES: u64 = 1 << 40;
+
 /// Most elements `Solver::Jacobi` takes.
 pub const JACOBI_MAX: usize = 20_000;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Solver {
-    /// Progressive refinement: shoot the most unshot power first.
+    /// Progressive refinement: shoot the most unshot power first. Each shot
+    /// renders a hemicube of the whole scene (O(n) per shot, O(n²) to
+    /// converge); rows are cached up to 32 M entries.
     Shoot,
-    /// Jacobi gathering with every form-factor row held (small scenes).
+    /// Jacobi gathering with every form-factor row held (small scenes:
+    /// n rows in memory, at most 20 000 elements).
     Jacobi,
+    /// Hierarchical radiosity: links between the nodes of each triangle's
+    /// quadtree, refined where they carry more than --link-error of the
+    /// power (O(n) links, a few BVH rays each); the mesh is its leaves,
+    /// no finer than --elements' uniform mesh. No clustering: at most
+    /// 6000 triangles.
+    Hierarchical,
+    /// Random walks from the emitters through the BVH, no form factors:
+    /// O(--particles × path length) rays, O(n) memory; noisy, with each
+    /// element's standard error estimated (∝ 1/√particles).
+    Stochastic,
 }
 
 /// Radiosity options, validated once by [`Options::validate`].
@@ -93,6 +119,13 @@ pub struct Options {
     pub max_unshot: f64,
     /// Most shots (Jacobi: sweeps).
     pub iterations: usize,
+    /// Particles of the stochastic solver.
+    pub particles: u64,
+    /// Seed of the stochastic solver's walks.
+    pub seed: u64,
+    /// The hierarchical solver refines a link carrying more than this
+    /// share of the injected power.
+    pub link_error: f64,
 }
 
 impl Default for Options {
@@ -106,6 +139,9 @@ impl Default for Options {
             solver: Solver::Shoot,
             max_unshot: 1e-3,
             iterations: 1_000_000,
+            particles: 4 << 20,
+            seed: 0,
+            link_error: 1e-5,
         }
     }
 }
@@ -140,6 +176,23 @@ impl Options {
                 "--gradient must be positive, not {}",
                 self.gradient
             ));
+        }
+        if !(BATCHES_MIN..=MAX_PARTICLES).contains(&self.particles) {
+            return bad(format!(
+                "--particles must be in {BATCHES_MIN}..={MAX_PARTICLES}, not {}",
+                self.particles
+            ));
+        }
+        if !(self.link_error.is_finite() && self.link_error > 0.0 && self.link_error < 1.0) {
+            return bad(format!(
+                "--link-error must be in (0, 1), not {}",
+                self.link_error
+            ));
+        }
+        if self.solver == Solver::Hierarchical && self.adaptive > 0 {
+            return bad(
+                "--adaptive re-meshes for shoot, jacobi and stochastic; the hierarchical solver refines its own hierarchy (--link-error)".into(),
+            );
         }
         if self.iterations == 0 {
             return bad("--iterations must be at least 1".into());
@@ -189,8 +242,12 @@ pub struct Progress {
     /// Mesh pass (0: the first mesh; adaptive passes follow).
     pub pass: u32,
     pub elements: usize,
-    /// Unshot share (shooting) or last sweep's change (Jacobi).
+    /// Unshot share (shooting), last sweep's change (Jacobi) or the
+    /// relative standard error so far (stochastic).
     pub residual: f64,
+    /// Share of a fixed amount of work done, where there is one
+    /// (stochastic: batches).
+    pub done: Option<f64>,
 }
 
 /// A solved scene.
@@ -215,6 +272,28 @@ pub fn solve(
     let size = options
         .element_size
         .unwrap_or_else(|| mesh::size_for_count(world, options.elements));
+    if options.solver == Solver::Hierarchical {
+        let refine = hierarchical::Refine {
+            link_error: options.link_error,
+            min_edge: size,
+            tolerance: options.max_unshot,
+            iterations: options.iterations,
+            push_pull: true,
+        };
+        let (mesh, solution) = hierarchical::solve(world, bvh, refine, &mut |residual| {
+            progress(Progress {
+                pass: 0,
+                elements: 0,
+                residual,
+                done: None,
+            })
+        })?;
+        return Ok(Solved {
+            passes: vec![mesh.elements.len()],
+            mesh,
+            solution,
+        });
+    }
     let mut mesh = Mesh::uniform(world, size)?;
     let mut passes = Vec::new();
     let mut pass = 0;
@@ -222,29 +301,54 @@ pub fn solve(
         passes.push(mesh.elements.len());
         let direct = solve::direct(world, bvh, &mesh);
         let elements = mesh.elements.len();
+        let mut batch = 0u64;
         let mut report = |residual| {
+            batch += 1;
             progress(Progress {
                 pass,
                 elements,
                 residual,
+                done: (options.solver == Solver::Stochastic)
+                    .then(|| batch as f64 / stochastic::BATCHES as f64),
             })
         };
-        let cube = Hemicube::new(gpu, &mesh.drawn(), mesh.elements.len(), options.hemicube)?;
-        let mut ff = HemicubeFactors {
-            gpu,
-            cube,
-            mesh: &mesh,
+        let hemicube = || -> Result<HemicubeFactors, RadiosityError> {
+            let cube = Hemicube::new(gpu, &mesh.drawn(), mesh.elements.len(), options.hemicube)?;
+            Ok(HemicubeFactors {
+                gpu,
+                cube,
+                mesh: &mesh,
+            })
         };
         let solution = match options.solver {
-            Solver::Shoot => solve::shoot(&mesh, &direct, &mut ff, options.stop(), &mut report)?,
+            Solver::Shoot => solve::shoot(
+                &mesh,
+                &direct,
+                &mut hemicube()?,
+                options.stop(),
+                &mut report,
+            )?,
             Solver::Jacobi => {
                 if elements > JACOBI_MAX {
                     return Err(RadiosityError::TooBigForJacobi(elements));
                 }
                 let all: Vec<u32> = (0..elements as u32).collect();
-                let rows = ff.rows(&all)?;
+                let rows = hemicube()?.rows(&all)?;
                 solve::jacobi(&mesh, &direct, &rows, options.stop(), &mut report)
             }
+            Solver::Hierarchical => unreachable!("solved above"),
+            Solver::Stochastic => stochastic::random_walk(
+                world,
+                bvh,
+                &mesh,
+                &direct,
+                stochastic::Walk {
+                    particles: options.particles,
+                    seed: options.seed,
+                    reflect: true,
+                },
+                &mut report,
+            ),
         };
         if pass >= options.adaptive {
             return Ok(Solved {

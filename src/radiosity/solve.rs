@@ -17,7 +17,7 @@
 //!   where shooting uses the shooter's row transposed by reciprocity.
 
 use super::hemicube::Row;
-use super::mesh::Mesh;
+use super::mesh::{Leaf, Mesh};
 use crate::sampling::cosine_hemisphere;
 use crate::scene::World;
 use crate::trace::{Bvh, Ray, offset_origin};
@@ -62,6 +62,11 @@ pub struct Solution {
     pub absorbed: f64,
     pub escaped: f64,
     pub left: f64,
+    /// Links of the hierarchical solver (0 for the others).
+    pub links: usize,
+    /// Standard error of each element's B (stochastic solvers; empty for
+    /// the deterministic ones).
+    pub std_error: Vec<Vec3>,
 }
 
 fn sum(v: Vec3) -> f64 {
@@ -73,46 +78,54 @@ fn sum(v: Vec3) -> f64 {
 /// cosine-distributed direction per point) with BVH shadow rays. These are
 /// direct-only emitters: their light enters the solve here, once.
 pub fn direct(world: &World, bvh: &Bvh, mesh: &Mesh) -> Vec<Vec3> {
+    direct_leaves(world, bvh, &mesh.leaves)
+}
+
+/// [`direct`] on both sides of each leaf: 2k the front (along the geometric
+/// normal), 2k + 1 the back, the order of a mesh's elements.
+pub fn direct_leaves(world: &World, bvh: &Bvh, leaves: &[Leaf]) -> Vec<Vec3> {
     const K: usize = 16;
     if world.lights.is_empty() && world.sky.is_none() {
-        return vec![Vec3::ZERO; mesh.elements.len()];
+        return vec![Vec3::ZERO; 2 * leaves.len()];
     }
-    mesh.elements
+    leaves
         .par_iter()
-        .map(|e| {
-            let leaf = &mesh.leaves[e.leaf as usize];
-            let mut acc = Vec3::ZERO;
-            for k in 0..K {
-                let (p, _) = leaf.point(k, K);
-                let o = offset_origin(p, e.normal, crate::trace::magnitude(&leaf.p));
-                for light in &world.lights {
-                    let (wi, dist, irr) = light.incident(p);
-                    let cos = wi.dot(e.normal);
-                    if cos <= 0.0 || irr.max_element() <= 0.0 {
-                        continue;
+        .flat_map_iter(|leaf| {
+            let front = crate::trace::geometric_normal(&leaf.p);
+            [front, -front].map(|normal| {
+                let mut acc = Vec3::ZERO;
+                for k in 0..K {
+                    let (p, _) = leaf.point(k, K);
+                    let o = offset_origin(p, normal, crate::trace::magnitude(&leaf.p));
+                    for light in &world.lights {
+                        let (wi, dist, irr) = light.incident(p);
+                        let cos = wi.dot(normal);
+                        if cos <= 0.0 || irr.max_element() <= 0.0 {
+                            continue;
+                        }
+                        let blocked = if dist.is_finite() {
+                            bvh.occluded(&Ray::new(o, light.position - o), 1.0)
+                        } else {
+                            bvh.occluded(&Ray::new(o, wi), f32::INFINITY)
+                        };
+                        if !blocked {
+                            acc += irr * cos * std::f32::consts::FRAC_1_PI;
+                        }
                     }
-                    let blocked = if dist.is_finite() {
-                        bvh.occluded(&Ray::new(o, light.position - o), 1.0)
-                    } else {
-                        bvh.occluded(&Ray::new(o, wi), f32::INFINITY)
-                    };
-                    if !blocked {
-                        acc += irr * cos * std::f32::consts::FRAC_1_PI;
+                    if let Some(sky) = &world.sky {
+                        // Cosine-distributed: the estimate of ∫ L cos dω / π is L.
+                        let v = Vec2::new(
+                            super::form_factor::radical_inverse(k as u32 ^ 0x5bd1),
+                            (k as f32 + 0.37) / K as f32,
+                        );
+                        let d = cosine_hemisphere(normal, v);
+                        if !bvh.occluded(&Ray::new(o, d), f32::INFINITY) {
+                            acc += sky.radiance(d);
+                        }
                     }
                 }
-                if let Some(sky) = &world.sky {
-                    // Cosine-distributed: the estimate of ∫ L cos dω / π is L.
-                    let v = Vec2::new(
-                        super::form_factor::radical_inverse(k as u32 ^ 0x5bd1),
-                        (k as f32 + 0.37) / K as f32,
-                    );
-                    let d = cosine_hemisphere(e.normal, v);
-                    if !bvh.occluded(&Ray::new(o, d), f32::INFINITY) {
-                        acc += sky.radiance(d);
-                    }
-                }
-            }
-            acc / K as f32
+                acc / K as f32
+            })
         })
         .collect()
 }

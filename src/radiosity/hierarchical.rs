@@ -1,0 +1,580 @@
+//! Hierarchical radiosity (Hanrahan, Salzman & Aupperle, SIGGRAPH 1991):
+//! light moves between nodes of a hierarchy at whatever level its
+//! transport needs, so the links grow as O(n) where form-factor rows grow
+//! as O(n²).
+//!
+//! - **The hierarchy** is each input triangle's midpoint subdivision, the
+//!   same quadtree the uniform and adaptive meshes cut (`Leaf::split`), so
+//!   its leaves are a `Mesh` and the display, the Gouraud values and the
+//!   T-junctions are those of the other solvers. Every node has two
+//!   sides, front and back, as the elements do. Nodes are split lazily,
+//!   never below the edge length a uniform mesh of `--elements` has.
+//! - **Links** start between every pair of triangles that face each other
+//!   (no clustering: the root pairs grow as the square of the triangle
+//!   count, so the solver refuses scenes over `MAX_ROOTS` triangles).
+//!   A link's form factor is the mean over `RAYS` stratified points of the
+//!   receiver of the exact point-to-triangle factor (Lambert's contour
+//!   integral, clipped to the point's hemisphere: bounded where the kernel
+//!   is singular, as at a shared edge), each times its visibility by one
+//!   BVH ray to a stratified point of the source.
+//! - **BF refinement:** a link whose estimated transport F_pq B_q A_p
+//!   exceeds `--link-error` × the injected power is replaced by links
+//!   from the larger node's four children (the other node kept), down to
+//!   the finest level. Refinement runs three times: on the emitted and
+//!   direct light, then on each solution.
+//! - **Solve:** gather over every link (H_p = Σ F_pq B_q at p's level),
+//!   then push-pull: a node's gathered H is pushed down and added to its
+//!   descendants', leaves set B = E + ρ (D + H), and parents pull the
+//!   area-weighted mean of their children's B. Iterated until the power
+//!   leaving the surfaces, Σ |ΔB| A / Σ B A, changes by at most
+//!   --max-unshot in a sweep.
+//! - **Books.** The escaped power is what the links do not carry:
+//!   Σ B A over the leaves' sides less the power the links deliver. In a
+//!   closed scene it is the error of the form factors' sums.
+
+use super::mesh::{self, Leaf, Mesh};
+use super::solve::Solution;
+use crate::scene::World;
+use crate::trace::{Bvh, Ray, geometric_normal, surface_origin, triangle_area};
+use glam::{DVec3, Vec3};
+use rayon::prelude::*;
+
+/// Point pairs (and visibility rays) per link.
+pub const RAYS: usize = 4;
+/// Points (and rays) for a link between near nodes.
+pub const NEAR_RAYS: usize = 16;
+/// Points (and rays) for an unsure link between two nodes of the finest
+/// level, which refinement cannot make surer.
+pub const FINE_RAYS: usize = 64;
+/// Most input triangles: the root links grow as their square.
+pub const MAX_ROOTS: usize = 6000;
+/// An unsure link (near, partly visible, or seeing nothing of a source it
+/// faces) is refined until its upper estimate carries this share of
+/// --link-error: light gathered at a node is pushed to all its
+/// descendants, so a link whose rays disagree would carry light into the
+/// parts that cannot see, and one whose rays all missed would drop the
+/// light of the parts that can.
+const PARTIAL: f64 = 0.1;
+/// Refinement passes: on the direct light, then on each solution.
+const ROUNDS: usize = 3;
+
+fn sum(v: Vec3) -> f64 {
+    (v.x + v.y + v.z) as f64
+}
+
+/// A node: a triangle of some input triangle's subdivision.
+struct Node {
+    leaf: Leaf,
+    normal: Vec3,
+    area: f32,
+    albedo: Vec3,
+    emission: Vec3,
+    /// Longest edge.
+    edge: f32,
+    /// First of four children (0: none; the roots come first, so no child
+    /// has index 0).
+    child: u32,
+}
+
+/// Receiver side `to` gathers F × B of source side `from` (side index:
+/// 2 × node + 0 front, + 1 back).
+#[derive(Clone, Copy)]
+struct Link {
+    to: u32,
+    from: u32,
+    f: f32,
+    /// The factor's upper estimate where `f` is unsure (the pair is near,
+    /// its rays disagree, or none saw the source although the two face
+    /// each other); 0 where `f` is sure.
+    unsure: f32,
+    /// Some of its rays were blocked, or none saw the source.
+    shadowed: bool,
+}
+
+/// The hierarchical solver's knobs.
+#[derive(Clone, Copy, Debug)]
+pub struct Refine {
+    /// Refine a link carrying more than this share of the injected power.
+    pub link_error: f64,
+    /// No node is split once its longest edge is at most this.
+    pub min_edge: f32,
+    /// Stop iterating when the power leaving the surfaces changes by at
+    /// most this share (L1 over the leaves) in a sweep.
+    pub tolerance: f64,
+    /// Most gather sweeps per refinement round.
+    pub iterations: usize,
+    /// False only in tests: leaves take their own gathered light alone (the
+    /// push-pull left out).
+    pub push_pull: bool,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum HierarchyError {
+    #[error(
+        "hierarchical radiosity links every pair of the scene's triangles first (no clustering yet); {0} triangles is more than its {MAX_ROOTS} (use --solver stochastic)"
+    )]
+    TooManyRoots(usize),
+}
+
+struct Hierarchy<'a> {
+    world: &'a World,
+    bvh: &'a Bvh,
+    nodes: Vec<Node>,
+    /// Per side: direct incident radiance, gathered H (this level), the
+    /// total pushed to it, and B.
+    direct: Vec<Vec3>,
+    gathered: Vec<Vec3>,
+    pushed: Vec<Vec3>,
+    b: Vec<Vec3>,
+    roots: usize,
+}
+
+impl<'a> Hierarchy<'a> {
+    fn new(world: &'a World, bvh: &'a Bvh) -> Self {
+        let leaves: Vec<Leaf> = (0..world.triangles.len())
+            .filter(|&t| triangle_area(&world.triangles[t]) > 0.0)
+            .map(|t| Leaf {
+                tri: t as u32,
+                level: 0,
+                p: world.triangles[t],
+                b: [glam::Vec2::ZERO, glam::Vec2::X, glam::Vec2::Y],
+            })
+            .collect();
+        let roots = leaves.len();
+        let mut h = Self {
+            world,
+            bvh,
+            nodes: Vec::new(),
+            direct: Vec::new(),
+            gathered: Vec::new(),
+            pushed: Vec::new(),
+            b: Vec::new(),
+            roots,
+        };
+        h.add(leaves);
+        h
+    }
+
+    /// Appends nodes, their direct light and their first B (E + ρ D).
+    fn add(&mut self, leaves: Vec<Leaf>) {
+        let direct = super::solve::direct_leaves(self.world, self.bvh, &leaves);
+        for (k, l) in leaves.into_iter().enumerate() {
+            let (albedo, emission) = mesh::means(self.world, &l);
+            let edge = (0..3)
+                .map(|i| l.p[i].distance(l.p[(i + 1) % 3]))
+                .fold(0.0f32, f32::max);
+            self.nodes.push(Node {
+                normal: geometric_normal(&l.p),
+                area: l.area(),
+                albedo,
+                emission,
+                edge,
+                child: 0,
+                leaf: l,
+            });
+            for side in 0..2 {
+                let d = direct[2 * k + side];
+                let e = if side == 0 { emission } else { Vec3::ZERO };
+                self.direct.push(d);
+                self.gathered.push(Vec3::ZERO);
+                self.pushed.push(Vec3::ZERO);
+                self.b.push(e + albedo * d);
+            }
+        }
+    }
+
+    /// Splits `node` into four children (their B starts from the light
+    /// pushed to the parent).
+    fn split(&mut self, node: u32) {
+        let n = node as usize;
+        if self.nodes[n].child != 0 {
+            return;
+        }
+        let first = self.nodes.len() as u32;
+        self.nodes[n].child = first;
+        let children = self.nodes[n].leaf.split().to_vec();
+        self.add(children);
+        for c in 0..4 {
+            let ci = first as usize + c;
+            for side in 0..2 {
+                let h = self.pushed[2 * n + side] + self.gathered[2 * n + side];
+                let s = 2 * ci + side;
+                self.pushed[s] = h;
+                let nd = &self.nodes[ci];
+                let e = if side == 0 { nd.emission } else { Vec3::ZERO };
+                self.b[s] = e + nd.albedo * (self.direct[s] + h);
+            }
+        }
+    }
+
+    fn side_normal(&self, s: u32) -> Vec3 {
+        let n = self.nodes[(s / 2) as usize].normal;
+        if s.is_multiple_of(2) { n } else { -n }
+    }
+
+    /// F from receiver side `p` to source side `q`: Lambert's factor from
+    /// `RAYS` stratified points of p, each times one visibility ray; and
+    /// where that is unsure, an upper estimate (`Link::unsure`). `None`:
+    /// the two cannot exchange light (one lies behind the other).
+    fn factor(&self, p: u32, q: u32, fine: bool) -> Option<(f32, f32, bool)> {
+        let (np, nq) = (&self.nodes[(p / 2) as usize], &self.nodes[(q / 2) as usize]);
+        if p / 2 == q / 2 || np.leaf.tri == nq.leaf.tri {
+            return None;
+        }
+        let (sp, sq) = (self.side_normal(p), self.side_normal(q));
+        let cp = (np.leaf.p[0] + np.leaf.p[1] + np.leaf.p[2]) / 3.0;
+        let cq = (nq.leaf.p[0] + nq.leaf.p[1] + nq.leaf.p[2]) / 3.0;
+        // Facing: some corner of each in front of the other's plane.
+        let eps = 1e-6 * (np.edge + nq.edge);
+        if nq.leaf.p.iter().all(|v| (*v - cp).dot(sp) <= eps)
+            || np.leaf.p.iter().all(|v| (*v - cq).dot(sq) <= eps)
+        {
+            return None;
+        }
+        let (tp, tq) = (
+            &self.world.triangles[np.leaf.tri as usize],
+            &self.world.triangles[nq.leaf.tri as usize],
+        );
+        // Near pairs (as at a shared edge, where the point factor peaks at
+        // the edge) take NEAR_RAYS points, so the quadrature does not miss
+        // the peak.
+        let near = cp.distance(cq) < 2.0 * (np.edge + nq.edge);
+        let rays = if fine {
+            FINE_RAYS
+        } else if near {
+            NEAR_RAYS
+        } else {
+            RAYS
+        };
+        // The unoccluded factor is each point's own (Lambert); visibility is
+        // the share of the pairs' kernel cos cos / r² whose rays arrive,
+        // pooled over the pairs, so a source seen through a gap near the
+        // receiver is not judged by the share of its area in the gap.
+        let mut open_sum = 0.0f64;
+        let (mut seen_w, mut all_w) = (0.0f64, 0.0f64);
+        let (mut seen, mut blocked) = (false, false);
+        for k in 0..rays {
+            let (xp, _) = np.leaf.point(k, rays);
+            if (xp - nq.leaf.p[0]).dot(sq) <= 0.0 {
+                continue; // behind the source
+            }
+            let open = super::form_factor::lambert(xp, sp, &nq.leaf.p);
+            if open <= 0.0 {
+                continue;
+            }
+            open_sum += open;
+            // The source's points in another order, so pairs do not align.
+            let (xq, _) = nq.leaf.point((k * 7 + 1) % rays, rays);
+            let d = xq - xp;
+            let r2 = d.length_squared();
+            let w = (d.dot(sp) * -d.dot(sq)).max(0.0) as f64 / (r2 as f64 * r2 as f64).max(1e-30);
+            if w <= 0.0 {
+                continue;
+            }
+            all_w += w;
+            let o = surface_origin(tp, xp, sp);
+            let t = surface_origin(tq, xq, sq);
+            if self.bvh.occluded(&Ray::new(o, t - o), 1.0) {
+                blocked = true;
+            } else {
+                seen = true;
+                seen_w += w;
+            }
+        }
+        let open_mean = open_sum / rays as f64;
+        let f = if all_w > 0.0 {
+            open_mean * seen_w / all_w
+        } else {
+            0.0
+        };
+        let f = f as f32;
+        let shadowed = blocked || !seen;
+        if !(near || shadowed) {
+            return Some((f, 0.0, false));
+        }
+        // Unsure: the points' unoccluded mean, or where no point saw any of
+        // the source, the disc bound A_q / (π r² + A_q) at the centroids.
+        let disc = nq.area / (std::f32::consts::PI * cp.distance_squared(cq) + nq.area);
+        Some((f, (open_mean as f32).max(disc), shadowed))
+    }
+
+    fn splittable(&self, s: u32, min_edge: f32) -> bool {
+        let n = &self.nodes[(s / 2) as usize];
+        n.edge > min_edge && n.leaf.level < mesh::MAX_LEVEL + 3
+    }
+
+    /// The receiver sides of links: every root side against every other.
+    fn root_links(&self) -> Vec<Link> {
+        let sides = 2 * self.roots as u32;
+        (0..sides)
+            .into_par_iter()
+            .flat_map_iter(|p| {
+                (0..sides).filter_map(move |q| {
+                    let (f, unsure, shadowed) = self.factor(p, q, false)?;
+                    Some(Link {
+                        to: p,
+                        from: q,
+                        f,
+                        unsure,
+                        shadowed,
+                    })
+                })
+            })
+            .collect()
+    }
+
+    /// Refines `links` until none carries more than `limit` (W/π) or its
+    /// nodes are the finest.
+    fn refine(&mut self, links: Vec<Link>, limit: f64, min_edge: f32) -> Vec<Link> {
+        let mut done = Vec::with_capacity(links.len());
+        let mut pending = links;
+        while !pending.is_empty() {
+            // 0: keep; 1: split the receiver; 2: split the source; 3: both
+            // are the finest and the factor unsure: estimate it with
+            // FINE_RAYS pairs instead.
+            let choice: Vec<u8> = pending
+                .par_iter()
+                .map(|l| {
+                    let power =
+                        sum(self.b[l.from as usize]) * self.nodes[(l.to / 2) as usize].area as f64;
+                    if l.f as f64 * power <= limit && l.unsure as f64 * power <= limit * PARTIAL {
+                        return 0;
+                    }
+                    let (a_to, a_from) = (
+                        self.nodes[(l.to / 2) as usize].area,
+                        self.nodes[(l.from / 2) as usize].area,
+                    );
+                    let (st, sf) = (
+                        self.splittable(l.to, min_edge),
+                        self.splittable(l.from, min_edge),
+                    );
+                    match (st, sf) {
+                        (true, true) if a_to >= a_from => 1,
+                        (true, true) | (false, true) => 2,
+                        (true, false) => 1,
+                        (false, false) if l.shadowed => 3,
+                        (false, false) => 0,
+                    }
+                })
+                .collect();
+            for (l, &c) in pending.iter().zip(&choice) {
+                match c {
+                    1 => self.split(l.to / 2),
+                    2 => self.split(l.from / 2),
+                    _ => {}
+                }
+            }
+            let this = &*self;
+            let next: Vec<Link> = pending
+                .par_iter()
+                .zip(&choice)
+                .filter(|(_, c)| **c == 1 || **c == 2)
+                .flat_map_iter(|(l, &c)| {
+                    let node = if c == 1 { l.to / 2 } else { l.from / 2 };
+                    let side = if c == 1 { l.to % 2 } else { l.from % 2 };
+                    let first = this.nodes[node as usize].child;
+                    (0..4).filter_map(move |k| {
+                        let s = 2 * (first + k) + side;
+                        let (to, from) = if c == 1 { (s, l.from) } else { (l.to, s) };
+                        let (f, unsure, shadowed) = this.factor(to, from, false)?;
+                        Some(Link {
+                            to,
+                            from,
+                            f,
+                            unsure,
+                            shadowed,
+                        })
+                    })
+                })
+                .collect();
+            let fine: Vec<Link> = pending
+                .par_iter()
+                .zip(&choice)
+                .filter(|(_, c)| **c == 3)
+                .filter_map(|(l, _)| {
+                    let (f, _, _) = this.factor(l.to, l.from, true)?;
+                    (f > 0.0).then_some(Link {
+                        f,
+                        unsure: 0.0,
+                        shadowed: false,
+                        ..*l
+                    })
+                })
+                .collect();
+            done.extend(fine);
+            done.extend(
+                pending
+                    .iter()
+                    .zip(&choice)
+                    .filter(|(l, c)| **c == 0 && l.f > 0.0)
+                    .map(|(l, _)| *l),
+            );
+            pending = next;
+        }
+        done
+    }
+
+    /// Gathers over `links` (sorted by receiver) and push-pulls until no
+    /// leaf changes by more than `tolerance` of the brightest. Returns the
+    /// sweeps taken and the power the links delivered in the last.
+    fn solve(
+        &mut self,
+        links: &[Link],
+        refine: &Refine,
+        progress: &mut dyn FnMut(f64),
+    ) -> (usize, f64) {
+        let starts: Vec<usize> = {
+            let mut s = vec![0usize; self.b.len() + 1];
+            for l in links {
+                s[l.to as usize + 1] += 1;
+            }
+            for i in 0..self.b.len() {
+                s[i + 1] += s[i];
+            }
+            s
+        };
+        let mut sweeps = 0;
+        let mut delivered = 0.0;
+        while sweeps < refine.iterations {
+            let b = &self.b;
+            self.gathered = (0..b.len())
+                .into_par_iter()
+                .map(|s| {
+                    links[starts[s]..starts[s + 1]]
+                        .iter()
+                        .fold(Vec3::ZERO, |acc, l| acc + b[l.from as usize] * l.f)
+                })
+                .collect();
+            delivered = (0..self.b.len())
+                .map(|s| sum(self.gathered[s]) * self.nodes[s / 2].area as f64)
+                .sum();
+            let before = self.b.clone();
+            for root in 0..self.roots as u32 {
+                for side in 0..2 {
+                    self.push_pull(2 * root + side, Vec3::ZERO, refine.push_pull);
+                }
+            }
+            // The L1 change of the leaving power, relative to it.
+            let (mut moved, mut level) = (0.0f64, 0.0f64);
+            for (s, (x, y)) in self.b.iter().zip(&before).enumerate() {
+                let a = self.nodes[s / 2].area as f64;
+                moved += sum((*x - *y).abs()) * a;
+                level += sum(*x) * a;
+            }
+            let change = moved / level.max(1e-30);
+            sweeps += 1;
+            progress(change);
+            if change <= refine.tolerance {
+                break;
+            }
+        }
+        (sweeps, delivered)
+    }
+
+    /// Pushes `down` and this side's gathered light to its leaves, sets
+    /// their B, and pulls the area-weighted mean back up; returns B.
+    fn push_pull(&mut self, s: u32, down: Vec3, push: bool) -> Vec3 {
+        let si = s as usize;
+        let down = if push { down } else { Vec3::ZERO };
+        let h = down + self.gathered[si];
+        self.pushed[si] = down;
+        let node = &self.nodes[si / 2];
+        let b = if node.child == 0 {
+            let e = if s.is_multiple_of(2) {
+                node.emission
+            } else {
+                Vec3::ZERO
+            };
+            e + node.albedo * (self.direct[si] + h)
+        } else {
+            let (first, area) = (node.child, node.area);
+            let mut acc = Vec3::ZERO;
+            let mut total = 0.0f32;
+            for k in 0..4 {
+                let c = 2 * (first + k) + s % 2;
+                let a = self.nodes[(first + k) as usize].area;
+                acc += self.push_pull(c, h, push) * a;
+                total += a;
+            }
+            acc / total.max(area * 1e-6)
+        };
+        self.b[si] = b;
+        b
+    }
+
+    fn leaves(&self) -> Vec<u32> {
+        (0..self.nodes.len() as u32)
+            .filter(|&n| self.nodes[n as usize].child == 0)
+            .collect()
+    }
+}
+
+/// The hierarchical solve: refine, solve, refine on the solution, solve,
+/// three times; the hierarchy's leaves become the mesh.
+pub fn solve(
+    world: &World,
+    bvh: &Bvh,
+    refine: Refine,
+    progress: &mut dyn FnMut(f64),
+) -> Result<(Mesh, Solution), super::RadiosityError> {
+    let mut h = Hierarchy::new(world, bvh);
+    if h.roots > MAX_ROOTS {
+        return Err(HierarchyError::TooManyRoots(h.roots).into());
+    }
+    if h.roots == 0 {
+        return Err(mesh::MeshError::Empty.into());
+    }
+    let injected: f64 = (0..h.roots)
+        .flat_map(|n| (0..2).map(move |s| (n, s)))
+        .map(|(n, s)| {
+            let node = &h.nodes[n];
+            let e = if s == 0 { node.emission } else { Vec3::ZERO };
+            (sum(e) + sum(h.direct[2 * n + s])) * node.area as f64
+        })
+        .sum();
+    let limit = refine.link_error * injected;
+    let mut links = h.root_links();
+    let mut sweeps = 0;
+    let mut delivered = 0.0;
+    for _ in 0..ROUNDS {
+        links = h.refine(links, limit, refine.min_edge);
+        links.sort_unstable_by_key(|l| l.to);
+        let (s, d) = h.solve(&links, &refine, progress);
+        sweeps += s;
+        delivered = d;
+    }
+    let leaf_nodes = h.leaves();
+    if 2 * leaf_nodes.len() > mesh::MAX_ELEMENTS {
+        return Err(mesh::MeshError::TooMany(2 * leaf_nodes.len()).into());
+    }
+    let mesh = Mesh::from_leaves(
+        world,
+        leaf_nodes
+            .iter()
+            .map(|&n| h.nodes[n as usize].leaf)
+            .collect(),
+    )?;
+    let mut sol = Solution {
+        steps: sweeps,
+        injected,
+        links: links.len(),
+        ..Default::default()
+    };
+    let (mut absorbed, mut out) = (DVec3::ZERO, 0.0f64);
+    for &n in &leaf_nodes {
+        let node = &h.nodes[n as usize];
+        for side in 0..2 {
+            let s = 2 * n as usize + side;
+            let incident = h.direct[s] + h.pushed[s] + h.gathered[s];
+            sol.radiosity.push(h.b[s]);
+            sol.incident.push(incident);
+            let a = node.area as f64;
+            absorbed += ((Vec3::ONE - node.albedo) * incident).as_dvec3() * a;
+            out += sum(h.b[s]) * a;
+        }
+    }
+    sol.absorbed = absorbed.element_sum();
+    sol.escaped = out - delivered;
+    sol.left = sol.injected - sol.absorbed - sol.escaped;
+    Ok((mesh, sol))
+}
