@@ -503,7 +503,8 @@ pub struct SolveArgs {
     #[arg(long, default_value_t = crate::radiosity::Options::default().iterations)]
     pub iterations: usize,
     /// Particles of --solver stochastic (the standard error falls as
-    /// 1/√particles; about 1 s per million on 2 cores in a room).
+    /// 1/√particles; 0.5 to 1 s per million on 2 cores: the Cornell box,
+    /// hall_coarse).
     #[arg(long, default_value_t = crate::radiosity::Options::default().particles)]
     pub particles: u64,
     /// Seed of --solver stochastic's walks.

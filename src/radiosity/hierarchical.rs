@@ -41,8 +41,9 @@ use rayon::prelude::*;
 
 /// Point pairs (and visibility rays) per link.
 pub const RAYS: usize = 4;
-/// Points (and rays) for a link between near nodes.
-pub const NEAR_RAYS: usize = 16;
+/// Points (and rays) for a link between nodes closer than the sum of their
+/// longest edges (half as many up to twice that).
+pub const NEAR_RAYS: usize = 32;
 /// Points (and rays) for an unsure link between two nodes of the finest
 /// level, which refinement cannot make surer.
 pub const FINE_RAYS: usize = 64;
@@ -238,11 +239,14 @@ impl<'a> Hierarchy<'a> {
         // Near pairs (as at a shared edge, where the point factor peaks at
         // the edge) take NEAR_RAYS points, so the quadrature does not miss
         // the peak.
-        let near = cp.distance(cq) < 2.0 * (np.edge + nq.edge);
+        let gap = cp.distance(cq) / (np.edge + nq.edge);
+        let near = gap < 2.0;
         let rays = if fine {
             FINE_RAYS
-        } else if near {
+        } else if gap < 1.0 {
             NEAR_RAYS
+        } else if near {
+            NEAR_RAYS / 2
         } else {
             RAYS
         };
