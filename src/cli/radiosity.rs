@@ -76,9 +76,19 @@ pub fn solve_with_bar(
 pub fn summary(s: &Solved, seconds: f64) -> String {
     let p: Vec<String> = s.passes.iter().map(|n| n.to_string()).collect();
     let sol = &s.solution;
+    // What `left` is: unshot power (shooting), walks whose hit found no
+    // element (stochastic), or what the books do not balance by before
+    // the last sweep (hierarchical).
+    let left = if sol.links > 0 {
+        "unconverged"
+    } else if !sol.std_error.is_empty() {
+        "lost"
+    } else {
+        "unshot"
+    };
     let books = if sol.injected > 0.0 {
         format!(
-            ", absorbed {:.4} + escaped {:.4} + unshot {:.4} of the injected power",
+            ", absorbed {:.4} + escaped {:.4} + {left} {:.4} of the injected power",
             sol.absorbed / sol.injected,
             sol.escaped / sol.injected,
             sol.left / sol.injected
