@@ -174,10 +174,16 @@ impl Distribution {
     /// The item whose CDF interval holds `u` in [0, 1), and its probability.
     /// `None` when every weight is zero.
     pub fn sample(&self, u: f32) -> Option<(usize, f64)> {
+        self.sample_f64(u as f64)
+    }
+
+    /// [`Distribution::sample`] at f64 resolution, for distributions over
+    /// so many items that 2⁻²⁴ steps of `u` would round their probabilities.
+    pub fn sample_f64(&self, u: f64) -> Option<(usize, f64)> {
         if self.total <= 0.0 {
             return None;
         }
-        let target = (u as f64).clamp(0.0, 1.0) * self.total;
+        let target = u.clamp(0.0, 1.0) * self.total;
         let mut i = self.cdf.partition_point(|&c| c <= target);
         if i >= self.cdf.len() {
             i = self.cdf.len() - 1;

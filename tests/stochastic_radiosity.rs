@@ -35,8 +35,8 @@ fn solve(world: &bounce::scene::World, mesh: &Mesh, w: Walk) -> radiosity::Solut
 ///   near 1 (16 batches: a t-distribution with 15 degrees of freedom, RMS
 ///   1.07), and about 94 % lie within 2.
 ///
-/// Measured (1 M particles, 1 536 inner elements): mean 3.4·10⁻⁵, RMS z
-/// 1.10, 93.0 % within 2, worst element 6.4 %. Mutations, each run: no
+/// Measured (1 M particles, 1 536 inner elements): mean 1.7·10⁻⁴, RMS z
+/// 1.06, 94.4 % within 2, worst element 7.7 %. Mutations, each run: no
 /// reflection (B = E + ρE = 0.8: mean off by 0.36, RMS z 42); the
 /// standard error of one batch instead of the mean's (RMS z 0.285, 100 %
 /// within 2); the scores divided by the area twice (mean off by 38).
@@ -82,7 +82,7 @@ fn furnace_by_random_walk_is_unbiased_with_honest_error_bars() {
 /// its element), and the estimate agrees with the books: Σ (1 − ρ) H A +
 /// escaped = injected within 0.3 % (the noise of 1 M particles). The
 /// escaped share matches progressive shooting's on the same mesh (0.306)
-/// within 1 %. Measured: books 4·10⁻⁹, estimate 8·10⁻⁴, escaped 0.3066.
+/// within 1 %. Measured: books 4·10⁻⁹, estimate 1.6·10⁻⁴, escaped 0.3062.
 /// Mutations, each run: escaped booked as 0 (books off by 0.31); the
 /// scores divided by the area twice (estimate off by 120); no reflection
 /// (estimate off by 0.43).
@@ -118,8 +118,8 @@ fn random_walk_conserves_power() {
 /// through `radiosity::solve` as `bounce radiosity --solver stochastic`
 /// runs it: relMSE below 0.02 and the energy within 2 %. The walk without
 /// reflection is run beside it and must fail both, so the test shows its
-/// own power. Measured at 2 400 elements, 2 M particles: relMSE 0.0157,
-/// energy 0.997; without reflection relMSE 0.169, energy 0.789. Mutation:
+/// own power. Measured at 2 400 elements, 2 M particles: relMSE 0.0156,
+/// energy 0.997; without reflection relMSE 0.168, energy 0.790. Mutation:
 /// the scores divided by the area twice (relMSE 3·10⁵).
 #[test]
 fn random_walk_matches_the_path_tracer_on_the_cornell_box() {

@@ -490,16 +490,20 @@ pub struct SolveArgs {
     /// shoot: progressive refinement (a hemicube per shot; O(n²) to
     /// converge); jacobi: gathering with every row held (n² memory, at most
     /// 20 000 elements, a cross-check); hierarchical: links between quadtree
-    /// nodes refined by --link-error (O(n) links, 4 rays each; at most 6000
+    /// nodes refined by --link-error (4 to 64 rays per link; at most 6000
     /// triangles, no clustering); stochastic: random walks through the
-    /// BVH, no form factors (O(--particles) rays, O(n) memory, noisy).
+    /// BVH, no form factors (--particles × path length rays, O(n) memory,
+    /// noisy).
     #[arg(long, value_enum, default_value = "shoot")]
     pub solver: crate::radiosity::Solver,
     /// Stop when this share of the injected power is left unshot (jacobi:
-    /// when no element changes by more than this share of the brightest).
+    /// when no element changes by more than this share of the brightest;
+    /// hierarchical: when the leaving power changes by at most this share
+    /// in a sweep).
     #[arg(long, default_value_t = crate::radiosity::Options::default().max_unshot)]
     pub max_unshot: f64,
-    /// Most shots (jacobi: sweeps).
+    /// Most shots (jacobi: sweeps; hierarchical: sweeps per refinement
+    /// round).
     #[arg(long, default_value_t = crate::radiosity::Options::default().iterations)]
     pub iterations: usize,
     /// Particles of --solver stochastic (the standard error falls as

@@ -56,9 +56,15 @@ pub fn solve_with_bar(
     let pb = progress_bar(steps, &format!("radiosity {}", scene.name), "");
     let floor = options.max_unshot.max(1e-9).ln();
     let mut report = |p: Progress| {
+        // The hierarchy's element count is known only once it is built.
+        let elements = if p.elements > 0 {
+            format!(" · {} elements", p.elements)
+        } else {
+            String::new()
+        };
         pb.set_message(format!(
-            "radiosity {} pass {} · {} elements · {} {:.2e}",
-            scene.name, p.pass, p.elements, what, p.residual
+            "radiosity {} pass {}{elements} · {} {:.2e}",
+            scene.name, p.pass, what, p.residual
         ));
         if let Some(done) = p.done {
             pb.set_position((done.clamp(0.0, 1.0) * steps as f64) as u64);
@@ -125,7 +131,8 @@ pub fn summary(s: &Solved, seconds: f64) -> String {
 
 /// A stochastic solution's relative standard error of B: the area-weighted
 /// RMS over the elements with light, relative to their mean B, and the
-/// largest relative error of an element with at least 1 % of the mean.
+/// largest relative error of an element with at least 1 % of the mean
+/// (σ and B summed over the channels).
 pub fn noise(s: &Solved) -> Option<(f64, f64)> {
     let sol = &s.solution;
     if sol.std_error.is_empty() {
@@ -137,7 +144,7 @@ pub fn noise(s: &Solved) -> Option<(f64, f64)> {
         let b = sum(sol.radiosity[j]);
         if b > 0.0 {
             let a = e.area as f64;
-            var += sum(sol.std_error[j] * sol.std_error[j]) * a;
+            var += sum(sol.std_error[j]).powi(2) * a;
             level += b * a;
             area += a;
         }

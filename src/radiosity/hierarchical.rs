@@ -28,9 +28,14 @@
 //!   area-weighted mean of their children's B. Iterated until the power
 //!   leaving the surfaces, Σ |ΔB| A / Σ B A, changes by at most
 //!   --max-unshot in a sweep.
-//! - **Books.** The escaped power is what the links do not carry:
-//!   Σ B A over the leaves' sides less the power the links deliver. In a
-//!   closed scene it is the error of the form factors' sums.
+//! - **Books.** The escaped power is what the links do not carry: Σ B A
+//!   over the leaves' sides before the last sweep, less the power the
+//!   links delivered from it. In a closed scene it is the error of the
+//!   form factors' sums. Injected = absorbed + escaped up to the last
+//!   sweep's change in that power.
+//! - **Bounds.** The finest level's uniform mesh must be within
+//!   `mesh::MAX_ELEMENTS`, nodes stop at `mesh::MAX_LEVEL`, and the links at
+//!   `MAX_LINKS`; past either, one error, before memory runs out.
 
 use super::mesh::{self, Leaf, Mesh};
 use super::solve::Solution;
@@ -49,6 +54,8 @@ pub const NEAR_RAYS: usize = 32;
 pub const FINE_RAYS: usize = 64;
 /// Most input triangles: the root links grow as their square.
 pub const MAX_ROOTS: usize = 6000;
+/// Most links (20 bytes each: 2 GB).
+pub const MAX_LINKS: usize = 100_000_000;
 /// An unsure link (near, partly visible, or seeing nothing of a source it
 /// faces) is refined until its upper estimate carries this share of
 /// --link-error: light gathered at a node is pushed to all its
@@ -100,7 +107,8 @@ pub struct Refine {
     /// No node is split once its longest edge is at most this.
     pub min_edge: f32,
     /// Stop iterating when the power leaving the surfaces changes by at
-    /// most this share (L1 over the leaves) in a sweep.
+    /// most this share of itself in a sweep (area-weighted L1 over every
+    /// node's sides).
     pub tolerance: f64,
     /// Most gather sweeps per refinement round.
     pub iterations: usize,
@@ -115,6 +123,10 @@ pub enum HierarchyError {
         "hierarchical radiosity links every pair of the scene's triangles first (no clustering yet); {0} triangles is more than its {MAX_ROOTS} (use --solver stochastic)"
     )]
     TooManyRoots(usize),
+    #[error(
+        "hierarchical refinement would need more than {MAX_LINKS} links; use a larger --link-error or fewer --elements"
+    )]
+    TooManyLinks,
 }
 
 struct Hierarchy<'a> {
@@ -304,7 +316,7 @@ impl<'a> Hierarchy<'a> {
 
     fn splittable(&self, s: u32, min_edge: f32) -> bool {
         let n = &self.nodes[(s / 2) as usize];
-        n.edge > min_edge && n.leaf.level < mesh::MAX_LEVEL + 3
+        n.edge > min_edge && n.leaf.level < mesh::MAX_LEVEL
     }
 
     /// The receiver sides of links: every root side against every other.
@@ -329,10 +341,18 @@ impl<'a> Hierarchy<'a> {
 
     /// Refines `links` until none carries more than `limit` (W/π) or its
     /// nodes are the finest.
-    fn refine(&mut self, links: Vec<Link>, limit: f64, min_edge: f32) -> Vec<Link> {
+    fn refine(
+        &mut self,
+        links: Vec<Link>,
+        limit: f64,
+        min_edge: f32,
+    ) -> Result<Vec<Link>, HierarchyError> {
         let mut done = Vec::with_capacity(links.len());
         let mut pending = links;
         while !pending.is_empty() {
+            if done.len() + 4 * pending.len() > MAX_LINKS {
+                return Err(HierarchyError::TooManyLinks);
+            }
             // 0: keep; 1: split the receiver; 2: split the source; 3: both
             // are the finest and the factor unsure: estimate it with
             // FINE_RAYS pairs instead.
@@ -415,18 +435,20 @@ impl<'a> Hierarchy<'a> {
             );
             pending = next;
         }
-        done
+        Ok(done)
     }
 
-    /// Gathers over `links` (sorted by receiver) and push-pulls until no
-    /// leaf changes by more than `tolerance` of the brightest. Returns the
-    /// sweeps taken and the power the links delivered in the last.
+    /// Gathers over `links` (sorted by receiver) and push-pulls until the
+    /// power leaving the surfaces changes by at most `tolerance` of itself
+    /// in a sweep (area-weighted L1 over every node's sides). Returns the
+    /// sweeps taken, and for the last sweep the power the links delivered
+    /// and the power leaving the leaves they delivered it from.
     fn solve(
         &mut self,
         links: &[Link],
         refine: &Refine,
         progress: &mut dyn FnMut(f64),
-    ) -> (usize, f64) {
+    ) -> (usize, f64, f64) {
         let starts: Vec<usize> = {
             let mut s = vec![0usize; self.b.len() + 1];
             for l in links {
@@ -438,7 +460,7 @@ impl<'a> Hierarchy<'a> {
             s
         };
         let mut sweeps = 0;
-        let mut delivered = 0.0;
+        let (mut delivered, mut left_from) = (0.0, 0.0);
         while sweeps < refine.iterations {
             let b = &self.b;
             self.gathered = (0..b.len())
@@ -453,6 +475,10 @@ impl<'a> Hierarchy<'a> {
                 .map(|s| sum(self.gathered[s]) * self.nodes[s / 2].area as f64)
                 .sum();
             let before = self.b.clone();
+            left_from = (0..self.b.len())
+                .filter(|&s| self.nodes[s / 2].child == 0)
+                .map(|s| sum(before[s]) * self.nodes[s / 2].area as f64)
+                .sum();
             for root in 0..self.roots as u32 {
                 for side in 0..2 {
                     self.push_pull(2 * root + side, Vec3::ZERO, refine.push_pull);
@@ -472,7 +498,7 @@ impl<'a> Hierarchy<'a> {
                 break;
             }
         }
-        (sweeps, delivered)
+        (sweeps, delivered, left_from)
     }
 
     /// Pushes `down` and this side's gathered light to its leaves, sets
@@ -521,14 +547,21 @@ pub fn solve(
     refine: Refine,
     progress: &mut dyn FnMut(f64),
 ) -> Result<(Mesh, Solution), super::RadiosityError> {
-    let mut h = Hierarchy::new(world, bvh);
-    if h.roots > MAX_ROOTS {
-        return Err(HierarchyError::TooManyRoots(h.roots).into());
+    let roots = (0..world.triangles.len())
+        .filter(|&t| triangle_area(&world.triangles[t]) > 0.0)
+        .count();
+    if roots > MAX_ROOTS {
+        return Err(HierarchyError::TooManyRoots(roots).into());
     }
-    if h.roots == 0 {
+    if roots == 0 {
         return Err(mesh::MeshError::Empty.into());
     }
-    let injected: f64 = (0..h.roots)
+    let finest = mesh::count_at(world, refine.min_edge);
+    if finest > mesh::MAX_ELEMENTS {
+        return Err(mesh::MeshError::TooMany(finest).into());
+    }
+    let mut h = Hierarchy::new(world, bvh);
+    let injected_roots: f64 = (0..h.roots)
         .flat_map(|n| (0..2).map(move |s| (n, s)))
         .map(|(n, s)| {
             let node = &h.nodes[n];
@@ -536,16 +569,17 @@ pub fn solve(
             (sum(e) + sum(h.direct[2 * n + s])) * node.area as f64
         })
         .sum();
-    let limit = refine.link_error * injected;
+    let limit = refine.link_error * injected_roots;
     let mut links = h.root_links();
     let mut sweeps = 0;
-    let mut delivered = 0.0;
+    let (mut delivered, mut left_from) = (0.0, 0.0);
     for _ in 0..ROUNDS {
-        links = h.refine(links, limit, refine.min_edge);
+        links = h.refine(links, limit, refine.min_edge)?;
         links.sort_unstable_by_key(|l| l.to);
-        let (s, d) = h.solve(&links, &refine, progress);
+        let (s, d, o) = h.solve(&links, &refine, progress);
         sweeps += s;
         delivered = d;
+        left_from = o;
     }
     let leaf_nodes = h.leaves();
     if 2 * leaf_nodes.len() > mesh::MAX_ELEMENTS {
@@ -560,11 +594,10 @@ pub fn solve(
     )?;
     let mut sol = Solution {
         steps: sweeps,
-        injected,
         links: links.len(),
         ..Default::default()
     };
-    let (mut absorbed, mut out) = (DVec3::ZERO, 0.0f64);
+    let mut absorbed = DVec3::ZERO;
     for &n in &leaf_nodes {
         let node = &h.nodes[n as usize];
         for side in 0..2 {
@@ -574,11 +607,15 @@ pub fn solve(
             sol.incident.push(incident);
             let a = node.area as f64;
             absorbed += ((Vec3::ONE - node.albedo) * incident).as_dvec3() * a;
-            out += sum(h.b[s]) * a;
+            let e = if side == 0 { node.emission } else { Vec3::ZERO };
+            sol.injected += (sum(e) + sum(h.direct[s])) * a;
         }
     }
+    // Escaped: what left the leaves before the last sweep and no link
+    // delivered. The books then close up to the last sweep's change in the
+    // leaving power (`left`, reported as unconverged).
     sol.absorbed = absorbed.element_sum();
-    sol.escaped = out - delivered;
+    sol.escaped = left_from - delivered;
     sol.left = sol.injected - sol.absorbed - sol.escaped;
     Ok((mesh, sol))
 }

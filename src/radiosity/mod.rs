@@ -88,7 +88,7 @@ pub enum Solver {
     Jacobi,
     /// Hierarchical radiosity: links between the nodes of each triangle's
     /// quadtree, refined where they carry more than --link-error of the
-    /// power (O(n) links, a few BVH rays each); the mesh is its leaves,
+    /// power (O(n) links, 4 to 64 BVH rays each); the mesh is its leaves,
     /// no finer than --elements' uniform mesh. No clustering: at most
     /// 6000 triangles.
     Hierarchical,

@@ -29,7 +29,7 @@
 //! - **Power books** are kept per walk: what lands and does not go on is
 //!   absorbed, what misses everything escaped. Injected = absorbed +
 //!   escaped + lost holds to rounding; the estimate Σ (1 − ρ) H A +
-//!   escaped matches it within the noise (`tests/radiosity.rs`).
+//!   escaped matches it within the noise (`tests/stochastic_radiosity.rs`).
 
 use super::locate::Locator;
 use super::mesh::Mesh;
@@ -38,6 +38,7 @@ use crate::sampling::{Distribution, cosine_hemisphere, salt, stream, uniform, un
 use crate::scene::World;
 use crate::trace::{Bvh, Ray, geometric_normal, surface_origin};
 use glam::{DVec3, Vec3};
+use rand::RngExt;
 use rayon::prelude::*;
 
 /// Independent batches, for the variance.
@@ -84,7 +85,9 @@ impl Walker<'_> {
         let mut out = Chunk::default();
         for k in first..end {
             let mut rng = stream(self.seed ^ salt::WALK, k);
-            let Some((i, _)) = self.sources.sample(uniform(&mut rng)) else {
+            // f64: on a mesh of millions of sources an f32's 2⁻²⁴ steps
+            // would round each one's probability.
+            let Some((i, _)) = self.sources.sample_f64(rng.random::<f64>()) else {
                 continue;
             };
             let e = &el[i];
@@ -183,10 +186,11 @@ pub fn random_walk(
         let mut tally = vec![DVec3::ZERO; n];
         if total > 0.0 && count > 0 {
             let power = total / count as f64;
-            let ranges: Vec<(u64, u64)> = (0..count.div_ceil(CHUNK))
-                .map(|c| (first + c * CHUNK, first + ((c + 1) * CHUNK).min(count)))
-                .collect();
-            for group in ranges.chunks(GROUP) {
+            let chunks = count.div_ceil(CHUNK);
+            for g in (0..chunks).step_by(GROUP) {
+                let group: Vec<(u64, u64)> = (g..(g + GROUP as u64).min(chunks))
+                    .map(|c| (first + c * CHUNK, first + ((c + 1) * CHUNK).min(count)))
+                    .collect();
                 let done: Vec<Chunk> = group
                     .par_iter()
                     .map(|&(a, e)| walker.chunk(a, e, power))
@@ -203,7 +207,12 @@ pub fn random_walk(
         }
         first += count;
         for j in 0..n {
-            let h = tally[j] / area(j);
+            // A zero-area element (a needle's child) takes no light.
+            let h = if area(j) > 0.0 {
+                tally[j] / area(j)
+            } else {
+                DVec3::ZERO
+            };
             mean[j] += h * share;
             square[j] += h * h;
         }
@@ -234,7 +243,8 @@ pub fn random_walk(
 }
 
 /// The area-weighted relative standard error of B after `done` batches:
-/// √(Σ A σ² · Σ A) / Σ A B over the elements (channels summed), B = S + ρ H.
+/// √(Σ A σ² · Σ A) / Σ A B over the elements, with σ and B summed over
+/// the channels (σ of a grey element is then 3σ, as B is 3B).
 fn noise(
     mesh: &Mesh,
     source: &[Vec3],
@@ -257,7 +267,8 @@ fn noise(
         let rho = e.albedo.as_dvec3();
         let v = ((sq / m - mu * mu).max(DVec3::ZERO) / (m - 1.0)) * rho * rho;
         let a = e.area as f64;
-        var += v.element_sum() * a;
+        let sd = v.x.sqrt() + v.y.sqrt() + v.z.sqrt();
+        var += sd * sd * a;
         level += (source[j].as_dvec3() + rho * mu).element_sum() * a;
         area += a;
     }
