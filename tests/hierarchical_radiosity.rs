@@ -78,15 +78,7 @@ fn hierarchy_matches_the_path_tracer_on_the_cornell_box() {
     let scene = common::scene_from(&generate::cornell_box(false, false));
     let (world, bvh) = common::world_and_bvh(&scene, 0.0);
     let size = 48;
-    let s = bounce::reference::Settings {
-        width: size,
-        height: size,
-        spp: 512,
-        seed: 3,
-        box_filter: false,
-        ..Default::default()
-    };
-    let reference = bounce::reference::render(&world, &bvh, &s, &|| {}).unwrap();
+    let reference = common::reference_centres(&world, &bvh, size, 512, 3);
     let o = Options {
         elements: 2400,
         solver: Solver::Hierarchical,

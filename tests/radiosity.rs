@@ -381,15 +381,7 @@ fn cornell_box_converges_to_the_reference_as_elements_shrink() {
     let scene = common::scene_from(&generate::cornell_box(false, false));
     let (world, bvh) = common::world_and_bvh(&scene, 0.0);
     let size = 48;
-    let s = bounce::reference::Settings {
-        width: size,
-        height: size,
-        spp: 512,
-        seed: 3,
-        box_filter: false,
-        ..Default::default()
-    };
-    let reference = bounce::reference::render(&world, &bvh, &s, &|| {}).unwrap();
+    let reference = common::reference_centres(&world, &bvh, size, 512, 3);
     let camera = world.camera(None);
     let run = |elements: usize, solver: Solver| {
         let o = Options {

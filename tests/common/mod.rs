@@ -94,6 +94,21 @@ fn reference_from(
     bounce::reference::render(&w, &bvh, &s, &|| {}).unwrap()
 }
 
+/// The path tracer at pixel centres from the first camera, `size`², at
+/// `spp`, seeded: what point-sampled images (the radiosity display) are
+/// compared against.
+pub fn reference_centres(world: &World, bvh: &Bvh, size: u32, spp: u32, seed: u64) -> Frame {
+    let s = bounce::reference::Settings {
+        width: size,
+        height: size,
+        spp,
+        seed,
+        box_filter: false,
+        ..Default::default()
+    };
+    bounce::reference::render(world, bvh, &s, &|| {}).unwrap()
+}
+
 /// The largest channel of any pixel of `img`.
 pub fn brightest(img: &Frame) -> f64 {
     img.pixels
