@@ -234,9 +234,9 @@ fn solve_on(
     if jacobi {
         let all: Vec<u32> = (0..mesh.elements.len() as u32).collect();
         let rows = radiosity::FormFactors::rows(&mut ff, &all).unwrap();
-        radiosity::solve::jacobi(mesh, &direct, &rows, stop, &mut |_| {})
+        radiosity::solve::jacobi(mesh, &direct, &rows, stop, &mut |_, _| {})
     } else {
-        radiosity::solve::shoot(mesh, &direct, &mut ff, stop, &mut |_| {}).unwrap()
+        radiosity::solve::shoot(mesh, &direct, &mut ff, stop, &mut |_, _| {}).unwrap()
     }
 }
 
@@ -357,7 +357,7 @@ fn shooting_conserves_power() {
         tolerance: 1e-3,
         iterations: 1_000_000,
     };
-    let s = radiosity::solve::shoot(&mesh, &direct, &mut ff, stop, &mut |_| {}).unwrap();
+    let s = radiosity::solve::shoot(&mesh, &direct, &mut ff, stop, &mut |_, _| {}).unwrap();
     let balance = (s.absorbed + s.escaped + s.left - s.injected).abs() / s.injected;
     eprintln!(
         "power: balance {balance:.2e}, escaped {:.4}",
@@ -477,4 +477,109 @@ fn gouraud_gaps(mesh: &Mesh) -> (usize, usize, f32) {
         }
     }
     (mesh.t_junctions.len(), shared, worst)
+}
+
+/// A watched solve (`bounce view --radiosity`'s live display) on the
+/// Cornell box, for every solver: looking at the solution does not change
+/// it (the same B, bit for bit, as the unwatched solve), the last look is
+/// the final solution's display values, the looks converge to it, and
+/// shooting's looks (with the ambient term for the unshot power, from the
+/// first batch of shots on) and the random walk's (running means) carry
+/// the final energy. Measured, area-weighted relative L1 of the first
+/// look against the final values → the last's: shoot 1.000 (emitters
+/// only, before any shot) → 0, jacobi 0.479 → 0, stochastic 0.057 → 0,
+/// hierarchical (its last round's leaves) 0.050 → 0; energy of the looks
+/// 1.000–1.071 (shoot) and 0.997–1.001 (stochastic) of the final.
+/// Mutations, each failing: shooting's look without the ambient term (the
+/// last look 1.5·10⁻⁴ off), a look of the direct light alone (1.0 off),
+/// the walk's running mean not rescaled by the batches in (energy 0.062).
+#[test]
+fn a_watched_solve_shows_the_solution_converging() {
+    let gpu = common::gpu();
+    let scene = common::scene_from(&generate::cornell_box(false, false));
+    let (world, bvh) = common::world_and_bvh(&scene, 0.0);
+    for solver in [
+        Solver::Shoot,
+        Solver::Jacobi,
+        Solver::Stochastic,
+        Solver::Hierarchical,
+    ] {
+        let o = Options {
+            elements: 400,
+            solver,
+            hemicube: 32,
+            particles: 1 << 18,
+            max_unshot: 1e-4,
+            ..Options::default()
+        };
+        let mut looks = Vec::new();
+        let watched = radiosity::solve_watched(&gpu, &world, &bvh, &o, &mut |_, peek| {
+            looks.push(peek().expect("a look"));
+        })
+        .unwrap();
+        let plain = radiosity::solve(&gpu, &world, &bvh, &o, &mut |_| {}).unwrap();
+        assert!(
+            watched.solution.radiosity == plain.solution.radiosity,
+            "{solver:?}: watching changed the solution"
+        );
+        let last = looks.last().expect("looks");
+        let want = watched.display_incident();
+        // Area-weighted relative L1 of a look against the final values.
+        let area: Vec<f64> = watched
+            .mesh
+            .elements
+            .iter()
+            .map(|e| e.area as f64)
+            .collect();
+        let sum = |v: Vec3| (v.x + v.y + v.z) as f64;
+        let level: f64 = want.iter().zip(&area).map(|(h, a)| sum(*h) * a).sum();
+        let off = |look: &radiosity::Snapshot| -> f64 {
+            assert_eq!(look.incident.len(), want.len(), "{solver:?}: a look's mesh");
+            look.incident
+                .iter()
+                .zip(&want)
+                .zip(&area)
+                .map(|((x, y), a)| sum((*x - *y).abs()) * a)
+                .sum::<f64>()
+                / level
+        };
+        // The hierarchy's looks before its last round have other leaves.
+        let same: Vec<&radiosity::Snapshot> = looks
+            .iter()
+            .filter(|l| l.incident.len() == want.len())
+            .collect();
+        let (first, end) = (off(same[0]), off(last));
+        eprintln!(
+            "{solver:?}: {} looks, first {first:.3}, last {end:.2e}",
+            looks.len()
+        );
+        assert!(
+            end < 1e-5,
+            "{solver:?}: the last look is {end} off the solution"
+        );
+        assert!(
+            first > 10.0 * end.max(1e-4),
+            "{solver:?}: no convergence ({first})"
+        );
+        // Shooting's looks (from the first batch of shots on, the ambient
+        // term standing for the unshot power) and the random walk's (each
+        // an unbiased running mean) carry the final energy.
+        if matches!(solver, Solver::Shoot | Solver::Stochastic) {
+            let energy = |l: &radiosity::Snapshot| -> f64 {
+                l.incident
+                    .iter()
+                    .zip(&area)
+                    .map(|(h, a)| sum(*h) * a)
+                    .sum::<f64>()
+                    / level
+            };
+            let from = usize::from(solver == Solver::Shoot);
+            let ratios: Vec<f64> = looks[from..].iter().map(energy).collect();
+            let (lo, hi) = ratios
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(l, h), &r| (l.min(r), h.max(r)));
+            eprintln!("{solver:?}'s looks: energy {lo:.3}..{hi:.3} of the final");
+            assert!(lo > 0.9 && hi < 1.1, "{solver:?}: energy {lo}..{hi}");
+        }
+    }
 }

@@ -337,3 +337,100 @@ fn view_shows_the_radiosity_solution() {
         shot.mean()
     );
 }
+
+/// The render thread with a radiosity solve feeding it (what `bounce view
+/// --radiosity` runs, without a window): it draws nothing before the
+/// solve's first look, then draws the look it was posted on the GPU (an
+/// `Image::Texture`, no read-back) — the same image, read back, as the
+/// headless display of that solution — and goes to live IR (an
+/// `Image::Frame`, lit) when a request turns the radiosity view off.
+/// Measured: mean 0.118, relMSE 0 against the headless image; IR mean 0.119.
+/// Mutations: the posted look not uploaded (a black image: fails); an
+/// image drawn before any look (fails the first check on a machine that
+/// draws within 0.3 s, as this one does). Both mutations were run.
+#[test]
+fn the_render_thread_draws_posted_looks_then_live_ir() {
+    use bounce::app::worker::{Image, Limits, Request, Worker};
+    use bounce::radiosity::{self, Options, display};
+    use std::sync::mpsc;
+    let gpu = common::gpu();
+    let scene = common::scene_from(&bounce::scene::generate::cornell_box(false, false));
+    let (world, bvh) = common::world_and_bvh(&scene, 0.0);
+    let (tx, rx) = mpsc::channel();
+    let tx = std::sync::Mutex::new(tx);
+    let worker = Worker::spawn(
+        gpu.clone(),
+        std::sync::Arc::new(scene.clone()),
+        (world.clone(), 0.0),
+        true,
+        Limits {
+            accumulate_limit: 1,
+            stop_after: None,
+            costs: bounce::render::cost::Constants::LAVAPIPE,
+        },
+        move || {
+            let _ = tx.lock().unwrap().send(());
+        },
+    );
+    let size = 32;
+    let camera = world.camera(None);
+    let mut req = Request {
+        camera,
+        time: 0.0,
+        settings: bounce::render::Settings {
+            width: size,
+            height: size,
+            vpls: 16,
+            ..Default::default()
+        },
+        cut: 0,
+        sun: None,
+        radiosity: true,
+    };
+    worker.request(req.clone());
+    std::thread::sleep(Duration::from_millis(300));
+    assert!(
+        worker.take().is_none(),
+        "an image before the solve's first look"
+    );
+    let o = Options {
+        elements: 300,
+        hemicube: 32,
+        ..Options::default()
+    };
+    let solved = radiosity::solve(&gpu, &world, &bvh, &o, &mut |_| {}).unwrap();
+    let vertices = display::vertices(&world, &solved.mesh, &solved.display_incident());
+    worker.feed().post(vertices, true);
+    let next = |what: &str| loop {
+        rx.recv_timeout(LIMIT)
+            .unwrap_or_else(|_| panic!("no {what}"));
+        assert!(worker.error().is_none(), "{:?}", worker.error());
+        if let Some(d) = worker.take() {
+            break d;
+        }
+    };
+    let d = next("radiosity image");
+    let Image::Texture(t) = &d.image else {
+        panic!("the radiosity image was read back to the CPU")
+    };
+    let shown = display::read_image(&gpu, t).unwrap();
+    let headless = display::Display::new(&gpu, &scene, &world, &solved)
+        .unwrap()
+        .render(&gpu, &camera, (size, size))
+        .unwrap();
+    let err = bounce::metrics::relmse(&shown, &headless).unwrap();
+    eprintln!("radiosity look: mean {:.3}, relMSE {err:.2e}", shown.mean());
+    assert!(
+        shown.mean() > 0.05 && err < 1e-6,
+        "mean {}, relMSE {err}",
+        shown.mean()
+    );
+    req.radiosity = false;
+    worker.request(req);
+    let d = next("IR frame");
+    let Image::Frame(f) = &d.image else {
+        panic!("an IR frame is a CPU frame")
+    };
+    eprintln!("IR frame: mean {:.3}", f.mean());
+    assert!(f.mean() > 0.05, "IR frame mean {}", f.mean());
+}

@@ -7,6 +7,7 @@
 pub mod controls;
 pub mod input;
 pub mod panel;
+pub mod radiosity;
 pub mod screenshot;
 pub mod surface;
 pub mod ui;
@@ -27,7 +28,7 @@ use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop, EventLoopProxy};
 use winit::keyboard::PhysicalKey;
 use winit::window::{Window, WindowId};
-use worker::{Done, Limits, Request, Worker};
+use worker::{Done, Image, Limits, Request, Worker};
 
 #[derive(Debug, thiserror::Error)]
 pub enum AppError {
@@ -66,9 +67,10 @@ pub struct Options {
     pub force: bool,
     /// Still frames averaged before the renderer idles.
     pub accumulate_limit: u64,
-    /// A radiosity solution (`--radiosity`), shown instead of live IR
-    /// while the panel's toggle is on (it starts on).
-    pub radiosity: Option<Arc<crate::radiosity::Solved>>,
+    /// A radiosity solve (`--radiosity`) started as the window opens; its
+    /// solution so far is shown instead of live IR while the panel's
+    /// toggle is on (it starts on).
+    pub radiosity: Option<crate::radiosity::Options>,
     /// The device's costs for `--shadows auto` (`cli/costs.rs` finds them).
     pub costs: crate::render::cost::Constants,
 }
@@ -137,6 +139,8 @@ impl Rate {
 struct Win {
     window: Arc<Window>,
     surface: SurfaceWrapper,
+    /// The render thread's device, for a screenshot's read-back.
+    gpu: crate::gpu::Gpu,
     device: wgpu::Device,
     queue: wgpu::Queue,
     present: PresentPass,
@@ -165,6 +169,8 @@ struct Win {
     /// Window frames drawn, and since when.
     drawn: u64,
     opened: Instant,
+    /// Seconds from the window's opening to the first image shown.
+    first: Option<f64>,
     /// Camera cuts (R): each one resets the sampler's chains.
     cuts: u64,
     /// When egui wants the next repaint (animations, tooltips).
@@ -226,12 +232,14 @@ impl App {
         controls.sun = self.scene.sun;
         controls.radiosity = o.radiosity.as_ref().map(|_| true);
         let (device, queue) = (gpu.device.clone(), gpu.queue.clone());
+        let window_gpu = gpu.clone();
+        let solve = o.radiosity.map(|r| (r, gpu.clone(), world.clone()));
         let proxy = self.proxy.clone();
         let worker = Worker::spawn(
             gpu,
             self.scene.clone(),
             (world, o.time),
-            o.radiosity.clone(),
+            o.radiosity.is_some(),
             Limits {
                 accumulate_limit: o.accumulate_limit.max(1),
                 stop_after: o.frames,
@@ -241,9 +249,13 @@ impl App {
                 let _ = proxy.send_event(Wake);
             },
         );
+        if let Some((options, gpu, world)) = solve {
+            radiosity::spawn(gpu, world, options, worker.feed());
+        }
         Ok(Win {
             window,
             surface,
+            gpu: window_gpu,
             device,
             queue,
             present,
@@ -280,6 +292,7 @@ impl App {
             shown: 0,
             drawn: 0,
             opened: Instant::now(),
+            first: None,
             cuts: 0,
             repaint_at: None,
         })
@@ -319,7 +332,15 @@ impl Win {
             self.status = "no frame yet to save".into();
             return Ok(());
         };
-        self.status = screenshot::save(&f.image, png, self.controls.exposure, force)?;
+        let read;
+        let image = match &f.image {
+            Image::Frame(f) => f,
+            Image::Texture(t) => {
+                read = crate::radiosity::display::read_image(&self.gpu, t)?;
+                &read
+            }
+        };
+        self.status = screenshot::save(image, png, self.controls.exposure, force)?;
         eprintln!("{}", self.status);
         Ok(())
     }
@@ -337,6 +358,8 @@ impl Win {
             self.status = w;
         }
         self.render.tick();
+        self.first
+            .get_or_insert_with(|| self.opened.elapsed().as_secs_f64());
         self.times.add(&d.stats);
         self.wall_ms += d.wall_ms;
         self.shown += 1;
@@ -350,18 +373,16 @@ impl Win {
         }
         let ms = self.wall_ms / self.shown as f64;
         let share = self.times.cpu_share();
-        let (w, h) = self
-            .frame
-            .as_ref()
-            .map_or((0, 0), |f| (f.image.width, f.image.height));
+        let (w, h) = self.frame.as_ref().map_or((0, 0), |f| f.image.size());
         Some(format!(
             "{} frames at {w}x{h} ({}x{} window): {ms:.1} ms/frame ({:.2} fps) on the render thread; \
-             CPU stages {:.0} % of the frame; the window drew {:.1} fps",
+             CPU stages {:.0} % of the frame; first image {:.2} s after the window opened; the window drew {:.1} fps",
             self.worker.rendered(),
             self.surface.size().0,
             self.surface.size().1,
             1e3 / ms.max(1e-9),
             100.0 * share,
+            self.first.unwrap_or(0.0),
             self.drawn as f64 / self.opened.elapsed().as_secs_f64().max(1e-9)
         ))
     }
@@ -371,7 +392,10 @@ impl Win {
             return Ok(());
         }
         if let Some(d) = self.worker.take() {
-            self.present.upload(&self.device, &self.queue, &d.image);
+            match &d.image {
+                Image::Frame(f) => self.present.upload(&self.device, &self.queue, f),
+                Image::Texture(t) => self.present.show(&self.device, t),
+            }
             self.keep(d);
         }
         let Some(tex) = self.surface.acquire()? else {
@@ -391,6 +415,7 @@ impl Win {
 
         // The panel.
         let mut shot = false;
+        let radiosity_line = self.worker.radiosity();
         let readout = panel::Readout {
             device: &self.device_name,
             scene: &scene.name,
@@ -400,6 +425,7 @@ impl Win {
             frame: self.frame.as_ref(),
             status: &self.status,
             lights: &self.lights,
+            radiosity: radiosity_line.as_ref(),
         };
         let controls = &mut self.controls;
         let overlay = controls.overlay;

@@ -18,6 +18,8 @@ pub struct Readout<'a> {
     pub status: &'a str,
     /// The lights in use but the sun, one line each.
     pub lights: &'a [String],
+    /// The radiosity solve's progress line, and whether it has ended.
+    pub radiosity: Option<&'a (String, bool)>,
 }
 
 /// Draws the panel; edits `c` in place. Returns true if "screenshot" was clicked.
@@ -50,7 +52,14 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
             match &mut c.radiosity {
                 Some(on) => {
                     ui.checkbox(on, "radiosity solution")
-                        .on_hover_text("On: the classical radiosity solution solved at start-up (Gouraud-shaded mesh, view-independent, drawn in one pass). Off: live instant radiosity");
+                        .on_hover_text("On: the classical radiosity solution, solved since the window opened and shown as it converges (Gouraud-shaded mesh, view-independent, drawn in one pass). Off: live instant radiosity");
+                    if let Some((line, done)) = r.radiosity {
+                        ui.label(if *done {
+                            format!("solved: {line}")
+                        } else {
+                            format!("solving: {line}")
+                        });
+                    }
                 }
                 None => {
                     ui.add_enabled(false, egui::Checkbox::new(&mut false, "radiosity solution"))
@@ -243,7 +252,8 @@ fn renderer(ui: &mut egui::Ui, s: &mut Settings) {
 /// Draws the frame's VPLs as points over the image (`size`: the window in
 /// egui points).
 pub fn overlay(ctx: &egui::Context, f: &Done, size: egui::Vec2) {
-    let (w, h) = (f.image.width as f32, f.image.height as f32);
+    let (w, h) = f.image.size();
+    let (w, h) = (w as f32, h as f32);
     let cam = &f.camera;
     let znear = cam.znear.max(1e-6);
     let proj = projection::perspective(cam.yfov, w / h, znear, cam.zfar.filter(|&z| z > znear));

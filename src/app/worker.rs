@@ -8,10 +8,17 @@
 //! `accumulate_limit`; any change — camera, scene time or a setting — shades
 //! one plain frame, which restarts the average. While things move, the MH
 //! chains carry over from frame to frame; that is what keeps them steady.
+//!
+//! Radiosity (`--radiosity`): the solve runs on a thread of its own and
+//! posts its solution so far through a [`Feed`] a few times a second; the
+//! worker uploads it to a [`Display`] that binds the renderer's own
+//! materials and draws it on the GPU into a texture that the window
+//! presents as it is, with no copy back to the CPU.
 
 use crate::frame::Frame;
 use crate::gpu::Gpu;
-use crate::radiosity::{Solved, display::Display};
+use crate::gpu::scene::GpuScene;
+use crate::radiosity::display::{Display, DisplayVertex};
 use crate::render::{FrameStats, Renderer, Settings};
 use crate::scene::{Camera, Scene, Sun, World};
 use glam::Vec3;
@@ -36,9 +43,27 @@ pub struct Request {
     pub radiosity: bool,
 }
 
+/// A finished frame's image.
+pub enum Image {
+    /// On the CPU (the IR renderer's frames): uploaded to be presented.
+    Frame(Frame),
+    /// On the GPU (the radiosity display's, linear RGBA32F): presented as
+    /// it is, read back only for a screenshot.
+    Texture(wgpu::Texture),
+}
+
+impl Image {
+    pub fn size(&self) -> (u32, u32) {
+        match self {
+            Image::Frame(f) => (f.width, f.height),
+            Image::Texture(t) => (t.width(), t.height()),
+        }
+    }
+}
+
 /// A finished frame.
 pub struct Done {
-    pub image: Frame,
+    pub image: Image,
     pub stats: FrameStats,
     pub vpls: Vec<Vec3>,
     /// The camera and size the frame was rendered with (for the overlay).
@@ -59,11 +84,57 @@ struct State {
     quit: bool,
     /// Frames rendered.
     rendered: u64,
+    /// The radiosity solve's newest look not yet uploaded.
+    posted: Option<Posted>,
+    /// The radiosity solve's progress line, and whether it has ended.
+    radiosity: Option<(String, bool)>,
+}
+
+/// A look at the radiosity solution, as display vertices.
+struct Posted {
+    vertices: Vec<DisplayVertex>,
+    /// The solve's final solution.
+    last: bool,
 }
 
 struct Shared {
     state: Mutex<State>,
     wake: Condvar,
+    notify: Box<dyn Fn() + Send + Sync>,
+}
+
+/// Where a radiosity solve on another thread posts to the worker.
+#[derive(Clone)]
+pub struct Feed {
+    shared: Arc<Shared>,
+}
+
+impl Feed {
+    /// Posts the solution so far (`last`: the final one), replacing one not
+    /// yet shown, and wakes the worker to draw it.
+    pub fn post(&self, vertices: Vec<DisplayVertex>, last: bool) {
+        self.shared.lock().posted = Some(Posted { vertices, last });
+        self.shared.wake.notify_all();
+    }
+
+    /// The progress line for the panel (`done`: the solve has ended).
+    pub fn status(&self, line: String, done: bool) {
+        self.shared.lock().radiosity = Some((line, done));
+        if done {
+            (self.shared.notify)();
+        }
+    }
+
+    /// The solve failed: the window stops with `e`.
+    pub fn fail(&self, e: String) {
+        self.shared.lock().error = Some(e);
+        (self.shared.notify)();
+    }
+
+    /// Whether the window is still open.
+    pub fn open(&self) -> bool {
+        !self.shared.lock().quit
+    }
 }
 
 impl Shared {
@@ -93,18 +164,20 @@ impl Worker {
     /// Starts the thread. `notify` is called after each frame (and on error)
     /// from the worker; it wakes the window's event loop.
     /// `start` is the scene instanced at a time, to begin with.
-    /// `solved`: a radiosity solution to show when a request asks for it.
+    /// `radiosity`: a solve will post to [`Worker::feed`], and requests may
+    /// ask to show it.
     pub fn spawn(
         gpu: Gpu,
         scene: Arc<Scene>,
         start: (World, f32),
-        solved: Option<Arc<Solved>>,
+        radiosity: bool,
         limits: Limits,
-        notify: impl Fn() + Send + 'static,
+        notify: impl Fn() + Send + Sync + 'static,
     ) -> Self {
         let shared = Arc::new(Shared {
             state: Mutex::new(State::default()),
             wake: Condvar::new(),
+            notify: Box::new(notify),
         });
         let s = shared.clone();
         let thread = std::thread::Builder::new()
@@ -113,7 +186,7 @@ impl Worker {
                 // A panic must reach the window as an error, not leave it
                 // waiting for frames that never come.
                 let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    run(gpu, &scene, start, solved, limits, &s, &notify)
+                    run(gpu, &scene, start, radiosity, limits, &s)
                 }))
                 .unwrap_or_else(|p| {
                     let msg = p
@@ -125,7 +198,7 @@ impl Worker {
                 });
                 if let Err(e) = result {
                     s.lock().error = Some(e);
-                    notify();
+                    (s.notify)();
                 }
             })
             .ok();
@@ -157,6 +230,18 @@ impl Worker {
     pub fn rendered(&self) -> u64 {
         self.shared.lock().rendered
     }
+
+    /// Where a radiosity solve posts its solution.
+    pub fn feed(&self) -> Feed {
+        Feed {
+            shared: self.shared.clone(),
+        }
+    }
+
+    /// The radiosity solve's progress line, and whether it has ended.
+    pub fn radiosity(&self) -> Option<(String, bool)> {
+        self.shared.lock().radiosity.clone()
+    }
 }
 
 impl Drop for Worker {
@@ -173,12 +258,12 @@ fn run(
     gpu: Gpu,
     scene: &Scene,
     (mut world, mut world_time): (World, f32),
-    solved: Option<Arc<Solved>>,
+    radiosity: bool,
     limits: Limits,
     shared: &Shared,
-    notify: &dyn Fn(),
 ) -> Result<(), String> {
     let err = |e: &dyn std::fmt::Display| format!("{}: {e}", scene.name);
+    let notify = &shared.notify;
     // The renderer is built from the first request, whose settings are the
     // start-up ones; later requests apply their changes to it.
     let first = {
@@ -198,21 +283,28 @@ fn run(
         world_time = first.time;
     }
     set_sun(scene, &mut world, first.sun);
-    let mut renderer =
-        Renderer::new(gpu, scene, &world, settings_for(&first, true)).map_err(|e| err(&e))?;
-    renderer.set_costs(limits.costs);
-    // The solved mesh is view-independent: uploaded once, drawn per view.
-    let mut display = match &solved {
-        Some(s) => Some(Display::new(renderer.gpu(), scene, &world, s).map_err(|e| err(&e))?),
-        None => None,
+    // The scene on the GPU, shared by the renderer and the radiosity
+    // display. The renderer (its pipelines take the longest to build) is
+    // built for the first IR frame, so a radiosity view starts without it.
+    let mut gscene = Some(GpuScene::new(&gpu, scene, &world).map_err(|e| err(&e))?);
+    let display = match radiosity {
+        true => Some(
+            Display::with_materials(&gpu, gscene.as_ref().expect("made above"))
+                .map_err(|e| err(&e))?,
+        ),
+        false => None,
     };
+    let mut display = display;
+    let mut renderer: Option<Renderer> = None;
+    // Looks at the solution uploaded, and whether the last was final.
+    let (mut version, mut last) = (0u64, false);
     let mut prev: Option<Request> = None;
     let mut accumulated = 0u64;
-    // The view the radiosity image on show was drawn for.
+    // The view and look the radiosity image on show was drawn for.
     let mut shown = None;
     let view = |r: &Request| (r.camera, r.settings.width, r.settings.height);
     loop {
-        let req = {
+        let (req, posted) = {
             let mut st = shared.lock();
             loop {
                 if st.quit || limits.stop_after.is_some_and(|n| st.rendered >= n) {
@@ -221,13 +313,20 @@ fn run(
                 if let Some(r) = &st.request {
                     // The radiosity solution depends on the view alone:
                     // time, sun and IR settings do not change its image.
+                    // With --frames, the final solution is drawn until they
+                    // are done.
+                    // Nothing is drawn before the solve's first look.
                     let idle = if r.radiosity && display.is_some() {
-                        limits.stop_after.is_none() && shown == Some(view(r))
+                        st.posted.is_none()
+                            && (version == 0 || shown == Some((view(r), version)))
+                            && !(last && limits.stop_after.is_some())
                     } else {
                         prev.as_ref() == Some(r) && accumulated >= limits.accumulate_limit
                     };
                     if !idle {
-                        break r.clone();
+                        let r = r.clone();
+                        let posted = if r.radiosity { st.posted.take() } else { None };
+                        break (r, posted);
                     }
                 }
                 st = shared.wake.wait(st).unwrap_or_else(|e| e.into_inner());
@@ -235,17 +334,23 @@ fn run(
         };
         let start = Instant::now();
         if let (true, Some(d)) = (req.radiosity, &mut display) {
+            if let Some(p) = posted {
+                d.set(&gpu, &p.vertices).map_err(|e| err(&e))?;
+                version += 1;
+                last = p.last;
+            }
             let size = (req.settings.width, req.settings.height);
-            let image = d
-                .render(renderer.gpu(), &req.camera, size)
-                .map_err(|e| err(&e))?;
-            shown = Some(view(&req));
+            let image = d.draw(&gpu, &req.camera, size).map_err(|e| err(&e))?;
+            shown = Some((view(&req), version));
             let mut st = shared.lock();
-            st.rendered += 1;
+            // With --frames, only images of the final solution count.
+            if last || limits.stop_after.is_none() {
+                st.rendered += 1;
+            }
             let warnings = st.done.take().map(|d| d.warnings).unwrap_or_default();
             st.done = Some(Done {
                 warnings,
-                image,
+                image: Image::Texture(image),
                 stats: FrameStats::default(),
                 vpls: Vec::new(),
                 camera: req.camera,
@@ -254,7 +359,9 @@ fn run(
             });
             drop(st);
             // The IR renderer's history no longer matches the view.
-            renderer.reset();
+            if let Some(r) = &mut renderer {
+                r.reset();
+            }
             prev = Some(req);
             notify();
             continue;
@@ -262,17 +369,32 @@ fn run(
         // The first frame counts as still: a window that opens and does
         // nothing renders the same sequence as `bounce render --accumulate`.
         let still = prev.as_ref().is_none_or(|p| *p == req);
-        renderer
-            .apply(&settings_for(&req, still))
-            .map_err(|e| err(&e))?;
-        if prev.as_ref().is_some_and(|p| p.cut != req.cut) {
-            renderer.reset();
-        }
         if req.time != world_time && scene.is_animated() {
             world = scene.world(req.time);
             world_time = req.time;
         }
         set_sun(scene, &mut world, req.sun);
+        let renderer = match &mut renderer {
+            Some(r) => {
+                r.apply(&settings_for(&req, still)).map_err(|e| err(&e))?;
+                if prev.as_ref().is_some_and(|p| p.cut != req.cut) {
+                    r.reset();
+                }
+                r
+            }
+            None => {
+                // The scene on the GPU is of the start time; the renderer
+                // brings it to the world's as any frame does.
+                let g = match gscene.take() {
+                    Some(g) => g,
+                    None => GpuScene::new(&gpu, scene, &world).map_err(|e| err(&e))?,
+                };
+                let mut r = Renderer::with_scene(gpu.clone(), g, &world, settings_for(&req, still))
+                    .map_err(|e| err(&e))?;
+                r.set_costs(limits.costs);
+                renderer.insert(r)
+            }
+        };
         let out = renderer.render(&world, &req.camera).map_err(|e| err(&e))?;
         // An IR frame replaces the radiosity image on show.
         shown = None;
@@ -284,7 +406,7 @@ fn run(
         warnings.extend(out.warnings);
         st.done = Some(Done {
             warnings,
-            image: out.image,
+            image: Image::Frame(out.image),
             stats: out.stats,
             vpls: out.vpls,
             camera: req.camera,

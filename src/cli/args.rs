@@ -201,9 +201,11 @@ pub struct ViewArgs {
     /// Overwrite an existing --screenshot.
     #[arg(long)]
     pub force: bool,
-    /// Solve the scene by classical radiosity before the window opens (at
-    /// --time; the solution does not follow the animation), and show the
-    /// solution; the panel toggles it against live IR.
+    /// Solve the scene by classical radiosity (at --time; the solution does
+    /// not follow the animation) while the window is open, and show the
+    /// solution as it converges, the solve's progress on the panel; the
+    /// panel toggles it against live IR. With --frames, the frames counted
+    /// are those of the final solution.
     #[arg(long)]
     pub radiosity: bool,
     #[command(flatten)]

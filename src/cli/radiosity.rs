@@ -24,13 +24,21 @@ pub fn run(a: RadiosityArgs) -> Result<()> {
     let solve_s = start.elapsed().as_secs_f64();
     let shown = std::time::Instant::now();
     let mut display = Display::new(&gpu, &scene, &world, &solved)?;
-    let img = display.render(&gpu, &world.camera(a.camera), a.size)?;
+    let camera = world.camera(a.camera);
+    let img = display.render(&gpu, &camera, a.size)?;
     let show_ms = shown.elapsed().as_secs_f64() * 1e3;
+    // A view as the window draws it: on the GPU, no read-back.
+    const VIEWS: u32 = 10;
+    let drawn = std::time::Instant::now();
+    for _ in 0..VIEWS {
+        display.draw(&gpu, &camera, a.size)?;
+    }
+    let view_ms = drawn.elapsed().as_secs_f64() * 1e3 / VIEWS as f64;
     img.write_exr(&out, a.force)?;
     img.write_png(&png_beside(&out), a.exposure, a.force)?;
-    eprintln!("{}", summary(&solved, solve_s));
+    eprintln!("{}", solved.summary(solve_s));
     eprintln!(
-        "wrote {} and {} (display {show_ms:.1} ms)",
+        "wrote {} and {} (display {show_ms:.1} ms with the read-back; {view_ms:.2} ms a view on the GPU, mean of {VIEWS})",
         out.display(),
         png_beside(&out).display()
     );
@@ -47,24 +55,14 @@ pub fn solve_with_bar(
     options: &radiosity::Options,
 ) -> Result<Solved> {
     let bvh = world.bvh();
-    let what = match options.solver {
-        radiosity::Solver::Shoot => "unshot",
-        radiosity::Solver::Jacobi | radiosity::Solver::Hierarchical => "change",
-        radiosity::Solver::Stochastic => "std. error",
-    };
     let steps = 1000u64;
     let pb = progress_bar(steps, &format!("radiosity {}", scene.name), "");
     let floor = options.max_unshot.max(1e-9).ln();
     let mut report = |p: Progress| {
-        // The hierarchy's element count is known only once it is built.
-        let elements = if p.elements > 0 {
-            format!(" · {} elements", p.elements)
-        } else {
-            String::new()
-        };
         pb.set_message(format!(
-            "radiosity {} pass {}{elements} · {} {:.2e}",
-            scene.name, p.pass, what, p.residual
+            "radiosity {} {}",
+            scene.name,
+            p.line(options.solver)
         ));
         if let Some(done) = p.done {
             pb.set_position((done.clamp(0.0, 1.0) * steps as f64) as u64);
@@ -76,90 +74,4 @@ pub fn solve_with_bar(
     let solved = radiosity::solve(gpu, world, &bvh, options, &mut report)?;
     pb.finish_and_clear();
     Ok(solved)
-}
-
-/// One line: mesh passes, steps, what is left, the power books.
-pub fn summary(s: &Solved, seconds: f64) -> String {
-    let p: Vec<String> = s.passes.iter().map(|n| n.to_string()).collect();
-    let sol = &s.solution;
-    // What `left` is: unshot power (shooting), walks whose hit found no
-    // element (stochastic), or what the books do not balance by before
-    // the last sweep (hierarchical).
-    let left = if sol.links > 0 {
-        "unconverged"
-    } else if !sol.std_error.is_empty() {
-        "lost"
-    } else {
-        "unshot"
-    };
-    let books = if sol.injected > 0.0 {
-        format!(
-            ", absorbed {:.4} + escaped {:.4} + {left} {:.4} of the injected power",
-            sol.absorbed / sol.injected,
-            sol.escaped / sol.injected,
-            sol.left / sol.injected
-        )
-    } else {
-        String::new()
-    };
-    let noise = match noise(s) {
-        Some((mean, worst)) => format!(
-            "; standard error of B {:.2} % (area-weighted RMS over the lit elements), largest {:.1} %",
-            100.0 * mean,
-            100.0 * worst
-        ),
-        None => String::new(),
-    };
-    let links = if sol.links > 0 {
-        format!(", {} links", sol.links)
-    } else {
-        String::new()
-    };
-    format!(
-        "radiosity: {} elements ({} pass(es): {}){links}, {} {} in {seconds:.2} s{books}{noise}",
-        s.mesh.elements.len(),
-        s.passes.len(),
-        p.join(" → "),
-        sol.steps,
-        if sol.std_error.is_empty() {
-            "steps"
-        } else {
-            "particles"
-        }
-    )
-}
-
-/// A stochastic solution's relative standard error of B: the area-weighted
-/// RMS over the elements with light, relative to their mean B, and the
-/// largest relative error of an element with at least 1 % of the mean
-/// (σ and B summed over the channels).
-pub fn noise(s: &Solved) -> Option<(f64, f64)> {
-    let sol = &s.solution;
-    if sol.std_error.is_empty() {
-        return None;
-    }
-    let sum = |v: glam::Vec3| (v.x + v.y + v.z) as f64;
-    let (mut var, mut level, mut area) = (0.0, 0.0, 0.0);
-    for (j, e) in s.mesh.elements.iter().enumerate() {
-        let b = sum(sol.radiosity[j]);
-        if b > 0.0 {
-            let a = e.area as f64;
-            var += sum(sol.std_error[j]).powi(2) * a;
-            level += b * a;
-            area += a;
-        }
-    }
-    if level <= 0.0 {
-        return Some((0.0, 0.0));
-    }
-    let mean_b = level / area;
-    let worst = s
-        .mesh
-        .elements
-        .iter()
-        .enumerate()
-        .filter(|(j, _)| sum(sol.radiosity[*j]) > 0.01 * mean_b)
-        .map(|(j, _)| sum(sol.std_error[j]).abs() / sum(sol.radiosity[j]))
-        .fold(0.0, f64::max);
-    Some(((var / area).sqrt() / mean_b, worst))
 }

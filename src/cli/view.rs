@@ -23,17 +23,9 @@ pub fn run(a: ViewArgs) -> Result<()> {
     if !a.radiosity && a.solve != super::default_args::<super::args::SolveArgs>() {
         bail!("the radiosity solve's flags (--elements, --hemicube, ...) need --radiosity");
     }
+    // Solved on its own thread once the window is open, shown as it goes.
     let radiosity = if a.radiosity {
-        let options = a.solve.options()?;
-        // Solved on a device of its own, before the window opens.
-        let gpu = crate::gpu::Gpu::new()?;
-        let start = std::time::Instant::now();
-        let solved = super::radiosity::solve_with_bar(&gpu, &scene, &world, &options)?;
-        eprintln!(
-            "{}",
-            super::radiosity::summary(&solved, start.elapsed().as_secs_f64())
-        );
-        Some(std::sync::Arc::new(solved))
+        Some(a.solve.options()?)
     } else {
         None
     };

@@ -27,7 +27,7 @@ pub const SOURCE: &str = concat!(
 crate::gpu_struct! {
     /// Must match `DisplayVertex` in `shaders/radiosity_display.wgsl` (vertex
     /// attributes 0–5).
-    struct DisplayVertex [DISPLAY_VERTEX_SIZE = 60] {
+    pub struct DisplayVertex [pub DISPLAY_VERTEX_SIZE = 60] {
         pos: [f32; 3],
         material: u32,
         uv: [f32; 2],
@@ -37,11 +37,14 @@ crate::gpu_struct! {
     }
 }
 
-const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+/// The format of the display's image (linear radiance), which the
+/// window's present pass samples as it is.
+pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 
 /// The corners of every drawn triangle (`Mesh::fans`: watertight at
-/// T-junctions) with their Gouraud values.
-fn vertices(world: &World, mesh: &Mesh, incident: &[Vec3]) -> Vec<DisplayVertex> {
+/// T-junctions) with their Gouraud values; `incident` is the display's
+/// value per element ([`Solved::display_incident`]).
+pub fn vertices(world: &World, mesh: &Mesh, incident: &[Vec3]) -> Vec<DisplayVertex> {
     let at = mesh.vertex_values(incident);
     let fans = mesh.fans();
     let mut out = Vec::with_capacity(fans.len() * 3);
@@ -63,14 +66,17 @@ fn vertices(world: &World, mesh: &Mesh, incident: &[Vec3]) -> Vec<DisplayVertex>
     out
 }
 
-/// The solved mesh on the GPU, drawn from any camera.
+/// A mesh's Gouraud-shaded values on the GPU, drawn from any camera.
 pub struct Display {
-    /// Kept for its material buffers and textures, which `bind_group` binds.
-    _scene: GpuScene,
+    /// The scene whose material buffers and textures `bind_group` binds,
+    /// where the display made its own (`new`); `None` where it shares the
+    /// renderer's (`with_materials`).
+    _scene: Option<GpuScene>,
     pipeline: wgpu::RenderPipeline,
     bind_group: wgpu::BindGroup,
     camera: wgpu::Buffer,
-    vertices: wgpu::Buffer,
+    /// The vertices drawn (none until `set`), and their count.
+    vertices: Option<wgpu::Buffer>,
     vertex_count: u32,
     /// The render targets of the last size drawn, reused while it holds.
     targets: Option<Targets>,
@@ -87,7 +93,9 @@ struct Targets {
 
 impl Targets {
     fn new(gpu: &Gpu, (w, h): (u32, u32)) -> Self {
-        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC;
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::COPY_SRC
+            | wgpu::TextureUsages::TEXTURE_BINDING;
         let color = texture_2d(&gpu.device, "radiosity image", (w, h), FORMAT, usage);
         let depth = texture_2d(
             &gpu.device,
@@ -114,8 +122,23 @@ impl Targets {
 }
 
 impl Display {
+    /// The display of a solved scene, with a GPU scene of its own for the
+    /// materials (`bounce radiosity`: no renderer beside it).
     pub fn new(gpu: &Gpu, scene: &Scene, world: &World, solved: &Solved) -> Result<Self, GpuError> {
         let gscene = GpuScene::new(gpu, scene, world)?;
+        let mut d = Self::with_materials(gpu, &gscene)?;
+        d.set(
+            gpu,
+            &vertices(world, &solved.mesh, &solved.display_incident()),
+        )?;
+        d._scene = Some(gscene);
+        Ok(d)
+    }
+
+    /// A display that binds the materials of `materials` (the renderer's
+    /// scene in the window: no second GPU scene), with nothing to draw
+    /// until [`Display::set`].
+    pub fn with_materials(gpu: &Gpu, materials: &GpuScene) -> Result<Self, GpuError> {
         let module = gpu.shader("radiosity display", SOURCE)?;
         let mut entries = vec![uniform(0, false, S::VERTEX)];
         entries.extend(material_layout(1, S::FRAGMENT, S::FRAGMENT));
@@ -145,51 +168,52 @@ impl Display {
             ),
             Some(FORMAT),
         );
-        let incident: Vec<Vec3> = solved
-            .solution
-            .incident
-            .iter()
-            .map(|h| {
-                if h.max_element() > 0.0 {
-                    *h + solved.solution.ambient
-                } else {
-                    *h
-                }
-            })
-            .collect();
-        let v = vertices(world, &solved.mesh, &incident);
-        super::hemicube::fits(gpu, (v.len() * DISPLAY_VERTEX_SIZE) as u64)?;
-        let vertices = gpu.buffer_init(
-            "radiosity vertices",
-            bytemuck::cast_slice(&v),
-            wgpu::BufferUsages::VERTEX,
-        );
         let camera = gpu.buffer(
             "radiosity camera",
             crate::gpu::camera::CAMERA_SIZE as u64,
             wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         );
         let mut res = vec![Res::Buf(&camera)];
-        res.extend(gscene.material_resources());
+        res.extend(materials.material_resources());
         let bind_group = bind_group(gpu, "radiosity display", &bgl, &res);
         Ok(Self {
-            _scene: gscene,
+            _scene: None,
             pipeline,
             bind_group,
             camera,
-            vertices,
-            vertex_count: v.len() as u32,
+            vertices: None,
+            vertex_count: 0,
             targets: None,
         })
     }
 
-    /// The linear radiance image from `camera` (black where nothing is hit).
-    pub fn render(
-        &mut self,
-        gpu: &Gpu,
-        camera: &Camera,
-        (w, h): (u32, u32),
-    ) -> Result<Frame, GpuError> {
+    /// Replaces the vertices drawn ([`vertices`]): a new solution, or the
+    /// same solve further on. The buffer is rewritten in place while its
+    /// size holds.
+    pub fn set(&mut self, gpu: &Gpu, v: &[DisplayVertex]) -> Result<(), GpuError> {
+        let bytes: &[u8] = bytemuck::cast_slice(v);
+        super::hemicube::fits(gpu, bytes.len() as u64)?;
+        match &self.vertices {
+            Some(b) if b.size() == bytes.len() as u64 && !bytes.is_empty() => {
+                gpu.queue.write_buffer(b, 0, bytes)
+            }
+            _ => {
+                self.vertices = (!bytes.is_empty()).then(|| {
+                    gpu.buffer_init(
+                        "radiosity vertices",
+                        bytes,
+                        wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                    )
+                })
+            }
+        }
+        self.vertex_count = v.len() as u32;
+        Ok(())
+    }
+
+    /// Records the image from `camera` into the colour target of size
+    /// `(w, h)`, made or reused.
+    fn encode(&mut self, gpu: &Gpu, camera: &Camera, (w, h): (u32, u32)) -> wgpu::CommandEncoder {
         let cam = crate::gpu::camera::camera_uniform(camera, (w, h), Vec2::ZERO, None);
         gpu.queue
             .write_buffer(&self.camera, 0, bytemuck::bytes_of(&cam));
@@ -197,29 +221,96 @@ impl Display {
             self.targets = Some(Targets::new(gpu, (w, h)));
         }
         let t = self.targets.as_ref().expect("made above");
-        let bytes = crate::gpu::draw_and_read(
-            gpu,
-            "radiosity display",
-            (&t.color_view, wgpu::Color::BLACK),
-            (&t.depth_view, 1.0),
-            (&t.color, &t.readback, t.row),
-            |pass| {
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = crate::gpu::color_depth_pass(
+                &mut enc,
+                "radiosity display",
+                (&t.color_view, wgpu::LoadOp::Clear(wgpu::Color::BLACK)),
+                (
+                    &t.depth_view,
+                    wgpu::LoadOp::Clear(1.0),
+                    wgpu::StoreOp::Discard,
+                ),
+                None,
+            );
+            if let Some(v) = &self.vertices {
                 pass.set_pipeline(&self.pipeline);
                 pass.set_bind_group(0, &self.bind_group, &[]);
-                pass.set_vertex_buffer(0, self.vertices.slice(..));
+                pass.set_vertex_buffer(0, v.slice(..));
                 pass.draw(0..self.vertex_count, 0..1);
-            },
-        )?;
-        let texels: &[f32] = bytemuck::cast_slice(&bytes);
-        let stride = t.row as usize / 4;
-        let pixels = (0..h as usize)
-            .flat_map(|y| {
-                (0..w as usize).map(move |x| {
-                    let p = &texels[y * stride + 4 * x..];
-                    Vec3::new(p[0], p[1], p[2])
-                })
-            })
-            .collect();
-        Ok(Frame::from_pixels(w, h, pixels))
+            }
+        }
+        enc
     }
+
+    /// Draws the linear radiance image from `camera` on the GPU and returns
+    /// its texture ([`FORMAT`], black where nothing is hit), with no copy
+    /// back: the window presents it as it is. The texture is the display's
+    /// own and is drawn over by the next call of the same size. Returns
+    /// once the GPU has drawn it (and the work submitted before it).
+    pub fn draw(
+        &mut self,
+        gpu: &Gpu,
+        camera: &Camera,
+        size: (u32, u32),
+    ) -> Result<wgpu::Texture, GpuError> {
+        let enc = self.encode(gpu, camera, size);
+        let index = gpu.queue.submit([enc.finish()]);
+        gpu.device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(index),
+                timeout: None,
+            })
+            .map_err(|e| GpuError::Runtime(e.to_string()))?;
+        Ok(self.targets.as_ref().expect("made by encode").color.clone())
+    }
+
+    /// The linear radiance image from `camera`, read back (black where
+    /// nothing is hit).
+    pub fn render(
+        &mut self,
+        gpu: &Gpu,
+        camera: &Camera,
+        size: (u32, u32),
+    ) -> Result<Frame, GpuError> {
+        let mut enc = self.encode(gpu, camera, size);
+        let t = self.targets.as_ref().expect("made by encode");
+        crate::gpu::copy_texture(&mut enc, &t.color, &t.readback, t.row);
+        gpu.queue.submit([enc.finish()]);
+        let bytes = gpu.read_buffer(&t.readback)?;
+        Ok(frame_from_rows(&bytes, t.size, t.row))
+    }
+}
+
+/// A frame from RGBA32F rows `row` bytes apart.
+fn frame_from_rows(bytes: &[u8], (w, h): (u32, u32), row: u32) -> Frame {
+    let texels: &[f32] = bytemuck::cast_slice(bytes);
+    let stride = row as usize / 4;
+    let pixels = (0..h as usize)
+        .flat_map(|y| {
+            (0..w as usize).map(move |x| {
+                let p = &texels[y * stride + 4 * x..];
+                Vec3::new(p[0], p[1], p[2])
+            })
+        })
+        .collect();
+    Frame::from_pixels(w, h, pixels)
+}
+
+/// Reads an image [`Display::draw`] returned back as a frame (for a
+/// screenshot of what the window shows).
+pub fn read_image(gpu: &Gpu, texture: &wgpu::Texture) -> Result<Frame, GpuError> {
+    let size = (texture.width(), texture.height());
+    let row = (size.0 * 16).next_multiple_of(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT);
+    let readback = gpu.buffer(
+        "radiosity screenshot",
+        row as u64 * size.1 as u64,
+        wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+    );
+    let mut enc = gpu.device.create_command_encoder(&Default::default());
+    crate::gpu::copy_texture(&mut enc, texture, &readback, row);
+    gpu.queue.submit([enc.finish()]);
+    let bytes = gpu.read_buffer(&readback)?;
+    Ok(frame_from_rows(&bytes, size, row))
 }

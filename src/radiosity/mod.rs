@@ -27,6 +27,7 @@ pub mod locate;
 pub mod mesh;
 pub mod solve;
 pub mod stochastic;
+mod summary;
 
 use crate::gpu::{Gpu, GpuError};
 use crate::scene::World;
@@ -35,6 +36,7 @@ use glam::Vec3;
 use hemicube::{Hemicube, Row, Shooter};
 use mesh::{Mesh, MeshError};
 pub use solve::{FormFactors, Solution, Stop};
+use std::sync::Arc;
 
 /// Every WGSL module the radiosity passes compile, for validation.
 pub fn shaders() -> Vec<(&'static str, String)> {
@@ -250,6 +252,28 @@ pub struct Progress {
     pub done: Option<f64>,
 }
 
+impl Progress {
+    /// One line for a progress bar or the window's panel: the pass, the
+    /// elements and the residual under the name `solver` gives it.
+    pub fn line(&self, solver: Solver) -> String {
+        let what = match solver {
+            Solver::Shoot => "unshot",
+            Solver::Jacobi | Solver::Hierarchical => "change",
+            Solver::Stochastic => "std. error",
+        };
+        // The hierarchy's element count is known only once it is built.
+        let elements = if self.elements > 0 {
+            format!(" · {} elements", self.elements)
+        } else {
+            String::new()
+        };
+        format!(
+            "pass {}{elements} · {what} {:.2e}",
+            self.pass, self.residual
+        )
+    }
+}
+
 /// A solved scene.
 #[derive(Debug)]
 pub struct Solved {
@@ -259,6 +283,27 @@ pub struct Solved {
     pub passes: Vec<usize>,
 }
 
+impl Solved {
+    /// The display's value per element: the incident radiance, with the
+    /// ambient term where light arrived.
+    pub fn display_incident(&self) -> Vec<Vec3> {
+        solve::with_ambient(&self.solution.incident, self.solution.ambient)
+    }
+}
+
+/// The solution so far, for a live display (`bounce view --radiosity`):
+/// the mesh and the display's value per element (as
+/// [`Solved::display_incident`]).
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    pub mesh: Arc<Mesh>,
+    pub incident: Vec<Vec3>,
+}
+
+/// Makes the [`Snapshot`] of a solve in progress when called; it costs
+/// O(elements), so a watcher calls it only as often as it draws.
+pub type Peek<'a> = &'a dyn Fn() -> Option<Snapshot>;
+
 /// Meshes `world`, solves, and re-meshes adaptively `options.adaptive`
 /// times (each pass solved afresh on the refined mesh).
 pub fn solve(
@@ -267,6 +312,17 @@ pub fn solve(
     bvh: &Bvh,
     options: &Options,
     progress: &mut dyn FnMut(Progress),
+) -> Result<Solved, RadiosityError> {
+    solve_watched(gpu, world, bvh, options, &mut |p, _| progress(p))
+}
+
+/// [`solve`], with a look at the solution so far beside each report.
+pub fn solve_watched(
+    gpu: &Gpu,
+    world: &World,
+    bvh: &Bvh,
+    options: &Options,
+    progress: &mut dyn FnMut(Progress, Peek<'_>),
 ) -> Result<Solved, RadiosityError> {
     options.validate()?;
     let size = options
@@ -280,13 +336,14 @@ pub fn solve(
             iterations: options.iterations,
             push_pull: true,
         };
-        let (mesh, solution) = hierarchical::solve(world, bvh, refine, &mut |residual| {
-            progress(Progress {
+        let (mesh, solution) = hierarchical::solve(world, bvh, refine, &mut |residual, peek| {
+            let p = Progress {
                 pass: 0,
                 elements: 0,
                 residual,
                 done: None,
-            })
+            };
+            progress(p, peek)
         })?;
         return Ok(Solved {
             passes: vec![mesh.elements.len()],
@@ -294,7 +351,7 @@ pub fn solve(
             solution,
         });
     }
-    let mut mesh = Mesh::uniform(world, size)?;
+    let mut mesh = Arc::new(Mesh::uniform(world, size)?);
     let mut passes = Vec::new();
     let mut pass = 0;
     loop {
@@ -302,15 +359,23 @@ pub fn solve(
         let direct = solve::direct(world, bvh, &mesh);
         let elements = mesh.elements.len();
         let mut batch = 0u64;
-        let mut report = |residual| {
+        let shown = mesh.clone();
+        let mut report = |residual, incident: &dyn Fn() -> Vec<Vec3>| {
             batch += 1;
-            progress(Progress {
+            let p = Progress {
                 pass,
                 elements,
                 residual,
                 done: (options.solver == Solver::Stochastic)
                     .then(|| batch as f64 / stochastic::BATCHES as f64),
-            })
+            };
+            let peek = || {
+                Some(Snapshot {
+                    mesh: shown.clone(),
+                    incident: incident(),
+                })
+            };
+            progress(p, &peek)
         };
         let hemicube = || -> Result<HemicubeFactors, RadiosityError> {
             let cube = Hemicube::new(gpu, &mesh.drawn(), mesh.elements.len(), options.hemicube)?;
@@ -350,22 +415,19 @@ pub fn solve(
                 &mut report,
             ),
         };
-        if pass >= options.adaptive {
+        let split = (pass < options.adaptive)
+            .then(|| steep(&mesh, &solution.radiosity, options.gradient))
+            .filter(|split| split.iter().any(|&s| s));
+        let Some(split) = split else {
+            // The last look's handle goes first, so the mesh is ours alone.
+            drop(shown);
             return Ok(Solved {
-                mesh,
+                mesh: Arc::try_unwrap(mesh).unwrap_or_else(|m| (*m).clone()),
                 solution,
                 passes,
             });
-        }
-        let split = steep(&mesh, &solution.radiosity, options.gradient);
-        if !split.iter().any(|&s| s) {
-            return Ok(Solved {
-                mesh,
-                solution,
-                passes,
-            });
-        }
-        mesh = mesh.refine(world, &split)?;
+        };
+        mesh = Arc::new(mesh.refine(world, &split)?);
         pass += 1;
     }
 }

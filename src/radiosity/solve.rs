@@ -130,13 +130,56 @@ pub fn direct_leaves(world: &World, bvh: &Bvh, leaves: &[Leaf]) -> Vec<Vec3> {
         .collect()
 }
 
-/// Progressive refinement. `progress(unshot share)` after every batch.
+/// What a solver reports after every batch or sweep: its residual, and the
+/// incident radiance so far per element, ambient term included (the
+/// display's values), computed only if the caller asks for it.
+pub type Report<'a> = &'a mut dyn FnMut(f64, &dyn Fn() -> Vec<Vec3>);
+
+/// `incident` with `ambient` added where light arrived: the display's
+/// values while unshot power is left.
+pub fn with_ambient(incident: &[Vec3], ambient: Vec3) -> Vec<Vec3> {
+    incident
+        .iter()
+        .map(|h| {
+            if h.max_element() > 0.0 {
+                *h + ambient
+            } else {
+                *h
+            }
+        })
+        .collect()
+}
+
+/// The ambient term: the unshot power spread over the elements that take
+/// part, those that received light (a closed room's outer sides do not),
+/// and interreflected by their mean albedo. Returns it and the unshot
+/// power per channel.
+fn ambient(mesh: &Mesh, h: &[Vec3], unshot: &[Vec3]) -> (Vec3, DVec3) {
+    let el = &mesh.elements;
+    let area = |i: usize| el[i].area as f64;
+    let n = el.len();
+    let part = |i: &usize| h[*i].max_element() > 0.0;
+    let total_area: f64 = (0..n).filter(part).map(area).sum::<f64>().max(1e-30);
+    let rho: f64 = (0..n)
+        .filter(part)
+        .map(|i| sum(el[i].albedo) / 3.0 * area(i))
+        .sum::<f64>()
+        / total_area;
+    let left: DVec3 = unshot
+        .iter()
+        .enumerate()
+        .map(|(i, u)| u.as_dvec3() * area(i))
+        .sum();
+    ((left / total_area / (1.0 - rho).max(1e-3)).as_vec3(), left)
+}
+
+/// Progressive refinement. `progress(unshot share, …)` after every batch.
 pub fn shoot(
     mesh: &Mesh,
     direct: &[Vec3],
     ff: &mut dyn FormFactors,
     stop: Stop,
-    progress: &mut dyn FnMut(f64),
+    progress: Report<'_>,
 ) -> Result<Solution, super::RadiosityError> {
     let el = &mesh.elements;
     let n = el.len();
@@ -167,7 +210,7 @@ pub fn shoot(
             0.0
         };
         books.unshot = share;
-        progress(share);
+        progress(share, &|| with_ambient(&h, ambient(mesh, &h, &unshot).0));
         if share <= stop.tolerance || shots >= stop.iterations || left <= 0.0 {
             break;
         }
@@ -224,22 +267,8 @@ pub fn shoot(
             }
         }
     }
-    // The ambient term is spread over the elements that take part, those
-    // that received light (a closed room's outer sides do not), and the
-    // display adds it to those alone.
-    let part = |i: &usize| h[*i].max_element() > 0.0;
-    let total_area: f64 = (0..n).filter(part).map(area).sum::<f64>().max(1e-30);
-    let rho: f64 = (0..n)
-        .filter(part)
-        .map(|i| sum(el[i].albedo) / 3.0 * area(i))
-        .sum::<f64>()
-        / total_area;
-    let left: DVec3 = unshot
-        .iter()
-        .enumerate()
-        .map(|(i, u)| u.as_dvec3() * area(i))
-        .sum();
-    books.ambient = (left / total_area / (1.0 - rho).max(1e-3)).as_vec3();
+    let (amb, left) = ambient(mesh, &h, &unshot);
+    books.ambient = amb;
     books.left = left.element_sum();
     books.absorbed = absorbed.element_sum();
     books.escaped = escaped;
@@ -257,7 +286,7 @@ pub fn jacobi(
     direct: &[Vec3],
     rows: &[Row],
     stop: Stop,
-    progress: &mut dyn FnMut(f64),
+    progress: Report<'_>,
 ) -> Solution {
     let el = &mesh.elements;
     let n = el.len();
@@ -293,7 +322,7 @@ pub fn jacobi(
             / scale;
         b = next;
         sweeps += 1;
-        progress(change as f64);
+        progress(change as f64, &|| h.clone());
         if (change as f64) <= stop.tolerance {
             break;
         }

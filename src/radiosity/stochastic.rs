@@ -149,7 +149,7 @@ pub fn random_walk(
     mesh: &Mesh,
     direct: &[Vec3],
     walk: Walk,
-    progress: &mut dyn FnMut(f64),
+    progress: super::solve::Report<'_>,
 ) -> Solution {
     let el = &mesh.elements;
     let n = el.len();
@@ -180,6 +180,7 @@ pub fn random_walk(
     let mut square = vec![DVec3::ZERO; n];
     let (mut escaped, mut lost) = (0.0f64, 0.0f64);
     let mut first = 0u64;
+    let mut weight = 0.0f64;
     for b in 0..batches {
         let count = walk.particles / batches + u64::from(b < walk.particles % batches);
         let share = count as f64 / walk.particles as f64;
@@ -216,7 +217,17 @@ pub fn random_walk(
             mean[j] += h * share;
             square[j] += h * h;
         }
-        progress(noise(mesh, &walker.source, &mean, &square, b + 1, share));
+        // The running mean, rescaled to the batches in so far.
+        weight += share;
+        let scale = 1.0 / weight;
+        progress(
+            noise(mesh, &walker.source, &mean, &square, b + 1, share),
+            &|| {
+                (0..n)
+                    .map(|j| direct[j] + (mean[j] * scale).as_vec3())
+                    .collect()
+            },
+        );
     }
     // The standard error of the mean of `batches` near-equal batches.
     let m = batches as f64;

@@ -155,7 +155,19 @@ impl Renderer {
         settings: Settings,
     ) -> Result<Self, RenderError> {
         settings.validate()?;
-        let mut gscene = GpuScene::new(&gpu, scene, world)?;
+        let gscene = GpuScene::new(&gpu, scene, world)?;
+        Self::with_scene(gpu, gscene, world, settings)
+    }
+
+    /// A renderer over `gscene`, the scene already on the GPU (made by
+    /// `GpuScene::new` from the same scene and `world`).
+    pub fn with_scene(
+        gpu: Gpu,
+        mut gscene: GpuScene,
+        world: &World,
+        settings: Settings,
+    ) -> Result<Self, RenderError> {
+        settings.validate()?;
         if indirect::uses_ray_queries(&gpu, &settings, &gscene) {
             gscene.ensure_accel(&gpu);
         }
@@ -207,6 +219,11 @@ impl Renderer {
 
     pub fn gpu(&self) -> &Gpu {
         &self.gpu
+    }
+
+    /// The scene on the GPU, whose materials the radiosity display binds.
+    pub fn gpu_scene(&self) -> &GpuScene {
+        &self.scene
     }
 
     /// Forgets temporal history: the sampler's chains and the accumulation.

@@ -21,8 +21,11 @@ pub struct PresentPass {
     pipeline: wgpu::RenderPipeline,
     layout: wgpu::BindGroupLayout,
     params: wgpu::Buffer,
-    /// The uploaded frame, its size and bind group.
+    /// The frame drawn, its size and bind group: a texture of the pass's
+    /// own that `upload` fills, or one drawn on the GPU (`show`).
     image: Option<((u32, u32), wgpu::Texture, wgpu::BindGroup)>,
+    /// `image` is the pass's own upload texture.
+    owned: bool,
     /// The target format does the sRGB encoding itself.
     target_srgb: bool,
     /// RGBA texels of the last upload, reused from frame to frame.
@@ -87,15 +90,45 @@ impl PresentPass {
             layout,
             params,
             image: None,
+            owned: false,
             target_srgb: format.is_srgb(),
             staging: Vec::new(),
+        }
+    }
+
+    /// Draws `tex` from now on.
+    fn bind(&mut self, device: &wgpu::Device, tex: wgpu::Texture, owned: bool) {
+        let view = tex.create_view(&Default::default());
+        let bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("present"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: self.params.as_entire_binding(),
+                },
+            ],
+        });
+        self.image = Some(((tex.width(), tex.height()), tex, bg));
+        self.owned = owned;
+    }
+
+    /// Draws an image already on the GPU (RGBA32F, linear, sampled as it
+    /// is: no copy); a new bind group only when the texture changes.
+    pub fn show(&mut self, device: &wgpu::Device, tex: &wgpu::Texture) {
+        if self.image.as_ref().is_none_or(|(_, t, _)| t != tex) {
+            self.bind(device, tex.clone(), false);
         }
     }
 
     /// Uploads a frame to draw.
     pub fn upload(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, frame: &Frame) {
         let size = (frame.width, frame.height);
-        if self.image.as_ref().is_none_or(|(s, _, _)| *s != size) {
+        if !self.owned || self.image.as_ref().is_none_or(|(s, _, _)| *s != size) {
             let tex = texture_2d(
                 device,
                 "present image",
@@ -103,22 +136,7 @@ impl PresentPass {
                 IMAGE_FORMAT,
                 wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
             );
-            let view = tex.create_view(&Default::default());
-            let bg = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("present"),
-                layout: &self.layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::TextureView(&view),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: self.params.as_entire_binding(),
-                    },
-                ],
-            });
-            self.image = Some((size, tex, bg));
+            self.bind(device, tex, true);
         }
         self.staging.clear();
         self.staging

@@ -236,7 +236,7 @@ impl<'a> Hierarchy<'a> {
         &mut self,
         links: &[Link],
         refine: &Refine,
-        progress: &mut dyn FnMut(f64),
+        progress: &mut dyn FnMut(f64, &Self),
     ) -> (usize, f64, f64) {
         let starts: Vec<usize> = {
             let mut s = vec![0usize; self.b.len() + 1];
@@ -282,7 +282,7 @@ impl<'a> Hierarchy<'a> {
             }
             let change = moved / level.max(1e-30);
             sweeps += 1;
-            progress(change);
+            progress(change, self);
             if change <= refine.tolerance {
                 break;
             }
@@ -326,6 +326,36 @@ impl<'a> Hierarchy<'a> {
             .filter(|&n| self.nodes[n as usize].child == 0)
             .collect()
     }
+
+    /// The hierarchy's leaves as a mesh, its elements in the order of
+    /// `leaf_nodes`' sides.
+    fn mesh(&self, world: &World, leaf_nodes: &[u32]) -> Result<Mesh, super::RadiosityError> {
+        if 2 * leaf_nodes.len() > mesh::MAX_ELEMENTS {
+            return Err(mesh::MeshError::TooMany(2 * leaf_nodes.len()).into());
+        }
+        let leaves = leaf_nodes.iter().map(|&n| self.nodes[n as usize].leaf);
+        Ok(Mesh::from_leaves(world, leaves.collect())?)
+    }
+
+    /// The incident radiance D + pushed + gathered of a leaf side.
+    fn incident(&self, s: usize) -> Vec3 {
+        self.direct[s] + self.pushed[s] + self.gathered[s]
+    }
+
+    /// The solution so far on the current leaves (a live display's look).
+    fn snapshot(&self, world: &World) -> Option<super::Snapshot> {
+        let leaf_nodes = self.leaves();
+        let mesh = self.mesh(world, &leaf_nodes).ok()?;
+        let incident = leaf_nodes
+            .iter()
+            .flat_map(|&n| (0..2).map(move |side| 2 * n as usize + side))
+            .map(|s| self.incident(s))
+            .collect();
+        Some(super::Snapshot {
+            mesh: std::sync::Arc::new(mesh),
+            incident,
+        })
+    }
 }
 
 /// The hierarchical solve: refine, solve, refine on the solution, solve,
@@ -334,7 +364,7 @@ pub fn solve(
     world: &World,
     bvh: &Bvh,
     refine: Refine,
-    progress: &mut dyn FnMut(f64),
+    progress: &mut dyn FnMut(f64, super::Peek<'_>),
 ) -> Result<(Mesh, Solution), super::RadiosityError> {
     let roots = (0..world.triangles.len())
         .filter(|&t| triangle_area(&world.triangles[t]) > 0.0)
@@ -365,22 +395,15 @@ pub fn solve(
     for _ in 0..ROUNDS {
         links = h.refine(links, limit, refine.min_edge)?;
         links.sort_unstable_by_key(|l| l.to);
-        let (s, d, o) = h.solve(&links, &refine, progress);
+        let (s, d, o) = h.solve(&links, &refine, &mut |change, h| {
+            progress(change, &|| h.snapshot(world))
+        });
         sweeps += s;
         delivered = d;
         left_from = o;
     }
     let leaf_nodes = h.leaves();
-    if 2 * leaf_nodes.len() > mesh::MAX_ELEMENTS {
-        return Err(mesh::MeshError::TooMany(2 * leaf_nodes.len()).into());
-    }
-    let mesh = Mesh::from_leaves(
-        world,
-        leaf_nodes
-            .iter()
-            .map(|&n| h.nodes[n as usize].leaf)
-            .collect(),
-    )?;
+    let mesh = h.mesh(world, &leaf_nodes)?;
     let mut sol = Solution {
         steps: sweeps,
         links: links.len(),
@@ -391,7 +414,7 @@ pub fn solve(
         let node = &h.nodes[n as usize];
         for side in 0..2 {
             let s = 2 * n as usize + side;
-            let incident = h.direct[s] + h.pushed[s] + h.gathered[s];
+            let incident = h.incident(s);
             sol.radiosity.push(h.b[s]);
             sol.incident.push(incident);
             let a = node.area as f64;
