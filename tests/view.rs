@@ -338,6 +338,35 @@ fn view_shows_the_radiosity_solution() {
     );
 }
 
+/// A radiosity solve that fails once the window is open (the hierarchy
+/// refuses the 10⁵-triangle hall) closes the window with one `error:`
+/// line naming the problem and exit 1. Mutation: the solve thread's error
+/// not posted to the window (it waits for ever: the test times out).
+#[test]
+fn view_radiosity_failing_solve_closes_with_one_error() {
+    let x = Xvfb::start();
+    let dir = temp_dir("view-radiosity-error");
+    let o = x.bounce(
+        &[
+            "view",
+            "hall",
+            "--radiosity",
+            "--solver",
+            "hierarchical",
+            "--size",
+            "32x32",
+            "--frames",
+            "2",
+        ],
+        &dir,
+        LIMIT,
+    );
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert_eq!(e.matches("error:").count(), 1, "{e}");
+    assert!(e.contains("more than its 6000"), "{e}");
+}
+
 /// The render thread with a radiosity solve feeding it (what `bounce view
 /// --radiosity` runs, without a window): it draws nothing before the
 /// solve's first look, then draws the look it was posted on the GPU (an
