@@ -42,7 +42,7 @@ fn furnace_by_hierarchy_is_emission_over_one_minus_albedo() {
     let world = common::scene_from(&generate::furnace(rho, e)).world(0.0);
     let bvh = world.bvh();
     let (mesh, sol) =
-        hierarchical::solve(&world, &bvh, refine(&world, 2000, 1e-4), &mut |_, _| {}).unwrap();
+        hierarchical::solve(&world, &bvh, refine(&world, 2000, 1e-4), &mut |_, _| true).unwrap();
     let want = e / (1.0 - rho);
     let (mut sum, mut area, mut worst) = (0.0f64, 0.0f64, 0.0f32);
     for (k, el) in mesh.elements.iter().enumerate().step_by(2) {
@@ -105,7 +105,7 @@ fn hierarchy_matches_the_path_tracer_on_the_cornell_box() {
     let mut r = refine(&world, 2400, o.link_error);
     r.tolerance = o.max_unshot;
     r.push_pull = false;
-    let (mesh, solution) = hierarchical::solve(&world, &bvh, r, &mut |_, _| {}).unwrap();
+    let (mesh, solution) = hierarchical::solve(&world, &bvh, r, &mut |_, _| true).unwrap();
     let flat = radiosity::Solved {
         mesh,
         solution,

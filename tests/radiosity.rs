@@ -234,9 +234,9 @@ fn solve_on(
     if jacobi {
         let all: Vec<u32> = (0..mesh.elements.len() as u32).collect();
         let rows = radiosity::FormFactors::rows(&mut ff, &all).unwrap();
-        radiosity::solve::jacobi(mesh, &direct, &rows, stop, &mut |_, _| {})
+        radiosity::solve::jacobi(mesh, &direct, &rows, stop, &mut |_, _| true)
     } else {
-        radiosity::solve::shoot(mesh, &direct, &mut ff, stop, &mut |_, _| {}).unwrap()
+        radiosity::solve::shoot(mesh, &direct, &mut ff, stop, &mut |_, _| true).unwrap()
     }
 }
 
@@ -357,7 +357,7 @@ fn shooting_conserves_power() {
         tolerance: 1e-3,
         iterations: 1_000_000,
     };
-    let s = radiosity::solve::shoot(&mesh, &direct, &mut ff, stop, &mut |_, _| {}).unwrap();
+    let s = radiosity::solve::shoot(&mesh, &direct, &mut ff, stop, &mut |_, _| true).unwrap();
     let balance = (s.absorbed + s.escaped + s.left - s.injected).abs() / s.injected;
     eprintln!(
         "power: balance {balance:.2e}, escaped {:.4}",
@@ -493,6 +493,8 @@ fn gouraud_gaps(mesh: &Mesh) -> (usize, usize, f32) {
 /// Mutations, each failing: shooting's look without the ambient term (the
 /// last look 1.5·10⁻⁴ off), a look of the direct light alone (1.0 off),
 /// the walk's running mean not rescaled by the batches in (energy 0.062).
+/// Told to stop at its third report, each solver stops there with
+/// `RadiosityError::Stopped` (mutation: shooting ignoring it fails).
 #[test]
 fn a_watched_solve_shows_the_solution_converging() {
     let gpu = common::gpu();
@@ -515,8 +517,19 @@ fn a_watched_solve_shows_the_solution_converging() {
         let mut looks = Vec::new();
         let watched = radiosity::solve_watched(&gpu, &world, &bvh, &o, &mut |_, peek| {
             looks.push(peek().expect("a look"));
+            true
         })
         .unwrap();
+        // Told to stop at its third report, it stops there.
+        let mut reports = 0;
+        let stopped = radiosity::solve_watched(&gpu, &world, &bvh, &o, &mut |_, _| {
+            reports += 1;
+            reports < 3
+        });
+        assert!(
+            matches!(stopped, Err(radiosity::RadiosityError::Stopped)) && reports == 3,
+            "{solver:?}: not stopped ({reports} reports)"
+        );
         let plain = radiosity::solve(&gpu, &world, &bvh, &o, &mut |_| {}).unwrap();
         assert!(
             watched.solution.radiosity == plain.solution.radiosity,

@@ -22,7 +22,7 @@ fn walk(particles: u64, seed: u64) -> Walk {
 fn solve(world: &bounce::scene::World, mesh: &Mesh, w: Walk) -> radiosity::Solution {
     let bvh = world.bvh();
     let direct = radiosity::solve::direct(world, &bvh, mesh);
-    random_walk(world, &bvh, mesh, &direct, w, &mut |_, _| {})
+    random_walk(world, &bvh, mesh, &direct, w, &mut |_, _| true)
 }
 
 /// The furnace: a closed cube of albedo ρ = 0.6 emitting E = 0.5 inside
@@ -152,7 +152,7 @@ fn random_walk_matches_the_path_tracer_on_the_cornell_box() {
     let mut w = walk(o.particles, o.seed);
     w.reflect = false;
     let flat = radiosity::Solved {
-        solution: random_walk(&world, &bvh, &solved.mesh, &direct, w, &mut |_, _| {}),
+        solution: random_walk(&world, &bvh, &solved.mesh, &direct, w, &mut |_, _| true),
         mesh: solved.mesh.clone(),
         passes: vec![],
     };

@@ -374,7 +374,9 @@ fn view_radiosity_failing_solve_closes_with_one_error() {
 /// headless display of that solution — and goes to live IR (an
 /// `Image::Frame`, lit) when a request turns the radiosity view off.
 /// Measured: mean 0.118, relMSE 0 against the headless image; IR mean 0.119.
-/// Mutations: the posted look not uploaded (a black image: fails); an
+/// A newer feed drops the older one's posts. Mutations: the posted look
+/// not uploaded (a black image: fails); a stale feed's post accepted
+/// (fails); an
 /// image drawn before any look (fails the first check on a machine that
 /// draws within 0.3 s, as this one does). Both mutations were run.
 #[test]
@@ -455,11 +457,32 @@ fn the_render_thread_draws_posted_looks_then_live_ir() {
         shown.mean()
     );
     req.radiosity = false;
-    worker.request(req);
+    worker.request(req.clone());
     let d = next("IR frame");
     let Image::Frame(f) = &d.image else {
         panic!("an IR frame is a CPU frame")
     };
     eprintln!("IR frame: mean {:.3}", f.mean());
     assert!(f.mean() > 0.05, "IR frame mean {}", f.mean());
+    // A newer solve's feed ("solve again") makes the older one unwanted
+    // and drops its posts: an empty look posted on the old feed does not
+    // replace the solution on show.
+    let (old, new) = (worker.feed(), worker.feed());
+    assert!(
+        !old.wanted() && new.wanted(),
+        "the older solve is still wanted"
+    );
+    old.post(Vec::new(), true);
+    req.radiosity = true;
+    worker.request(req);
+    let d = next("radiosity image again");
+    let Image::Texture(t) = &d.image else {
+        panic!("the radiosity image was read back to the CPU")
+    };
+    let again = display::read_image(&gpu, t).unwrap();
+    let err = bounce::metrics::relmse(&again, &headless).unwrap();
+    assert!(
+        err < 1e-6,
+        "an older solve's post replaced the look: relMSE {err}"
+    );
 }

@@ -29,6 +29,10 @@ pub struct Controls {
     /// Show the radiosity solution instead of live IR (None: the window
     /// was opened without `--radiosity`).
     pub radiosity: Option<bool>,
+    /// The radiosity solver the panel's "solve again" uses.
+    pub solver: crate::radiosity::Solver,
+    /// Set by the panel's "solve again"; the window takes it.
+    pub resolve: bool,
 }
 
 impl Controls {
@@ -53,6 +57,8 @@ impl Controls {
             panel: true,
             sun: None,
             radiosity: None,
+            solver: crate::radiosity::Solver::Shoot,
+            resolve: false,
         }
     }
 

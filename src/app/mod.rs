@@ -139,8 +139,12 @@ impl Rate {
 struct Win {
     window: Arc<Window>,
     surface: SurfaceWrapper,
-    /// The render thread's device, for a screenshot's read-back.
+    /// The render thread's device, for a screenshot's read-back and the
+    /// radiosity solves.
     gpu: crate::gpu::Gpu,
+    /// `--radiosity`: the solve's options and the scene at the start time,
+    /// for the panel's "solve again".
+    solve: Option<(crate::radiosity::Options, World)>,
     device: wgpu::Device,
     queue: wgpu::Queue,
     present: PresentPass,
@@ -231,9 +235,12 @@ impl App {
         );
         controls.sun = self.scene.sun;
         controls.radiosity = o.radiosity.as_ref().map(|_| true);
+        if let Some(r) = &o.radiosity {
+            controls.solver = r.solver;
+        }
         let (device, queue) = (gpu.device.clone(), gpu.queue.clone());
         let window_gpu = gpu.clone();
-        let solve = o.radiosity.map(|r| (r, gpu.clone(), world.clone()));
+        let solve = o.radiosity.map(|r| (r, world.clone()));
         let proxy = self.proxy.clone();
         let worker = Worker::spawn(
             gpu,
@@ -249,13 +256,20 @@ impl App {
                 let _ = proxy.send_event(Wake);
             },
         );
-        if let Some((options, gpu, world)) = solve {
-            radiosity::spawn(gpu, world, options, worker.feed());
+        if let Some((options, world)) = &solve {
+            radiosity::spawn(
+                window_gpu.clone(),
+                world.clone(),
+                *options,
+                worker.feed(),
+                true,
+            );
         }
         Ok(Win {
             window,
             surface,
             gpu: window_gpu,
+            solve,
             device,
             queue,
             present,
@@ -445,6 +459,24 @@ impl Win {
             },
         );
         self.repaint_at = repaint_at;
+        // The panel's "solve again": a new solve, the old one stopped.
+        if std::mem::take(&mut self.controls.resolve)
+            && let Some((options, world)) = &self.solve
+        {
+            let options = crate::radiosity::Options {
+                solver: self.controls.solver,
+                ..*options
+            };
+            match options.validate() {
+                Ok(()) => {
+                    let feed = self.worker.feed();
+                    radiosity::spawn(self.gpu.clone(), world.clone(), options, feed, false);
+                    self.controls.radiosity = Some(true);
+                    self.worker.request(self.request());
+                }
+                Err(e) => self.status = format!("radiosity: {e}"),
+            }
+        }
         self.queue
             .submit(extra.into_iter().chain(std::iter::once(enc.finish())));
         self.window.pre_present_notify();

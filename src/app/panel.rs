@@ -53,13 +53,28 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                 Some(on) => {
                     ui.checkbox(on, "radiosity solution")
                         .on_hover_text("On: the classical radiosity solution, solved since the window opened and shown as it converges (Gouraud-shaded mesh, view-independent, drawn in one pass). Off: live instant radiosity");
-                    if let Some((line, done)) = r.radiosity {
-                        ui.label(if *done {
-                            format!("solved: {line}")
-                        } else {
-                            format!("solving: {line}")
-                        });
+                    if let Some((line, _)) = r.radiosity {
+                        ui.label(line);
                     }
+                    ui.horizontal(|ui| {
+                        use crate::radiosity::Solver;
+                        egui::ComboBox::from_id_salt("solver")
+                            .selected_text(format!("{:?}", c.solver).to_lowercase())
+                            .show_ui(ui, |ui| {
+                                for s in [Solver::Shoot, Solver::Jacobi, Solver::Hierarchical, Solver::Stochastic] {
+                                    ui.selectable_value(&mut c.solver, s, format!("{s:?}").to_lowercase());
+                                }
+                            })
+                            .response
+                            .on_hover_text("The solver of \"solve again\" (the other solve flags as given): shoot (progressive refinement, hemicubes on the GPU), jacobi (every row held, small scenes), hierarchical (links between quadtree nodes, at most 6000 triangles), stochastic (random walks, no form factors)");
+                        if ui
+                            .button("solve again")
+                            .on_hover_text("Stop the solve in progress, if any, and solve the scene again with this solver, shown as it converges")
+                            .clicked()
+                        {
+                            c.resolve = true;
+                        }
+                    });
                 }
                 None => {
                     ui.add_enabled(false, egui::Checkbox::new(&mut false, "radiosity solution"))

@@ -16,8 +16,10 @@ use std::time::{Duration, Instant};
 const EVERY: Duration = Duration::from_millis(100);
 
 /// Starts the solve of `world` (the scene at the window's start time).
-/// A thread that cannot start fails the window through `feed`.
-pub fn spawn(gpu: Gpu, world: World, options: Options, feed: Feed) {
+/// `fatal`: a failed solve closes the window with its error (the solve
+/// `--radiosity` asked for); otherwise (the panel's "solve again") the
+/// error stays on the panel.
+pub fn spawn(gpu: Gpu, world: World, options: Options, feed: Feed, fatal: bool) {
     let f = feed.clone();
     let started = std::thread::Builder::new()
         .name("bounce-radiosity".into())
@@ -26,8 +28,10 @@ pub fn spawn(gpu: Gpu, world: World, options: Options, feed: Feed) {
                 solve(&gpu, &world, &options, &f)
             }))
             .unwrap_or_else(|_| Err("the radiosity thread stopped".into()));
-            if let Err(e) = result {
-                f.fail(format!("radiosity: {e}"));
+            match result {
+                Err(e) if fatal => f.fail(format!("radiosity: {e}")),
+                Err(e) => f.status(format!("failed: {e}"), true),
+                Ok(()) => {}
             }
         });
     if started.is_err() {
@@ -37,13 +41,13 @@ pub fn spawn(gpu: Gpu, world: World, options: Options, feed: Feed) {
 
 fn solve(gpu: &Gpu, world: &World, options: &Options, feed: &Feed) -> Result<(), String> {
     let start = Instant::now();
-    feed.status("meshing and direct light…".into(), false);
+    feed.status("solving: meshing and direct light…".into(), false);
     let bvh = world.bvh();
     let mut looked: Option<Instant> = None;
     let solved = radiosity::solve_watched(gpu, world, &bvh, options, &mut |p, peek| {
         feed.status(
             format!(
-                "{:.1} s · {}",
+                "solving: {:.1} s · {}",
                 start.elapsed().as_secs_f64(),
                 p.line(options.solver)
             ),
@@ -52,14 +56,20 @@ fn solve(gpu: &Gpu, world: &World, options: &Options, feed: &Feed) -> Result<(),
         // The first look at once, then a few a second while the window
         // is open.
         if looked.is_none_or(|t| t.elapsed() >= EVERY)
-            && feed.open()
+            && feed.wanted()
             && let Some(s) = peek()
         {
             feed.post(display::vertices(world, &s.mesh, &s.incident), false);
             looked = Some(Instant::now());
         }
-    })
-    .map_err(|e| e.to_string())?;
+        // Stopped by a newer solve or the window's closing.
+        feed.wanted()
+    });
+    let solved = match solved {
+        Ok(s) => s,
+        Err(radiosity::RadiosityError::Stopped) => return Ok(()),
+        Err(e) => return Err(e.to_string()),
+    };
     let line = solved.summary(start.elapsed().as_secs_f64());
     // Printed as `bounce radiosity` prints it, and kept on the panel.
     eprintln!("{line}");
@@ -67,6 +77,6 @@ fn solve(gpu: &Gpu, world: &World, options: &Options, feed: &Feed) -> Result<(),
         display::vertices(world, &solved.mesh, &solved.display_incident()),
         true,
     );
-    feed.status(line, true);
+    feed.status(line.replacen("radiosity:", "solved:", 1), true);
     Ok(())
 }

@@ -88,6 +88,9 @@ struct State {
     posted: Option<Posted>,
     /// The radiosity solve's progress line, and whether it has ended.
     radiosity: Option<(String, bool)>,
+    /// The radiosity solve whose posts count (each `Worker::feed` starts a
+    /// new one; an older solve's posts are dropped and it is told to stop).
+    solve: u64,
 }
 
 /// A look at the radiosity solution, as display vertices.
@@ -107,33 +110,50 @@ struct Shared {
 #[derive(Clone)]
 pub struct Feed {
     shared: Arc<Shared>,
+    /// The solve this feed belongs to (`State::solve`).
+    solve: u64,
 }
 
 impl Feed {
+    /// The state, if this feed's solve is still the one that counts.
+    fn current(&self) -> Option<MutexGuard<'_, State>> {
+        let st = self.shared.lock();
+        (st.solve == self.solve).then_some(st)
+    }
+
     /// Posts the solution so far (`last`: the final one), replacing one not
     /// yet shown, and wakes the worker to draw it.
     pub fn post(&self, vertices: Vec<DisplayVertex>, last: bool) {
-        self.shared.lock().posted = Some(Posted { vertices, last });
-        self.shared.wake.notify_all();
+        if let Some(mut st) = self.current() {
+            st.posted = Some(Posted { vertices, last });
+            self.shared.wake.notify_all();
+        }
     }
 
     /// The progress line for the panel (`done`: the solve has ended).
     pub fn status(&self, line: String, done: bool) {
-        self.shared.lock().radiosity = Some((line, done));
-        if done {
-            (self.shared.notify)();
+        if let Some(mut st) = self.current() {
+            st.radiosity = Some((line, done));
+            drop(st);
+            if done {
+                (self.shared.notify)();
+            }
         }
     }
 
     /// The solve failed: the window stops with `e`.
     pub fn fail(&self, e: String) {
-        self.shared.lock().error = Some(e);
-        (self.shared.notify)();
+        if let Some(mut st) = self.current() {
+            st.error = Some(e);
+            drop(st);
+            (self.shared.notify)();
+        }
     }
 
-    /// Whether the window is still open.
-    pub fn open(&self) -> bool {
-        !self.shared.lock().quit
+    /// Whether the solve should go on: the window is open and no newer
+    /// solve has started.
+    pub fn wanted(&self) -> bool {
+        self.current().is_some_and(|st| !st.quit)
     }
 }
 
@@ -231,10 +251,17 @@ impl Worker {
         self.shared.lock().rendered
     }
 
-    /// Where a radiosity solve posts its solution.
+    /// Where a new radiosity solve posts its solution. An older solve's
+    /// feed stops counting: its posts are dropped, and
+    /// [`Feed::wanted`] tells it to stop.
     pub fn feed(&self) -> Feed {
+        let mut st = self.shared.lock();
+        st.solve += 1;
+        st.posted = None;
+        st.radiosity = None;
         Feed {
             shared: self.shared.clone(),
+            solve: st.solve,
         }
     }
 

@@ -66,6 +66,8 @@ pub enum RadiosityError {
     Hierarchy(#[from] hierarchical::HierarchyError),
     #[error("{0}")]
     Options(String),
+    #[error("the solve was stopped")]
+    Stopped,
     #[error(
         "the Jacobi solver holds every row; {0} elements is more than its {JACOBI_MAX} (use --solver shoot or fewer --elements)"
     )]
@@ -313,18 +315,29 @@ pub fn solve(
     options: &Options,
     progress: &mut dyn FnMut(Progress),
 ) -> Result<Solved, RadiosityError> {
-    solve_watched(gpu, world, bvh, options, &mut |p, _| progress(p))
+    solve_watched(gpu, world, bvh, options, &mut |p, _| {
+        progress(p);
+        true
+    })
 }
 
 /// [`solve`], with a look at the solution so far beside each report.
+/// `progress` returns false to stop the solve: it then ends with
+/// [`RadiosityError::Stopped`] at its next report.
 pub fn solve_watched(
     gpu: &Gpu,
     world: &World,
     bvh: &Bvh,
     options: &Options,
-    progress: &mut dyn FnMut(Progress, Peek<'_>),
+    progress: &mut dyn FnMut(Progress, Peek<'_>) -> bool,
 ) -> Result<Solved, RadiosityError> {
     options.validate()?;
+    // Whether the caller wants the solve to go on.
+    let go = std::cell::Cell::new(true);
+    let mut progress = |p: Progress, peek: Peek<'_>| {
+        go.set(progress(p, peek));
+        go.get()
+    };
     let size = options
         .element_size
         .unwrap_or_else(|| mesh::size_for_count(world, options.elements));
@@ -345,6 +358,9 @@ pub fn solve_watched(
             };
             progress(p, peek)
         })?;
+        if !go.get() {
+            return Err(RadiosityError::Stopped);
+        }
         return Ok(Solved {
             passes: vec![mesh.elements.len()],
             mesh,
@@ -415,6 +431,9 @@ pub fn solve_watched(
                 &mut report,
             ),
         };
+        if !go.get() {
+            return Err(RadiosityError::Stopped);
+        }
         let split = (pass < options.adaptive)
             .then(|| steep(&mesh, &solution.radiosity, options.gradient))
             .filter(|split| split.iter().any(|&s| s));

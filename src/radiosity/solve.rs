@@ -132,8 +132,9 @@ pub fn direct_leaves(world: &World, bvh: &Bvh, leaves: &[Leaf]) -> Vec<Vec3> {
 
 /// What a solver reports after every batch or sweep: its residual, and the
 /// incident radiance so far per element, ambient term included (the
-/// display's values), computed only if the caller asks for it.
-pub type Report<'a> = &'a mut dyn FnMut(f64, &dyn Fn() -> Vec<Vec3>);
+/// display's values), computed only if the caller asks for it. The caller
+/// returns false to stop the solve there (it returns what it has).
+pub type Report<'a> = &'a mut dyn FnMut(f64, &dyn Fn() -> Vec<Vec3>) -> bool;
 
 /// `incident` with `ambient` added where light arrived: the display's
 /// values while unshot power is left.
@@ -210,8 +211,8 @@ pub fn shoot(
             0.0
         };
         books.unshot = share;
-        progress(share, &|| with_ambient(&h, ambient(mesh, &h, &unshot).0));
-        if share <= stop.tolerance || shots >= stop.iterations || left <= 0.0 {
+        let go = progress(share, &|| with_ambient(&h, ambient(mesh, &h, &unshot).0));
+        if !go || share <= stop.tolerance || shots >= stop.iterations || left <= 0.0 {
             break;
         }
         // The batch: the elements with the most unshot power.
@@ -322,8 +323,8 @@ pub fn jacobi(
             / scale;
         b = next;
         sweeps += 1;
-        progress(change as f64, &|| h.clone());
-        if (change as f64) <= stop.tolerance {
+        let go = progress(change as f64, &|| h.clone());
+        if !go || (change as f64) <= stop.tolerance {
             break;
         }
     }

@@ -220,7 +220,7 @@ pub fn random_walk(
         // The running mean, rescaled to the batches in so far.
         weight += share;
         let scale = 1.0 / weight;
-        progress(
+        let go = progress(
             noise(mesh, &walker.source, &mean, &square, b + 1, share),
             &|| {
                 (0..n)
@@ -228,6 +228,9 @@ pub fn random_walk(
                     .collect()
             },
         );
+        if !go {
+            break;
+        }
     }
     // The standard error of the mean of `batches` near-equal batches.
     let m = batches as f64;

@@ -236,7 +236,7 @@ impl<'a> Hierarchy<'a> {
         &mut self,
         links: &[Link],
         refine: &Refine,
-        progress: &mut dyn FnMut(f64, &Self),
+        progress: &mut dyn FnMut(f64, &Self) -> bool,
     ) -> (usize, f64, f64) {
         let starts: Vec<usize> = {
             let mut s = vec![0usize; self.b.len() + 1];
@@ -282,8 +282,7 @@ impl<'a> Hierarchy<'a> {
             }
             let change = moved / level.max(1e-30);
             sweeps += 1;
-            progress(change, self);
-            if change <= refine.tolerance {
+            if !progress(change, self) || change <= refine.tolerance {
                 break;
             }
         }
@@ -364,7 +363,7 @@ pub fn solve(
     world: &World,
     bvh: &Bvh,
     refine: Refine,
-    progress: &mut dyn FnMut(f64, super::Peek<'_>),
+    progress: &mut dyn FnMut(f64, super::Peek<'_>) -> bool,
 ) -> Result<(Mesh, Solution), super::RadiosityError> {
     let roots = (0..world.triangles.len())
         .filter(|&t| triangle_area(&world.triangles[t]) > 0.0)
@@ -395,12 +394,17 @@ pub fn solve(
     for _ in 0..ROUNDS {
         links = h.refine(links, limit, refine.min_edge)?;
         links.sort_unstable_by_key(|l| l.to);
+        let mut go = true;
         let (s, d, o) = h.solve(&links, &refine, &mut |change, h| {
-            progress(change, &|| h.snapshot(world))
+            go = progress(change, &|| h.snapshot(world));
+            go
         });
         sweeps += s;
         delivered = d;
         left_from = o;
+        if !go {
+            break;
+        }
     }
     let leaf_nodes = h.leaves();
     let mesh = h.mesh(world, &leaf_nodes)?;
