@@ -22,6 +22,31 @@ struct Vpl {
     tiles: array<vec4<f32>, 3>,
 }
 
+// The pair census (src/render/census.rs, shaders/census.wgsl) sets CENSUS
+// and reads why the last lookup was undecided from `census_cause`: bits
+// CAUSE_*. Every other pass leaves CENSUS false, and the notes compile out.
+override CENSUS: bool = false;
+var<private> census_cause: u32;
+// A texel shows another surface coplanar with the receiver in its band (a
+// floor beyond a thin wall, or a floor split into surfaces).
+const CAUSE_COPLANAR: u32 = 1u;
+// A texel shows another, non-coplanar surface in the band (a contact: a
+// wall's or a block's foot).
+const CAUSE_CONTACT: u32 = 2u;
+// Some texel's gap is within half the band: a map of twice the
+// resolution (half the band) would still be undecided there.
+const CAUSE_NEAR: u32 = 4u;
+// An imperfect map's lit and shadowed texels side by side.
+const CAUSE_ISM_EDGE: u32 = 8u;
+// An imperfect map's 4×4 block disagreeing with its 2×2 texels.
+const CAUSE_ISM_PYRAMID: u32 = 16u;
+// Some undecided texel is nearer than the receiver (shadowed by depth):
+// the VPL and the receiver lie on opposite sides of its surface's plane,
+// or that plane is the receiver's own. Without it, every undecided texel
+// lies at or behind the receiver (lit by depth), where a thin occluder the
+// map does not resolve may stand in between.
+const CAUSE_NEARER: u32 = 32u;
+
 // Visibility of `x` (the receiver, already offset along its normal;
 // `surface` its id) from VPL
 // `v` through its hemicube: the full face along n (up b) and the upper
@@ -119,6 +144,11 @@ fn vpl_shadow(v: Vpl, x: vec3<f32>, surface: u32, margin: f32, face_uv: vec4<f32
                 lit = true;
             } else {
                 undecided = 1.0;
+                if (CENSUS) {
+                    census_cause |= select(CAUSE_CONTACT, CAUSE_COPLANAR, coplanar)
+                        | select(0u, CAUSE_NEAR, abs(gap) < 0.5 * margin)
+                        | select(CAUSE_NEARER, 0u, lit);
+                }
             }
         }
         vis += select(0.0, weights[k], lit);
@@ -163,12 +193,18 @@ fn ism_shadow(v: Vpl, x: vec3<f32>, ism: vec4<f32>, bias: f32) -> vec2<f32> {
     // decides otherwise: a gap wider than the footprint. Undecided: the
     // edges pass traces it.
     var mixed = lit_texels > 0u && lit_texels < 4u;
+    if (CENSUS && mixed) {
+        census_cause |= CAUSE_ISM_EDGE;
+    }
     if (!mixed && r >= 8u) {
         let r2 = r / 4u;
         let t2 = min(vec2<u32>(paraboloid(l) * f32(r2)), vec2<u32>(r2 - 1u));
         let e2 = ism_maps[base + r * r + (r / 2u) * (r / 2u) + t2.y * r2 + t2.x];
         let lit2 = (e2 >> 24u) != u32(ism.w) || dist <= ism_distance(e2) + bias;
         mixed = lit2 != (lit_texels == 4u);
+        if (CENSUS && mixed) {
+            census_cause |= CAUSE_ISM_PYRAMID;
+        }
     }
     return vec2<f32>(vis, f32(mixed));
 }

@@ -499,6 +499,16 @@ fn bench_writes_csv_markdown_and_plot() {
         let sum: f64 = routes.iter().map(|&i| f[i - 3]).sum();
         assert!((sum - 1.0).abs() < 1e-3, "{row}");
         assert!(f[col("compensate_ms") - 3] > 0.0, "{row}");
+        // and its pairs by route: map, ray, edge ray or re-gathered.
+        let pairs = [
+            "pairs_map",
+            "pairs_ray",
+            "pairs_edge_ray",
+            "pairs_past_slots",
+        ]
+        .map(col);
+        let sum: f64 = pairs.iter().map(|&i| f[i - 3]).sum();
+        assert!((sum - 1.0).abs() < 1e-3, "{row}");
     }
     let md = std::fs::read_to_string(dir.join("b/bench.md")).unwrap();
     assert!(

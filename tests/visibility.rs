@@ -310,3 +310,80 @@ fn ray_queries_give_the_software_bvh_answers() {
         );
     }
 }
+
+/// The pair census (`Renderer::census`, `src/render/census.rs`) describes
+/// the frame: it looks every (pixel, VPL) pair up again as the gather did,
+/// and the undecided pairs it counts into the edge slots are the ones the
+/// gather recorded there, pixel for pixel summed. Seen from the dark room
+/// of two rooms sharing a 1 mm wall, the hemicubes' undecided pairs
+/// include the coplanar floor beyond the wall; with rays every pair is a
+/// ray; imperfect maps with edge rays (hybrid) have their own causes; and
+/// a census between frames leaves the frames bit for bit as they were.
+/// Mutation checks: the census reading every pixel's VPLs from subset 0
+/// (`subsets[0u]` in shaders/census.wgsl) disagrees with the gather's
+/// record and fails; the coplanar cause never noted (`CAUSE_CONTACT` for
+/// both in `vpl_shadow`) fails.
+#[test]
+fn the_pair_census_agrees_with_the_gathers_edge_slots() {
+    let _g = device();
+    let scene = scene_from(&generate::two_rooms(0.001, false));
+    let world = scene.world(0.0);
+    let cam = world.camera(Some(0));
+    for shadows in [Visibility::Exact, Visibility::Hybrid, Visibility::Rays] {
+        let s = Settings {
+            accumulate: false,
+            ..defaults((64, 48), 256, shadows)
+        };
+        let mut r = renderer(&scene, &world, s);
+        r.render(&world, &cam).unwrap();
+        let c = r.census().unwrap();
+        let m = shadows.name();
+        eprintln!("{m}: {c}");
+        assert!(c.pixels > 0 && c.pairs > 0, "{m}: {c:?}");
+        assert_eq!(
+            c.pairs,
+            c.hemicube + c.imperfect + c.rays + c.undecided(),
+            "{m}: the routes do not partition the pairs: {c:?}"
+        );
+        assert_eq!(
+            c.recorded,
+            Some((c.slots, c.regathered)),
+            "{m}: the census's edge slots are not the gather's: {c:?}"
+        );
+        assert_eq!(c.slots + c.past_slots, c.undecided(), "{m}: {c:?}");
+        match shadows {
+            Visibility::Rays => assert_eq!(c.rays, c.pairs, "{m}: {c:?}"),
+            Visibility::Exact => {
+                assert_eq!(c.hemicube + c.undecided(), c.pairs, "{m}: {c:?}");
+                assert!(
+                    c.coplanar > 0 && c.coplanar <= c.undecided(),
+                    "{m}: the floor beyond the wall is not a coplanar undecided pair: {c:?}"
+                );
+                assert!(c.resolution <= c.coplanar + c.contact, "{m}: {c:?}");
+                assert!(c.contact_nearer <= c.contact, "{m}: {c:?}");
+            }
+            _ => assert!(c.imperfect > 0, "{m}: no pair took an imperfect map: {c:?}"),
+        }
+    }
+    // Without the edges pass nothing is recorded, and the census says so.
+    let s = Settings {
+        exact_edges: false,
+        accumulate: false,
+        ..defaults((64, 48), 256, Visibility::Exact)
+    };
+    let mut r = renderer(&scene, &world, s);
+    r.render(&world, &cam).unwrap();
+    assert_eq!(r.census().unwrap().recorded, None);
+    // A census between frames changes no frame.
+    let s = defaults((48, 32), 128, Visibility::Auto);
+    let (mut a, mut b) = (
+        renderer(&scene, &world, s.clone()),
+        renderer(&scene, &world, s),
+    );
+    for i in 0..3 {
+        let fa = a.render(&world, &cam).unwrap().image;
+        a.census().unwrap();
+        let fb = b.render(&world, &cam).unwrap().image;
+        assert!(fa.pixels == fb.pixels, "frame {i} changed by a census");
+    }
+}

@@ -246,7 +246,7 @@ pub struct RenderArgs {
     /// Output folder for frame_NNNN.exr and frame_NNNN.png. Default: out/<scene>/.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Print per-pass GPU timings (where timestamp queries exist) and CPU timings.
+    /// Print per-pass GPU timings (where timestamp queries exist), CPU timings and the pair census: each frame's (pixel, VPL) pairs by visibility route (map, ray, exact edge ray, re-gathered) and why maps were undecided, counted after the frame, outside its time.
     #[arg(long)]
     pub stats: bool,
     /// Overwrite an existing frame set.

@@ -31,6 +31,9 @@ struct Point {
     /// Mean share of a frame's VPLs by shadow route: hemicube (kept or
     /// drawn), shadow rays, imperfect map; and hemicubes drawn that frame.
     routes: [f64; 4],
+    /// The (pixel, VPL) pairs of every frame by route and cause (the pair
+    /// census, run after each frame, outside its time).
+    pairs: crate::render::PairCensus,
 }
 
 pub fn run(a: BenchArgs) -> Result<()> {
@@ -110,6 +113,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         let mut stages = crate::render::StageTimes::default();
         let (mut acc, mut kept, mut relmse, mut te) = (0.0, 0.0, 0.0, 0.0);
         let mut routes = [0.0; 4];
+        let mut pairs = crate::render::PairCensus::default();
         for seed in (0..a.seeds).map(|i| a.shading.seed.wrapping_add(i)) {
             let gpu = crate::gpu::Gpu::new()?;
             device = gpu.describe();
@@ -131,6 +135,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 let world = scene.world(t);
                 let out = r.render(&world, &world.camera(None))?;
                 stages.add(&out.stats);
+                pairs.add(&r.census()?);
                 let (v, n) = (out.stats.sources, out.stats.vpls.max(1) as f64);
                 for (r, c) in routes.iter_mut().zip([v.maps, v.rays, v.ism, v.drawn]) {
                     *r += c as f64 / n;
@@ -163,6 +168,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             acceptance: acc / steps,
             kept: kept / steps,
             routes: routes.map(|r| r / (seeds * times.len() as f64)),
+            pairs,
         });
         pb.inc(1);
     }
@@ -211,6 +217,9 @@ enum Kind {
     MsShare,
     Error,
     Ratio,
+    /// A share of the pairs: a fraction in the CSV, a percentage in the
+    /// Markdown table.
+    Share,
 }
 
 /// Column `c` of point `p`, as the CSV (`md` false) or Markdown prints it.
@@ -224,6 +233,8 @@ fn cell(c: &Column, p: &Point, md: bool) -> String {
         (Kind::Error, true) => format!("{v:.4}"),
         (Kind::Ratio, false) => format!("{v:.4}"),
         (Kind::Ratio, true) => format!("{v:.2}"),
+        (Kind::Share, false) => format!("{v:.6}"),
+        (Kind::Share, true) => format!("{:.2} %", 100.0 * v),
     }
 }
 
@@ -244,6 +255,16 @@ const COLUMNS: &[Column] = &[
     Column { csv: "vpls_rays", md: Some("rays"), value: |p| p.routes[1], kind: Kind::Ratio },
     Column { csv: "vpls_ism", md: Some("ISM"), value: |p| p.routes[2], kind: Kind::Ratio },
     Column { csv: "vpls_drawn", md: Some("maps drawn"), value: |p| p.routes[3], kind: Kind::Ratio },
+    Column { csv: "pairs_map", md: Some("pairs: map"), value: |p| p.pairs.share(p.pairs.hemicube + p.pairs.imperfect), kind: Kind::Share },
+    Column { csv: "pairs_ray", md: Some("ray"), value: |p| p.pairs.share(p.pairs.rays), kind: Kind::Share },
+    Column { csv: "pairs_edge_ray", md: Some("edge ray"), value: |p| p.pairs.share(p.pairs.slots), kind: Kind::Share },
+    Column { csv: "pairs_past_slots", md: Some("re-gathered"), value: |p| p.pairs.share(p.pairs.past_slots), kind: Kind::Share },
+    Column { csv: "undecided_coplanar", md: None, value: |p| p.pairs.share(p.pairs.coplanar), kind: Kind::Share },
+    Column { csv: "undecided_contact", md: None, value: |p| p.pairs.share(p.pairs.contact), kind: Kind::Share },
+    Column { csv: "undecided_contact_nearer", md: None, value: |p| p.pairs.share(p.pairs.contact_nearer), kind: Kind::Share },
+    Column { csv: "undecided_resolution", md: None, value: |p| p.pairs.share(p.pairs.resolution), kind: Kind::Share },
+    Column { csv: "undecided_ism_edge", md: None, value: |p| p.pairs.share(p.pairs.ism_edge), kind: Kind::Share },
+    Column { csv: "undecided_ism_pyramid", md: None, value: |p| p.pairs.share(p.pairs.ism_pyramid), kind: Kind::Share },
     Column { csv: "relmse", md: Some("relMSE"), value: |p| p.relmse, kind: Kind::Error },
     Column { csv: "te", md: Some("TE"), value: |p| p.te, kind: Kind::Error },
     Column { csv: "acceptance", md: Some("accepted"), value: |p| p.acceptance, kind: Kind::Ratio },

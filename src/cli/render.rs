@@ -53,6 +53,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create '{}'", dir.display()))?;
     let pb = progress_bar(a.frames as u64, "render", "frames");
     let mut totals = crate::render::StageTimes::default();
+    let mut pairs = crate::render::PairCensus::default();
     let start = std::time::Instant::now();
     for i in 0..a.frames {
         let t = if a.accumulate {
@@ -74,6 +75,8 @@ pub fn run(a: RenderArgs) -> Result<()> {
         out.image.write_exr(&exr, true)?;
         out.image.write_png(&png, a.exposure, true)?;
         if a.stats {
+            let census = renderer.census()?;
+            pairs.add(&census);
             let s = &out.stats;
             let cpu: Vec<String> = s
                 .cpu_ms
@@ -86,7 +89,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
                 .map(|(k, v)| format!("{k} {v:.2}"))
                 .collect();
             let line = format!(
-                "frame {i}: {:.1} ms | cpu ms: {} | gpu ms: {} | {} candidates, {} vpls, accepted {:.2}, kept {:.2} | shadows: {}",
+                "frame {i}: {:.1} ms | cpu ms: {} | gpu ms: {} | {} candidates, {} vpls, accepted {:.2}, kept {:.2} | shadows: {} | {census}",
                 s.total_ms,
                 cpu.join(", "),
                 if gpu.is_empty() {
@@ -118,6 +121,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
             .map(|(k, v)| format!("{k} {v:.2}"))
             .collect();
         eprintln!("mean ms/frame: {}", mean.join(", "));
+        eprintln!("all frames: {pairs}");
     }
     eprintln!(
         "wrote {} frame(s) to {} ({:.2} s)",

@@ -22,6 +22,7 @@
 //! Its options live in [`Settings`] (`settings.rs`), validated once.
 
 pub mod calibrate;
+pub mod census;
 pub mod chunks;
 pub mod compensate;
 pub mod cost;
@@ -51,6 +52,7 @@ use crate::gpu::{Gpu, GpuError};
 use crate::scene::{Camera, Scene, World};
 use crate::trace::Bvh;
 use crate::vpl::stage::{self, Selection, VplStage};
+pub use census::PairCensus;
 use chunks::VplChunks;
 use glam::Vec3;
 use lookup::LookupSet;
@@ -105,6 +107,7 @@ pub fn shaders() -> Vec<(&'static str, String)> {
         ),
         ("split", indirect::SPLIT_SOURCE.to_string()),
         ("edges", edges::SOURCE.to_string()),
+        ("census", census::SOURCE.to_string()),
         ("compensate", compensate::SOURCE.to_string()),
         ("filter", filter::SOURCE.to_string()),
         ("present", present::SOURCE.to_string()),
@@ -145,6 +148,8 @@ pub struct Renderer {
     costs: cost::Constants,
     /// What a frame re-uses from the last (`reuse.rs`).
     reuse: reuse::Reuse,
+    /// The pair census, made on the first [`Renderer::census`].
+    census: Option<census::CensusPass>,
 }
 
 impl Renderer {
@@ -210,6 +215,7 @@ impl Renderer {
             sources: Default::default(),
             costs: cost::Constants::LAVAPIPE,
             reuse: Default::default(),
+            census: None,
         })
     }
 
@@ -415,6 +421,39 @@ impl Renderer {
         self.gpu.queue.submit([enc.finish()]);
         self.gpu.wait()?;
         Ok(start.elapsed().as_secs_f64() * 1e3)
+    }
+
+    /// The last frame's (pixel, VPL) pairs by visibility route and cause
+    /// (`census.rs`): a diagnostic that looks every pair up again, run
+    /// after [`Self::render`] and outside its timings.
+    pub fn census(&mut self) -> Result<census::PairCensus, RenderError> {
+        if self.census.is_none() {
+            self.census = Some(census::CensusPass::new(
+                &self.gpu,
+                self.lookup.layout(),
+                self.chunks.chunk(),
+            )?);
+        }
+        self.timer.begin_frame();
+        let plan = FramePlan::new(&self.settings, self.frames, self.settings.vpls);
+        let p = &mut self.passes;
+        let lookup = self.lookup.bind(
+            &self.gpu,
+            (&self.targets, &p.shadow, &p.ism),
+            (&self.scene, &self.gpu_bvh),
+        );
+        let f = Frame {
+            gpu: &self.gpu,
+            settings: &self.settings,
+            targets: &self.targets,
+            scene: &self.scene,
+            lookup,
+            vpls: &self.chunks,
+            plan: &plan,
+            timer: &self.timer,
+        };
+        let census = self.census.as_mut().expect("made above");
+        Ok(census.run(&f)?)
     }
 
     /// CPU preparation: photons, importance and selection. Returns the
