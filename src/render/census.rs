@@ -190,11 +190,10 @@ impl CensusPass {
         })
     }
 
-    /// Counts the pairs of the frame `f` describes (its buffers as the
-    /// frame left them) and waits for the answer.
-    pub fn run(&mut self, f: &Frame) -> Result<PairCensus, GpuError> {
+    /// Records the count of the pairs of the frame `f` describes (its
+    /// buffers as the frame left them); [`Self::read`] waits for it.
+    pub fn encode(&mut self, f: &Frame, enc: &mut wgpu::CommandEncoder) {
         let t = f.targets;
-        let mut enc = f.gpu.device.create_command_encoder(&Default::default());
         enc.clear_buffer(&self.counts, 0, None);
         let (pipeline, own) = self.kernel.bind(
             f.gpu,
@@ -207,22 +206,19 @@ impl CensusPass {
             ],
         );
         let groups = [f.lookup, own];
-        image_pass(
-            &mut enc,
-            f.timer,
-            "census",
-            (pipeline, &groups),
-            &[],
-            t.size,
-        );
+        image_pass(enc, f.timer, "census", (pipeline, &groups), &[], t.size);
         enc.copy_buffer_to_buffer(&self.counts, 0, &self.staging, 0, (COUNTS * 4) as u64);
-        f.gpu.queue.submit([enc.finish()]);
-        let data = f.gpu.read_buffer(&self.staging)?;
+    }
+
+    /// The census the submitted [`Self::encode`] counted, under `settings`
+    /// (the frame's).
+    pub fn read(&self, gpu: &Gpu, settings: &super::Settings) -> Result<PairCensus, GpuError> {
+        let data = gpu.read_buffer(&self.staging)?;
         let c: Vec<u64> = bytemuck::cast_slice::<u8, u32>(&data[..COUNTS * 4])
             .iter()
             .map(|&v| v as u64)
             .collect();
-        let edges = f.settings.exact_edges && f.settings.shadows;
+        let edges = settings.exact_edges && settings.shadows;
         Ok(PairCensus {
             frames: 1,
             pixels: c[0],

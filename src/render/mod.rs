@@ -114,6 +114,17 @@ pub fn shaders() -> Vec<(&'static str, String)> {
     ]
 }
 
+/// What [`Renderer::encode`] records.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Encode {
+    /// The frame: every pass.
+    Frame,
+    /// The shadow stage alone, for [`Renderer::time_shadow_stage`].
+    Shadows,
+    /// The pair census over the last frame, for [`Renderer::census`].
+    Census,
+}
+
 /// The passes a frame encodes, in order.
 struct Passes {
     gbuffer: gbuffer::GBufferPass,
@@ -373,7 +384,7 @@ impl Renderer {
         laps.lap("upload");
         self.timer.begin_frame();
         let mut enc = self.gpu.device.create_command_encoder(&Default::default());
-        self.encode(&plan, &mut enc, false);
+        self.encode(&plan, &mut enc, Encode::Frame);
         let t = &self.targets;
         self.timer.resolve(&mut enc);
         enc.copy_buffer_to_buffer(&t.accum, 0, &t.readback, 0, t.image_bytes());
@@ -417,7 +428,7 @@ impl Renderer {
         self.timer.begin_frame();
         let mut enc = self.gpu.device.create_command_encoder(&Default::default());
         let plan = FramePlan::new(&self.settings, self.frames, self.settings.vpls);
-        self.encode(&plan, &mut enc, true);
+        self.encode(&plan, &mut enc, Encode::Shadows);
         self.gpu.queue.submit([enc.finish()]);
         self.gpu.wait()?;
         Ok(start.elapsed().as_secs_f64() * 1e3)
@@ -436,24 +447,11 @@ impl Renderer {
         }
         self.timer.begin_frame();
         let plan = FramePlan::new(&self.settings, self.frames, self.settings.vpls);
-        let p = &mut self.passes;
-        let lookup = self.lookup.bind(
-            &self.gpu,
-            (&self.targets, &p.shadow, &p.ism),
-            (&self.scene, &self.gpu_bvh),
-        );
-        let f = Frame {
-            gpu: &self.gpu,
-            settings: &self.settings,
-            targets: &self.targets,
-            scene: &self.scene,
-            lookup,
-            vpls: &self.chunks,
-            plan: &plan,
-            timer: &self.timer,
-        };
-        let census = self.census.as_mut().expect("made above");
-        Ok(census.run(&f)?)
+        let mut enc = self.gpu.device.create_command_encoder(&Default::default());
+        self.encode(&plan, &mut enc, Encode::Census);
+        self.gpu.queue.submit([enc.finish()]);
+        let census = self.census.as_ref().expect("made above");
+        Ok(census.read(&self.gpu, &self.settings)?)
     }
 
     /// CPU preparation: photons, importance and selection. Returns the
@@ -596,9 +594,9 @@ impl Renderer {
         Ok(frames.iter().map(|f| f.eye).collect())
     }
 
-    /// The encoder list: every pass, one line each, in order (`shadows_only`:
-    /// the shadow stage alone, for [`Self::time_shadow_stage`]).
-    fn encode(&mut self, plan: &FramePlan, enc: &mut wgpu::CommandEncoder, shadows_only: bool) {
+    /// The encoder list: every pass, one line each, in order (or what
+    /// `what` asks for instead).
+    fn encode(&mut self, plan: &FramePlan, enc: &mut wgpu::CommandEncoder, what: Encode) {
         let p = &mut self.passes;
         let lookup = self.lookup.bind(
             &self.gpu,
@@ -615,10 +613,19 @@ impl Renderer {
             plan,
             timer: &self.timer,
         };
-        if shadows_only {
-            p.shadow.encode(&f, enc);
-            p.ism.encode(&f, enc);
-            return;
+        match what {
+            Encode::Shadows => {
+                p.shadow.encode(&f, enc);
+                p.ism.encode(&f, enc);
+                return;
+            }
+            Encode::Census => {
+                if let Some(c) = &mut self.census {
+                    c.encode(&f, enc);
+                }
+                return;
+            }
+            Encode::Frame => {}
         }
         p.gbuffer.encode(&f, enc);
         p.shadow.encode(&f, enc);
