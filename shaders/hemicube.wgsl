@@ -119,6 +119,7 @@ fn vpl_shadow(v: Vpl, x: vec3<f32>, surface: u32, margin: f32, face_uv: vec4<f32
     let weights = vec4<f32>((1.0 - w.x) * w.y, w.x * w.y, w.x * (1.0 - w.y), (1.0 - w.x) * (1.0 - w.y));
     var vis = 0.0;
     var undecided = 0.0;
+    let own = any(ids == vec4<u32>(surface));
     for (var k = 0; k < 4; k++) {
         // Reversed Z with an infinite far plane (`frustum_reversed` in
         // src/gpu/projection.rs): distance = near / z; z = 0 is nothing.
@@ -127,20 +128,33 @@ fn vpl_shadow(v: Vpl, x: vec3<f32>, surface: u32, margin: f32, face_uv: vec4<f32
         if (ids[k] == surface) {
             lit = true;
         } else if (abs(gap) < margin) {
-            // Another surface within the receiver's depth band. Lit by
-            // depth, light may leak: a coplanar floor beyond a thin wall,
-            // or a wall's far end seen past the thin wall's edge, which
-            // lies between this texel's ray and the receiver's. Undecided.
-            // Shadowed by depth, a contact may darken falsely: a planar
-            // surface cannot block a segment whose two ends lie on one
-            // side of its plane, so then it is lit, unless it is coplanar
-            // with the receiver's (parallel, the receiver within twice
-            // `lift`, its offset, of its plane), where the side is moot.
+            // Another surface within the receiver's depth band, which the
+            // map cannot tell from the receiver at its resolution. A
+            // planar surface cannot block a segment whose two ends lie on
+            // one side of its plane, unless it is coplanar with the
+            // receiver's (parallel, the receiver within twice `lift`, its
+            // offset, of its plane), where the side is moot (a coplanar
+            // floor beyond a thin wall). Then:
+            // - shadowed by depth (the surface nearer), a contact would
+            //   darken falsely: lit;
+            // - lit by depth (the surface at or behind the receiver: the
+            //   wall behind a receiver in a room's corner), lit only if a
+            //   texel of the footprint shows the receiver's own surface.
+            //   Without one, a thin occluder may stand between the texel's
+            //   ray and the receiver's: behind a 1 mm wall, the texels at
+            //   its junction with the lit room's side wall show that wall
+            //   (lit in 32 frames: a mean of 8.6e-5 and a pixel of 1.0e-2
+            //   of the lit room's mean, against 1.7e-8 and 8.8e-6). With
+            //   one, the receiver's surface itself is seen beside it, and
+            //   an occluder's edge between the rays errs no more than the
+            //   receiver's own texels do.
+            // Else undecided: the surface straddles the segment and may
+            // block it (a thin wall just in front of the receiver).
             let pl = planes[ids[k]];
             let sr = dot(pl.xyz, x) - pl.w;
             let sv = dot(pl.xyz, v.position.xyz) - pl.w;
             let coplanar = abs(dot(pl.xyz, rn)) > 0.999 && abs(sr) <= 2.0 * lift;
-            if (!lit && !coplanar && sr * sv > 0.0) {
+            if (!coplanar && sr * sv > 0.0 && (!lit || own)) {
                 lit = true;
             } else {
                 undecided = 1.0;

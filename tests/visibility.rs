@@ -35,15 +35,21 @@ fn accumulated(scene: &Scene, camera: usize, s: Settings, frames: u32) -> Frame 
 /// Two closed rooms sharing a 1 mm wall, the light in room A, the camera
 /// in room B (whose true image is 0), at the defaults: clamp, bias
 /// compensation and K = 4 on, 32 accumulated frames, in every exact mode
-/// (and K = 1). The dark room must read a mean of at most 10⁻⁴ and no
-/// pixel above 10⁻² of the lit room's mean. The issue measured 4.5·10⁻³
-/// and 0.44 at the defaults: the compensation's secondary gathers took the
-/// map's depth answer where it was undecided. Mutation check: with those
-/// gathers back on the map's answer (`Undecided::Map` in
-/// `CompensatePass::new`) exact hemicubes read a mean of 4.8·10⁻⁴ and a
-/// pixel of 1.7·10⁻², and this fails. Measured: 0 (auto and rays, which
-/// trace every pair), 1.7·10⁻⁸ and 8.8·10⁻⁶ (exact hemicubes, kept or
-/// not), 4.0·10⁻⁸ and 1.8·10⁻⁵ (K = 1).
+/// (and K = 1). The dark room must read a mean of at most 10⁻⁶ and no
+/// pixel above 10⁻³ of the lit room's mean (the issue asked for 10⁻⁴ and
+/// 10⁻²; tightened so that the leak below fails by far). The issue
+/// measured 4.5·10⁻³ and 0.44 at the defaults: the compensation's
+/// secondary gathers took the map's depth answer where it was undecided.
+/// Mutation checks: with those gathers back on the map's answer
+/// (`Undecided::Map` in `CompensatePass::new`) exact hemicubes read a mean
+/// of 4.8·10⁻⁴ and a pixel of 1.7·10⁻², and this fails; with a texel of
+/// another surface lit by depth decided lit by its plane alone, without a
+/// texel of the receiver's own surface in the footprint (`(!lit || own)`
+/// dropped in `vpl_shadow`), the texels at the wall's junction with the
+/// lit room's side wall leak: a mean of 8.6·10⁻⁵ and a pixel of 1.0·10⁻²,
+/// and this fails. Measured: 0 (auto and rays, which trace every pair),
+/// 1.6·10⁻⁸ and 5.1·10⁻⁶ (exact hemicubes, kept or not), 8.5·10⁻⁸ and
+/// 4.5·10⁻⁵ (K = 1).
 #[test]
 fn a_thin_wall_holds_at_the_defaults_in_every_exact_mode() {
     let _g = device();
@@ -68,7 +74,7 @@ fn a_thin_wall_holds_at_the_defaults_in_every_exact_mode() {
         let m = format!("{} K={k} keep={keep}", shadows.name());
         eprintln!("{m}: dark room mean {mean:.2e}, max {max:.2e}");
         assert!(
-            mean <= 1e-4 && max <= 1e-2,
+            mean <= 1e-6 && max <= 1e-3,
             "{m}: light leaks through the 1 mm wall: mean {mean:.2e}, max {max:.2e} of the lit room's mean"
         );
     }
