@@ -9,7 +9,7 @@
 //! its `CENSUS` notes of the cause on), and beside its own count of the
 //! pairs the edge slots take it reads the gather's record from the slots:
 //! the two agree, or the census does not describe the frame (tested in
-//! `tests/census.rs`).
+//! `the_pair_census_agrees_with_the_gathers_edge_slots` in `tests/visibility.rs`).
 
 use super::pass::Frame;
 use crate::gpu::{Gpu, GpuError, Kernel, MAIN, Res, Slot, image_pass, slots};
