@@ -12,6 +12,8 @@
 //! `the_pair_census_agrees_with_the_gathers_edge_slots` in `tests/visibility.rs`).
 
 use super::pass::Frame;
+use super::plan::FramePlan;
+use super::{Encode, RenderError, Renderer};
 use crate::gpu::{Gpu, GpuError, Kernel, MAIN, Res, Slot, image_pass, slots};
 
 pub const SOURCE: &str = concat!(
@@ -239,5 +241,27 @@ impl CensusPass {
             regathered: c[14],
             recorded: edges.then_some((c[15], c[16])),
         })
+    }
+}
+
+impl Renderer {
+    /// The last frame's (pixel, VPL) pairs by visibility route and cause
+    /// (`census.rs`): a diagnostic that looks every pair up again, run
+    /// after [`Self::render`] and outside its timings.
+    pub fn census(&mut self) -> Result<PairCensus, RenderError> {
+        if self.census.is_none() {
+            self.census = Some(CensusPass::new(
+                &self.gpu,
+                self.lookup.layout(),
+                self.chunks.chunk(),
+            )?);
+        }
+        self.timer.begin_frame();
+        let plan = FramePlan::new(&self.settings, self.frames, self.settings.vpls);
+        let mut enc = self.gpu.device.create_command_encoder(&Default::default());
+        self.encode(&plan, &mut enc, Encode::Census);
+        self.gpu.queue.submit([enc.finish()]);
+        let census = self.census.as_ref().expect("made above");
+        Ok(census.read(&self.gpu, &self.settings)?)
     }
 }

@@ -64,6 +64,7 @@ pub use stats::{FrameStats, GPU_STAGE, Laps, StageTimes};
 use std::time::Instant;
 use targets::Targets;
 pub use wgsl::LAYOUTS;
+pub use wgsl::shaders;
 
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
@@ -88,35 +89,9 @@ pub struct Output {
     pub warnings: Vec<String>,
 }
 
-/// Every WGSL module as the passes compile it, for validation by naga
-/// (`tests/shaders.rs`): one line per pass, beside the encoder list.
-pub fn shaders() -> Vec<(&'static str, String)> {
-    vec![
-        ("gbuffer", gbuffer::RASTER_SOURCE.to_string()),
-        ("resolve", gbuffer::RESOLVE_SOURCE.to_string()),
-        ("shadow", shadow::SOURCE.to_string()),
-        ("ism", ism::SOURCE.to_string()),
-        ("direct", direct::SOURCE.to_string()),
-        (
-            "indirect",
-            indirect::source(chunks::DEFAULT_CHUNK, false).expect("the indirect shader composes"),
-        ),
-        (
-            "indirect (ray queries)",
-            indirect::source(chunks::DEFAULT_CHUNK, true).expect("the indirect shader composes"),
-        ),
-        ("split", indirect::SPLIT_SOURCE.to_string()),
-        ("edges", edges::SOURCE.to_string()),
-        ("census", census::SOURCE.to_string()),
-        ("compensate", compensate::SOURCE.to_string()),
-        ("filter", filter::SOURCE.to_string()),
-        ("present", present::SOURCE.to_string()),
-    ]
-}
-
 /// What [`Renderer::encode`] records.
 #[derive(Clone, Copy, PartialEq, Eq)]
-enum Encode {
+pub(crate) enum Encode {
     /// The frame: every pass.
     Frame,
     /// The shadow stage alone, for [`Renderer::time_shadow_stage`].
@@ -419,41 +394,6 @@ impl Renderer {
         })
     }
 
-    /// Wall-clock ms of the last frame's shadow stage (hemicubes and
-    /// imperfect maps) run again on its own and waited for: the benchmarks'
-    /// measure, since lavapipe's timestamps miss most of the ISM splat.
-    pub fn time_shadow_stage(&mut self) -> Result<f64, RenderError> {
-        self.gpu.wait()?;
-        let start = Instant::now();
-        self.timer.begin_frame();
-        let mut enc = self.gpu.device.create_command_encoder(&Default::default());
-        let plan = FramePlan::new(&self.settings, self.frames, self.settings.vpls);
-        self.encode(&plan, &mut enc, Encode::Shadows);
-        self.gpu.queue.submit([enc.finish()]);
-        self.gpu.wait()?;
-        Ok(start.elapsed().as_secs_f64() * 1e3)
-    }
-
-    /// The last frame's (pixel, VPL) pairs by visibility route and cause
-    /// (`census.rs`): a diagnostic that looks every pair up again, run
-    /// after [`Self::render`] and outside its timings.
-    pub fn census(&mut self) -> Result<census::PairCensus, RenderError> {
-        if self.census.is_none() {
-            self.census = Some(census::CensusPass::new(
-                &self.gpu,
-                self.lookup.layout(),
-                self.chunks.chunk(),
-            )?);
-        }
-        self.timer.begin_frame();
-        let plan = FramePlan::new(&self.settings, self.frames, self.settings.vpls);
-        let mut enc = self.gpu.device.create_command_encoder(&Default::default());
-        self.encode(&plan, &mut enc, Encode::Census);
-        self.gpu.queue.submit([enc.finish()]);
-        let census = self.census.as_ref().expect("made above");
-        Ok(census.read(&self.gpu, &self.settings)?)
-    }
-
     /// CPU preparation: photons, importance and selection. Returns the
     /// selection and each chosen VPL's importance to the view.
     fn select(&mut self, world: &World, camera: &Camera, laps: &mut Laps) -> (Selection, Vec<f64>) {
@@ -596,7 +536,12 @@ impl Renderer {
 
     /// The encoder list: every pass, one line each, in order (or what
     /// `what` asks for instead).
-    fn encode(&mut self, plan: &FramePlan, enc: &mut wgpu::CommandEncoder, what: Encode) {
+    pub(crate) fn encode(
+        &mut self,
+        plan: &FramePlan,
+        enc: &mut wgpu::CommandEncoder,
+        what: Encode,
+    ) {
         let p = &mut self.passes;
         let lookup = self.lookup.bind(
             &self.gpu,

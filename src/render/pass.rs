@@ -22,7 +22,7 @@
 //!    composed after [`super::lookup::PRELUDE`] if it reads the lookup set;
 //! 3. `src/render/mod.rs`: `pub mod NAME;`, its field in `Passes`, its
 //!    `new` in `Renderer::new`, its line in `Renderer::encode` and its
-//!    shader in `shaders()` (which naga validates in `tests/shaders.rs`).
+//!    shader in `wgsl.rs`'s `shaders()` (which naga validates in `tests/shaders.rs`).
 //!    A struct it mirrors in WGSL is a `gpu_struct!` in its file and a row
 //!    of `wgsl.rs`'s `LAYOUTS`.
 //!

@@ -525,6 +525,23 @@ impl ShadowPass {
     }
 }
 
+impl super::Renderer {
+    /// Wall-clock ms of the last frame's shadow stage (hemicubes and
+    /// imperfect maps) run again on its own and waited for: the benchmarks'
+    /// measure, since lavapipe's timestamps miss most of the ISM splat.
+    pub fn time_shadow_stage(&mut self) -> Result<f64, super::RenderError> {
+        self.gpu.wait()?;
+        let start = std::time::Instant::now();
+        self.timer.begin_frame();
+        let mut enc = self.gpu.device.create_command_encoder(&Default::default());
+        let plan = super::plan::FramePlan::new(&self.settings, self.frames, self.settings.vpls);
+        self.encode(&plan, &mut enc, super::Encode::Shadows);
+        self.gpu.queue.submit([enc.finish()]);
+        self.gpu.wait()?;
+        Ok(start.elapsed().as_secs_f64() * 1e3)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,9 +1,38 @@
-//! The size of every Rust struct mirrored in WGSL, which
-//! `tests/shaders.rs` checks against naga's layout of the WGSL (the
-//! shaders themselves are listed by [`super::shaders`]).
+//! Every WGSL module the passes compile ([`shaders`]) and the size of every
+//! Rust struct mirrored in WGSL ([`LAYOUTS`]), which `tests/shaders.rs`
+//! validates with naga and checks against naga's layout of the WGSL.
 
-use super::{chunks, compensate, ism, present, shadow, targets};
+use super::{
+    census, chunks, compensate, direct, edges, filter, gbuffer, indirect, ism, present, shadow,
+    targets,
+};
 use crate::gpu::{camera, scene};
+
+/// Every WGSL module as the passes compile it, for validation by naga
+/// (`tests/shaders.rs`): one line per pass, beside `Renderer::encode`'s encoder list.
+pub fn shaders() -> Vec<(&'static str, String)> {
+    vec![
+        ("gbuffer", gbuffer::RASTER_SOURCE.to_string()),
+        ("resolve", gbuffer::RESOLVE_SOURCE.to_string()),
+        ("shadow", shadow::SOURCE.to_string()),
+        ("ism", ism::SOURCE.to_string()),
+        ("direct", direct::SOURCE.to_string()),
+        (
+            "indirect",
+            indirect::source(chunks::DEFAULT_CHUNK, false).expect("the indirect shader composes"),
+        ),
+        (
+            "indirect (ray queries)",
+            indirect::source(chunks::DEFAULT_CHUNK, true).expect("the indirect shader composes"),
+        ),
+        ("split", indirect::SPLIT_SOURCE.to_string()),
+        ("edges", edges::SOURCE.to_string()),
+        ("census", census::SOURCE.to_string()),
+        ("compensate", compensate::SOURCE.to_string()),
+        ("filter", filter::SOURCE.to_string()),
+        ("present", present::SOURCE.to_string()),
+    ]
+}
 
 /// Every Rust struct mirrored in WGSL: (shader, WGSL struct, Rust size in
 /// bytes). `tests/shaders.rs` checks each against naga's layout of the WGSL.
