@@ -4,19 +4,12 @@
 // hit in the hole of an alpha-tested triangle is no hit.
 
 
-// Deeper than the CPU builder's trees go on any scene the loader accepts;
-// a deeper tree makes `occluded` give up and return `BVH_GAVE_UP`.
-const BVH_STACK: u32 = 48u;
-const BVH_GAVE_UP: i32 = -1;
+// Bits of a leaf's triangle count in `BvhNode.hi.w`. Must match
+// `LEAF_BITS` in src/trace/bvh.rs.
+const BVH_LEAF_BITS: u32 = 3u;
 
-// Does the segment o + t·d, t in [0, 1], enter node `i`?
-fn bvh_enters(i: u32, o: vec3<f32>, inv: vec3<f32>) -> bool {
-    return bvh_enters_within(i, o, inv, 1.0);
-}
-
-// Does the segment o + t·d, t in [0, reach], enter node `i`?
-fn bvh_enters_within(i: u32, o: vec3<f32>, inv: vec3<f32>, reach: f32) -> bool {
-    let n = bvh_nodes[i];
+// Does the segment o + t·d, t in [0, reach], enter node `n`'s box?
+fn bvh_enters(n: BvhNode, o: vec3<f32>, inv: vec3<f32>, reach: f32) -> bool {
     let t0 = (n.lo.xyz - o) * inv;
     let t1 = (n.hi.xyz - o) * inv;
     let lo = min(t0, t1);
@@ -59,85 +52,66 @@ fn bvh_hit(k: u32, o: vec3<f32>, d: vec3<f32>, reach: f32) -> vec3<f32> {
 
 // Traverses the tree along the segment o + t·d, t in (0, 1): with
 // `any_hit`, stops at the first triangle hit; otherwise finds the closest.
-// Returns (t, b1, b2, scene triangle index as bits), t = -1 for no hit and
-// -2 if the tree is too deep for the stack. `bvh_tris[3k].w` holds
-// triangle k's index in the scene (`GpuBvh` in src/gpu/scene.rs).
+// Returns (t, b1, b2, scene triangle index as bits), t = -1 for no hit.
+// `bvh_tris[3k].w` holds triangle k's index in the scene (`GpuBvh` in
+// src/gpu/scene.rs). Stackless: the nodes are threaded in preorder
+// (`Bvh::threaded`), so a missed node or a tested leaf goes on at its
+// escape and an entered interior node at the next node, its left child;
+// the root's escape, the node count, ends the walk. A per-invocation stack
+// array is memory traffic on every push and pop on a CPU adapter, and
+// bounds the depth; this has neither.
 fn bvh_traverse(o: vec3<f32>, d: vec3<f32>, any_hit: bool) -> vec4<f32> {
     // No division by zero: a zero component becomes a tiny one of either sign.
     let dd = select(d, vec3<f32>(1e-30), abs(d) < vec3<f32>(1e-30));
     let inv = 1.0 / dd;
     var best = vec4<f32>(-1.0, 0.0, 0.0, 0.0);
     var reach = 1.0;
-    if (!bvh_enters_within(0u, o, inv, reach)) {
-        return best;
-    }
-    var stack: array<u32, BVH_STACK>;
-    var sp = 0u;
+    let end = bitcast<u32>(bvh_nodes[0].lo.w);
     var node = 0u;
     loop {
-        let n = bvh_nodes[node];
-        let first = bitcast<u32>(n.lo.w);
-        let count = bitcast<u32>(n.hi.w);
-        var descend = false;
-        if (count > 0u) {
-            for (var k = first; k < first + count; k++) {
-                let h = bvh_hit(k, o, d, reach);
-                if (h.x > 0.0) {
-                    let tri = bitcast<u32>(bvh_tris[3u * k].w);
-                    if (tri_masked(tri) && is_hole(tri, h.y, h.z)) {
-                        continue;
-                    }
-                    best = vec4<f32>(h, bvh_tris[3u * k].w);
-                    if (any_hit) {
-                        return best;
-                    }
-                    reach = h.x;
-                }
-            }
-        } else {
-            let l = bvh_enters_within(first, o, inv, reach);
-            let r = bvh_enters_within(first + 1u, o, inv, reach);
-            if (l && r) {
-                if (sp >= BVH_STACK) {
-                    return vec4<f32>(-2.0, 0.0, 0.0, 0.0);
-                }
-                stack[sp] = first + 1u;
-                sp++;
-                node = first;
-                descend = true;
-            } else if (l) {
-                node = first;
-                descend = true;
-            } else if (r) {
-                node = first + 1u;
-                descend = true;
-            }
-        }
-        if (descend) {
-            continue;
-        }
-        if (sp == 0u) {
+        if (node >= end) {
             break;
         }
-        sp--;
-        node = stack[sp];
+        let n = bvh_nodes[node];
+        let escape = bitcast<u32>(n.lo.w);
+        let leaf = bitcast<u32>(n.hi.w);
+        if (!bvh_enters(n, o, inv, reach)) {
+            node = escape;
+            continue;
+        }
+        if (leaf == 0u) {
+            node = node + 1u;
+            continue;
+        }
+        let first = leaf >> BVH_LEAF_BITS;
+        let last = first + (leaf & ((1u << BVH_LEAF_BITS) - 1u));
+        for (var k = first; k < last; k++) {
+            let h = bvh_hit(k, o, d, reach);
+            if (h.x > 0.0) {
+                let tri = bitcast<u32>(bvh_tris[3u * k].w);
+                if (tri_masked(tri) && is_hole(tri, h.y, h.z)) {
+                    continue;
+                }
+                best = vec4<f32>(h, bvh_tris[3u * k].w);
+                if (any_hit) {
+                    return best;
+                }
+                reach = h.x;
+            }
+        }
+        node = escape;
     }
     return best;
 }
 
 // 1 if something lies on the segment from `o` to `o + d` (open at both
-// ends), 0 if not, BVH_GAVE_UP if the tree is too deep for the stack.
+// ends), 0 if not.
 fn occluded(o: vec3<f32>, d: vec3<f32>) -> i32 {
-    let h = bvh_traverse(o, d, true);
-    if (h.x < -1.5) {
-        return BVH_GAVE_UP;
-    }
-    return select(0, 1, h.x > 0.0);
+    return select(0, 1, bvh_traverse(o, d, true).x > 0.0);
 }
 
 // Closest hit on the segment o + t·d, t in (0, 1): (t, b1, b2, scene
-// triangle index as bits), t < 0 for none (a tree too deep for the stack
-// counts as none).
+// triangle index as bits), t < 0 for none.
 fn bvh_closest(o: vec3<f32>, d: vec3<f32>) -> vec4<f32> {
     return bvh_traverse(o, d, false);
 }

@@ -86,11 +86,13 @@ struct Light {
     view: vec4<u32>,
 }
 
-// Must match `BVH_NODE_SIZE` and `Bvh::flat` in src/trace/bvh.rs.
+// Must match `BVH_NODE_SIZE` in src/gpu/scene.rs and `Bvh::threaded` in
+// src/trace/bvh.rs: the nodes in depth-first preorder.
 struct BvhNode {
-    // xyz: lower bound, w: first triangle (leaf) or left child (interior), as bits
+    // xyz: lower bound, w: escape, the node after this one's subtree, as bits
     lo: vec4<f32>,
-    // xyz: upper bound, w: triangle count (0 for interior nodes), as bits
+    // xyz: upper bound, w: 0 for an interior node (its left child is the
+    // next node), first triangle << BVH_LEAF_BITS | count for a leaf, as bits
     hi: vec4<f32>,
 }
 

@@ -22,9 +22,6 @@ fn vpl(k: u32) -> Vpl {
 // The light VPL `v` sends to `x` if nothing is in between (before albedo / π).
 fn ray_light(v: Vpl, o: vec3<f32>, g: f32) -> vec3<f32> {
     let hit = occluded(o, v.position.xyz - o);
-    if (hit == BVH_GAVE_UP) {
-        return vec3<f32>(-1.0);
-    }
     return v.power.rgb * (g * (1.0 - f32(hit)));
 }
 
@@ -52,9 +49,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         for (var e = 0u; e < count; e++) {
             let v = vpl(edges[i * sh.edge_slots + 1u + e]);
             let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x, ism);
-            let l = ray_light(v, o, t.x);
-            // The tree was too deep: the map's answer.
-            fix += select(l, v.power.rgb * (t.x * t.y), l.x < 0.0);
+            fix += ray_light(v, o, t.x);
         }
         if (c >= sh.edge_slots) {
             // Out of slots: the undecided VPLs past the recorded ones kept
@@ -69,10 +64,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
                 if (t.z == UNDECIDED) {
                     seen++;
                     if (seen > count) {
-                        let l = ray_light(v, o, t.x);
-                        if (l.x >= 0.0) {
-                            fix += l - v.power.rgb * (t.x * t.y);
-                        }
+                        fix += ray_light(v, o, t.x) - v.power.rgb * (t.x * t.y);
                     }
                 }
             }

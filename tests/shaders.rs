@@ -36,6 +36,13 @@ fn every_shader_validates() {
         assert!(s.contains(&format!("const VPL_CHUNK: u32 = {chunk}u;")));
         module("indirect", &s);
     }
+    // The traversal decodes a threaded leaf with the builder's count bits.
+    let bvh = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders/bvh.wgsl"),
+    )
+    .unwrap();
+    let bits = bounce::trace::LEAF_BITS;
+    assert!(bvh.contains(&format!("const BVH_LEAF_BITS: u32 = {bits}u;")));
     // Every file in shaders/ is part of some composed module, whole (the
     // indirect shader before its chunk substitution).
     let mut sources: Vec<&str> = shaders.iter().map(|(_, s)| s.as_str()).collect();

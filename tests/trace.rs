@@ -5,7 +5,7 @@ mod common;
 use bounce::sampling::{self, uniform, uniform2};
 use bounce::scene::{generate, open};
 use bounce::trace::{
-    Bvh, Ray, brute_force, geometric_normal, offset_origin, point_on, surface_origin,
+    Bvh, LEAF_BITS, Ray, brute_force, geometric_normal, offset_origin, point_on, surface_origin,
 };
 use common::*;
 use glam::{Vec2, Vec3};
@@ -67,6 +67,92 @@ fn bvh_matches_brute_force_on_random_rays() {
             n < 100 || hits > 200,
             "the test rays should mostly hit ({hits})"
         );
+    }
+}
+
+/// `shaders/bvh.wgsl`'s stackless traversal over `Bvh::threaded`, in Rust:
+/// the closest hit's t.
+fn threaded_closest(nodes: &[[f32; 8]], tris: &[[Vec3; 3]], ray: &Ray) -> Option<f32> {
+    let (mut i, mut reach, mut best) = (0usize, f32::INFINITY, None);
+    let inv = ray.dir.recip();
+    while i < nodes.len() {
+        let n = nodes[i];
+        let (lo, hi) = (Vec3::new(n[0], n[1], n[2]), Vec3::new(n[4], n[5], n[6]));
+        let (escape, leaf) = (n[3].to_bits() as usize, n[7].to_bits());
+        let (t0, t1) = ((lo - ray.origin) * inv, (hi - ray.origin) * inv);
+        let tmin = t0.min(t1).max_element().max(0.0);
+        let tmax = t0.max(t1).min_element().min(reach) * 1.000_000_4;
+        if tmin > tmax {
+            i = escape;
+        } else if leaf == 0 {
+            i += 1;
+        } else {
+            let first = (leaf >> LEAF_BITS) as usize;
+            let count = (leaf & ((1 << LEAF_BITS) - 1)) as usize;
+            if let Some(h) = brute_force(&tris[first..first + count], ray, reach) {
+                reach = h.t;
+                best = Some(h.t);
+            }
+            i = escape;
+        }
+    }
+    best
+}
+
+/// The threaded layout the GPU traverses (`Bvh::threaded`) is the same
+/// tree: preorder with exact escapes (an interior node's left child next,
+/// its right child at the left's escape, both ending where it ends), every
+/// triangle in exactly one leaf, children inside their parent's box, and a
+/// traversal of it finds brute force's hits. Mutation checks: an escape one
+/// past the node for interior nodes (`at + 1` never closed) fails the
+/// structure; an off-by-one in the leaf's packed first triangle fails the
+/// hits.
+#[test]
+fn the_threaded_bvh_is_the_same_tree() {
+    for (n, seed) in [(1, 11), (7, 12), (500, 13), (3000, 14)] {
+        let tris = random_soup(n, seed);
+        let bvh = Bvh::build(&tris);
+        let nodes = bvh.threaded();
+        let (_, leaf_tris) = bvh.flat();
+        assert_eq!(nodes.len(), bvh.stats().nodes);
+        let esc = |i: usize| nodes[i][3].to_bits() as usize;
+        let leaf = |i: usize| nodes[i][7].to_bits();
+        assert_eq!(esc(0), nodes.len(), "the root's escape ends the walk");
+        let mut seen = vec![0u32; leaf_tris.len()];
+        for i in 0..nodes.len() {
+            assert!(esc(i) > i && esc(i) <= nodes.len());
+            if leaf(i) == 0 {
+                let (l, r) = (i + 1, esc(i + 1));
+                assert!(r < esc(i), "node {i}: a right child inside the subtree");
+                assert_eq!(esc(r), esc(i), "node {i}: the right subtree ends with it");
+                for c in [l, r] {
+                    for k in 0..3 {
+                        assert!(nodes[c][k] >= nodes[i][k] && nodes[c][4 + k] <= nodes[i][4 + k]);
+                    }
+                }
+            } else {
+                assert_eq!(esc(i), i + 1, "a leaf's escape is the next node");
+                let first = (leaf(i) >> LEAF_BITS) as usize;
+                let count = (leaf(i) & ((1 << LEAF_BITS) - 1)) as usize;
+                assert!(count > 0);
+                for s in &mut seen[first..first + count] {
+                    *s += 1;
+                }
+            }
+        }
+        assert!(seen.iter().all(|&s| s == 1), "every triangle in one leaf");
+        let mut rng = sampling::seeded(seed + 100);
+        for _ in 0..2000 {
+            let o = Vec3::new(uniform(&mut rng), uniform(&mut rng), uniform(&mut rng)) * 14.0 - 2.0;
+            let ray = Ray::new(o, random_dir(&mut rng));
+            let want = brute_force(&tris, &ray, f32::INFINITY).map(|h| h.t);
+            let got = threaded_closest(&nodes, leaf_tris, &ray);
+            match (got, want) {
+                (Some(a), Some(b)) => assert!((a - b).abs() <= 1e-6 * b.max(1.0), "{a} {b}"),
+                (None, None) => {}
+                _ => panic!("n = {n}: threaded {got:?}, brute force {want:?}"),
+            }
+        }
     }
 }
 

@@ -484,7 +484,8 @@ pub struct GpuBvh {
     pub tris: wgpu::Buffer,
 }
 
-/// Bytes of one node. Must match `BvhNode` in `shaders/bvh.wgsl`.
+/// Bytes of one node (`Bvh::threaded`). Must match `BvhNode` in
+/// `shaders/common.wgsl`.
 pub const BVH_NODE_SIZE: usize = 32;
 const _: () = assert!(std::mem::size_of::<[f32; 8]>() == BVH_NODE_SIZE);
 
@@ -513,11 +514,13 @@ impl GpuBvh {
     }
 
     fn data(bvh: &Bvh) -> (Vec<[f32; 8]>, Vec<Vec4>) {
-        let (mut nodes, tris) = bvh.flat();
+        // Threaded for the stackless traversal (`Bvh::threaded`).
+        let mut nodes = bvh.threaded();
+        let (_, tris) = bvh.flat();
         if nodes.is_empty() {
-            // An empty box: the root test fails, nothing is ever hit.
+            // An empty box whose escape ends the walk: nothing is ever hit.
             let inf = f32::INFINITY;
-            nodes.push([inf, inf, inf, 0.0, -inf, -inf, -inf, f32::from_bits(1)]);
+            nodes.push([inf, inf, inf, f32::from_bits(1), -inf, -inf, -inf, 0.0]);
         }
         // The first vertex's w: the triangle's index in the scene, as bits
         // (`bvh_closest` in shaders/bvh.wgsl).

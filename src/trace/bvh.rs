@@ -7,6 +7,9 @@ use glam::{Vec2, Vec3, Vec3A};
 
 const BINS: usize = 16;
 const MAX_LEAF: usize = 4;
+/// Bits of a threaded leaf's triangle count (`Bvh::threaded`).
+pub const LEAF_BITS: u32 = 3;
+const _: () = assert!(MAX_LEAF < 1 << LEAF_BITS);
 const TRAVERSAL_COST: f32 = 1.0;
 const STACK: usize = 64;
 
@@ -189,6 +192,58 @@ impl Bvh {
             })
             .collect();
         (nodes, &self.tris)
+    }
+
+    /// The tree threaded for a stackless traversal (`bvh_traverse` in
+    /// `shaders/bvh.wgsl`): the nodes in depth-first preorder, each
+    /// `[lo.xyz, escape, hi.xyz, leaf]` with `escape` and `leaf` as f32
+    /// bit patterns. `escape` is the index of the first node after the
+    /// node's subtree, where a traversal goes when its segment misses the
+    /// node or it has tested a leaf (the root's is the node count);
+    /// `leaf` is 0 for an interior node, whose left child is the next
+    /// node, or `first << LEAF_BITS | count` for a leaf of `count` triangles
+    /// from `first` in [`Bvh::flat`]'s triangle order. No stack, so no
+    /// depth limit; on a CPU adapter a per-lane stack array is memory
+    /// traffic on every push and pop.
+    pub fn threaded(&self) -> Vec<[f32; 8]> {
+        enum Step {
+            Enter(usize),
+            Close(usize),
+        }
+        debug_assert!(self.tris.len() < 1 << (32 - LEAF_BITS));
+        let mut out: Vec<[f32; 8]> = Vec::with_capacity(self.nodes.len());
+        let mut todo = Vec::new();
+        if !self.nodes.is_empty() {
+            todo.push(Step::Enter(0));
+        }
+        while let Some(step) = todo.pop() {
+            match step {
+                Step::Enter(i) => {
+                    let n = self.nodes[i];
+                    let at = out.len();
+                    let leaf = if n.count > 0 {
+                        (n.first << LEAF_BITS) | n.count
+                    } else {
+                        todo.push(Step::Close(at));
+                        todo.push(Step::Enter(n.first as usize + 1));
+                        todo.push(Step::Enter(n.first as usize));
+                        0
+                    };
+                    out.push([
+                        n.lo.x,
+                        n.lo.y,
+                        n.lo.z,
+                        f32::from_bits(at as u32 + 1),
+                        n.hi.x,
+                        n.hi.y,
+                        n.hi.z,
+                        f32::from_bits(leaf),
+                    ]);
+                }
+                Step::Close(at) => out[at][3] = f32::from_bits(out.len() as u32),
+            }
+        }
+        out
     }
 
     /// Scene index of each of the tree's triangles, in the tree's order.

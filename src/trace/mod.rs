@@ -5,7 +5,7 @@
 mod bvh;
 mod triangle;
 
-pub use bvh::{Bvh, BvhStats};
+pub use bvh::{Bvh, BvhStats, LEAF_BITS};
 pub use triangle::{RayPrep, intersect_triangle};
 
 use glam::{Vec2, Vec3};
