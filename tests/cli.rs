@@ -305,6 +305,25 @@ fn khronos_samples_are_lit_by_default() {
     assert!(!String::from_utf8_lossy(&o.stdout).contains("sky "));
 }
 
+/// Output into a pipe whose reader is gone (`bounce info ... | head -0`)
+/// ends the run quietly with 141, as SIGPIPE ends a C tool: no panic
+/// message. Mutation check: without `quiet_on_closed_stdout` in
+/// `cli::main`, `println!` panics ("failed printing to stdout") with 101.
+#[test]
+fn a_closed_pipe_ends_output_quietly() {
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader);
+    let o = Command::new(env!("CARGO_BIN_EXE_bounce"))
+        .args(["info", "cornell_box"])
+        .stdout(writer)
+        .stderr(std::process::Stdio::piped())
+        .output()
+        .unwrap();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(141), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+}
+
 #[test]
 fn help_describes_the_commands() {
     let o = bounce(&["--help"], Path::new("."));

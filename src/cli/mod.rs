@@ -26,6 +26,7 @@ pub use render::frame_paths;
 const DEFAULT_SCENE: &str = "cornell_box";
 
 pub fn main() -> ExitCode {
+    quiet_on_closed_stdout();
     ensure_runtime_dir();
     let cli = Cli::parse();
     match run(cli) {
@@ -35,6 +36,25 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// A closed standard output (`bounce compare a.exr b.exr | head -1`) ends
+/// the process quietly with 141, as SIGPIPE ends a C tool, instead of the
+/// panic `println!` raises there. Every other panic keeps the default hook.
+fn quiet_on_closed_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info);
+    }));
 }
 
 /// The error and its causes, each cause only if the message so far does not
