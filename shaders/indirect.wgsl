@@ -21,18 +21,6 @@ override SHADOWS: bool = true;
 // floor; the ray can.
 override EXACT_EDGES: bool = true;
 
-// Trace the ray where the map is undecided here, in the gather, rather
-// than leaving it to the edges pass (the compensation's gathers over their
-// secondary points, which have no edges pass).
-override INLINE_RAYS: bool = false;
-
-// Sum one VPL in SUBSAMPLE of each chunk, weighted SUBSAMPLE: those whose
-// index is the chunk's random offset modulo SUBSAMPLE (every VPL equally
-// likely, so the sum stays unbiased). 1: every VPL. The compensation's
-// gathers (src/render/compensate.rs) estimate a small residual from one
-// ray per pixel; most of their variance is that ray's, not the VPLs'.
-override SUBSAMPLE: u32 = 1u;
-
 // Read the pixels from the deinterleaved G-buffer (shaders/split.wgsl)
 // rather than straight from the G-buffer, every K-th pixel.
 override DEINTERLEAVED: bool = false;
@@ -45,7 +33,8 @@ struct Chunk {
     // xy: uv size of a full face, zw: of a half face
     face_uv: vec4<f32>,
     // x: near plane of the VPL views (far: infinite), y: the frame's
-    // random key (an integer below 2²³) for SUBSAMPLE's offset,
+    // random key (an integer below 2²³) for the compensation's SUBSAMPLE
+    // offset (shaders/secondary.wgsl),
     // z: angle of one texel, w: how far exact shadow rays start off the
     // receiver
     view: vec4<f32>,
@@ -96,16 +85,12 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             overflow = c >= sh.edge_slots;
         }
         let count = chunk.header.x;
-        var start = 0u;
-        if (SUBSAMPLE > 1u) {
-            start = subsample_hash(u32(chunk.view.y) ^ subsample_hash(chunk.header.w)) % SUBSAMPLE;
-        }
-        for (var j = start; j < count; j += SUBSAMPLE) {
+        for (var j = 0u; j < count; j++) {
             let v = chunk.vpls[j];
             let t = vpl_term(v, x, n, surface, SHADOWS, chunk.view.z, chunk.face_uv, chunk.view.x, chunk.ism);
             var vis = t.y;
-            if (t.z == RAY || (INLINE_RAYS && t.z == UNDECIDED)) {
-                // A VPL without a map, or an undecided lookup decided here.
+            if (t.z == RAY) {
+                // A VPL without a map.
                 vis = ray_visibility(v, x, n, chunk.view.w);
             } else if (EXACT_EDGES && t.z == UNDECIDED) {
                 if (recorded < sh.edge_slots - 1u) {
@@ -121,7 +106,6 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             }
             sum += v.power.rgb * (t.x * vis);
         }
-        sum *= f32(SUBSAMPLE);
     }
     if (!first) {
         sum += irradiance[i].rgb;
@@ -134,11 +118,4 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     // The edges pass adds the exact rays' corrections; the filter pass
     // (src/render/filter.rs) reconstructs the tile's sum, multiplies by
     // albedo / π, adds the direct light and blends the running mean.
-}
-
-// A 32-bit integer hash (PCG's output permutation).
-fn subsample_hash(v: u32) -> u32 {
-    let s = v * 747796405u + 2891336453u;
-    let w = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
-    return (w >> 22u) ^ w;
 }

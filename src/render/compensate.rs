@@ -12,9 +12,10 @@
 //!   and not a rare hit.
 //! - **reflected**: one cosine-distributed ray from x, at most 1/√g_max
 //!   long. Its hit y adds π w L_r(y), w = (1 − g_max/G)⁺, where L_r(y) is
-//!   what bounce itself computes at y: the VPL sum there (the indirect
-//!   pass's pipeline run over these points, the pixel's own subset under
-//!   interleaving), punctual light, and y's own residual, one more step.
+//!   what bounce itself computes at y: the VPL sum there (the primary
+//!   gather's terms over these points, the pixel's own subset under
+//!   interleaving, in one dispatch: `shaders/secondary.wgsl`), punctual
+//!   light, and y's own residual, one more step.
 //!
 //! Steps: step 0 adds x's emitted residual and traces y₁; the indirect
 //! gather runs at y₁; step 1 adds what y₁ reflects and traces y₂; … ; step
@@ -33,7 +34,7 @@
 //! sum before the filter, which smooths it with the VPLs over the
 //! interleaving tile.
 
-use super::indirect::{Gather, GatherGroup, Undecided};
+use super::indirect::{SEGMENT, SEGMENT_RQ, uses_ray_queries};
 use super::pass::{Frame, Pass, PassConfig};
 use super::plan::COMPENSATION_STEPS_ACCUMULATING;
 use super::targets::GPIXEL_SIZE;
@@ -50,6 +51,42 @@ pub const SOURCE: &str = concat!(
     include_str!("../../shaders/compensate.wgsl")
 );
 
+/// The gather at the secondary points (`shaders/secondary.wgsl`), one
+/// dispatch per step over the image, before its shadow-ray twin.
+const SECONDARY_SOURCE: &str = concat!(
+    include_str!("../../shaders/common.wgsl"),
+    include_str!("../../shaders/bindings.wgsl"),
+    include_str!("../../shaders/lookup.wgsl"),
+    include_str!("../../shaders/paraboloid.wgsl"),
+    include_str!("../../shaders/hemicube.wgsl"),
+    include_str!("../../shaders/bvh.wgsl"),
+    include_str!("../../shaders/material.wgsl"),
+    include_str!("../../shaders/secondary.wgsl")
+);
+/// The ray-query twin's TLAS binding as `shaders/segment_rq.wgsl` declares
+/// it, and where the secondary gather's group has it.
+const ACCEL_DECL: (&str, &str) = (
+    "@group(1) @binding(5) var scene_accel",
+    "@group(1) @binding(4) var scene_accel",
+);
+
+/// The secondary gather's WGSL, its shadow rays by ray query if
+/// `ray_queries`. Fails if `shaders/segment_rq.wgsl` no longer declares
+/// its TLAS as [`ACCEL_DECL`] says, so the rebinding cannot silently miss.
+pub fn secondary_source(ray_queries: bool) -> Result<String, GpuError> {
+    if !ray_queries {
+        return Ok(format!("{SECONDARY_SOURCE}{SEGMENT}"));
+    }
+    if SEGMENT_RQ.1.matches(ACCEL_DECL.0).count() != 1 {
+        return Err(GpuError::Unsupported(format!(
+            "shaders/segment_rq.wgsl must declare `{}` exactly once",
+            ACCEL_DECL.0
+        )));
+    }
+    let rq = SEGMENT_RQ.1.replace(ACCEL_DECL.0, ACCEL_DECL.1);
+    Ok(format!("{}{SECONDARY_SOURCE}{rq}", SEGMENT_RQ.0))
+}
+
 /// Add the residual to the unfiltered direct light (after the
 /// interleaving filter) rather than to the VPL sum before it. Measured at
 /// 320×240, K = 4, two seeds (docs/renderer.md, Bias compensation): the
@@ -62,7 +99,7 @@ const RADIANCE: bool = false;
 /// The secondary gathers sum one VPL in this many of each chunk (a random
 /// offset a frame, the key of the steps' streams), weighted by it: an
 /// unbiased estimate of the VPL sum at the secondary points for a quarter
-/// of the work (`SUBSAMPLE` in `shaders/indirect.wgsl`). The residual is
+/// of the work (`SUBSAMPLE` in `shaders/secondary.wgsl`). The residual is
 /// one cosine ray per pixel and step; measured in docs/renderer.md (Bias
 /// compensation). Mutation check: without the weight `tests/compensate.rs`
 /// fails (`tiny_lamp`'s energy 0.932, a bias floor in accumulation).
@@ -114,10 +151,11 @@ pub struct CompensatePass {
     /// One step; its bind groups: 0 for step 0 (from the G-buffer), 1 for
     /// the later steps.
     step: Kernel,
-    /// The indirect pass's gather over `points`, with the primary gather's
-    /// visibility: rays for VPLs without maps, and (with exact edges) a
-    /// ray in the gather itself where a map is undecided.
-    gather: Gather,
+    /// The gather over `points` (`shaders/secondary.wgsl`), with the
+    /// primary gather's visibility: rays for VPLs without maps, and (with
+    /// exact edges) a ray in the gather itself where a map is undecided;
+    /// and whether its rays are ray queries.
+    gather: (Kernel, bool),
     uniforms: wgpu::Buffer,
     /// Per emissive triangle: index (bits), CDF, probability per area.
     emitters: wgpu::Buffer,
@@ -140,13 +178,7 @@ impl Pass for CompensatePass {
                 (&[c.lookup], &own),
                 &radiance,
             )?,
-            gather: Gather::new(
-                gpu,
-                c,
-                Undecided::of(c.settings.exact_edges, Undecided::Ray),
-                false,
-                SUBSAMPLE,
-            )?,
+            gather: secondary_gather(gpu, c)?,
             uniforms: gpu.buffer(
                 "compensation steps",
                 SLOT * (STEPS_MAX as u64 + 1),
@@ -185,11 +217,15 @@ impl Pass for CompensatePass {
                 Res::Buf(emitters),
             ]
         };
-        let gather = GatherGroup {
-            points: &p.points,
-            out: &p.received,
-            split: &p.points,
-        };
+        let mut gathered = vec![
+            Res::Buf(&p.points),
+            Res::Buf(f.vpls.buffer()),
+            Res::Buf(&p.received),
+            Res::Buf(f.vpls.subsets()),
+        ];
+        if let Some(a) = f.scene.accel.as_ref().filter(|_| self.gather.1) {
+            gathered.push(Res::Accel(&a.tlas, &a.blas));
+        }
         let bytes = t.size.0 as u64 * t.size.1 as u64 * GPIXEL_SIZE;
         for s in 0..=self.steps {
             let src = if s == 0 { &t.gbuf } else { &p.points };
@@ -206,10 +242,46 @@ impl Pass for CompensatePass {
             );
             if s < self.steps {
                 encoder.copy_buffer_to_buffer(&p.next, 0, &p.points, 0, bytes);
-                self.gather.encode(f, &gather, "compensate gather", encoder);
+                let (pipeline, bg) = self.gather.0.bind(f.gpu, &gathered);
+                let groups = [f.lookup, bg];
+                image_pass(
+                    encoder,
+                    f.timer,
+                    "compensate gather",
+                    (pipeline, &groups),
+                    &[],
+                    t.size,
+                );
             }
         }
     }
+}
+
+/// The secondary gather's kernel, and whether its shadow rays are ray
+/// queries (as the primary gather's are: `indirect::uses_ray_queries`).
+fn secondary_gather(gpu: &Gpu, c: &PassConfig) -> Result<(Kernel, bool), GpuError> {
+    use Slot::*;
+    let rq = uses_ray_queries(gpu, c.settings, c.scene) && c.scene.accel.is_some();
+    let mut kinds = vec![Read, Read, Write, Read];
+    if rq {
+        kinds.push(Accel);
+    }
+    let flag = |b: bool| if b { 1.0 } else { 0.0 };
+    let constants = [
+        ("CHUNK", c.chunk as f64),
+        ("SHADOWS", flag(c.settings.shadows)),
+        ("INLINE_RAYS", flag(c.settings.exact_edges)),
+        ("SUBSAMPLE", SUBSAMPLE as f64),
+    ];
+    let source = secondary_source(rq)?;
+    let kernel = Kernel::new(
+        gpu,
+        "compensate gather",
+        (&source, MAIN),
+        (&[c.lookup], &slots(&kinds)),
+        &constants,
+    )?;
+    Ok((kernel, rq))
 }
 
 impl CompensatePass {

@@ -19,8 +19,8 @@ pub const SOURCE: &str = concat!(
 );
 /// How the gather's shadow rays are traced: the software BVH, or a
 /// hardware ray query (with the directive the module must begin with).
-const SEGMENT: &str = include_str!("../../shaders/segment.wgsl");
-const SEGMENT_RQ: (&str, &str) = (
+pub const SEGMENT: &str = include_str!("../../shaders/segment.wgsl");
+pub const SEGMENT_RQ: (&str, &str) = (
     "enable wgpu_ray_query;\n",
     include_str!("../../shaders/segment_rq.wgsl"),
 );
@@ -88,42 +88,23 @@ pub fn uses_ray_queries(
     scene.ray_queries_possible(gpu) && s.ray_queries.wanted(cpu)
 }
 
-/// Who answers where a shadow map is undecided (`--exact-edges`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Undecided {
-    /// The map's depth answer stands (`--exact-edges off`).
-    Map,
-    /// A ray traced by the edges pass (the G-buffer's gather).
-    EdgesPass,
-    /// A ray traced in the gather (the compensation's gathers).
-    Ray,
-}
-
-impl Undecided {
-    /// Rays (by `ray`) where the settings ask for exact edges, else the map.
-    pub fn of(exact_edges: bool, ray: Self) -> Self {
-        if exact_edges { ray } else { Self::Map }
-    }
-}
-
-/// The gather over a set of points (the G-buffer, or the compensation's),
-/// and whether its shadow rays are ray queries.
+/// The gather over the G-buffer, and whether its shadow rays are ray
+/// queries. (The compensation's gathers at its secondary points are
+/// `compensate.rs`'s, one dispatch over the image.)
 pub struct Gather(Kernel, bool);
 
 impl Gather {
     /// The gather for chunks of `c.chunk` VPLs: `shadows = false` skips
     /// every shadow lookup (benchmarks of the roof only). Where a shadow
-    /// map is undecided, `undecided` says who answers. `deinterleaved`
-    /// reads the pixels from a deinterleaved copy of the G-buffer
-    /// (`Settings::deinterleave`). VPLs without a map take a ray here. The
-    /// bias compensation (`compensate.rs`) runs one over its own points,
-    /// deciding undecided lookups by rays in the gather itself.
+    /// map is undecided, `exact_edges` leaves the pair to the edges pass's
+    /// ray, otherwise the map's depth answer stands. `deinterleaved` reads
+    /// the pixels from a deinterleaved copy of the G-buffer
+    /// (`Settings::deinterleave`). VPLs without a map take a ray here.
     pub fn new(
         gpu: &Gpu,
         c: &PassConfig,
-        undecided: Undecided,
+        exact_edges: bool,
         deinterleaved: bool,
-        subsample: u32,
     ) -> Result<Self, GpuError> {
         use Slot::*;
         let flag = |b: bool| if b { 1.0 } else { 0.0 };
@@ -137,10 +118,8 @@ impl Gather {
         let own = slots(&kinds);
         let constants = [
             ("SHADOWS", flag(c.settings.shadows)),
-            ("EXACT_EDGES", flag(undecided == Undecided::EdgesPass)),
-            ("INLINE_RAYS", flag(undecided == Undecided::Ray)),
+            ("EXACT_EDGES", flag(exact_edges)),
             ("DEINTERLEAVED", flag(deinterleaved)),
-            ("SUBSAMPLE", subsample.max(1) as f64),
         ];
         let source = source(c.chunk, rq)?;
         let kernel = Kernel::new(
@@ -182,8 +161,7 @@ type SplitCopy = ((u32, u32), u32, wgpu::Buffer);
 impl Pass for IndirectPass {
     fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
         let s = c.settings;
-        let undecided = Undecided::of(s.exact_edges, Undecided::EdgesPass);
-        let gather = Gather::new(gpu, c, undecided, s.deinterleave, 1)?;
+        let gather = Gather::new(gpu, c, s.exact_edges, s.deinterleave)?;
         let split = if s.deinterleave {
             let own = slots(&[Slot::Uniform, Slot::Read, Slot::Write]);
             Some((

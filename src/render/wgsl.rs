@@ -29,6 +29,14 @@ pub fn shaders() -> Vec<(&'static str, String)> {
         ("edges", edges::SOURCE.to_string()),
         ("census", census::SOURCE.to_string()),
         ("compensate", compensate::SOURCE.to_string()),
+        (
+            "compensate gather",
+            compensate::secondary_source(false).expect("the secondary gather composes"),
+        ),
+        (
+            "compensate gather (ray queries)",
+            compensate::secondary_source(true).expect("the secondary gather composes"),
+        ),
         ("filter", filter::SOURCE.to_string()),
         ("present", present::SOURCE.to_string()),
     ]
