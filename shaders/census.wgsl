@@ -2,22 +2,13 @@
 // last frame's gather, looked up again, counted by how its visibility is
 // decided and, where the map is undecided, why. A diagnostic run after the
 // frame (`--stats`, `bounce bench`), never part of it.
-// VPLs per chunk: `VPL_CHUNK` of shaders/indirect.wgsl.
-override CHUNK: u32 = 511u;
-
 @group(1) @binding(0) var<storage, read> gbuf: array<GPixel>;
-// This frame's VPL chunks, as the edges pass reads them
-// (shaders/edges.wgsl).
-@group(1) @binding(1) var<storage, read> chunks: array<Vpl>;
+// Binding 1: the VPL slots (shaders/vpl_slots.wgsl).
 // The gather's edge slots (its own record, compared with the census's).
 @group(1) @binding(2) var<storage, read> edges: array<u32>;
 @group(1) @binding(3) var<storage, read> subsets: array<vec2<u32>>;
 // Must match `Census::COUNTS` in src/render/census.rs, in this order.
 @group(1) @binding(4) var<storage, read_write> counts: array<atomic<u32>, 18>;
-
-fn census_vpl(k: u32) -> Vpl {
-    return chunks[(k / CHUNK) * (CHUNK + 1u) + 1u + k % CHUNK];
-}
 
 fn add(i: u32, n: u32) {
     if (n > 0u) {
@@ -38,16 +29,17 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let x = px.position.xyz;
     let n = px.normal.xyz;
     let surface = bitcast<u32>(px.normal.w);
-    let face_uv = chunks[0].normal;
-    let view = chunks[0].tangent;
-    let ism = chunks[0].bitangent;
+    let l = chunk_lookups();
+    let face_uv = l.face_uv;
+    let view = l.view;
+    let ism = l.ism;
     // pairs, ray, map (hemicube), map (ISM), undecided (hemicube),
     // undecided (ISM), coplanar, contact, resolution-limited, ISM edge,
     // ISM pyramid, contact with a texel nearer than the receiver
     var c: array<u32, 12>;
     let range = subsets[pixel_subset(id.xy, sh.interleave)];
     for (var k = 0u; k < range.y; k++) {
-        let v = census_vpl(range.x * CHUNK + k);
+        let v = slot_vpl(range.x * CHUNK + k);
         census_cause = 0u;
         let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x, ism);
         if (t.x <= 0.0) {

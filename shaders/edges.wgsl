@@ -1,23 +1,13 @@
 // Exact shadow rays for the (pixel, VPL) pairs the indirect pass left
 // undecided (and left out of its sum), their light added to the pixel's
 // VPL sum (see src/render/edges.rs).
-// VPLs per chunk: `VPL_CHUNK` of shaders/indirect.wgsl.
-override CHUNK: u32 = 511u;
-
 @group(1) @binding(0) var<storage, read> gbuf: array<GPixel>;
-// This frame's VPL chunks (`Chunk` in shaders/indirect.wgsl) as VPL
-// slots: a header slot (header, face_uv and view in the first three
-// fields), then CHUNK VPLs.
-@group(1) @binding(1) var<storage, read> chunks: array<Vpl>;
+// Binding 1: the VPL slots (shaders/vpl_slots.wgsl).
 @group(1) @binding(2) var<storage, read> edges: array<u32>;
 @group(1) @binding(3) var<storage, read_write> irradiance: array<vec4<f32>>;
 // Per interleaving subset: its first chunk and its VPLs
 // (`VplChunks::subsets` in src/render/chunks.rs).
 @group(1) @binding(4) var<storage, read> subsets: array<vec2<u32>>;
-
-fn vpl(k: u32) -> Vpl {
-    return chunks[(k / CHUNK) * (CHUNK + 1u) + 1u + k % CHUNK];
-}
 
 // The light VPL `v` sends to `x` if nothing is in between (before albedo / π).
 fn ray_light(v: Vpl, o: vec3<f32>, g: f32) -> vec3<f32> {
@@ -36,18 +26,17 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let x = px.position.xyz;
         let n = px.normal.xyz;
         let surface = bitcast<u32>(px.normal.w);
-        // Chunk 0's header slot: face_uv in `normal`, view in `tangent`,
-        // ism in `bitangent`.
-        let face_uv = chunks[0].normal;
-        let view = chunks[0].tangent;
-        let ism = chunks[0].bitangent;
+        let l = chunk_lookups();
+        let face_uv = l.face_uv;
+        let view = l.view;
+        let ism = l.ism;
         // How far rays start off the receiver.
         let o = x + n * view.w;
         let c = edges[i * sh.edge_slots];
         let count = min(c, sh.edge_slots - 1u);
         var fix = vec3<f32>(0.0);
         for (var e = 0u; e < count; e++) {
-            let v = vpl(edges[i * sh.edge_slots + 1u + e]);
+            let v = slot_vpl(edges[i * sh.edge_slots + 1u + e]);
             let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x, ism);
             fix += ray_light(v, o, t.x);
         }
@@ -59,7 +48,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             var seen = 0u;
             let range = subsets[pixel_subset(id.xy, sh.interleave)];
             for (var k = 0u; k < range.y; k++) {
-                let v = vpl(range.x * CHUNK + k);
+                let v = slot_vpl(range.x * CHUNK + k);
                 let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x, ism);
                 if (t.z == UNDECIDED) {
                     seen++;

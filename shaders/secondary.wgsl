@@ -12,8 +12,6 @@
 // VPL is equally likely, so the estimate stays unbiased. There is no edges
 // pass at these points; an undecided lookup takes its ray here.
 
-// VPLs per chunk: `VPL_CHUNK` of shaders/indirect.wgsl.
-override CHUNK: u32 = 511u;
 // False only for benchmarks of the unshadowed roof.
 override SHADOWS: bool = true;
 // Where the shadow map is undecided, trace the ray (with exact edges);
@@ -24,9 +22,7 @@ override INLINE_RAYS: bool = true;
 override SUBSAMPLE: u32 = 4u;
 
 @group(1) @binding(0) var<storage, read> points: array<GPixel>;
-// This frame's VPL chunks as VPL slots: a header slot (header, face_uv,
-// view and ism in the first four fields), then CHUNK VPLs.
-@group(1) @binding(1) var<storage, read> chunks: array<Vpl>;
+// Binding 1: the VPL slots (shaders/vpl_slots.wgsl).
 @group(1) @binding(2) var<storage, read_write> received: array<vec4<f32>>;
 // Per interleaving subset: its first chunk and its VPLs
 // (`VplChunks::subsets` in src/render/chunks.rs).
@@ -51,11 +47,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let x = px.position.xyz;
         let n = px.normal.xyz;
         let surface = bitcast<u32>(px.normal.w);
-        // Chunk 0's header slot: face_uv in `normal`, view in `tangent`,
-        // ism in `bitangent`.
-        let face_uv = chunks[0].normal;
-        let view = chunks[0].tangent;
-        let ism = chunks[0].bitangent;
+        let l = chunk_lookups();
+        let face_uv = l.face_uv;
+        let view = l.view;
+        let ism = l.ism;
         let key = u32(view.y);
         let range = subsets[pixel_subset(id.xy, sh.interleave)];
         let last = range.x * CHUNK + range.y;
@@ -69,7 +64,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             let start = secondary_hash(key ^ secondary_hash(c)) % SUBSAMPLE;
             var sum = vec3<f32>(0.0);
             for (var g = begin + start; g < end; g += SUBSAMPLE) {
-                let v = chunks[(g / CHUNK) * (CHUNK + 1u) + 1u + g % CHUNK];
+                let v = slot_vpl(g);
                 let t = vpl_term(v, x, n, surface, SHADOWS, view.z, face_uv, view.x, ism);
                 var vis = t.y;
                 if (t.z == RAY || (INLINE_RAYS && t.z == UNDECIDED)) {

@@ -59,6 +59,7 @@ const SECONDARY_SOURCE: &str = concat!(
     include_str!("../../shaders/lookup.wgsl"),
     include_str!("../../shaders/paraboloid.wgsl"),
     include_str!("../../shaders/hemicube.wgsl"),
+    include_str!("../../shaders/vpl_slots.wgsl"),
     include_str!("../../shaders/bvh.wgsl"),
     include_str!("../../shaders/material.wgsl"),
     include_str!("../../shaders/secondary.wgsl")

@@ -22,6 +22,7 @@ pub const SOURCE: &str = concat!(
     include_str!("../../shaders/bvh.wgsl"),
     include_str!("../../shaders/paraboloid.wgsl"),
     include_str!("../../shaders/hemicube.wgsl"),
+    include_str!("../../shaders/vpl_slots.wgsl"),
     include_str!("../../shaders/segment.wgsl"),
     include_str!("../../shaders/edges.wgsl"),
     include_str!("../../shaders/material.wgsl")
