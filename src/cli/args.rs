@@ -289,7 +289,7 @@ pub struct ShadingArgs {
     /// Keep each VPL's hemicube from frame to frame while its position, normal and the geometry in its view are unchanged; off: draw every map every frame (the same image, slower).
     #[arg(long, value_enum, default_value_t = Switch::from(Settings::default().keep_maps))]
     pub keep_maps: Switch,
-    /// How shadow rays are traced: auto (hardware ray queries on a GPU that has them, the software BVH on a CPU adapter such as lavapipe, where its ray queries measured about 2.5× slower), on (ray queries wherever the adapter has them: Mesa 25's lavapipe does), off (the software BVH). Alpha-tested scenes always take the BVH. The `note:` line says which is used.
+    /// How shadow rays are traced: auto (hardware ray queries on a GPU that has them, the software BVH on a CPU adapter such as lavapipe, where its ray queries measured about 3.5× slower), on (ray queries wherever the adapter has them: Mesa 25's lavapipe does), off (the software BVH). Alpha-tested scenes always take the BVH. The `note:` line says which is used.
     #[arg(long, value_enum, default_value_t = Settings::default().ray_queries)]
     pub ray_queries: crate::render::settings::RayQueries,
     /// Points each VPL's imperfect shadow map splats (64 to 1048576).

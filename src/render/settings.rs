@@ -161,7 +161,7 @@ pub enum Visibility {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum RayQueries {
     /// Ray queries on a GPU; the software BVH on a CPU adapter (lavapipe's
-    /// ray queries measured about 2.5× slower than the BVH there, docs/visibility.md).
+    /// ray queries measured about 3.5× slower than the BVH there, docs/visibility.md).
     #[default]
     Auto,
     /// Ray queries wherever the adapter has them.
