@@ -24,16 +24,17 @@ fn refine(world: &bounce::scene::World, elements: usize, link_error: f64) -> Ref
 /// has B = E / (1 − ρ) = 1.25 everywhere. Gathering makes that exact only
 /// if every receiver's links, its own and its ancestors', sum to 1, so the
 /// figure is the error of the estimated form factors where the refinement
-/// left them: the area-weighted mean within 0.2 %, every element within
-/// 3 %, and the books' escaped share (what the links do not carry, in a
-/// scene nothing escapes) within 0.2 %.
-/// Measured (--link-error 10⁻⁴, 2 000 elements' finest level): 1 536
-/// elements, 363 k links, mean off by 6.6·10⁻⁴, worst element 0.017,
-/// escaped −1.1·10⁻³ (with 16 points for the nearest pairs instead of 32:
-/// 1.3·10⁻³, 0.026, 2.2·10⁻³). Mutation: every near pair estimated from
-/// 4 points (the point factor peaks at a shared edge, and 4 interior
-/// points miss it): mean off by 0.011, worst 0.091, escaped 0.019. (The
-/// push-pull left out moves the furnace's mean by only 4·10⁻³ at this
+/// left them: the area-weighted mean within 0.1 %, every element within
+/// 0.5 %, and the books' escaped share (what the links do not carry, in a
+/// scene nothing escapes) within 0.1 % (issue 31's power balance).
+/// Measured (--link-error 10⁻⁴, 2 000 elements' finest level, the Gauss
+/// points of `links::quadrature`): 1 536 elements, 363 k links, mean off by
+/// 2.3·10⁻⁶, worst element 0.001, escaped −4.2·10⁻⁶. Mutation: the
+/// leaf's Hammersley points instead (the rule before) give 6.6·10⁻⁴,
+/// 0.017 and −1.1·10⁻³, and fail. (With the Gauss rule, 4 points for
+/// every near pair still pass: the refinement takes the nearest pairs to
+/// the finest level, where they get 64.)
+/// (The push-pull left out moves the furnace's mean by only 4·10⁻³ at this
 /// refinement, since most links end at leaves; the Cornell box test
 /// catches that one.)
 #[test]
@@ -58,9 +59,9 @@ fn furnace_by_hierarchy_is_emission_over_one_minus_albedo() {
         mesh.elements.len(),
         sol.links
     );
-    assert!(mean < 2e-3, "mean off by {mean}");
-    assert!(worst < 0.03, "worst element {worst}");
-    assert!(escaped.abs() < 2e-3, "escaped {escaped}");
+    assert!(mean < 1e-3, "mean off by {mean}");
+    assert!(worst < 5e-3, "worst element {worst}");
+    assert!(escaped.abs() < 1e-3, "escaped {escaped}");
 }
 
 /// The Cornell box against the path tracer (pixel centres, 48², 512 spp),

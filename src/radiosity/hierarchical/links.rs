@@ -1,15 +1,17 @@
 //! The links of the hierarchy: their form factors (Lambert's factor at
-//! stratified points of the receiver, times the kernel-weighted share of
+//! Gauss points of the receiver, times the kernel-weighted share of
 //! visibility rays that arrive), the root links, and BF refinement.
 
 use super::{FINE_RAYS, Hierarchy, HierarchyError, Link, MAX_LINKS, NEAR_RAYS, PARTIAL, RAYS, sum};
 use crate::radiosity::mesh;
 use crate::trace::{Ray, surface_origin};
+use glam::Vec3;
 use rayon::prelude::*;
 
 impl Hierarchy<'_> {
-    /// F from receiver side `p` to source side `q`: Lambert's factor from
-    /// `RAYS` stratified points of p, each times one visibility ray; and
+    /// F from receiver side `p` to source side `q`: Lambert's factor at
+    /// `RAYS` (or more for near pairs) Gauss points of p (`quadrature`),
+    /// each with one visibility ray; and
     /// where that is unsure, an upper estimate (`Link::unsure`). `None`:
     /// the two cannot exchange light (one lies behind the other).
     fn factor(&self, p: u32, q: u32, fine: bool) -> Option<(f32, f32, bool)> {
@@ -49,11 +51,14 @@ impl Hierarchy<'_> {
         // the share of the pairs' kernel cos cos / r² whose rays arrive,
         // pooled over the pairs, so a source seen through a gap near the
         // receiver is not judged by the share of its area in the gap.
+        // The receiver's points: a Gauss product rule over the leaf
+        // (`quadrature`).
+        let points = quadrature(&np.leaf.p, rays);
+        let rays = points.len();
         let mut open_sum = 0.0f64;
         let (mut seen_w, mut all_w) = (0.0f64, 0.0f64);
         let (mut seen, mut blocked) = (false, false);
-        for k in 0..rays {
-            let (xp, _) = np.leaf.point(k, rays);
+        for (k, &(xp, weight)) in points.iter().enumerate() {
             if (xp - nq.leaf.p[0]).dot(sq) <= 0.0 {
                 continue; // behind the source
             }
@@ -61,12 +66,13 @@ impl Hierarchy<'_> {
             if open <= 0.0 {
                 continue;
             }
-            open_sum += open;
+            open_sum += weight * open;
             // The source's points in another order, so pairs do not align.
             let (xq, _) = nq.leaf.point((k * 7 + 1) % rays, rays);
             let d = xq - xp;
             let r2 = d.length_squared();
-            let w = (d.dot(sp) * -d.dot(sq)).max(0.0) as f64 / (r2 as f64 * r2 as f64).max(1e-30);
+            let w = weight * (d.dot(sp) * -d.dot(sq)).max(0.0) as f64
+                / (r2 as f64 * r2 as f64).max(1e-30);
             if w <= 0.0 {
                 continue;
             }
@@ -220,4 +226,56 @@ impl Hierarchy<'_> {
         }
         Ok(done)
     }
+}
+
+/// Gauss–Legendre nodes and weights on [0, 1]: 2, 4 and 8 of them.
+const GAUSS2: [(f64, f64); 2] = [(0.21132486540518713, 0.5), (0.7886751345948129, 0.5)];
+const GAUSS4: [(f64, f64); 4] = [
+    (0.06943184420297371, 0.17392742256872679),
+    (0.33000947820757187, 0.3260725774312732),
+    (0.6699905217924281, 0.3260725774312732),
+    (0.9305681557970262, 0.17392742256872679),
+];
+const GAUSS8: [(f64, f64); 8] = [
+    (0.019855071751231912, 0.05061426814518853),
+    (0.10166676129318664, 0.11119051722668721),
+    (0.2372337950418355, 0.15685332293894344),
+    (0.4082826787521751, 0.18134189168918083),
+    (0.5917173212478248, 0.18134189168918083),
+    (0.7627662049581645, 0.15685332293894344),
+    (0.8983332387068134, 0.11119051722668721),
+    (0.9801449282487681, 0.05061426814518853),
+];
+
+/// `n` (4, 16, 32 or 64) quadrature points on triangle `p`, with weights
+/// that sum to `n` (so that each stands for one of `n` equal points): a
+/// Gauss–Legendre product rule over the triangle swept from its edge
+/// p0 p1 to the corner p2, x = (1 − h)(p0 + r (p1 − p0)) + h p2, dA ∝
+/// (1 − h) dr dh (Stroud's conical product). It integrates low-order
+/// polynomials exactly, where the leaf's Hammersley points
+/// (`Leaf::point`) do not: on far pairs 4 of those put the area mean of
+/// the point factor 1–12 % low, 2 × 2 Gauss points within 0.5 %; at a
+/// right-angled shared edge, where the point factor peaks like −log of the
+/// distance to the edge, 32 Hammersley points are 4.8 % low and 4 × 8
+/// Gauss points within 0.35 % (docs/radiosity.md). A rule graded toward the
+/// edge nearest the source (h = v²) was no better there and worse in the
+/// furnace (2.4·10⁻⁴ of its power unaccounted for, against 4·10⁻⁶).
+fn quadrature(p: &[Vec3; 3], n: usize) -> Vec<(Vec3, f64)> {
+    let (along, up): (&[(f64, f64)], &[(f64, f64)]) = match n {
+        0..=4 => (&GAUSS2, &GAUSS2),
+        5..=16 => (&GAUSS4, &GAUSS4),
+        17..=32 => (&GAUSS4, &GAUSS8),
+        _ => (&GAUSS8, &GAUSS8),
+    };
+    let count = (along.len() * up.len()) as f64;
+    let mut out = Vec::with_capacity(along.len() * up.len());
+    for &(r, wr) in along {
+        for &(h, wh) in up {
+            // ∫∫ (1 − h) dr dh = 1/2.
+            let w = wr * wh * (1.0 - h) * 2.0;
+            let x = (p[0] + (p[1] - p[0]) * r as f32) * (1.0 - h as f32) + p[2] * h as f32;
+            out.push((x, w * count));
+        }
+    }
+    out
 }

@@ -12,11 +12,12 @@
 //! - **Links** start between every pair of triangles that face each other
 //!   (no clustering: the root pairs grow as the square of the triangle
 //!   count, so the solver refuses scenes over `MAX_ROOTS` triangles).
-//!   A link's form factor is the mean over `RAYS` stratified points of the
-//!   receiver of the exact point-to-triangle factor (Lambert's contour
-//!   integral, clipped to the point's hemisphere: bounded where the kernel
-//!   is singular, as at a shared edge), each times its visibility by one
-//!   BVH ray to a stratified point of the source.
+//!   A link's form factor is the mean over `RAYS` Gauss points of the
+//!   receiver (a conical product rule) of the exact point-to-triangle
+//!   factor (Lambert's contour integral, clipped to the point's
+//!   hemisphere: bounded where the kernel is singular, as at a shared
+//!   edge), each times its visibility by one BVH ray to a stratified
+//!   point of the source.
 //! - **BF refinement:** a link whose estimated transport F_pq B_q A_p
 //!   exceeds `--link-error` × the injected power is replaced by links
 //!   from the larger node's four children (the other node kept), down to
