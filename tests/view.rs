@@ -338,8 +338,9 @@ fn view_shows_the_radiosity_solution() {
     );
 }
 
-/// A radiosity solve that fails once the window is open (the hierarchy
-/// refuses the 10⁵-triangle hall) closes the window with one `error:`
+/// A radiosity solve that fails once the window is open (the hierarchy's
+/// finest level on the 10⁵-triangle hall at 1 mm elements would be
+/// billions of elements) closes the window with one `error:`
 /// line naming the problem and exit 1. Mutation: the solve thread's error
 /// not posted to the window (it waits for ever: the test times out).
 #[test]
@@ -353,6 +354,8 @@ fn view_radiosity_failing_solve_closes_with_one_error() {
             "--radiosity",
             "--solver",
             "hierarchical",
+            "--element-size",
+            "0.001",
             "--size",
             "32x32",
             "--frames",
@@ -364,7 +367,7 @@ fn view_radiosity_failing_solve_closes_with_one_error() {
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{e}");
     assert_eq!(e.matches("error:").count(), 1, "{e}");
-    assert!(e.contains("more than its 6000"), "{e}");
+    assert!(e.contains("more than the 2000000 allowed"), "{e}");
 }
 
 /// The render thread with a radiosity solve feeding it (what `bounce view

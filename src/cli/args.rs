@@ -492,8 +492,9 @@ pub struct SolveArgs {
     /// shoot: progressive refinement (a hemicube per shot; O(n²) to
     /// converge); jacobi: gathering with every row held (n² memory, at most
     /// 20 000 elements, a cross-check); hierarchical: links between quadtree
-    /// nodes refined by --link-error (4 to 64 rays per link; at most 6000
-    /// triangles, no clustering); stochastic: random walks through the
+    /// nodes refined by --link-error (4 to 64 rays per link; above 2000
+    /// triangles the links start from clusters of triangles: 8 rays per
+    /// cluster link); stochastic: random walks through the
     /// BVH, no form factors (--particles × path length rays, O(n) memory,
     /// noisy).
     #[arg(long, value_enum, default_value = "shoot")]

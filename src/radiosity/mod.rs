@@ -93,8 +93,8 @@ pub enum Solver {
     /// Hierarchical radiosity: links between the nodes of each triangle's
     /// quadtree, refined where they carry more than --link-error of the
     /// power (O(n) links, 4 to 64 BVH rays each); the mesh is its leaves,
-    /// no finer than --elements' uniform mesh. No clustering: at most
-    /// 6000 triangles.
+    /// no finer than --elements' uniform mesh. Above 2000 triangles the
+    /// links start from a cluster tree over them (`hierarchical::clusters`).
     Hierarchical,
     /// Random walks from the emitters through the BVH, no form factors:
     /// O(--particles × path length) rays, O(n) memory; noisy, with each
@@ -348,6 +348,7 @@ pub fn solve_watched(
             tolerance: options.max_unshot,
             iterations: options.iterations,
             push_pull: true,
+            cluster_above: hierarchical::CLUSTER_ABOVE,
         };
         let (mesh, solution) = hierarchical::solve(world, bvh, refine, &mut |residual, peek| {
             let p = Progress {

@@ -64,6 +64,8 @@ pub struct Solution {
     pub left: f64,
     /// Links of the hierarchical solver (0 for the others).
     pub links: usize,
+    /// Of those, the links between clusters of triangles.
+    pub cluster_links: usize,
     /// Standard error of each element's B (stochastic solvers; empty for
     /// the deterministic ones).
     pub std_error: Vec<Vec3>,

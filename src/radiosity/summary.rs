@@ -37,7 +37,12 @@ impl Solved {
             ),
             None => String::new(),
         };
-        let links = if sol.links > 0 {
+        let links = if sol.cluster_links > 0 {
+            format!(
+                ", {} links ({} between clusters)",
+                sol.links, sol.cluster_links
+            )
+        } else if sol.links > 0 {
             format!(", {} links", sol.links)
         } else {
             String::new()

@@ -14,7 +14,7 @@ impl Hierarchy<'_> {
     /// each with one visibility ray; and
     /// where that is unsure, an upper estimate (`Link::unsure`). `None`:
     /// the two cannot exchange light (one lies behind the other).
-    fn factor(&self, p: u32, q: u32, fine: bool) -> Option<(f32, f32, bool)> {
+    pub(super) fn factor(&self, p: u32, q: u32, fine: bool) -> Option<(f32, f32, bool)> {
         let (np, nq) = (&self.nodes[(p / 2) as usize], &self.nodes[(q / 2) as usize]);
         if p / 2 == q / 2 || np.leaf.tri == nq.leaf.tri {
             return None;
@@ -228,15 +228,18 @@ impl Hierarchy<'_> {
     }
 }
 
+/// A Gauss–Legendre node on [0, 1] and its weight.
+type Node1d = (f64, f64);
+
 /// Gauss–Legendre nodes and weights on [0, 1]: 2, 4 and 8 of them.
-const GAUSS2: [(f64, f64); 2] = [(0.21132486540518713, 0.5), (0.7886751345948129, 0.5)];
-const GAUSS4: [(f64, f64); 4] = [
+const GAUSS2: [Node1d; 2] = [(0.21132486540518713, 0.5), (0.7886751345948129, 0.5)];
+const GAUSS4: [Node1d; 4] = [
     (0.06943184420297371, 0.17392742256872679),
     (0.33000947820757187, 0.3260725774312732),
     (0.6699905217924281, 0.3260725774312732),
     (0.9305681557970262, 0.17392742256872679),
 ];
-const GAUSS8: [(f64, f64); 8] = [
+const GAUSS8: [Node1d; 8] = [
     (0.019855071751231912, 0.05061426814518853),
     (0.10166676129318664, 0.11119051722668721),
     (0.2372337950418355, 0.15685332293894344),
@@ -261,7 +264,7 @@ const GAUSS8: [(f64, f64); 8] = [
 /// edge nearest the source (h = v²) was no better there and worse in the
 /// furnace (2.4·10⁻⁴ of its power unaccounted for, against 4·10⁻⁶).
 fn quadrature(p: &[Vec3; 3], n: usize) -> Vec<(Vec3, f64)> {
-    let (along, up): (&[(f64, f64)], &[(f64, f64)]) = match n {
+    let (along, up): (&[Node1d], &[Node1d]) = match n {
         0..=4 => (&GAUSS2, &GAUSS2),
         5..=16 => (&GAUSS4, &GAUSS4),
         17..=32 => (&GAUSS4, &GAUSS8),

@@ -10,8 +10,10 @@
 //!   sides, front and back, as the elements do. Nodes are split lazily,
 //!   never below the edge length a uniform mesh of `--elements` has.
 //! - **Links** start between every pair of triangles that face each other
-//!   (no clustering: the root pairs grow as the square of the triangle
-//!   count, so the solver refuses scenes over `MAX_ROOTS` triangles).
+//!   where there are at most `Refine::cluster_above` of them. Above that,
+//!   they start from a cluster tree over the triangles (`clusters`): links
+//!   between clusters carry a far field, are refined like the others, and
+//!   become the triangles' links where two single triangles meet.
 //!   A link's form factor is the mean over `RAYS` Gauss points of the
 //!   receiver (a conical product rule) of the exact point-to-triangle
 //!   factor (Lambert's contour integral, clipped to the point's
@@ -45,6 +47,7 @@ use crate::trace::{Bvh, geometric_normal, triangle_area};
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
+mod clusters;
 mod links;
 
 /// Point pairs (and visibility rays) per link.
@@ -55,8 +58,9 @@ pub const NEAR_RAYS: usize = 32;
 /// Points (and rays) for an unsure link between two nodes of the finest
 /// level, which refinement cannot make surer.
 pub const FINE_RAYS: usize = 64;
-/// Most input triangles: the root links grow as their square.
-pub const MAX_ROOTS: usize = 6000;
+/// Above this many input triangles the links start from clusters (below it,
+/// between every pair of triangles: the root links grow as their square).
+pub const CLUSTER_ABOVE: usize = 2000;
 /// Most links (20 bytes each: 2 GB).
 pub const MAX_LINKS: usize = 100_000_000;
 /// An unsure link (near, partly visible, or seeing nothing of a source it
@@ -118,14 +122,13 @@ pub struct Refine {
     /// False only in tests: leaves take their own gathered light alone (the
     /// push-pull left out).
     pub push_pull: bool,
+    /// Start from clusters above this many input triangles
+    /// (`CLUSTER_ABOVE`; tests set 0 to cluster a small scene).
+    pub cluster_above: usize,
 }
 
 #[derive(Debug, thiserror::Error)]
 pub enum HierarchyError {
-    #[error(
-        "hierarchical radiosity links every pair of the scene's triangles first (no clustering yet); {0} triangles is more than its {MAX_ROOTS} (use --solver stochastic)"
-    )]
-    TooManyRoots(usize),
     #[error(
         "hierarchical refinement would need more than {MAX_LINKS} links; use a larger --link-error or fewer --elements"
     )]
@@ -236,6 +239,7 @@ impl<'a> Hierarchy<'a> {
     fn solve(
         &mut self,
         links: &[Link],
+        far: Option<(&clusters::Clusters, &[clusters::ClusterLink])>,
         refine: &Refine,
         progress: &mut dyn FnMut(f64, &Self) -> bool,
     ) -> (usize, f64, f64) {
@@ -261,6 +265,12 @@ impl<'a> Hierarchy<'a> {
                         .fold(Vec3::ZERO, |acc, l| acc + b[l.from as usize] * l.f)
                 })
                 .collect();
+            if let Some((c, far)) = far {
+                // The roots come first, so root side s is side s.
+                for (s, h) in c.gather(self, far).into_iter().enumerate() {
+                    self.gathered[s] += h;
+                }
+            }
             delivered = (0..self.b.len())
                 .map(|s| sum(self.gathered[s]) * self.nodes[s / 2].area as f64)
                 .sum();
@@ -369,9 +379,6 @@ pub fn solve(
     let roots = (0..world.triangles.len())
         .filter(|&t| triangle_area(&world.triangles[t]) > 0.0)
         .count();
-    if roots > MAX_ROOTS {
-        return Err(HierarchyError::TooManyRoots(roots).into());
-    }
     if roots == 0 {
         return Err(mesh::MeshError::Empty.into());
     }
@@ -389,14 +396,24 @@ pub fn solve(
         })
         .sum();
     let limit = refine.link_error * injected_roots;
-    let mut links = h.root_links();
+    let clusters = (roots > refine.cluster_above).then(|| clusters::Clusters::new(&h));
+    let (mut links, mut far) = match &clusters {
+        Some(c) => (Vec::new(), c.top()),
+        None => (h.root_links(), Vec::new()),
+    };
     let mut sweeps = 0;
     let (mut delivered, mut left_from) = (0.0, 0.0);
     for _ in 0..ROUNDS {
+        if let Some(c) = &clusters {
+            let (kept, reached) = c.refine(&h, far, limit, links.len())?;
+            far = kept;
+            links.extend(reached);
+        }
         links = h.refine(links, limit, refine.min_edge)?;
         links.sort_unstable_by_key(|l| l.to);
         let mut go = true;
-        let (s, d, o) = h.solve(&links, &refine, &mut |change, h| {
+        let far = clusters.as_ref().map(|c| (c, far.as_slice()));
+        let (s, d, o) = h.solve(&links, far, &refine, &mut |change, h| {
             go = progress(change, &|| h.snapshot(world));
             go
         });
@@ -411,7 +428,8 @@ pub fn solve(
     let mesh = h.mesh(world, &leaf_nodes)?;
     let mut sol = Solution {
         steps: sweeps,
-        links: links.len(),
+        links: links.len() + far.len(),
+        cluster_links: far.len(),
         ..Default::default()
     };
     let mut absorbed = DVec3::ZERO;

@@ -531,9 +531,16 @@ fn cornell_scaled(motion: Motion, closed: bool, scale: f32) -> String {
 /// A closed cube [-1, 1]³ whose inner faces all have albedo `rho` and emit
 /// `emission` (≤ 1). The radiance everywhere inside is `emission / (1 − rho)`.
 pub fn furnace(rho: f32, emission: f32) -> String {
+    furnace_tiled(rho, emission, 1)
+}
+
+/// `furnace` with each face cut into `tiles` × `tiles` quads (12 tiles²
+/// triangles): many small triangles, as clustering needs.
+pub fn furnace_tiled(rho: f32, emission: f32, tiles: u32) -> String {
     let mut b = Builder::default();
     let m = b.material("furnace", Vec3::splat(rho), Vec3::splat(emission));
     let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    let step = 2.0 / tiles as f32;
     for axis in 0..3 {
         for s in [-1.0f32, 1.0] {
             let f = |u: f32, v: f32| {
@@ -543,10 +550,13 @@ pub fn furnace(rho: f32, emission: f32) -> String {
                 p[(axis + 2) % 3] = v;
                 c(p[0], p[1], p[2])
             };
-            b.quad(
-                [f(-1.0, -1.0), f(1.0, -1.0), f(1.0, 1.0), f(-1.0, 1.0)],
-                Vec3::ZERO,
-            );
+            for i in 0..tiles {
+                for j in 0..tiles {
+                    let (u0, v0) = (-1.0 + i as f32 * step, -1.0 + j as f32 * step);
+                    let (u1, v1) = (u0 + step, v0 + step);
+                    b.quad([f(u0, v0), f(u1, v0), f(u1, v1), f(u0, v1)], Vec3::ZERO);
+                }
+            }
         }
     }
     let mesh = b.finish_mesh(m);
