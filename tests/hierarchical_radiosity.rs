@@ -255,14 +255,16 @@ fn room_means(mesh: &radiosity::mesh::Mesh, b: &[Vec3]) -> (f64, f64) {
 /// with the links started from clusters (`cluster_above` 0) and from every
 /// pair of triangles, --link-error 10⁻⁵. The second room's mean radiosity
 /// must agree within 8 % and the first's within 1 %, with the books within
-/// 0.1 %. Measured: second room 0.00888 against 0.00863 (+2.9 %), first
-/// 0.2785 against 0.2787, escaped −2.7·10⁻⁴; 505 k links against 1 049 k.
-/// (At 10⁻⁴ the second room is 14 % bright: a dim room takes its light
-/// through links each within the error limit, which is a share of the
-/// whole scene's power.) Mutations: the cluster links' rays all taken as
+/// 0.1 %. Measured: second room 0.00883 against 0.00863 (+2.3 %), first
+/// 0.2786 against 0.2787, escaped −2.4·10⁻⁴; 534 k links against 1 049 k.
+/// (At 10⁻⁴ the second room was 14 % bright while unsure cluster links
+/// stopped at a tenth of the limit, as element links do, and is 4 % bright
+/// at `clusters::UNSURE`'s hundredth: a dim room takes its light through
+/// links each within the error limit, which is a share of the whole
+/// scene's power.) Mutations: the cluster links' rays all taken as
 /// arriving gives the second room 5.4× its light (0.0464) and fails; the
 /// cluster links' light left out of the gather gives 0.0018 and fails; the
-/// calibration left out puts the first room 1.6 % low and fails.
+/// calibration left out puts the first room 1.5 % low and fails.
 #[test]
 fn clusters_match_the_pairs_behind_a_doorway() {
     let scene = tiled_rooms(0.25);

@@ -30,7 +30,7 @@
 //!   cluster's link to itself becomes its children's four. A link is split
 //!   (the larger cluster's two children, the other kept) when its
 //!   unoccluded transport exceeds --link-error × the injected power, when
-//!   its rays disagree (or all are blocked) and that exceeds `PARTIAL` of
+//!   its rays disagree (or all are blocked) and that exceeds `UNSURE` of
 //!   the limit, or when its clusters are near (centres closer than `NEAR`
 //!   × the sum of their radii) and the source's whole leaving power
 //!   Σ B A (over both sides: no receiver can take more) exceeds `PARTIAL`
@@ -52,6 +52,14 @@ use rayon::prelude::*;
 pub const RAYS: usize = 8;
 /// Point pairs (no rays) per cluster link for its calibration.
 pub const PAIRS: usize = 32;
+/// A cluster link whose rays disagree (or all were blocked) is split until
+/// its unoccluded transport is at most this share of the limit: its
+/// visibility share applies to every triangle of the receiver, so a coarse
+/// one leaks into the parts that cannot see. A tenth (the element links'
+/// `PARTIAL`) put the dark room of the doorway test 14 % bright at
+/// --link-error 10⁻⁴, a hundredth 4 %; on `hall` the hundredth gave 0.110
+/// against 0.115 in the same time.
+pub const UNSURE: f64 = 0.01;
 /// Clusters whose centres are closer than this times the sum of their
 /// radii are near: their far field is not trusted.
 pub const NEAR: f32 = 2.0;
@@ -375,7 +383,7 @@ impl Clusters {
                         return split();
                     }
                     self.trace(h, l);
-                    if l.unsure && t_open > limit * PARTIAL {
+                    if l.unsure && t_open > limit * UNSURE {
                         split()
                     } else {
                         0
