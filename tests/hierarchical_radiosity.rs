@@ -23,6 +23,25 @@ fn refine(world: &bounce::scene::World, elements: usize, link_error: f64) -> Ref
     }
 }
 
+/// A furnace solve's errors against its B = `want` everywhere: the
+/// area-weighted mean's, the worst front side's, and the books' escaped
+/// share.
+fn furnace_errors(
+    mesh: &radiosity::mesh::Mesh,
+    sol: &radiosity::solve::Solution,
+    want: f32,
+) -> (f64, f32, f64) {
+    let (mut sum, mut area, mut worst) = (0.0f64, 0.0f64, 0.0f32);
+    for (k, el) in mesh.elements.iter().enumerate().step_by(2) {
+        let b = sol.radiosity[k];
+        sum += b.x as f64 * el.area as f64;
+        area += el.area as f64;
+        worst = worst.max(((b - Vec3::splat(want)).abs() / want).max_element());
+    }
+    let mean = (sum / area / want as f64 - 1.0).abs();
+    (mean, worst, sol.escaped / sol.injected)
+}
+
 /// The furnace: a closed cube of albedo ρ = 0.6 emitting E = 0.5 inside
 /// has B = E / (1 − ρ) = 1.25 everywhere. Gathering makes that exact only
 /// if every receiver's links, its own and its ancestors', sum to 1, so the
@@ -47,16 +66,7 @@ fn furnace_by_hierarchy_is_emission_over_one_minus_albedo() {
     let bvh = world.bvh();
     let (mesh, sol) =
         hierarchical::solve(&world, &bvh, refine(&world, 2000, 1e-4), &mut |_, _| true).unwrap();
-    let want = e / (1.0 - rho);
-    let (mut sum, mut area, mut worst) = (0.0f64, 0.0f64, 0.0f32);
-    for (k, el) in mesh.elements.iter().enumerate().step_by(2) {
-        let b = sol.radiosity[k];
-        sum += b.x as f64 * el.area as f64;
-        area += el.area as f64;
-        worst = worst.max(((b - Vec3::splat(want)).abs() / want).max_element());
-    }
-    let mean = (sum / area / want as f64 - 1.0).abs();
-    let escaped = sol.escaped / sol.injected;
+    let (mean, worst, escaped) = furnace_errors(&mesh, &sol, e / (1.0 - rho));
     eprintln!(
         "furnace, hierarchy: {} elements, {} links, mean off by {mean:.2e}, worst element {worst:.3}, escaped {escaped:.2e}",
         mesh.elements.len(),
@@ -149,16 +159,7 @@ fn furnace_by_clusters_keeps_its_balance() {
     let mut r = refine(&world, 2000, 1e-4);
     r.cluster_above = 0;
     let (mesh, sol) = hierarchical::solve(&world, &bvh, r, &mut |_, _| true).unwrap();
-    let want = e / (1.0 - rho);
-    let (mut sum, mut area, mut worst) = (0.0f64, 0.0f64, 0.0f32);
-    for (k, el) in mesh.elements.iter().enumerate().step_by(2) {
-        let b = sol.radiosity[k];
-        sum += b.x as f64 * el.area as f64;
-        area += el.area as f64;
-        worst = worst.max(((b - Vec3::splat(want)).abs() / want).max_element());
-    }
-    let mean = (sum / area / want as f64 - 1.0).abs();
-    let escaped = sol.escaped / sol.injected;
+    let (mean, worst, escaped) = furnace_errors(&mesh, &sol, e / (1.0 - rho));
     eprintln!(
         "tiled furnace, clusters: {} elements, {} links, mean off by {mean:.2e}, worst element {worst:.3}, escaped {escaped:.2e}",
         mesh.elements.len(),

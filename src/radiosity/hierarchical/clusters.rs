@@ -416,17 +416,7 @@ impl Clusters {
                 .flat_map_iter(|(l, _)| {
                     let p = self.members(l.to)[0];
                     let q = self.members(l.from)[0];
-                    (0..4).filter_map(move |k| {
-                        let (to, from) = (2 * p + k / 2, 2 * q + k % 2);
-                        let (f, unsure, shadowed) = h.factor(to, from, false)?;
-                        Some(Link {
-                            to,
-                            from,
-                            f,
-                            unsure,
-                            shadowed,
-                        })
-                    })
+                    (0..4).filter_map(move |k| h.link(2 * p + k / 2, 2 * q + k % 2))
                 })
                 .collect();
             out.extend(elems);

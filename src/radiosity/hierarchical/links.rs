@@ -103,6 +103,19 @@ impl Hierarchy<'_> {
         Some((f, (open_mean as f32).max(disc), shadowed))
     }
 
+    /// The link receiver side `to` ← source side `from`, if they can
+    /// exchange light (`factor`).
+    pub(super) fn link(&self, to: u32, from: u32) -> Option<Link> {
+        let (f, unsure, shadowed) = self.factor(to, from, false)?;
+        Some(Link {
+            to,
+            from,
+            f,
+            unsure,
+            shadowed,
+        })
+    }
+
     fn splittable(&self, s: u32, min_edge: f32) -> bool {
         let n = &self.nodes[(s / 2) as usize];
         n.edge > min_edge && n.leaf.level < mesh::MAX_LEVEL
@@ -113,18 +126,7 @@ impl Hierarchy<'_> {
         let sides = 2 * self.roots as u32;
         (0..sides)
             .into_par_iter()
-            .flat_map_iter(|p| {
-                (0..sides).filter_map(move |q| {
-                    let (f, unsure, shadowed) = self.factor(p, q, false)?;
-                    Some(Link {
-                        to: p,
-                        from: q,
-                        f,
-                        unsure,
-                        shadowed,
-                    })
-                })
-            })
+            .flat_map_iter(|p| (0..sides).filter_map(move |q| self.link(p, q)))
             .collect()
     }
 
@@ -189,14 +191,7 @@ impl Hierarchy<'_> {
                     (0..4).filter_map(move |k| {
                         let s = 2 * (first + k) + side;
                         let (to, from) = if c == 1 { (s, l.from) } else { (l.to, s) };
-                        let (f, unsure, shadowed) = this.factor(to, from, false)?;
-                        Some(Link {
-                            to,
-                            from,
-                            f,
-                            unsure,
-                            shadowed,
-                        })
+                        this.link(to, from)
                     })
                 })
                 .collect();
