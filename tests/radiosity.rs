@@ -488,13 +488,14 @@ fn gouraud_gaps(mesh: &Mesh) -> (usize, usize, f32) {
 /// the final energy. Measured, area-weighted relative L1 of the first
 /// look against the final values → the last's: shoot 1.000 (emitters
 /// only, before any shot) → 0, jacobi 0.479 → 0, stochastic 0.057 → 0,
-/// hierarchical (its last round's leaves) 0.050 → 0; energy of the looks
+/// hierarchical (its last round's leaves) 0.045 → 0; energy of the looks
 /// 1.000–1.071 (shoot) and 0.997–1.001 (stochastic) of the final.
 /// Mutations, each failing: shooting's look without the ambient term (the
 /// last look 1.5·10⁻⁴ off), a look of the direct light alone (1.0 off),
 /// the walk's running mean not rescaled by the batches in (energy 0.062).
 /// Told to stop at its third report, each solver stops there with
-/// `RadiosityError::Stopped` (mutation: shooting ignoring it fails).
+/// `RadiosityError::Stopped` (mutation: shooting ignoring it fails; the
+/// hierarchy's third report is one of its first refinement's).
 #[test]
 fn a_watched_solve_shows_the_solution_converging() {
     let gpu = common::gpu();
@@ -515,8 +516,12 @@ fn a_watched_solve_shows_the_solution_converging() {
             ..Options::default()
         };
         let mut looks = Vec::new();
-        let watched = radiosity::solve_watched(&gpu, &world, &bvh, &o, &mut |_, peek| {
-            looks.push(peek().expect("a look"));
+        let watched = radiosity::solve_watched(&gpu, &world, &bvh, &o, &mut |p, peek| {
+            // The hierarchy's refinement reports carry no look.
+            match peek() {
+                Some(look) => looks.push(look),
+                None => assert!(p.links > 0, "{solver:?}: a sweep's report without a look"),
+            }
             true
         })
         .unwrap();

@@ -205,6 +205,9 @@ fn progress_bar(len: u64, what: &str, unit: &str) -> ProgressBar {
         .progress_chars("=> "),
     );
     pb.set_message(what.to_string());
+    // Its elapsed time keeps moving through long steps that report
+    // nothing (the hierarchy's refinement of a large scene).
+    pb.enable_steady_tick(std::time::Duration::from_millis(500));
     pb
 }
 

@@ -243,9 +243,12 @@ impl FormFactors for HemicubeFactors<'_> {
 /// Where a solve stands, for progress bars.
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
-    /// Mesh pass (0: the first mesh; adaptive passes follow).
+    /// Mesh pass (0: the first mesh; adaptive passes follow; the
+    /// hierarchy: its refinement round, 1 to 3).
     pub pass: u32,
     pub elements: usize,
+    /// The hierarchy's links so far while it refines them (0 otherwise).
+    pub links: usize,
     /// Unshot share (shooting), last sweep's change (Jacobi) or the
     /// relative standard error so far (stochastic).
     pub residual: f64,
@@ -269,6 +272,9 @@ impl Progress {
         } else {
             String::new()
         };
+        if self.links > 0 {
+            return format!("pass {} · refining · {} links", self.pass, self.links);
+        }
         format!(
             "pass {}{elements} · {what} {:.2e}",
             self.pass, self.residual
@@ -303,7 +309,10 @@ pub struct Snapshot {
 }
 
 /// Makes the [`Snapshot`] of a solve in progress when called; it costs
-/// O(elements), so a watcher calls it only as often as it draws.
+/// O(elements), so a watcher calls it only as often as it draws. `None`
+/// while the hierarchy refines its links (a report with
+/// [`Progress::links`] > 0): the solution has not moved since the last
+/// sweep's look.
 pub type Peek<'a> = &'a dyn Fn() -> Option<Snapshot>;
 
 /// Meshes `world`, solves, and re-meshes adaptively `options.adaptive`
@@ -350,10 +359,15 @@ pub fn solve_watched(
             push_pull: true,
             cluster_above: hierarchical::CLUSTER_ABOVE,
         };
-        let (mesh, solution) = hierarchical::solve(world, bvh, refine, &mut |residual, peek| {
+        let (mesh, solution) = hierarchical::solve(world, bvh, refine, &mut |step, peek| {
+            let (pass, links, residual) = match step {
+                hierarchical::Step::Refining { round, links } => (round, links, 0.0),
+                hierarchical::Step::Sweep { round, change } => (round, 0, change),
+            };
             let p = Progress {
-                pass: 0,
+                pass: pass as u32,
                 elements: 0,
+                links,
                 residual,
                 done: None,
             };
@@ -382,6 +396,7 @@ pub fn solve_watched(
             let p = Progress {
                 pass,
                 elements,
+                links: 0,
                 residual,
                 done: (options.solver == Solver::Stochastic)
                     .then(|| batch as f64 / stochastic::BATCHES as f64),

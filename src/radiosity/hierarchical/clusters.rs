@@ -319,14 +319,17 @@ impl Clusters {
     }
 
     /// Refines cluster links on the hierarchy's current B until each is
-    /// within `limit`; returns the cluster links kept and the
-    /// element links of the single-triangle pairs reached.
+    /// within `limit`; returns the cluster links kept and the element
+    /// links of the single-triangle pairs reached. `tick` hears the links
+    /// so far after each level; false stops it (what it made is then
+    /// incomplete).
     pub(super) fn refine(
         &self,
         h: &Hierarchy,
         links: Vec<ClusterLink>,
         limit: f64,
         elements: usize,
+        tick: &mut dyn FnMut(usize) -> bool,
     ) -> Result<(Vec<ClusterLink>, Vec<Link>), HierarchyError> {
         let (mut kept, mut out) = (Vec::new(), Vec::new());
         let mut pending = links;
@@ -342,7 +345,7 @@ impl Clusters {
                 leaving[c.child as usize] + leaving[c.child as usize + 1]
             };
         }
-        while !pending.is_empty() {
+        while !pending.is_empty() && tick(kept.len() + out.len() + elements + pending.len()) {
             if kept.len() + out.len() + elements + 2 * pending.len() > MAX_LINKS {
                 return Err(HierarchyError::TooManyLinks);
             }

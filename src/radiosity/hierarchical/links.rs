@@ -131,16 +131,18 @@ impl Hierarchy<'_> {
     }
 
     /// Refines `links` until none carries more than `limit` (W/π) or its
-    /// nodes are the finest.
+    /// nodes are the finest. `tick` hears the links so far after each
+    /// level; false stops it (what it made is then incomplete).
     pub(super) fn refine(
         &mut self,
         links: Vec<Link>,
         limit: f64,
         min_edge: f32,
+        tick: &mut dyn FnMut(usize) -> bool,
     ) -> Result<Vec<Link>, HierarchyError> {
         let mut done = Vec::with_capacity(links.len());
         let mut pending = links;
-        while !pending.is_empty() {
+        while !pending.is_empty() && tick(done.len() + pending.len()) {
             if done.len() + 4 * pending.len() > MAX_LINKS {
                 return Err(HierarchyError::TooManyLinks);
             }

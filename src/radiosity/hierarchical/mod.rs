@@ -106,6 +106,17 @@ struct Link {
     shadowed: bool,
 }
 
+/// Where the hierarchical solve stands, for progress reports.
+#[derive(Clone, Copy, Debug)]
+pub enum Step {
+    /// Refining the links of round `round` (1 to `ROUNDS`): `links` made
+    /// so far.
+    Refining { round: usize, links: usize },
+    /// A sweep of round `round` changed the leaving power by `change` of
+    /// itself.
+    Sweep { round: usize, change: f64 },
+}
+
 /// The hierarchical solver's knobs.
 #[derive(Clone, Copy, Debug)]
 pub struct Refine {
@@ -374,7 +385,7 @@ pub fn solve(
     world: &World,
     bvh: &Bvh,
     refine: Refine,
-    progress: &mut dyn FnMut(f64, super::Peek<'_>) -> bool,
+    progress: &mut dyn FnMut(Step, super::Peek<'_>) -> bool,
 ) -> Result<(Mesh, Solution), super::RadiosityError> {
     let roots = (0..world.triangles.len())
         .filter(|&t| triangle_area(&world.triangles[t]) > 0.0)
@@ -403,18 +414,28 @@ pub fn solve(
     };
     let mut sweeps = 0;
     let (mut delivered, mut left_from) = (0.0, 0.0);
-    for _ in 0..ROUNDS {
+    for round in 1..=ROUNDS {
+        // Refinement reports the links made so far (and may be stopped:
+        // what it made is then discarded).
+        let mut go = true;
+        let mut tick = |links: usize| {
+            go = go && progress(Step::Refining { round, links }, &|| None);
+            go
+        };
         if let Some(c) = &clusters {
-            let (kept, reached) = c.refine(&h, far, limit, links.len())?;
+            let (kept, reached) = c.refine(&h, far, limit, links.len(), &mut tick)?;
             far = kept;
             links.extend(reached);
         }
-        links = h.refine(links, limit, refine.min_edge)?;
+        let made = far.len();
+        links = h.refine(links, limit, refine.min_edge, &mut |n| tick(made + n))?;
         links.sort_unstable_by_key(|l| l.to);
-        let mut go = true;
+        if !go {
+            break;
+        }
         let far = clusters.as_ref().map(|c| (c, far.as_slice()));
         let (s, d, o) = h.solve(&links, far, &refine, &mut |change, h| {
-            go = progress(change, &|| h.snapshot(world));
+            go = progress(Step::Sweep { round, change }, &|| h.snapshot(world));
             go
         });
         sweeps += s;
