@@ -253,7 +253,8 @@ pub struct Progress {
     /// relative standard error so far (stochastic).
     pub residual: f64,
     /// Share of a fixed amount of work done, where there is one
-    /// (stochastic: batches).
+    /// (stochastic: batches; the hierarchy: its refinement rounds, each
+    /// with its sweeps' change toward --max-unshot).
     pub done: Option<f64>,
 }
 
@@ -359,17 +360,27 @@ pub fn solve_watched(
             push_pull: true,
             cluster_above: hierarchical::CLUSTER_ABOVE,
         };
+        // Each round's share of the bar: its refinement, then its sweeps'
+        // change on a log scale down to --max-unshot.
+        let floor = options.max_unshot.max(1e-12).ln();
         let (mesh, solution) = hierarchical::solve(world, bvh, refine, &mut |step, peek| {
-            let (pass, links, residual) = match step {
-                hierarchical::Step::Refining { round, links } => (round, links, 0.0),
-                hierarchical::Step::Sweep { round, change } => (round, 0, change),
+            let (pass, links, residual, within) = match step {
+                hierarchical::Step::Refining { round, links } => (round, links, 0.0, 0.0),
+                hierarchical::Step::Sweep { round, change } => {
+                    let within = if change > 0.0 {
+                        (change.ln() / floor).clamp(0.0, 1.0)
+                    } else {
+                        1.0
+                    };
+                    (round, 0, change, within)
+                }
             };
             let p = Progress {
                 pass: pass as u32,
                 elements: 0,
                 links,
                 residual,
-                done: None,
+                done: Some(((pass - 1) as f64 + within) / hierarchical::ROUNDS as f64),
             };
             progress(p, peek)
         })?;

@@ -71,7 +71,7 @@ pub const MAX_LINKS: usize = 100_000_000;
 /// light of the parts that can.
 const PARTIAL: f64 = 0.1;
 /// Refinement passes: on the direct light, then on each solution.
-const ROUNDS: usize = 3;
+pub const ROUNDS: usize = 3;
 
 fn sum(v: Vec3) -> f64 {
     (v.x + v.y + v.z) as f64
