@@ -30,9 +30,6 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     let n = px.normal.xyz;
     let surface = bitcast<u32>(px.normal.w);
     let l = chunk_lookups();
-    let face_uv = l.face_uv;
-    let view = l.view;
-    let ism = l.ism;
     // pairs, ray, map (hemicube), map (ISM), undecided (hemicube),
     // undecided (ISM), coplanar, contact, resolution-limited, ISM edge,
     // ISM pyramid, contact with a texel nearer than the receiver
@@ -41,7 +38,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     for (var k = 0u; k < range.y; k++) {
         let v = slot_vpl(range.x * CHUNK + k);
         census_cause = 0u;
-        let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x, ism);
+        let t = slot_term(v, x, n, surface, true, l);
         if (t.x <= 0.0) {
             continue;
         }

@@ -27,17 +27,14 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let n = px.normal.xyz;
         let surface = bitcast<u32>(px.normal.w);
         let l = chunk_lookups();
-        let face_uv = l.face_uv;
-        let view = l.view;
-        let ism = l.ism;
         // How far rays start off the receiver.
-        let o = x + n * view.w;
+        let o = x + n * l.view.w;
         let c = edges[i * sh.edge_slots];
         let count = min(c, sh.edge_slots - 1u);
         var fix = vec3<f32>(0.0);
         for (var e = 0u; e < count; e++) {
             let v = slot_vpl(edges[i * sh.edge_slots + 1u + e]);
-            let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x, ism);
+            let t = slot_term(v, x, n, surface, true, l);
             fix += ray_light(v, o, t.x);
         }
         if (c >= sh.edge_slots) {
@@ -49,7 +46,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             let range = subsets[pixel_subset(id.xy, sh.interleave)];
             for (var k = 0u; k < range.y; k++) {
                 let v = slot_vpl(range.x * CHUNK + k);
-                let t = vpl_term(v, x, n, surface, true, view.z, face_uv, view.x, ism);
+                let t = slot_term(v, x, n, surface, true, l);
                 if (t.z == UNDECIDED) {
                     seen++;
                     if (seen > count) {

@@ -48,10 +48,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
         let n = px.normal.xyz;
         let surface = bitcast<u32>(px.normal.w);
         let l = chunk_lookups();
-        let face_uv = l.face_uv;
-        let view = l.view;
-        let ism = l.ism;
-        let key = u32(view.y);
+        let key = u32(l.view.y);
         let range = subsets[pixel_subset(id.xy, sh.interleave)];
         let last = range.x * CHUNK + range.y;
         var c = range.x;
@@ -65,10 +62,10 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
             var sum = vec3<f32>(0.0);
             for (var g = begin + start; g < end; g += SUBSAMPLE) {
                 let v = slot_vpl(g);
-                let t = vpl_term(v, x, n, surface, SHADOWS, view.z, face_uv, view.x, ism);
+                let t = slot_term(v, x, n, surface, SHADOWS, l);
                 var vis = t.y;
                 if (t.z == RAY || (INLINE_RAYS && t.z == UNDECIDED)) {
-                    vis = ray_visibility(v, x, n, view.w);
+                    vis = ray_visibility(v, x, n, l.view.w);
                 }
                 sum += v.power.rgb * (t.x * vis);
             }

@@ -26,3 +26,10 @@ fn chunk_lookups() -> ChunkLookups {
     let h = chunks[0];
     return ChunkLookups(h.normal, h.tangent, h.bitangent);
 }
+
+// `vpl_term` (shaders/hemicube.wgsl) with the frame's lookup constants `l`:
+// the texel angle is `view.z`, the near plane `view.x`.
+fn slot_term(v: Vpl, x: vec3<f32>, n: vec3<f32>, surface: u32, shadows: bool,
+             l: ChunkLookups) -> vec3<f32> {
+    return vpl_term(v, x, n, surface, shadows, l.view.z, l.face_uv, l.view.x, l.ism);
+}
