@@ -4,7 +4,9 @@
 //! (e.g. `cornell_box 128 1024 0.001 500 2000 8000 2000@4 2000#1e-5`). A
 //! solve is an element count N (progressive shooting to MAX_UNSHOT), N@M
 //! (the stochastic solver with M million particles) or N#E (the
-//! hierarchical solver, finest level N's, --link-error E). For each: the solve's time,
+//! hierarchical solver, finest level N's, --link-error E), each on a
+//! uniform mesh, or with /d on a discontinuity mesh, /a an adaptive one
+//! (`1060/d`, `1060@4/d`); `--only-solves` skips IR and the path tracer. For each: the solve's time,
 //! steps and relMSE against the reference (pixel centres, as the radiosity
 //! display samples), and its display time. Then
 //! instant radiosity at its defaults (one frame, and accumulated until the
@@ -26,16 +28,25 @@ fn main() -> anyhow::Result<()> {
     let size: u32 = args[1].parse()?;
     let ref_spp: u32 = args[2].parse()?;
     let max_unshot: f64 = args[3].parse()?;
-    let solves: Vec<(usize, radiosity::Solver, f64)> = args[4..]
+    let only = args.iter().any(|a| a == "--only-solves");
+    let solves: Vec<(usize, radiosity::Solver, f64, radiosity::MeshKind)> = args[4..]
         .iter()
+        .filter(|a| *a != "--only-solves")
         .map(|s| -> anyhow::Result<_> {
-            Ok(if let Some((n, m)) = s.split_once('@') {
+            let (s, mesh) = match s.split_once('/') {
+                Some((s, "d")) => (s, radiosity::MeshKind::Discontinuity),
+                Some((s, "a")) => (s, radiosity::MeshKind::Adaptive),
+                Some((_, m)) => anyhow::bail!("mesh /{m}: /d (discontinuity) or /a (adaptive)"),
+                None => (s.as_str(), radiosity::MeshKind::Uniform),
+            };
+            let (n, solver, x) = if let Some((n, m)) = s.split_once('@') {
                 (n.parse()?, radiosity::Solver::Stochastic, m.parse()?)
             } else if let Some((n, e)) = s.split_once('#') {
                 (n.parse()?, radiosity::Solver::Hierarchical, e.parse()?)
             } else {
                 (s.parse()?, radiosity::Solver::Shoot, 0.0)
-            })
+            };
+            Ok((n, solver, x, mesh))
         })
         .collect::<Result<_, _>>()?;
     let scene = bounce::scene::open(&args[0])?;
@@ -69,11 +80,12 @@ fn main() -> anyhow::Result<()> {
     println!("| solver | elements | steps | solve s | relMSE | display ms |");
     println!("|---|---|---|---|---|---|");
     let mut slowest = 0.0f64;
-    for &(n, solver, x) in &solves {
+    for &(n, solver, x, mesh) in &solves {
         let mut o = Options {
             elements: n,
             max_unshot,
             solver,
+            mesh,
             ..Options::default()
         };
         match solver {
@@ -96,11 +108,19 @@ fn main() -> anyhow::Result<()> {
         let show_ms = t.elapsed().as_secs_f64() * 1e3 / reps as f64;
         let err = bounce::metrics::relmse(&img.unwrap(), &centres)?;
         println!(
-            "| {} | {} | {} | {solve_s:.2} | {err:.4} | {show_ms:.1} |",
+            "| {}{} | {} | {} | {solve_s:.2} | {err:.3e} | {show_ms:.1} |",
             format!("{solver:?}").to_lowercase(),
+            match mesh {
+                radiosity::MeshKind::Uniform => "",
+                radiosity::MeshKind::Adaptive => ", adaptive",
+                radiosity::MeshKind::Discontinuity => ", discontinuity",
+            },
             solved.mesh.elements.len(),
             solved.solution.steps
         );
+    }
+    if only {
+        return Ok(());
     }
     // Instant radiosity at its defaults.
     let boxed = reference(true)?;

@@ -850,6 +850,53 @@ fn radiosity_writes_exr_and_png_and_refuses_bad_options() {
     assert_eq!(o.status.code(), Some(1), "{e}");
     assert!(e.starts_with("error:") && e.contains("--adaptive"), "{e}");
     assert!(!dir.join("r/bad.exr").exists());
+    // A discontinuity mesh: its cuts reported, its edges drawn over the
+    // PNG on request; the hierarchy refuses it.
+    let o = bounce(
+        &[
+            "radiosity",
+            "cornell_box",
+            "--mesh",
+            "discontinuity",
+            "--elements",
+            "300",
+            "--size",
+            "24x16",
+            "--edges",
+            "--out",
+            "r/cut.exr",
+        ],
+        &dir,
+    );
+    let e = stderr(&o);
+    assert!(o.status.success(), "{e}");
+    assert!(
+        e.contains("boundaries of direct light") && e.contains("pieces"),
+        "{e}"
+    );
+    let cut = bounce::frame::Frame::read_exr(&dir.join("r/cut.exr")).unwrap();
+    assert!(cut.is_finite() && (cut.mean() / img.mean() - 1.0).abs() < 0.1);
+    assert!(dir.join("r/cut.png").exists());
+    let o = bounce(
+        &[
+            "radiosity",
+            "cornell_box",
+            "--solver",
+            "hierarchical",
+            "--mesh",
+            "discontinuity",
+            "--out",
+            "r/bad.exr",
+        ],
+        &dir,
+    );
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(
+        e.starts_with("error:") && e.contains("--mesh discontinuity"),
+        "{e}"
+    );
+    assert!(!dir.join("r/bad.exr").exists());
     // The solve's flags mean nothing to the window without --radiosity.
     let o = bounce(&["view", "cornell_box", "--elements", "300"], &dir);
     assert_eq!(o.status.code(), Some(1));

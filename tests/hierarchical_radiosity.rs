@@ -79,11 +79,12 @@ fn furnace_by_hierarchy_is_emission_over_one_minus_albedo() {
 
 /// The Cornell box against the path tracer (pixel centres, 48², 512 spp),
 /// through `radiosity::solve` as `bounce radiosity --solver hierarchical`
-/// runs it (defaults, 2 400 elements' finest level): relMSE below 0.025
+/// runs it (defaults, 2 400 elements' finest level): relMSE below 0.012
 /// and the energy within 2 %; the hierarchy without its push-pull is run
 /// beside it and must fail, so the test shows its own power. Measured:
-/// 2 704 elements, 558 k links, relMSE 0.0169, energy 0.998; without
-/// push-pull relMSE 0.041, energy 0.947. Mutation: visibility as "any ray
+/// 2 704 elements, 570 k links, relMSE 0.0060, energy 0.998; without
+/// push-pull relMSE 0.033, energy 0.948 (0.0169 and 0.041 before the
+/// display took the direct light at the vertices, `nodal`). Mutation: visibility as "any ray
 /// arrived" instead of the kernel-weighted share of the rays (relMSE
 /// 0.071, energy 1.051).
 #[test]
@@ -114,7 +115,7 @@ fn hierarchy_matches_the_path_tracer_on_the_cornell_box() {
         solved.mesh.elements.len(),
         solved.solution.links
     );
-    assert!(err < 0.025, "relMSE {err}");
+    assert!(err < 0.012, "relMSE {err}");
     assert!((energy - 1.0).abs() < 0.02, "energy {energy}");
     let mut r = refine(&world, 2400, o.link_error);
     r.tolerance = o.max_unshot;
@@ -124,6 +125,7 @@ fn hierarchy_matches_the_path_tracer_on_the_cornell_box() {
         mesh,
         solution,
         passes: vec![],
+        cuts: None,
     };
     let img = show(&flat);
     let err_flat = bounce::metrics::relmse(&img, &reference).unwrap();
@@ -132,7 +134,7 @@ fn hierarchy_matches_the_path_tracer_on_the_cornell_box() {
         "Cornell box, hierarchy without push-pull: relMSE {err_flat:.4}, energy {energy_flat:.4}"
     );
     assert!(
-        err_flat > 0.025 || (energy_flat - 1.0).abs() > 0.02,
+        err_flat > 0.012 || (energy_flat - 1.0).abs() > 0.02,
         "the test cannot tell a hierarchy without push-pull: relMSE {err_flat}, energy {energy_flat}"
     );
 }

@@ -284,6 +284,7 @@ fn furnace_radiosity_is_emission_over_one_minus_albedo() {
         mesh,
         solution: sol,
         passes: vec![],
+        cuts: None,
     };
     let img = Display::new(&gpu, &scene, &world, &solved)
         .unwrap()
@@ -370,7 +371,9 @@ fn shooting_conserves_power() {
 /// The Cornell box: the converged radiosity image against the path tracer
 /// (pixel centres, 48², 512 spp), and better with smaller elements; and
 /// Jacobi gathering agrees with shooting. Measured relMSE (target counts
-/// 150, 600, 2400): 0.113, 0.045, 0.0153, bound 0.02 at the finest; Jacobi
+/// 150, 600, 2400): 0.071, 0.018, 0.0053 (0.113, 0.045, 0.0153 before the
+/// display took the direct light at the vertices, `nodal`), bound 0.011 at
+/// the finest; Jacobi
 /// vs shooting at 600: relMSE between the two images 2.1·10⁻³, bound
 /// `JACOBI_GAP`. Mutation: no
 /// interreflection (the reflected light not re-shot) gives 0.192, 0.173,
@@ -403,7 +406,7 @@ fn cornell_box_converges_to_the_reference_as_elements_shrink() {
         .collect();
     eprintln!("relMSE at 150, 600, 2400 elements: {err:?}");
     assert!(err[0] > err[1] && err[1] > err[2], "not improving: {err:?}");
-    assert!(err[2] < 0.02, "{err:?}");
+    assert!(err[2] < 0.011, "{err:?}");
     let shoot = run(600, Solver::Shoot);
     let jacobi = run(600, Solver::Jacobi);
     let gap = bounce::metrics::relmse(&jacobi, &shoot).unwrap();
@@ -444,6 +447,33 @@ fn gouraud_values_are_continuous_across_t_junctions() {
     }
 }
 
+/// Gouraud continuity on discontinuity meshes, whose leaves are cut
+/// anywhere along an edge: the Cornell box (4 240 elements) and the hard
+/// shadow. Measured: 196 and 14 T-junctions, largest gaps 3.6·10⁻⁷ and 0.
+/// Mutation: the cut mesh's T-junctions found as a quadtree's (midpoints
+/// only) leave a gap of 0.88 on the Cornell box.
+#[test]
+fn gouraud_values_are_continuous_on_a_discontinuity_mesh() {
+    let cornell = common::scene_from(&generate::cornell_box(false, false)).world(0.0);
+    let hard = hard_shadow_scene().world(0.0);
+    for (name, world, n) in [
+        ("cornell_box", &cornell, 4240),
+        ("hard shadow", &hard, 1200),
+    ] {
+        let bvh = world.bvh();
+        let (mesh, _) = radiosity::discontinuity::mesh(world, &bvh, n, true).unwrap();
+        let (junctions, shared, worst) = gouraud_gaps(&mesh);
+        eprintln!(
+            "Gouraud on a cut mesh, {name}: {junctions} T-junctions, {shared} shared corners, largest gap {worst:.2e}"
+        );
+        assert!(junctions > 10, "{name}");
+        assert!(
+            worst < 1e-5,
+            "{name}: Gouraud values jump by {worst} at a shared corner"
+        );
+    }
+}
+
 /// (T-junctions, shared drawn corners, largest gap between the values a
 /// shared corner gets from its leaves) for arbitrary element values.
 fn gouraud_gaps(mesh: &Mesh) -> (usize, usize, f32) {
@@ -453,7 +483,7 @@ fn gouraud_gaps(mesh: &Mesh) -> (usize, usize, f32) {
     let at = mesh.vertex_values(&values);
     // A corner's identity: its position and the side's plane (faces meet
     // at creases, where values differ by design).
-    let mut seen: std::collections::HashMap<([u32; 3], [i32; 3]), f32> = Default::default();
+    let mut seen: std::collections::HashMap<([u32; 3], [i32; 3], u64), f32> = Default::default();
     let mut worst = 0.0f32;
     let mut shared = 0;
     for (k, corners) in mesh.fans() {
@@ -464,8 +494,12 @@ fn gouraud_gaps(mesh: &Mesh) -> (usize, usize, f32) {
                 .round()
                 .as_ivec3()
                 .to_array();
+            // Across a cut mesh's seams (D0) values differ by design: the
+            // seam key is part of a corner's identity there.
+            let leaf = &mesh.leaves[k];
             for v in &corners {
-                let key = (v.p.to_array().map(|x| (x + 0.0).to_bits()), side);
+                let seam = mesh.cut.as_ref().map_or(0, |c| c.key(leaf.region, v.p));
+                let key = (v.p.to_array().map(|x| (x + 0.0).to_bits()), side, seam);
                 let x = v.value(c).x;
                 if let Some(&y) = seen.get(&key) {
                     worst = worst.max((x - y).abs());
@@ -600,4 +634,167 @@ fn a_watched_solve_shows_the_solution_converging() {
             assert!(lo > 0.9 && hi < 1.1, "{solver:?}: energy {lo}..{hi}");
         }
     }
+}
+
+/// A black floor with a black block on it under a sun (direction
+/// (−0.6, −1, −0.4)): a hard shadow (D0) and a contact on an evenly lit
+/// floor, nothing interreflected, so every element's incident radiance is
+/// its direct light, known exactly at any point.
+fn hard_shadow_scene() -> bounce::scene::Scene {
+    common::scene_from(&hard_shadow_gltf())
+}
+
+fn hard_shadow_gltf() -> String {
+    let mut b = Builder::default();
+    let black = b.material("black", Vec3::ZERO, Vec3::ZERO);
+    b.square(1.0, 0.0, Vec3::Y);
+    let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z);
+    b.block(
+        [
+            c(-0.3, 0.0, -0.2),
+            c(0.2, 0.0, -0.3),
+            c(0.3, 0.0, 0.2),
+            c(-0.2, 0.0, 0.3),
+        ],
+        [
+            c(-0.3, 0.35, -0.2),
+            c(0.2, 0.35, -0.3),
+            c(0.3, 0.35, 0.2),
+            c(-0.2, 0.35, 0.3),
+        ],
+    );
+    let mesh = b.finish_mesh(black);
+    let node = b.node(serde_json::json!({ "mesh": mesh }));
+    let l = b.light(serde_json::json!({ "type": "directional", "intensity": 3.0 }));
+    let toward = Vec3::new(-0.6, -1.0, -0.4).normalize();
+    let turn = Quat::from_rotation_arc(Vec3::NEG_Z, toward);
+    let light = b.node(serde_json::json!({
+        "rotation": turn.to_array(),
+        "extensions": { "KHR_lights_punctual": { "light": l } }
+    }));
+    let down = Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2);
+    let cam = b.camera(1.0, Vec3::new(0.0, 2.5, 0.0), down);
+    b.finish(&[node, light, cam])
+}
+
+/// Relative L2 error of the Gouraud values `at` (per vertex) against the
+/// exact direct light, over 64 stratified points of every upward-facing
+/// leaf side.
+fn direct_error(
+    world: &bounce::scene::World,
+    bvh: &bounce::trace::Bvh,
+    mesh: &Mesh,
+    at: &[Vec3],
+) -> f64 {
+    let (e, n) = direct_errors(world, bvh, mesh, at);
+    (e.iter().sum::<f64>() / n).sqrt()
+}
+
+/// Per leaf: the squared error of [`direct_error`], and the norm.
+fn direct_errors(
+    world: &bounce::scene::World,
+    bvh: &bounce::trace::Bvh,
+    mesh: &Mesh,
+    at: &[Vec3],
+) -> (Vec<f64>, f64) {
+    let mut per = vec![0.0; mesh.leaves.len()];
+    let exact = |p: Vec3, n: Vec3| -> f32 {
+        let light = world.lights[0];
+        let (wi, dist, irr) = light.incident(p);
+        let o = p + n * 1e-4;
+        let cos = wi.dot(n).max(0.0);
+        let seen = if dist.is_finite() {
+            !bvh.occluded(&bounce::trace::Ray::new(o, light.position - o), 1.0)
+        } else {
+            !bvh.occluded(&bounce::trace::Ray::new(o, wi), f32::INFINITY)
+        };
+        if seen {
+            irr.x * cos / std::f32::consts::PI
+        } else {
+            0.0
+        }
+    };
+    let mut norm = 0.0f64;
+    for (k, l) in mesh.leaves.iter().enumerate() {
+        for e in [2 * k, 2 * k + 1] {
+            let el = &mesh.elements[e];
+            if el.normal.y < 0.5 {
+                continue;
+            }
+            let v = el.vertices.map(|v| at[v as usize].x);
+            for j in 0..64 {
+                let u = glam::Vec2::new(
+                    (j as f32 + 0.5) / 64.0,
+                    ((j * 37) % 64) as f32 / 64.0 + 0.5 / 64.0,
+                );
+                let w = bounce::sampling::uniform_triangle(u);
+                let (a, b, c) = (1.0 - w.x - w.y, w.x, w.y);
+                let p = l.p[0] * a + l.p[1] * b + l.p[2] * c;
+                let g = v[0] * a + v[1] * b + v[2] * c;
+                let x = exact(p, el.normal);
+                let da = el.area as f64 / 64.0;
+                per[k] += ((g - x) as f64).powi(2) * da;
+                norm += (x as f64).powi(2) * da;
+            }
+        }
+    }
+    (per, norm)
+}
+
+/// The display's direct light at the vertices, and discontinuity meshing,
+/// on a hard shadow (`hard_shadow_scene`, about 1 150 elements): relative
+/// L2 error of the Gouraud values against the exact direct light.
+/// Measured: element means at the vertices 0.120; the direct light at the
+/// vertices 0.107 (uniform; the sun's light is even, so only the shadow's
+/// edge gains); cut along the shadow and the contact 0.024. Mutations:
+/// element means (the display before `nodal`) fail the first bound (1.0×);
+/// the splitter off (`discontinuity::mesh(…, false)`: the same code, no
+/// cuts) gives 0.107 and fails the second, as do the seams off (every
+/// `Seams::key` 0: the two sides of a cut share their vertices), 0.135.
+#[test]
+fn direct_light_at_the_vertices_and_cuts_along_a_hard_shadow() {
+    use bounce::radiosity::{discontinuity, nodal, solve};
+    let scene = hard_shadow_scene();
+    let world = scene.world(0.0);
+    let bvh = world.bvh();
+    let n = 1200;
+    let uniform = Mesh::uniform(&world, radiosity::mesh::size_for_count(&world, n)).unwrap();
+    let (cut, found) = discontinuity::mesh(&world, &bvh, uniform.elements.len(), true).unwrap();
+    let (control, _) = discontinuity::mesh(&world, &bvh, uniform.elements.len(), false).unwrap();
+    let means = direct_error(
+        &world,
+        &bvh,
+        &uniform,
+        &uniform.vertex_values(&solve::direct(&world, &bvh, &uniform)),
+    );
+    let err = |m: &Mesh| {
+        direct_error(
+            &world,
+            &bvh,
+            m,
+            &nodal::gouraud(&world, m, &solve::direct(&world, &bvh, m)),
+        )
+    };
+    let (at_vertices, cuts, none) = (err(&uniform), err(&cut), err(&control));
+    eprintln!(
+        "hard shadow: {} / {} / {} elements ({} boundaries, {} seams); element means {means:.3}, direct at the vertices {at_vertices:.3}, cut {cuts:.3}, the control {none:.3}",
+        uniform.elements.len(),
+        cut.elements.len(),
+        control.elements.len(),
+        found.boundaries,
+        found.seams
+    );
+    assert!(cut.elements.len().abs_diff(uniform.elements.len()) * 20 <= uniform.elements.len());
+    assert!(
+        at_vertices < 0.95 * means,
+        "direct light at the vertices {at_vertices} against {means}"
+    );
+    assert!(
+        cuts < 0.4 * at_vertices,
+        "cut {cuts} against uniform {at_vertices}"
+    );
+    assert!(
+        (none - at_vertices).abs() < 1e-3,
+        "the control {none} is the uniform mesh {at_vertices}"
+    );
 }

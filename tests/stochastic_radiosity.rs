@@ -116,10 +116,12 @@ fn random_walk_conserves_power() {
 
 /// The Cornell box against the path tracer (pixel centres, 48², 512 spp),
 /// through `radiosity::solve` as `bounce radiosity --solver stochastic`
-/// runs it: relMSE below 0.02 and the energy within 2 %. The walk without
+/// runs it: relMSE below 0.011 and the energy within 2 %. The walk without
 /// reflection is run beside it and must fail both, so the test shows its
-/// own power. Measured at 2 400 elements, 2 M particles: relMSE 0.0156,
-/// energy 0.997; without reflection relMSE 0.168, energy 0.790. Mutation:
+/// own power. Measured at 2 400 elements, 2 M particles: relMSE 0.0055,
+/// energy 0.998; without reflection relMSE 0.173, energy 0.791 (0.0156 and
+/// 0.168 before the display took the direct light at the vertices,
+/// `nodal`). Mutation:
 /// the scores divided by the area twice (relMSE 3·10⁵).
 #[test]
 fn random_walk_matches_the_path_tracer_on_the_cornell_box() {
@@ -146,7 +148,7 @@ fn random_walk_matches_the_path_tracer_on_the_cornell_box() {
     let err = bounce::metrics::relmse(&img, &reference).unwrap();
     let energy = img.mean() / reference.mean();
     eprintln!("Cornell box, random walk: relMSE {err:.4}, energy {energy:.4}");
-    assert!(err < 0.02, "relMSE {err}");
+    assert!(err < 0.011, "relMSE {err}");
     assert!((energy - 1.0).abs() < 0.02, "energy {energy}");
     let direct = radiosity::solve::direct(&world, &bvh, &solved.mesh);
     let mut w = walk(o.particles, o.seed);
@@ -155,6 +157,7 @@ fn random_walk_matches_the_path_tracer_on_the_cornell_box() {
         solution: random_walk(&world, &bvh, &solved.mesh, &direct, w, &mut |_, _| true),
         mesh: solved.mesh.clone(),
         passes: vec![],
+        cuts: None,
     };
     let img = show(&flat);
     let err = bounce::metrics::relmse(&img, &reference).unwrap();

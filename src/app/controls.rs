@@ -31,6 +31,8 @@ pub struct Controls {
     pub radiosity: Option<bool>,
     /// The radiosity solver the panel's "solve again" uses.
     pub solver: crate::radiosity::Solver,
+    /// The mesh the panel's "solve again" uses.
+    pub mesh: crate::radiosity::MeshKind,
     /// Set by the panel's "solve again"; the window takes it.
     pub resolve: bool,
 }
@@ -58,6 +60,7 @@ impl Controls {
             sun: None,
             radiosity: None,
             solver: crate::radiosity::Solver::Shoot,
+            mesh: crate::radiosity::MeshKind::Uniform,
             resolve: false,
         }
     }

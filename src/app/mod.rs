@@ -343,6 +343,7 @@ impl Win {
         {
             let options = crate::radiosity::Options {
                 solver: self.controls.solver,
+                mesh: self.controls.mesh,
                 ..*options
             };
             match options.validate() {

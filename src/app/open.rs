@@ -53,6 +53,7 @@ impl App {
         controls.radiosity = o.radiosity.as_ref().map(|_| true);
         if let Some(r) = &o.radiosity {
             controls.solver = r.solver;
+            controls.mesh = r.mesh;
         }
         let (device, queue) = (gpu.device.clone(), gpu.queue.clone());
         let window_gpu = gpu.clone();

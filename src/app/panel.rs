@@ -66,7 +66,17 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
                                 }
                             })
                             .response
-                            .on_hover_text("The solver of \"solve again\" (the other solve flags as given): shoot (progressive refinement, hemicubes on the GPU), jacobi (every row held, small scenes), hierarchical (links between quadtree nodes, at most 6000 triangles), stochastic (random walks, no form factors)");
+                            .on_hover_text("The solver of \"solve again\" (the other solve flags as given): shoot (progressive refinement, hemicubes on the GPU), jacobi (every row held, small scenes), hierarchical (links between quadtree nodes, from clusters above 2000 triangles), stochastic (random walks, no form factors)");
+                        egui::ComboBox::from_id_salt("mesh")
+                            .selected_text(format!("{:?}", c.mesh).to_lowercase())
+                            .show_ui(ui, |ui| {
+                                use crate::radiosity::MeshKind;
+                                for m in [MeshKind::Uniform, MeshKind::Adaptive, MeshKind::Discontinuity] {
+                                    ui.selectable_value(&mut c.mesh, m, format!("{m:?}").to_lowercase());
+                                }
+                            })
+                            .response
+                            .on_hover_text("The mesh of \"solve again\": uniform (midpoint subdivision), adaptive (re-meshed where the solution is steep, solved again), discontinuity (cut along the shadow boundaries and contacts of direct light; not with hierarchical)");
                         if ui
                             .button("solve again")
                             .on_hover_text("Stop the solve in progress, if any, and solve the scene again with this solver, shown as it converges")

@@ -478,9 +478,17 @@ pub struct SolveArgs {
     /// is two-sided, as in the path tracer).
     #[arg(long, default_value_t = crate::radiosity::Options::default().elements)]
     pub elements: usize,
+    /// uniform: midpoint subdivision to the element size; adaptive:
+    /// uniform, then --adaptive passes (2 if not given); discontinuity:
+    /// triangles cut along the shadow boundaries and contacts of direct
+    /// light first, then bisected to the size that gives --elements (the
+    /// boundary search is under a second on the Cornell box; refused on
+    /// scenes so large it would pass 4·10⁹ tests).
+    #[arg(long, value_enum, default_value = "uniform")]
+    pub mesh: crate::radiosity::MeshKind,
     /// Adaptive passes: after each solve, split the elements whose value
     /// differs from a neighbouring vertex's by more than --gradient of the
-    /// mean, and solve again.
+    /// mean, and solve again (each pass's solve is paid).
     #[arg(long, default_value_t = 0)]
     pub adaptive: u32,
     /// Threshold of --adaptive, as a share of the mean radiosity.
@@ -528,6 +536,7 @@ impl SolveArgs {
         let o = crate::radiosity::Options {
             element_size: self.element_size,
             elements: self.elements,
+            mesh: self.mesh,
             adaptive: self.adaptive,
             gradient: self.gradient,
             hemicube: self.hemicube,
@@ -568,6 +577,10 @@ pub struct RadiosityArgs {
     /// Exposure in stops for the PNG only; the EXR is never scaled.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = exposure)]
     pub exposure: f32,
+    /// Draw the mesh's element edges over the PNG (the EXR stays the
+    /// solution alone), e.g. to see a --mesh discontinuity's cuts.
+    #[arg(long)]
+    pub edges: bool,
     /// Overwrite existing output files.
     #[arg(long)]
     pub force: bool,

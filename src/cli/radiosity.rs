@@ -35,7 +35,20 @@ pub fn run(a: RadiosityArgs) -> Result<()> {
     }
     let view_ms = drawn.elapsed().as_secs_f64() * 1e3 / VIEWS as f64;
     img.write_exr(&out, a.force)?;
-    img.write_png(&png_beside(&out), a.exposure, a.force)?;
+    if a.edges {
+        let mut shown = img.clone();
+        let bvh = world.bvh();
+        radiosity::display::draw_edges(
+            &mut shown,
+            &solved.mesh,
+            &bvh,
+            &camera,
+            glam::Vec3::new(0.0, 0.6, 1.0),
+        );
+        shown.write_png(&png_beside(&out), a.exposure, a.force)?;
+    } else {
+        img.write_png(&png_beside(&out), a.exposure, a.force)?;
+    }
     eprintln!("{}", solved.summary(solve_s));
     eprintln!(
         "wrote {} and {} (display {show_ms:.1} ms with the read-back; {view_ms:.2} ms a view on the GPU, mean of {VIEWS})",

@@ -45,7 +45,7 @@ pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
 /// T-junctions) with their Gouraud values; `incident` is the display's
 /// value per element ([`Solved::display_incident`]).
 pub fn vertices(world: &World, mesh: &Mesh, incident: &[Vec3]) -> Vec<DisplayVertex> {
-    let at = mesh.vertex_values(incident);
+    let at = super::nodal::gouraud(world, mesh, incident);
     let fans = mesh.fans();
     let mut out = Vec::with_capacity(fans.len() * 3);
     for (k, corners) in fans {
@@ -313,4 +313,69 @@ pub fn read_image(gpu: &Gpu, texture: &wgpu::Texture) -> Result<Frame, GpuError>
     gpu.queue.submit([enc.finish()]);
     let bytes = gpu.read_buffer(&readback)?;
     Ok(frame_from_rows(&bytes, size, row))
+}
+
+/// The mesh's element edges drawn over `frame` as the camera sees them (for
+/// `bounce radiosity --edges`): each leaf edge sampled at about one point a
+/// pixel, a point drawn where a ray from the camera reaches it (within 0.1 %
+/// of its distance, or on its own triangle), in `colour` (linear).
+pub fn draw_edges(
+    frame: &mut crate::frame::Frame,
+    mesh: &super::mesh::Mesh,
+    bvh: &crate::trace::Bvh,
+    camera: &crate::scene::Camera,
+    colour: Vec3,
+) {
+    let (w, h) = (frame.width, frame.height);
+    let tan = (0.5 * camera.yfov).tan();
+    let aspect = w as f32 / h as f32;
+    // Film position (pixels) of a world point in front of the camera.
+    let film = |p: Vec3| -> Option<(f32, f32)> {
+        let d = p - camera.position;
+        let z = d.dot(camera.forward);
+        if z <= camera.znear {
+            return None;
+        }
+        let sx = d.dot(camera.right) / (z * tan * aspect);
+        let sy = d.dot(camera.up) / (z * tan);
+        Some(((sx + 1.0) * 0.5 * w as f32, (1.0 - sy) * 0.5 * h as f32))
+    };
+    let mut seen = std::collections::HashSet::new();
+    for l in &mesh.leaves {
+        for i in 0..3 {
+            let (a, b) = (l.p[i], l.p[(i + 1) % 3]);
+            let key = [a, b].map(|p| (p + Vec3::ZERO).to_array().map(f32::to_bits));
+            if !seen.insert(if key[0] < key[1] {
+                key
+            } else {
+                [key[1], key[0]]
+            }) {
+                continue;
+            }
+            let (Some(fa), Some(fb)) = (film(a), film(b)) else {
+                continue;
+            };
+            let steps =
+                ((fa.0 - fb.0).abs().max((fa.1 - fb.1).abs()).ceil() as usize).clamp(1, 4096);
+            for k in 0..=steps {
+                let p = a.lerp(b, k as f32 / steps as f32);
+                let Some((x, y)) = film(p) else { continue };
+                if x < 0.0 || y < 0.0 || x >= w as f32 || y >= h as f32 {
+                    continue;
+                }
+                let d = p - camera.position;
+                let dist = d.length();
+                let visible = match bvh.intersect(
+                    &crate::trace::Ray::new(camera.position, d / dist),
+                    dist * 1.001,
+                ) {
+                    None => true,
+                    Some(hit) => hit.tri == l.tri || hit.t >= dist * 0.999,
+                };
+                if visible {
+                    frame.pixels[(y as u32 * w + x as u32) as usize] = colour;
+                }
+            }
+        }
+    }
 }

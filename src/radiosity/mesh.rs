@@ -29,8 +29,9 @@
 
 use crate::scene::World;
 use crate::trace::geometric_normal;
-use glam::{Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 use std::collections::HashMap;
+use std::sync::Arc;
 
 /// Deepest subdivision of one input triangle (4⁹ leaves).
 pub const MAX_LEVEL: u8 = 9;
@@ -45,6 +46,11 @@ pub enum MeshError {
     TooMany(usize),
     #[error("the scene has no triangle with an area")]
     Empty,
+    #[error(
+        "discontinuity meshing would make {0:.2e} wedge and contact tests, more than the {max:.0e} allowed; use --mesh uniform on a scene this large",
+        max = crate::radiosity::discontinuity::MAX_TESTS
+    )]
+    TooManyWedges(f64),
 }
 
 /// One leaf of an input triangle's subdivision.
@@ -56,6 +62,8 @@ pub struct Leaf {
     pub p: [Vec3; 3],
     /// Corner barycentrics (b1, b2) in the input triangle.
     pub b: [Vec2; 3],
+    /// Its piece of a cut mesh ([`Seams::regions`]); 0 in a quadtree mesh.
+    pub region: u32,
 }
 
 impl Leaf {
@@ -69,6 +77,7 @@ impl Leaf {
             level: self.level + 1,
             p,
             b,
+            region: self.region,
         };
         [
             l([self.p[0], p01, p20], [self.b[0], b01, b20]),
@@ -76,6 +85,17 @@ impl Leaf {
             l([p20, p12, self.p[2]], [b20, b12, self.b[2]]),
             l([p01, p12, p20], [b01, b12, b20]),
         ]
+    }
+
+    /// Input triangle `t` whole.
+    pub fn root(world: &World, t: usize) -> Leaf {
+        Leaf {
+            tri: t as u32,
+            level: 0,
+            p: world.triangles[t],
+            b: [Vec2::ZERO, Vec2::X, Vec2::Y],
+            region: 0,
+        }
     }
 
     pub fn area(&self) -> f32 {
@@ -120,13 +140,68 @@ pub struct Mesh {
     /// Elements 2k (front) and 2k + 1 (back) are leaf k's sides.
     pub elements: Vec<Element>,
     pub vertex_count: usize,
-    /// T-junctions: (a, b, m), vertex m at the midpoint of a coarser leaf's
-    /// edge a–b, in the order they must be resolved.
-    pub t_junctions: Vec<[u32; 3]>,
+    /// T-junctions: vertex m on a coarser leaf's edge a–b, in the order
+    /// they must be resolved (at midpoints in a quadtree mesh; anywhere
+    /// on the edge in a cut one).
+    pub t_junctions: Vec<TJunction>,
+    /// A cut mesh's seams (`--mesh discontinuity`); `None`: every leaf is
+    /// a node of its triangle's quadtree.
+    pub cut: Option<Arc<Seams>>,
+    /// The direct light at each vertex, computed once (`nodal::direct`).
+    pub lit: std::sync::OnceLock<Arc<Vec<Vec3>>>,
+}
+
+/// Vertex `m` on the edge `a`–`b` at `t` from `a`: its Gouraud value is
+/// the edge's there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TJunction {
+    pub a: u32,
+    pub b: u32,
+    pub m: u32,
+    pub t: f32,
+}
+
+/// What a cut mesh adds: the planes of its D0 boundaries (contacts, hard
+/// shadows), across which the radiosity jumps, so vertices there are not
+/// shared by the leaves on the two sides; and each piece's sides of the
+/// seams it borders.
+#[derive(Clone, Debug, Default)]
+pub struct Seams {
+    /// (unit normal, offset): the plane n·x = w.
+    pub planes: Vec<(DVec3, f64)>,
+    /// Per region (`Leaf::region`; 0 touches none): the seams it touches
+    /// as (plane, on its positive side, the seam's ends on its triangle),
+    /// and the distance within which a point is on one.
+    pub regions: Vec<Region>,
+}
+
+/// A seam a region touches: (plane, the region on its positive side, the
+/// seam's ends on the region's triangle).
+pub type SeamSide = (u32, bool, [Vec3; 2]);
+/// A region's seams, and the distance within which a point is on one.
+pub type Region = (Vec<SeamSide>, f64);
+
+impl Seams {
+    /// The seams through `p` that `region` borders, with its side of each,
+    /// as one key (0: none).
+    pub fn key(&self, region: u32, p: Vec3) -> u64 {
+        let mut key = 0u64;
+        let (seams, on) = &self.regions[region as usize];
+        for &(k, side, [a, b]) in seams {
+            let (n, w) = self.planes[k as usize];
+            let d = b - a;
+            let u = (p - a).dot(d) / d.length_squared().max(1e-30);
+            let slack = *on as f32 / d.length().max(1e-30);
+            if (n.dot(p.as_dvec3()) - w).abs() <= *on && u >= -slack && u <= 1.0 + slack {
+                key = crate::sampling::mix64(key ^ (((k as u64) << 1) | side as u64)) | 1;
+            }
+        }
+        key
+    }
 }
 
 /// The subdivision level that brings a triangle's longest edge to `size`.
-fn level_for(t: &[Vec3; 3], size: f32) -> u8 {
+pub(crate) fn level_for(t: &[Vec3; 3], size: f32) -> u8 {
     let e = (0..3)
         .map(|i| t[i].distance(t[(i + 1) % 3]))
         .fold(0.0f32, f32::max);
@@ -183,12 +258,7 @@ impl Mesh {
         }
         let mut leaves = Vec::with_capacity(n / 2);
         for t in live(world) {
-            let root = Leaf {
-                tri: t as u32,
-                level: 0,
-                p: world.triangles[t],
-                b: [Vec2::ZERO, Vec2::X, Vec2::Y],
-            };
+            let root = Leaf::root(world, t);
             subdivide(root, level_for(&root.p, size), &mut leaves);
         }
         Self::from_leaves(world, leaves)
@@ -207,17 +277,28 @@ impl Mesh {
         if 2 * leaves.len() > MAX_ELEMENTS {
             return Err(MeshError::TooMany(2 * leaves.len()));
         }
-        Self::from_leaves(world, leaves)
+        Self::build(world, leaves, self.cut.clone())
     }
 
+    /// A quadtree mesh from its leaves.
     pub fn from_leaves(world: &World, leaves: Vec<Leaf>) -> Result<Self, MeshError> {
+        Self::build(world, leaves, None)
+    }
+
+    /// A mesh from its leaves; `cut`: leaves of any shape, with seams
+    /// (`discontinuity`).
+    pub fn build(
+        world: &World,
+        leaves: Vec<Leaf>,
+        cut: Option<Arc<Seams>>,
+    ) -> Result<Self, MeshError> {
         if leaves.is_empty() {
             return Err(MeshError::Empty);
         }
-        let mut weld: HashMap<[u32; 3], Vec<(Vec3, u32)>> = HashMap::new();
+        let mut weld: Weld = HashMap::new();
         let mut vertex_count = 0u32;
-        let mut vertex = |p: Vec3, n: Vec3| -> u32 {
-            let group = weld.entry(bits(p)).or_default();
+        let mut vertex = |p: Vec3, n: Vec3, seam: u64| -> u32 {
+            let group = weld.entry((bits(p), seam)).or_default();
             if let Some(&(_, id)) = group.iter().find(|(m, _)| m.dot(n) > 0.8) {
                 return id;
             }
@@ -237,16 +318,24 @@ impl Mesh {
                     area: l.area(),
                     albedo,
                     emission: if side == n { emission } else { Vec3::ZERO },
-                    vertices: l.p.map(|p| vertex(p, side)),
+                    vertices: l.p.map(|p| {
+                        let seam = cut.as_ref().map_or(0, |c| c.key(l.region, p));
+                        vertex(p, side, seam)
+                    }),
                 });
             }
         }
-        let t_junctions = t_junctions(&leaves, &elements, &weld);
+        let t_junctions = match &cut {
+            None => t_junctions(&leaves, &elements, &weld),
+            Some(seams) => cut_junctions(&leaves, &elements, &weld, seams),
+        };
         Ok(Self {
             leaves,
             elements,
             vertex_count: vertex_count as usize,
             t_junctions,
+            cut,
+            lit: Default::default(),
         })
     }
 
@@ -254,6 +343,14 @@ impl Mesh {
     /// the elements that share the vertex, by area, then T-junction vertices
     /// set on their coarser edge's line.
     pub fn vertex_values(&self, value: &[Vec3]) -> Vec<Vec3> {
+        let mut out = self.vertex_means(value);
+        self.resolve_t_junctions(&mut out);
+        out
+    }
+
+    /// Each element's `value` averaged over the elements that share each
+    /// vertex, by area (T-junctions not yet resolved).
+    pub fn vertex_means(&self, value: &[Vec3]) -> Vec<Vec3> {
         let mut sum = vec![Vec3::ZERO; self.vertex_count];
         let mut weight = vec![0.0f32; self.vertex_count];
         for (e, v) in self.elements.iter().zip(value) {
@@ -262,27 +359,53 @@ impl Mesh {
                 weight[i as usize] += e.area;
             }
         }
-        let mut out: Vec<Vec3> = sum
-            .iter()
+        sum.iter()
             .zip(&weight)
             .map(|(s, w)| if *w > 0.0 { *s / *w } else { Vec3::ZERO })
-            .collect();
+            .collect()
+    }
+
+    /// Sets every T-junction vertex's value on its edge's line.
+    pub fn resolve_t_junctions(&self, out: &mut [Vec3]) {
         // An edge's end may itself be a T-junction vertex (on a shorter
         // coarse edge, beside skinny or mixed-size triangles): repeat until
         // every constraint holds. The constraints form a chain towards
         // finer edges, so this ends after as many passes as the chain is
         // deep.
-        for _ in 0..=4 * MAX_LEVEL as usize {
+        // In a cut mesh two leaves along one line may each hold a corner on
+        // the other's edge: the constraints then form a cycle, which this
+        // (Gauss–Seidel) iteration converges on geometrically, so it stops
+        // at a relative change of 10⁻⁶ instead.
+        let (passes, still) = match self.cut {
+            None => (4 * MAX_LEVEL as usize, 0.0),
+            Some(_) => (400, 1e-6),
+        };
+        for _ in 0..=passes {
             let mut changed = false;
-            for &[a, b, m] in &self.t_junctions {
-                let v = 0.5 * (out[a as usize] + out[b as usize]);
-                if v != out[m as usize] {
+            for &TJunction { a, b, m, t } in &self.t_junctions {
+                let v = out[a as usize] * (1.0 - t) + out[b as usize] * t;
+                let old = out[m as usize];
+                if v != old {
                     out[m as usize] = v;
-                    changed = true;
+                    changed |= (v - old).abs().max_element() > still * v.abs().max_element();
                 }
             }
             if !changed {
                 break;
+            }
+        }
+    }
+
+    /// Per vertex: a point for evaluating light there (the corner moved
+    /// 10⁻³ of the way toward an element's centroid, so that it lies inside
+    /// that element, off its edges) and the side's normal; and the direct
+    /// light there, once computed (`nodal`).
+    pub fn vertex_points(&self) -> Vec<(Vec3, Vec3)> {
+        let mut out = vec![(Vec3::ZERO, Vec3::ZERO); self.vertex_count];
+        for e in &self.elements {
+            let l = &self.leaves[e.leaf as usize];
+            for (k, &v) in e.vertices.iter().enumerate() {
+                out[v as usize] = (l.p[k] + (e.centroid - l.p[k]) * 1e-3, e.normal);
             }
         }
         out
@@ -311,6 +434,7 @@ impl Mesh {
     pub fn fans(&self) -> Vec<(u32, [FanVertex; 3])> {
         let corners: std::collections::HashSet<[u32; 3]> =
             self.leaves.iter().flat_map(|l| l.p.map(bits)).collect();
+        let on_edges = self.cut.as_ref().map(|_| on_edges(&self.leaves));
         let mut out = Vec::with_capacity(self.leaves.len());
         for (k, l) in self.leaves.iter().enumerate() {
             let corner = |i: usize| FanVertex {
@@ -320,7 +444,20 @@ impl Mesh {
             };
             let mut ring = Vec::new();
             for i in 0..3 {
-                edge_points(&corners, corner(i), corner((i + 1) % 3), 0, &mut ring);
+                let (a, z) = (corner(i), corner((i + 1) % 3));
+                match &on_edges {
+                    None => edge_points(&corners, a, z, 0, &mut ring),
+                    Some(on) => {
+                        ring.push(a);
+                        for &(t, p) in on.get(&(k as u32, i as u8)).into_iter().flatten() {
+                            ring.push(FanVertex {
+                                p,
+                                b: a.b.lerp(z.b, t),
+                                w: a.w.lerp(z.w, t),
+                            });
+                        }
+                    }
+                }
             }
             if ring.len() == 3 {
                 out.push((k as u32, [ring[0], ring[1], ring[2]]));
@@ -361,6 +498,9 @@ impl FanVertex {
     }
 }
 
+/// Welded vertices by position bits and seam key: (side normal, id).
+type Weld = HashMap<([u32; 3], u64), Vec<(Vec3, u32)>>;
+
 /// A position's exact bits (−0 as +0), the welding key.
 fn bits(p: Vec3) -> [u32; 3] {
     (p + Vec3::ZERO).to_array().map(f32::to_bits)
@@ -388,7 +528,7 @@ fn edge_points(
     }
 }
 
-fn subdivide(l: Leaf, levels: u8, out: &mut Vec<Leaf>) {
+pub(crate) fn subdivide(l: Leaf, levels: u8, out: &mut Vec<Leaf>) {
     if levels == 0 {
         out.push(l);
     } else {
@@ -414,13 +554,9 @@ pub(crate) fn means(world: &World, l: &Leaf) -> (Vec3, Vec3) {
 /// Each vertex at the midpoint of an element edge (a, b) on the same side,
 /// found from the longest edges down so that a chain of midpoints resolves
 /// in order; the virtual halves (a, m) and (m, b) are searched in turn.
-fn t_junctions(
-    leaves: &[Leaf],
-    elements: &[Element],
-    weld: &HashMap<[u32; 3], Vec<(Vec3, u32)>>,
-) -> Vec<[u32; 3]> {
+fn t_junctions(leaves: &[Leaf], elements: &[Element], weld: &Weld) -> Vec<TJunction> {
     let find = |p: Vec3, n: Vec3| -> Option<u32> {
-        weld.get(&bits(p))?
+        weld.get(&(bits(p), 0))?
             .iter()
             .find(|(m, _)| m.dot(n) > 0.8)
             .map(|&(_, id)| id)
@@ -453,10 +589,105 @@ fn t_junctions(
         // An edge that is an element's own edge with its midpoint a vertex
         // means a finer neighbour: a T-junction.
         if m != a && m != b && done.insert(m) {
-            out.push([a, b, m]);
+            out.push(TJunction { a, b, m, t: 0.5 });
             for (p, q, pp, pq) in [(a, m, pa, mid), (m, b, mid, pb)] {
                 work.push((pp.distance(pq), p, q, pp, pq, n));
                 heap.push((work.last().unwrap().0.to_bits(), work.len() - 1));
+            }
+        }
+    }
+    out
+}
+
+/// Cut meshes: the leaf corners strictly inside each leaf edge (leaf,
+/// edge i from corner i to i + 1), as (t from corner i, position), in
+/// order. Found through a grid of cells as large as the longest edge.
+fn on_edges(leaves: &[Leaf]) -> HashMap<(u32, u8), Vec<(f32, Vec3)>> {
+    let edge = |l: &Leaf, i: usize| (l.p[i], l.p[(i + 1) % 3]);
+    let cell = leaves
+        .iter()
+        .flat_map(|l| (0..3).map(move |i| edge(l, i)))
+        .map(|(a, b)| a.distance(b))
+        .fold(0.0f32, f32::max)
+        .max(1e-9);
+    let at = |p: Vec3| (p / cell).floor().as_ivec3();
+    let mut grid: HashMap<glam::IVec3, Vec<Vec3>> = HashMap::new();
+    let mut seen = std::collections::HashSet::new();
+    for l in leaves {
+        for p in l.p {
+            if seen.insert(bits(p)) {
+                grid.entry(at(p)).or_default().push(p);
+            }
+        }
+    }
+    let mut out = HashMap::new();
+    for (k, l) in leaves.iter().enumerate() {
+        for i in 0..3 {
+            let (a, b) = edge(l, i);
+            let d = b - a;
+            let len2 = d.length_squared();
+            if len2 <= 0.0 {
+                continue;
+            }
+            let tol = 1e-5 * len2.sqrt();
+            let (lo, hi) = (at(a.min(b) - tol), at(a.max(b) + tol));
+            let mut found = Vec::new();
+            for x in lo.x..=hi.x {
+                for y in lo.y..=hi.y {
+                    for z in lo.z..=hi.z {
+                        for &p in grid.get(&glam::IVec3::new(x, y, z)).into_iter().flatten() {
+                            let t = (p - a).dot(d) / len2;
+                            if t > 1e-4 && t < 1.0 - 1e-4 && (a + d * t).distance(p) <= tol {
+                                found.push((t, p));
+                            }
+                        }
+                    }
+                }
+            }
+            if !found.is_empty() {
+                found.sort_by(|x, y| x.0.total_cmp(&y.0));
+                out.insert((k as u32, i as u8), found);
+            }
+        }
+    }
+    out
+}
+
+/// [`t_junctions`] for a cut mesh: every corner on a leaf edge, on the same
+/// side and on the same side of the seams through it, from the longest
+/// edges down.
+fn cut_junctions(
+    leaves: &[Leaf],
+    elements: &[Element],
+    weld: &Weld,
+    seams: &Seams,
+) -> Vec<TJunction> {
+    let on = on_edges(leaves);
+    let mut work: Vec<(f32, u32, u32, usize, u8, Vec3)> = Vec::new();
+    for e in elements {
+        let l = &leaves[e.leaf as usize];
+        for i in 0..3 {
+            if on.contains_key(&(e.leaf, i as u8)) {
+                let len = l.p[i].distance(l.p[(i + 1) % 3]);
+                let (a, b) = (e.vertices[i], e.vertices[(i + 1) % 3]);
+                work.push((len, a, b, e.leaf as usize, i as u8, e.normal));
+            }
+        }
+    }
+    work.sort_by(|x, y| y.0.total_cmp(&x.0));
+    let mut done = std::collections::HashSet::new();
+    let mut out = Vec::new();
+    for (_, a, b, k, i, n) in work {
+        for &(t, p) in &on[&(k as u32, i)] {
+            let key = (bits(p), seams.key(leaves[k].region, p));
+            let Some(&(_, m)) = weld
+                .get(&key)
+                .and_then(|g| g.iter().find(|(v, _)| v.dot(n) > 0.8))
+            else {
+                continue;
+            };
+            if m != a && m != b && done.insert(m) {
+                out.push(TJunction { a, b, m, t });
             }
         }
     }

@@ -5,7 +5,8 @@
 //!
 //! The stages, one file each, in the order they run:
 //! - `mesh`: midpoint subdivision of every triangle, uniform or adaptive,
-//!   welded vertices, handled T-junctions;
+//!   welded vertices, handled T-junctions; `discontinuity`: triangles cut
+//!   along the boundaries of direct light first;
 //! - `hemicube`: form factors on the GPU (element ids into hemicube faces,
 //!   delta form factors); `form_factor`: by ray casting on the CPU, the
 //!   analytic cross-check;
@@ -19,12 +20,14 @@
 //!
 //! Its options live in [`Options`], validated once.
 
+pub mod discontinuity;
 pub mod display;
 pub mod form_factor;
 pub mod hemicube;
 pub mod hierarchical;
 pub mod locate;
 pub mod mesh;
+pub mod nodal;
 pub mod solve;
 pub mod stochastic;
 mod summary;
@@ -102,6 +105,23 @@ pub enum Solver {
     Stochastic,
 }
 
+/// How the scene is meshed (`--mesh`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MeshKind {
+    /// Every triangle split by midpoints to the element size.
+    Uniform,
+    /// Uniform, then --adaptive passes (2 if not given) that split where
+    /// the solution's gradient is steep, each solved afresh (every pass's
+    /// solve is paid).
+    Adaptive,
+    /// Triangles first cut along the shadow boundaries and contacts of
+    /// direct light (`radiosity::discontinuity`), then bisected to the
+    /// element size; a boundary search of sources × silhouette edges ×
+    /// triangles (under a second on the Cornell box; refused above 4·10⁹
+    /// tests).
+    Discontinuity,
+}
+
 /// Radiosity options, validated once by [`Options::validate`].
 #[derive(Clone, Copy, Debug)]
 pub struct Options {
@@ -110,6 +130,7 @@ pub struct Options {
     /// Target element count (front and back sides), used without
     /// `element_size`.
     pub elements: usize,
+    pub mesh: MeshKind,
     /// Adaptive passes: re-mesh where the gradient is steep, re-solve.
     pub adaptive: u32,
     /// Split an element whose value differs from a corner's by more than
@@ -137,6 +158,7 @@ impl Default for Options {
         Self {
             element_size: None,
             elements: 4000,
+            mesh: MeshKind::Uniform,
             adaptive: 0,
             gradient: 0.25,
             hemicube: hemicube::DEFAULT_RES,
@@ -193,6 +215,16 @@ impl Options {
                 self.link_error
             ));
         }
+        if self.solver == Solver::Hierarchical && self.mesh != MeshKind::Uniform {
+            return bad(format!(
+                "--mesh {} is for shoot, jacobi and stochastic; the hierarchical solver meshes by its own refinement (--link-error)",
+                if self.mesh == MeshKind::Adaptive {
+                    "adaptive"
+                } else {
+                    "discontinuity"
+                }
+            ));
+        }
         if self.solver == Solver::Hierarchical && self.adaptive > 0 {
             return bad(
                 "--adaptive re-meshes for shoot, jacobi and stochastic; the hierarchical solver refines its own hierarchy (--link-error)".into(),
@@ -202,6 +234,15 @@ impl Options {
             return bad("--iterations must be at least 1".into());
         }
         Ok(())
+    }
+
+    /// Adaptive passes to run: --adaptive, or 2 for `--mesh adaptive`
+    /// without it.
+    pub fn passes(&self) -> u32 {
+        match (self.mesh, self.adaptive) {
+            (MeshKind::Adaptive, 0) => 2,
+            (_, n) => n,
+        }
     }
 
     pub fn stop(&self) -> Stop {
@@ -290,6 +331,8 @@ pub struct Solved {
     pub solution: Solution,
     /// Element count of each mesh pass.
     pub passes: Vec<usize>,
+    /// What discontinuity meshing found (`--mesh discontinuity`).
+    pub cuts: Option<discontinuity::Found>,
 }
 
 impl Solved {
@@ -391,9 +434,21 @@ pub fn solve_watched(
             passes: vec![mesh.elements.len()],
             mesh,
             solution,
+            cuts: None,
         });
     }
-    let mut mesh = Arc::new(Mesh::uniform(world, size)?);
+    let (first, cuts) = match options.mesh {
+        MeshKind::Discontinuity => {
+            let n = match options.element_size {
+                Some(s) => mesh::count_at(world, s),
+                None => options.elements,
+            };
+            let (m, found) = discontinuity::mesh(world, bvh, n, true)?;
+            (m, Some(found))
+        }
+        _ => (Mesh::uniform(world, size)?, None),
+    };
+    let mut mesh = Arc::new(first);
     let mut passes = Vec::new();
     let mut pass = 0;
     loop {
@@ -461,7 +516,7 @@ pub fn solve_watched(
         if !go.get() {
             return Err(RadiosityError::Stopped);
         }
-        let split = (pass < options.adaptive)
+        let split = (pass < options.passes())
             .then(|| steep(&mesh, &solution.radiosity, options.gradient))
             .filter(|split| split.iter().any(|&s| s));
         let Some(split) = split else {
@@ -471,6 +526,7 @@ pub fn solve_watched(
                 mesh: Arc::try_unwrap(mesh).unwrap_or_else(|m| (*m).clone()),
                 solution,
                 passes,
+                cuts,
             });
         };
         mesh = Arc::new(mesh.refine(world, &split)?);

@@ -47,8 +47,15 @@ impl Solved {
         } else {
             String::new()
         };
+        let cuts = match &s.cuts {
+            Some(c) => format!(
+                ", cut along {} boundaries of direct light ({} seams) into {} pieces",
+                c.boundaries, c.seams, c.pieces
+            ),
+            None => String::new(),
+        };
         format!(
-            "radiosity: {} elements ({} pass(es): {}){links}, {} {} in {seconds:.2} s{books}{noise}",
+            "radiosity: {} elements ({} pass(es): {}){cuts}{links}, {} {} in {seconds:.2} s{books}{noise}",
             s.mesh.elements.len(),
             s.passes.len(),
             p.join(" → "),

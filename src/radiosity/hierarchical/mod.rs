@@ -163,12 +163,7 @@ impl<'a> Hierarchy<'a> {
     fn new(world: &'a World, bvh: &'a Bvh) -> Self {
         let leaves: Vec<Leaf> = (0..world.triangles.len())
             .filter(|&t| triangle_area(&world.triangles[t]) > 0.0)
-            .map(|t| Leaf {
-                tri: t as u32,
-                level: 0,
-                p: world.triangles[t],
-                b: [glam::Vec2::ZERO, glam::Vec2::X, glam::Vec2::Y],
-            })
+            .map(|t| Leaf::root(world, t))
             .collect();
         let roots = leaves.len();
         let mut h = Self {
