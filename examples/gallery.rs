@@ -8,8 +8,9 @@
 //! on) of the Cornell box, the two rooms, the generated `hall_coarse` and
 //! the Khronos Duck under the default sky and sun; and the Cornell box as
 //! classical radiosity (default solve), as instant radiosity (64
-//! accumulated frames) and path-traced (256 spp), side by side. 192×192
-//! PNGs; an existing picture is kept unless `--force` is given.
+//! accumulated frames) and path-traced (256 spp), side by side; and its
+//! uniform and discontinuity meshes (4 000 elements, 384×384, edges drawn).
+//! 192×192 PNGs; an existing picture is kept unless `--force` is given.
 
 use anyhow::{Context, Result, bail};
 use bounce::frame::Frame;
@@ -53,6 +54,24 @@ fn main() -> Result<()> {
     let mut display = bounce::radiosity::display::Display::new(&gpu, &scene, &world, &solved)?;
     let img = display.render(&gpu, &world.camera(None), (SIZE, SIZE))?;
     save(&img, &out.join("radiosity.png"), force)?;
+    // The uniform and the discontinuity mesh (default count), their element
+    // edges drawn over the solution.
+    for (file, mesh) in [
+        ("mesh_uniform", bounce::radiosity::MeshKind::Uniform),
+        (
+            "mesh_discontinuity",
+            bounce::radiosity::MeshKind::Discontinuity,
+        ),
+    ] {
+        let o = bounce::radiosity::Options { mesh, ..options };
+        let solved = bounce::radiosity::solve(&gpu, &world, &bvh, &o, &mut |_| {})?;
+        let mut display = bounce::radiosity::display::Display::new(&gpu, &scene, &world, &solved)?;
+        let camera = world.camera(None);
+        let mut img = display.render(&gpu, &camera, (2 * SIZE, 2 * SIZE))?;
+        let blue = glam::Vec3::new(0.0, 0.6, 1.0);
+        bounce::radiosity::display::draw_edges(&mut img, &solved.mesh, &bvh, &camera, blue);
+        save(&img, &out.join(format!("{file}.png")), force)?;
+    }
     save(&frames(&scene, 64, true)?, &out.join("ir.png"), force)?;
     let rs = bounce::reference::Settings {
         width: SIZE,

@@ -449,9 +449,9 @@ fn gouraud_values_are_continuous_across_t_junctions() {
 
 /// Gouraud continuity on discontinuity meshes, whose leaves are cut
 /// anywhere along an edge: the Cornell box (4 240 elements) and the hard
-/// shadow. Measured: 196 and 14 T-junctions, largest gaps 3.6·10⁻⁷ and 0.
+/// shadow. Measured: 94 and 38 T-junctions, largest gaps 4.5·10⁻⁸ and 0.
 /// Mutation: the cut mesh's T-junctions found as a quadtree's (midpoints
-/// only) leave a gap of 0.88 on the Cornell box.
+/// only) leave a gap of 0.66 on the Cornell box.
 #[test]
 fn gouraud_values_are_continuous_on_a_discontinuity_mesh() {
     let cornell = common::scene_from(&generate::cornell_box(false, false)).world(0.0);

@@ -15,18 +15,23 @@
 //!   does. Edges that lie in a receiver's plane are **contacts** (a block's
 //!   foot on the floor), found from every edge whatever the light.
 //! - **Cutting:** each triangle's quadtree leaves (as a uniform mesh makes
-//!   them) are split by the plane of each boundary in turn, only the leaves
-//!   and pieces the boundary crosses. A corner within [`SNAP`] of a leaf's
-//!   size of the plane counts as on it, and no piece is cut smaller than
+//!   them) are cut. First every corner within [`SNAP`] of its leaf's size
+//!   of a boundary, near it, is moved onto it: an inner corner within the
+//!   triangle's plane, a corner on an input edge along that edge (so the
+//!   neighbour's leaves stay welded), an input triangle's corner not at
+//!   all, nor one whose move would fold a leaf. Then the leaves and pieces
+//!   each boundary crosses are split along its plane, none below
 //!   [`MIN_AREA`] of its leaf. A crossing on an edge is computed from that
 //!   edge's ends in a fixed order (on an input triangle's edge, from that
 //!   edge's), so the two triangles or leaves that share it get the same
 //!   point, bit for bit.
 //! - **Count:** each convex piece is fanned into triangles from its best
-//!   corner. The quadtree levels are set per triangle so that base and cuts
-//!   together come to `--elements`: the uniform mesh's levels for what the
-//!   cuts leave, then the coarsest triangles a level finer while the budget
-//!   allows (a few rounds, as what the cuts add depends on the levels).
+//!   corner. The base is the uniform mesh's levels for (1 − [`CUT_SHARE`])
+//!   of `--elements` (per triangle, the coarsest a level finer while the
+//!   budget allows, so the count is not held to steps of ×4); then the
+//!   boundaries are cut best first (seams, then the longest) as many as
+//!   the count allows, no leaf into more than [`MAX_PIECES`]; what is left
+//!   goes back to the base, once.
 //! - **Seams:** D0 boundaries (contacts, and the shadows of punctual lights)
 //!   are seams: the radiosity jumps across them, so vertices there are not
 //!   shared by the leaves on the two sides ([`Seams`]); D1 boundaries (the
@@ -56,17 +61,22 @@ pub const MAX_TESTS: f64 = 4e9;
 /// diagonal: 0.34 mm in the Cornell box, whose lamp hangs 0.1 mm below the
 /// ceiling) is a contact.
 pub const CONTACT: f64 = 2e-4;
-/// A corner within this share of its leaf's longest edge of a cutting plane
-/// is on it (the cut bends through the corner instead of leaving a
-/// sliver), and no piece is cut smaller than [`MIN_AREA`] of its leaf. On
-/// the Cornell box (64², shot to 10⁻⁴, 32 768-spp reference) 0.05 and 0.1
-/// gave relMSE 7.1·10⁻³ at 1 054 elements and 1.21·10⁻³ at 4 226; 0.15 and
-/// 0.25 4.6·10⁻³ at 1 140; these 5.0·10⁻³ at 1 058 and 1.21·10⁻³ at 4 218
-/// (uniform: 5.6·10⁻³ at 1 060, 1.31·10⁻³ at 4 240); 0.35 and 0.5 cut
-/// nothing.
+/// A quadtree corner within this share of its leaf's longest edge of a
+/// boundary, near it, is moved onto it (`moves`), so that cuts run through
+/// corners instead of leaving slivers beside them. On the hard-shadow test
+/// 0.15, 0.25 and 0.35 gave relative errors 0.027, 0.024 and 0.039 (uniform
+/// 0.107).
 pub const SNAP: f64 = 0.25;
-/// See [`SNAP`].
+/// No piece is cut smaller than this share of its leaf.
 pub const MIN_AREA: f32 = 0.02;
+/// The share of the element count the base leaves give up to the cuts
+/// (boundaries are cut best first while the count allows). Tried on the
+/// Cornell box at 4 240 elements and `hall_coarse` at 9 272 (relMSE
+/// against uniform's): 0.25 gave 0.76× and 1.48×, 0.4 0.59× and 0.96×,
+/// 0.6 0.58× and 1.37×.
+pub const CUT_SHARE: f64 = 0.4;
+/// Most pieces one quadtree leaf is cut into.
+pub const MAX_PIECES: usize = 4;
 /// A corner this share of its leaf's size from a plane, once moved, is on
 /// it (rounding).
 const ON: f64 = 1e-5;
@@ -727,28 +737,38 @@ fn moves(world: &World, live: &[usize], boundaries: &[Vec<Boundary>], levels: &[
 /// are returned too).
 fn cut_triangle(world: &World, tri: usize, found: &[Boundary], level: u8, moves: &Moves) -> Cut {
     let t = world.triangles[tri];
-    let mut pieces = base_pieces(world, tri, level, moves);
+    // Each piece with the quadtree leaf it came from, and how many pieces
+    // each leaf is in: no leaf is cut into more than MAX_PIECES (boundaries
+    // closer than an element, the shadows of louvre slats, would spend the
+    // count on slivers).
+    let mut pieces: Vec<(Vec<Corner>, usize)> = base_pieces(world, tri, level, moves)
+        .into_iter()
+        .enumerate()
+        .map(|(k, p)| (p, k))
+        .collect();
+    let mut count = vec![1usize; pieces.len()];
     // Corners near a plane were moved onto it: what is left within this of
     // it is rounding.
     let on = ON * snap_of(world, tri, level) / SNAP;
-    let min_area = MIN_AREA * 2.0 * area2(&pieces[0]).abs() * triangle_area(&t);
+    let min_area = MIN_AREA * 2.0 * area2(&pieces[0].0).abs() * triangle_area(&t);
     let area = triangle_area(&t);
     let mut used = Vec::new();
     for bd in found {
         let seg = bd.ends.map(|e| barycentrics(&t, e));
         let mut any = false;
         let mut next = Vec::with_capacity(pieces.len() + 1);
-        for p in pieces {
-            match crosses(&p, seg)
+        for (p, k) in pieces {
+            match (count[k] < MAX_PIECES && crosses(&p, seg))
                 .then(|| split(&p, &t, bd.plane, on, min_area, area))
                 .flatten()
             {
                 Some([a, b]) => {
-                    next.push(a);
-                    next.push(b);
+                    next.push((a, k));
+                    next.push((b, k));
+                    count[k] += 1;
                     any = true;
                 }
-                None => next.push(p),
+                None => next.push((p, k)),
             }
         }
         pieces = next;
@@ -756,7 +776,7 @@ fn cut_triangle(world: &World, tri: usize, found: &[Boundary], level: u8, moves:
             used.push(*bd);
         }
     }
-    (pieces, used)
+    (pieces.into_iter().map(|(p, _)| p).collect(), used)
 }
 
 /// Quadtree levels per triangle for at most `budget` elements: the
@@ -844,10 +864,36 @@ pub fn mesh(
             found
         })
         .collect();
-    let cut_at = |levels: &[u8]| -> Vec<Cut> {
-        let moves = moves(world, &live, &boundaries, levels);
+    // Every boundary ranked: seams first, then the longest.
+    let mut ranked: Vec<(bool, f32, usize, usize)> = boundaries
+        .iter()
+        .enumerate()
+        .flat_map(|(i, b)| {
+            b.iter()
+                .enumerate()
+                .map(move |(k, x)| (x.seam, x.ends[0].distance(x.ends[1]), i, k))
+        })
+        .collect();
+    ranked.sort_by(|a, b| {
+        b.0.cmp(&a.0)
+            .then(b.1.total_cmp(&a.1))
+            .then((a.2, a.3).cmp(&(b.2, b.3)))
+    });
+    // The mesh with the best `keep` boundaries cut into the leaves at
+    // `levels`.
+    let cut_at = |levels: &[u8], keep: usize| -> Vec<Cut> {
+        let mut kept: Vec<Vec<bool>> = boundaries.iter().map(|b| vec![false; b.len()]).collect();
+        for &(_, _, i, k) in &ranked[..keep.min(ranked.len())] {
+            kept[i][k] = true;
+        }
+        let kept: Vec<Vec<Boundary>> = boundaries
+            .iter()
+            .zip(&kept)
+            .map(|(b, k)| b.iter().zip(k).filter(|x| *x.1).map(|x| *x.0).collect())
+            .collect();
+        let moves = moves(world, &live, &kept, levels);
         live.par_iter()
-            .zip(&boundaries)
+            .zip(&kept)
             .zip(levels)
             .map(|((&r, b), &l)| cut_triangle(world, r, b, l, &moves))
             .collect()
@@ -859,29 +905,36 @@ pub fn mesh(
             .map(|p| p.len() - 2)
             .sum::<usize>()
     };
-    // The base levels for the count the cuts leave: what the cuts add
-    // depends on the levels they cut, so a few rounds, the nearest kept.
-    let mut extra = 0usize;
+    // The base: the uniform mesh's levels for (1 − CUT_SHARE) of the count;
+    // then as many boundaries, best first, as the count allows (bisected);
+    // then what is left of the count to the base, once more.
+    let mut budget = ((1.0 - CUT_SHARE) * elements as f64) as usize;
     let mut best: Option<(usize, Vec<u8>, Vec<Cut>)> = None;
-    for _ in 0..6 {
-        let levels = levels_for(
-            world,
-            &live,
-            elements.saturating_sub(extra).max(2 * live.len()),
-        );
-        let cuts = cut_at(&levels);
-        let n = count(&cuts);
+    for _ in 0..2 {
+        let levels = levels_for(world, &live, budget.max(2 * live.len()));
+        let (mut lo, mut hi) = (0usize, ranked.len());
+        let mut at_lo = cut_at(&levels, 0);
+        if count(&at_lo) <= elements {
+            while lo < hi {
+                let mid = (lo + hi).div_ceil(2);
+                let c = cut_at(&levels, mid);
+                if count(&c) <= elements {
+                    lo = mid;
+                    at_lo = c;
+                } else {
+                    hi = mid - 1;
+                }
+            }
+        }
+        let n = count(&at_lo);
         let base: usize = levels.iter().map(|&l| 2 * 4usize.pow(l as u32)).sum();
-        extra = n.saturating_sub(base);
         if best
             .as_ref()
             .is_none_or(|b| n.abs_diff(elements) < b.0.abs_diff(elements))
         {
-            best = Some((n, levels, cuts));
+            best = Some((n, levels, at_lo));
         }
-        if n <= elements && elements - n <= elements / 100 {
-            break;
-        }
+        budget = base + elements.saturating_sub(n);
     }
     let (n, levels, cuts) = best.expect("one round");
     if n > mesh::MAX_ELEMENTS {
