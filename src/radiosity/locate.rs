@@ -158,20 +158,23 @@ mod tests {
     use super::*;
     use std::path::Path;
 
-    /// Every leaf of an irregular mesh (a uniform one with every third leaf
-    /// split once more) is found from points inside it, and only from those.
-    /// Mutation: children 1 and 2 swapped in `step` finds the wrong leaf.
-    #[test]
-    fn every_point_finds_its_own_leaf() {
-        let text = crate::scene::generate::furnace(0.5, 0.5);
-        let scene = crate::scene::load_bytes(
+    fn world_of(text: &str) -> crate::scene::World {
+        crate::scene::load_bytes(
             text.as_bytes(),
             Path::new("<test>"),
             Path::new("."),
             "test".into(),
         )
-        .unwrap();
-        let world = scene.world(0.0);
+        .unwrap()
+        .world(0.0)
+    }
+
+    /// Every leaf of an irregular mesh (a uniform one with every third leaf
+    /// split once more) is found from points inside it, and only from those.
+    /// Mutation: children 1 and 2 swapped in `step` finds the wrong leaf.
+    #[test]
+    fn every_point_finds_its_own_leaf() {
+        let world = world_of(&crate::scene::generate::furnace(0.5, 0.5));
         let coarse = Mesh::uniform(&world, 0.4).unwrap();
         let split: Vec<bool> = (0..coarse.leaves.len()).map(|k| k % 3 == 0).collect();
         let mesh = coarse.refine(&world, &split).unwrap();
@@ -189,15 +192,7 @@ mod tests {
     /// coordinates finds wrong leaves.
     #[test]
     fn every_point_finds_its_own_leaf_of_a_cut_mesh() {
-        let text = crate::scene::generate::cornell_box(false, false);
-        let scene = crate::scene::load_bytes(
-            text.as_bytes(),
-            Path::new("<test>"),
-            Path::new("."),
-            "test".into(),
-        )
-        .unwrap();
-        let world = scene.world(0.0);
+        let world = world_of(&crate::scene::generate::cornell_box(false, false));
         let bvh = world.bvh();
         let (mesh, _) = crate::radiosity::discontinuity::mesh(&world, &bvh, 1000, true).unwrap();
         assert!(mesh.cut.is_some());

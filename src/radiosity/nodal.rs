@@ -63,26 +63,11 @@ pub fn direct(world: &World, bvh: &Bvh, mesh: &Mesh) -> Vec<Vec3> {
                 return Vec3::ZERO;
             }
             let o = p + n * offset;
-            let mut h: Vec3 = emitters
+            let from: Vec3 = emitters
                 .iter()
                 .map(|(patch, e, _)| *e * point_to_patch(o, n, patch, RAYS, &visible) as f32)
                 .sum();
-            for light in &world.lights {
-                let (wi, dist, irr) = light.incident(p);
-                let cos = wi.dot(n);
-                if cos <= 0.0 || irr.max_element() <= 0.0 {
-                    continue;
-                }
-                let blocked = if dist.is_finite() {
-                    bvh.occluded(&Ray::new(o, light.position - o), 1.0)
-                } else {
-                    bvh.occluded(&Ray::new(o, wi), f32::INFINITY)
-                };
-                if !blocked {
-                    h += irr * cos * std::f32::consts::FRAC_1_PI;
-                }
-            }
-            h
+            from + super::solve::punctual(world, bvh, p, o, n)
         })
         .collect()
 }

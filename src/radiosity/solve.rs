@@ -83,6 +83,28 @@ pub fn direct(world: &World, bvh: &Bvh, mesh: &Mesh) -> Vec<Vec3> {
     direct_leaves(world, bvh, &mesh.leaves)
 }
 
+/// Incident radiance from the punctual lights at `p` (normal `n`), each
+/// seen by one shadow ray from `o` (`p` moved off its surface).
+pub fn punctual(world: &World, bvh: &Bvh, p: Vec3, o: Vec3, n: Vec3) -> Vec3 {
+    let mut acc = Vec3::ZERO;
+    for light in &world.lights {
+        let (wi, dist, irr) = light.incident(p);
+        let cos = wi.dot(n);
+        if cos <= 0.0 || irr.max_element() <= 0.0 {
+            continue;
+        }
+        let blocked = if dist.is_finite() {
+            bvh.occluded(&Ray::new(o, light.position - o), 1.0)
+        } else {
+            bvh.occluded(&Ray::new(o, wi), f32::INFINITY)
+        };
+        if !blocked {
+            acc += irr * cos * std::f32::consts::FRAC_1_PI;
+        }
+    }
+    acc
+}
+
 /// [`direct`] on both sides of each leaf: 2k the front (along the geometric
 /// normal), 2k + 1 the back, the order of a mesh's elements.
 pub fn direct_leaves(world: &World, bvh: &Bvh, leaves: &[Leaf]) -> Vec<Vec3> {
@@ -99,21 +121,7 @@ pub fn direct_leaves(world: &World, bvh: &Bvh, leaves: &[Leaf]) -> Vec<Vec3> {
                 for k in 0..K {
                     let (p, _) = leaf.point(k, K);
                     let o = offset_origin(p, normal, crate::trace::magnitude(&leaf.p));
-                    for light in &world.lights {
-                        let (wi, dist, irr) = light.incident(p);
-                        let cos = wi.dot(normal);
-                        if cos <= 0.0 || irr.max_element() <= 0.0 {
-                            continue;
-                        }
-                        let blocked = if dist.is_finite() {
-                            bvh.occluded(&Ray::new(o, light.position - o), 1.0)
-                        } else {
-                            bvh.occluded(&Ray::new(o, wi), f32::INFINITY)
-                        };
-                        if !blocked {
-                            acc += irr * cos * std::f32::consts::FRAC_1_PI;
-                        }
-                    }
+                    acc += punctual(world, bvh, p, o, normal);
                     if let Some(sky) = &world.sky {
                         // Cosine-distributed: the estimate of ∫ L cos dω / π is L.
                         let v = Vec2::new(
