@@ -316,13 +316,7 @@ pub fn mesh(
             // ends): across them its corners are its own.
             let touched: Vec<mesh::SeamSide> = seams
                 .iter()
-                .filter(|(_, pl, ends)| {
-                    let probe = Seams {
-                        planes: vec![*pl],
-                        regions: vec![(vec![(0, true, *ends)], on)],
-                    };
-                    p.iter().any(|c| probe.key(0, c.p) != 0)
-                })
+                .filter(|&&(_, pl, ends)| p.iter().any(|c| mesh::on_seam(pl, ends, on, c.p)))
                 .map(|&(id, pl, ends)| (id, sigma(pl, centre) > 0.0, ends))
                 .collect();
             let region = if touched.is_empty() {

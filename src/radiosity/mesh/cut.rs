@@ -31,17 +31,22 @@ impl Seams {
     pub fn key(&self, region: u32, p: Vec3) -> u64 {
         let mut key = 0u64;
         let (seams, on) = &self.regions[region as usize];
-        for &(k, side, [a, b]) in seams {
-            let (n, w) = self.planes[k as usize];
-            let d = b - a;
-            let u = (p - a).dot(d) / d.length_squared().max(1e-30);
-            let slack = *on as f32 / d.length().max(1e-30);
-            if (n.dot(p.as_dvec3()) - w).abs() <= *on && u >= -slack && u <= 1.0 + slack {
+        for &(k, side, ends) in seams {
+            if on_seam(self.planes[k as usize], ends, *on, p) {
                 key = crate::sampling::mix64(key ^ (((k as u64) << 1) | side as u64)) | 1;
             }
         }
         key
     }
+}
+
+/// Whether `p` lies on the seam of `plane` between `ends`: within `on` of
+/// the plane, and along the seam within `on` of its ends.
+pub fn on_seam(plane: (DVec3, f64), [a, b]: [Vec3; 2], on: f64, p: Vec3) -> bool {
+    let d = b - a;
+    let u = (p - a).dot(d) / d.length_squared().max(1e-30);
+    let slack = on as f32 / d.length().max(1e-30);
+    (plane.0.dot(p.as_dvec3()) - plane.1).abs() <= on && u >= -slack && u <= 1.0 + slack
 }
 
 /// Cut meshes: the leaf corners strictly inside each leaf edge (leaf,

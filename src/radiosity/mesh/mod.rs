@@ -34,7 +34,7 @@ use std::collections::HashMap;
 use std::sync::Arc;
 
 mod cut;
-pub use cut::{Region, SeamSide, Seams};
+pub use cut::{Region, SeamSide, Seams, on_seam};
 use cut::{cut_junctions, on_edges};
 
 /// Deepest subdivision of one input triangle (4⁹ leaves).
