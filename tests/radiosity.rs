@@ -750,7 +750,9 @@ fn direct_errors(
 /// element means (the display before `nodal`) fail the first bound (1.0×);
 /// the splitter off (`discontinuity::mesh(…, false)`: the same code, no
 /// cuts) gives 0.107 and fails the second, as do the seams off (every
-/// `Seams::key` 0: the two sides of a cut share their vertices), 0.135.
+/// `Seams::key` 0: the two sides of a cut share their vertices), 0.135,
+/// and a blind choice of the cuts' share (`nodal::direct_error` a
+/// constant: the first share, 0, no cuts), 0.107.
 #[test]
 fn direct_light_at_the_vertices_and_cuts_along_a_hard_shadow() {
     use bounce::radiosity::{discontinuity, nodal, solve};

@@ -39,37 +39,100 @@ pub const MAX_EMITTERS: usize = 64;
 
 /// Direct incident radiance (irradiance / π) at each vertex of `mesh`.
 pub fn direct(world: &World, bvh: &Bvh, mesh: &Mesh) -> Vec<Vec3> {
-    let mut emitters: Vec<(Patch, Vec3, f32)> = (0..world.triangles.len())
-        .filter_map(|t| {
-            let tri = world.triangles[t];
-            let (e, a) = (world.mean_emission(t), triangle_area(&tri));
-            (e.max_element() > 0.0 && a > 0.0).then(|| {
-                (
-                    Patch::new(vec![tri], tri[0] + geometric_normal(&tri)),
-                    e,
-                    e.max_element() * a,
-                )
-            })
-        })
-        .collect();
-    emitters.sort_by(|a, b| b.2.total_cmp(&a.2));
-    emitters.truncate(MAX_EMITTERS);
-    let visible = |x: Vec3, y: Vec3| !bvh.occluded(&Ray::new(x, (y - x) * (1.0 - 1e-4)), 1.0);
-    let offset = 1e-5 * world.diagonal().max(1e-6);
+    let at = DirectLight::new(world, bvh);
     mesh.vertex_points()
         .par_iter()
-        .map(|&(p, n)| {
-            if n == Vec3::ZERO {
-                return Vec3::ZERO;
-            }
-            let o = p + n * offset;
-            let from: Vec3 = emitters
-                .iter()
-                .map(|(patch, e, _)| *e * point_to_patch(o, n, patch, RAYS, &visible) as f32)
-                .sum();
-            from + super::solve::punctual(world, bvh, p, o, n)
-        })
+        .map(|&(p, n)| at.at(p, n))
         .collect()
+}
+
+/// The direct light of the emitters (the brightest [`MAX_EMITTERS`]) and
+/// the punctual lights at any point: what [`direct`] takes at vertices.
+struct DirectLight<'a> {
+    world: &'a World,
+    bvh: &'a Bvh,
+    emitters: Vec<(Patch, Vec3, f32)>,
+    offset: f32,
+}
+
+impl<'a> DirectLight<'a> {
+    fn new(world: &'a World, bvh: &'a Bvh) -> Self {
+        let mut emitters: Vec<(Patch, Vec3, f32)> = (0..world.triangles.len())
+            .filter_map(|t| {
+                let tri = world.triangles[t];
+                let (e, a) = (world.mean_emission(t), triangle_area(&tri));
+                (e.max_element() > 0.0 && a > 0.0).then(|| {
+                    (
+                        Patch::new(vec![tri], tri[0] + geometric_normal(&tri)),
+                        e,
+                        e.max_element() * a,
+                    )
+                })
+            })
+            .collect();
+        emitters.sort_by(|a, b| b.2.total_cmp(&a.2));
+        emitters.truncate(MAX_EMITTERS);
+        Self {
+            world,
+            bvh,
+            emitters,
+            offset: 1e-5 * world.diagonal().max(1e-6),
+        }
+    }
+
+    /// At `p`, normal `n` (zero: none).
+    fn at(&self, p: Vec3, n: Vec3) -> Vec3 {
+        if n == Vec3::ZERO {
+            return Vec3::ZERO;
+        }
+        let visible =
+            |x: Vec3, y: Vec3| !self.bvh.occluded(&Ray::new(x, (y - x) * (1.0 - 1e-4)), 1.0);
+        let o = p + n * self.offset;
+        let from: Vec3 = self
+            .emitters
+            .iter()
+            .map(|(patch, e, _)| *e * point_to_patch(o, n, patch, RAYS, &visible) as f32)
+            .sum();
+        from + super::solve::punctual(self.world, self.bvh, p, o, n)
+    }
+}
+
+/// How far the mesh's display of the direct light is from the direct
+/// light itself: at 4 stratified points in each element, the squared
+/// difference between the direct light and its linear interpolation from
+/// the element's vertices, relative as relMSE weighs it (over its square
+/// plus 10⁻² of the vertices' mean square), weighted by area. The discontinuity
+/// mesher chooses its cuts' share by it. Caches the vertices' direct light
+/// in `mesh.lit`, so a mesh chosen by it pays for that once.
+pub fn direct_error(world: &World, bvh: &Bvh, mesh: &Mesh) -> f64 {
+    const POINTS: usize = 4;
+    let at = DirectLight::new(world, bvh);
+    let d = mesh.lit.get_or_init(|| Arc::new(direct(world, bvh, mesh)));
+    let floor = 1e-2 * d.iter().map(|v| v.length_squared() as f64).sum::<f64>()
+        / d.len().max(1) as f64
+        + 1e-30;
+    mesh.elements
+        .par_iter()
+        .map(|e| {
+            let l = &mesh.leaves[e.leaf as usize];
+            let mut err = 0.0f64;
+            for k in 0..POINTS {
+                let u = glam::Vec2::new(
+                    (k as f32 + 0.5) / POINTS as f32,
+                    super::form_factor::radical_inverse(k as u32),
+                );
+                let w = crate::sampling::uniform_triangle(u);
+                let w = [1.0 - w.x - w.y, w.x, w.y];
+                let p = l.p[0] * w[0] + l.p[1] * w[1] + l.p[2] * w[2];
+                let lerp: Vec3 = (0..3).map(|i| d[e.vertices[i] as usize] * w[i]).sum();
+                let off = (e.centroid - p) * 1e-3;
+                let exact = at.at(p + off, e.normal);
+                let diff = lerp - exact;
+                err += diff.length_squared() as f64 / (exact.length_squared() as f64 + floor);
+            }
+            err * e.area as f64 / POINTS as f64
+        })
+        .sum()
 }
 
 /// The mesh's direct light at its vertices, computed on first use.

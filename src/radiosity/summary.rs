@@ -49,8 +49,8 @@ impl Solved {
         };
         let cuts = match &s.cuts {
             Some(c) => format!(
-                ", cut along {} boundaries of direct light ({} seams) into {} pieces",
-                c.boundaries, c.seams, c.pieces
+                ", cut along {} boundaries of direct light ({} seams) into {} pieces (the cuts' share {:.1})",
+                c.boundaries, c.seams, c.pieces, c.share
             ),
             None => String::new(),
         };

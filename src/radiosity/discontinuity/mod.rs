@@ -26,12 +26,14 @@
 //!   edge's), so the two triangles or leaves that share it get the same
 //!   point, bit for bit.
 //! - **Count:** each convex piece is fanned into triangles from its best
-//!   corner. The base is the uniform mesh's levels for (1 − [`CUT_SHARE`])
-//!   of `--elements` (per triangle, the coarsest a level finer while the
+//!   corner. The base is the uniform mesh's levels for (1 − s) of
+//!   `--elements` (per triangle, the coarsest a level finer while the
 //!   budget allows, so the count is not held to steps of ×4); then the
 //!   boundaries are cut best first (seams, then the longest) as many as
 //!   the count allows, no leaf into more than [`MAX_PIECES`]; what is left
-//!   goes back to the base, once.
+//!   goes back to the base, once. The cuts' share s is chosen from
+//!   [`SHARES`] per scene and count: the mesh whose display of the direct
+//!   light is nearest the direct light itself (`nodal::direct_error`).
 //! - **Seams:** D0 boundaries (contacts, and the shadows of punctual lights)
 //!   are seams: the radiosity jumps across them, so vertices there are not
 //!   shared by the leaves on the two sides ([`Seams`]); D1 boundaries (the
@@ -74,12 +76,14 @@ pub const CONTACT: f64 = 2e-4;
 pub const SNAP: f64 = 0.25;
 /// No piece is cut smaller than this share of its leaf.
 pub const MIN_AREA: f32 = 0.02;
-/// The share of the element count the base leaves give up to the cuts
-/// (boundaries are cut best first while the count allows). Tried on the
-/// Cornell box at 4 240 elements and `hall_coarse` at 9 272 (relMSE
-/// against uniform's): 0.25 gave 0.76× and 1.48×, 0.4 0.59× and 0.96×,
-/// 0.6 0.58× and 1.37×.
-pub const CUT_SHARE: f64 = 0.4;
+/// The shares of the element count the base leaves may give up to the
+/// cuts (boundaries are cut best first while the count allows); the mesh
+/// whose direct light is displayed best is kept. One fixed share did not
+/// fit every count: on the Cornell box (64², relMSE against uniform's at
+/// equal count) 0.4 gave 1.39× at 1 060 elements and 0.85× at 4 000, where
+/// 0.1 gave 0.72×; `hall_coarse` at 9 272 elements gave 1.48×, 0.96× and
+/// 1.37× at 0.25, 0.4 and 0.6 (docs/radiosity.md).
+pub const SHARES: [f64; 5] = [0.0, 0.1, 0.2, 0.3, 0.4];
 /// Most pieces one quadtree leaf is cut into.
 pub const MAX_PIECES: usize = 4;
 /// A corner this share of its leaf's size from a plane, once moved, is on
@@ -99,6 +103,8 @@ pub struct Found {
     pub seams: usize,
     /// Pieces the triangles were cut into.
     pub pieces: usize,
+    /// The share of the count the cuts were given ([`SHARES`]).
+    pub share: f64,
 }
 
 fn bits(p: Vec3) -> [u32; 3] {
@@ -244,109 +250,131 @@ pub fn mesh(
             .map(|p| p.len() - 2)
             .sum::<usize>()
     };
-    // The base: the uniform mesh's levels for (1 − CUT_SHARE) of the count;
-    // then as many boundaries, best first, as the count allows (bisected);
-    // then what is left of the count to the base, once more.
-    let mut budget = ((1.0 - CUT_SHARE) * elements as f64) as usize;
-    let mut best: Option<(usize, Vec<u8>, Vec<Cut>)> = None;
-    for _ in 0..2 {
-        let levels = levels_for(world, &live, budget.max(2 * live.len()));
-        let (mut lo, mut hi) = (0usize, ranked.len());
-        let mut at_lo = cut_at(&levels, 0);
-        if count(&at_lo) <= elements {
-            while lo < hi {
-                let mid = (lo + hi).div_ceil(2);
-                let c = cut_at(&levels, mid);
-                if count(&c) <= elements {
-                    lo = mid;
-                    at_lo = c;
-                } else {
-                    hi = mid - 1;
+    let counted = |share: f64| -> (usize, Vec<u8>, Vec<Cut>) {
+        // The base: the uniform mesh's levels for (1 − share) of the count;
+        // then as many boundaries, best first, as the count allows (bisected);
+        // then what is left of the count to the base, once more.
+        let mut budget = ((1.0 - share) * elements as f64) as usize;
+        let mut best: Option<(usize, Vec<u8>, Vec<Cut>)> = None;
+        for _ in 0..2 {
+            let levels = levels_for(world, &live, budget.max(2 * live.len()));
+            let (mut lo, mut hi) = (0usize, ranked.len());
+            let mut at_lo = cut_at(&levels, 0);
+            if count(&at_lo) <= elements {
+                while lo < hi {
+                    let mid = (lo + hi).div_ceil(2);
+                    let c = cut_at(&levels, mid);
+                    if count(&c) <= elements {
+                        lo = mid;
+                        at_lo = c;
+                    } else {
+                        hi = mid - 1;
+                    }
                 }
             }
+            let n = count(&at_lo);
+            let base: usize = levels.iter().map(|&l| 2 * 4usize.pow(l as u32)).sum();
+            if best
+                .as_ref()
+                .is_none_or(|b| n.abs_diff(elements) < b.0.abs_diff(elements))
+            {
+                best = Some((n, levels, at_lo));
+            }
+            budget = base + elements.saturating_sub(n);
         }
-        let n = count(&at_lo);
-        let base: usize = levels.iter().map(|&l| 2 * 4usize.pow(l as u32)).sum();
-        if best
-            .as_ref()
-            .is_none_or(|b| n.abs_diff(elements) < b.0.abs_diff(elements))
-        {
-            best = Some((n, levels, at_lo));
-        }
-        budget = base + elements.saturating_sub(n);
-    }
-    let (n, levels, cuts) = best.expect("one round");
-    if n > mesh::MAX_ELEMENTS {
-        return Err(MeshError::TooMany(n));
-    }
-    let diag = world.diagonal().max(1e-6);
-    // Seam planes, one id each (the same wedge cut into two triangles is
-    // one plane, bit for bit).
-    let mut planes: Vec<(DVec3, f64)> = Vec::new();
-    let mut ids: HashMap<[u64; 4], u32> = HashMap::new();
-    let mut found = Found {
-        sources: search.silhouettes.len(),
-        ..Found::default()
+        best.expect("one round")
     };
-    let mut regions: Vec<mesh::Region> = vec![(Vec::new(), 0.0)];
-    let mut leaves = Vec::with_capacity(n / 2);
-    for (((&r, (pieces, used)), &level), all) in live.iter().zip(cuts).zip(&levels).zip(&boundaries)
-    {
-        let snap = ON * snap_of(world, r, level) / SNAP;
-        found.boundaries += used.len();
-        found.pieces += pieces.len();
-        // Every seam, also those that cut nothing: moved corners may have
-        // put leaf edges along it already.
-        let seams: Vec<(u32, (DVec3, f64), [Vec3; 2])> = all
-            .iter()
-            .filter(|b| b.seam)
-            .map(|b| {
-                let key = [b.plane.0.x, b.plane.0.y, b.plane.0.z, b.plane.1].map(f64::to_bits);
-                let id = *ids.entry(key).or_insert_with(|| {
-                    planes.push(b.plane);
-                    planes.len() as u32 - 1
-                });
-                (id, b.plane, b.ends)
-            })
-            .collect();
-        let on = snap * 1.01 + 1e-6 * diag as f64;
-        for p in pieces {
-            let centre = p.iter().map(|c| c.p).sum::<Vec3>() / p.len() as f32;
-            // The seams a piece touches (a corner on one, within its
-            // ends): across them its corners are its own.
-            let touched: Vec<mesh::SeamSide> = seams
-                .iter()
-                .filter(|&&(_, pl, ends)| p.iter().any(|c| mesh::on_seam(pl, ends, on, c.p)))
-                .map(|&(id, pl, ends)| (id, sigma(pl, centre) > 0.0, ends))
-                .collect();
-            let region = if touched.is_empty() {
-                0
-            } else {
-                regions.push((touched, on));
-                regions.len() as u32 - 1
+    let assemble =
+        |(n, levels, cuts): (usize, Vec<u8>, Vec<Cut>)| -> Result<(Mesh, Found), MeshError> {
+            if n > mesh::MAX_ELEMENTS {
+                return Err(MeshError::TooMany(n));
+            }
+            let diag = world.diagonal().max(1e-6);
+            // Seam planes, one id each (the same wedge cut into two triangles is
+            // one plane, bit for bit).
+            let mut planes: Vec<(DVec3, f64)> = Vec::new();
+            let mut ids: HashMap<[u64; 4], u32> = HashMap::new();
+            let mut found = Found {
+                sources: search.silhouettes.len(),
+                ..Found::default()
             };
-            // A piece or fan triangle flattened by moved corners has no
-            // area to solve for (and would divide by it).
-            let tiny = 1e-9 * triangle_area(&world.triangles[r]);
-            leaves.extend(
-                fan(&p)
-                    .into_iter()
-                    .map(|c| Leaf {
-                        tri: r as u32,
-                        level: 0,
-                        p: c.map(|c| c.p),
-                        b: c.map(|c| c.b),
-                        region,
+            let mut regions: Vec<mesh::Region> = vec![(Vec::new(), 0.0)];
+            let mut leaves = Vec::with_capacity(n / 2);
+            for (((&r, (pieces, used)), &level), all) in
+                live.iter().zip(cuts).zip(&levels).zip(&boundaries)
+            {
+                let snap = ON * snap_of(world, r, level) / SNAP;
+                found.boundaries += used.len();
+                found.pieces += pieces.len();
+                // Every seam, also those that cut nothing: moved corners may have
+                // put leaf edges along it already.
+                let seams: Vec<(u32, (DVec3, f64), [Vec3; 2])> = all
+                    .iter()
+                    .filter(|b| b.seam)
+                    .map(|b| {
+                        let key =
+                            [b.plane.0.x, b.plane.0.y, b.plane.0.z, b.plane.1].map(f64::to_bits);
+                        let id = *ids.entry(key).or_insert_with(|| {
+                            planes.push(b.plane);
+                            planes.len() as u32 - 1
+                        });
+                        (id, b.plane, b.ends)
                     })
-                    .filter(|l| l.area() > tiny && l.p.iter().all(|p| p.is_finite())),
-            );
+                    .collect();
+                let on = snap * 1.01 + 1e-6 * diag as f64;
+                for p in pieces {
+                    let centre = p.iter().map(|c| c.p).sum::<Vec3>() / p.len() as f32;
+                    // The seams a piece touches (a corner on one, within its
+                    // ends): across them its corners are its own.
+                    let touched: Vec<mesh::SeamSide> = seams
+                        .iter()
+                        .filter(|&&(_, pl, ends)| {
+                            p.iter().any(|c| mesh::on_seam(pl, ends, on, c.p))
+                        })
+                        .map(|&(id, pl, ends)| (id, sigma(pl, centre) > 0.0, ends))
+                        .collect();
+                    let region = if touched.is_empty() {
+                        0
+                    } else {
+                        regions.push((touched, on));
+                        regions.len() as u32 - 1
+                    };
+                    // A piece or fan triangle flattened by moved corners has no
+                    // area to solve for (and would divide by it).
+                    let tiny = 1e-9 * triangle_area(&world.triangles[r]);
+                    leaves.extend(
+                        fan(&p)
+                            .into_iter()
+                            .map(|c| Leaf {
+                                tri: r as u32,
+                                level: 0,
+                                p: c.map(|c| c.p),
+                                b: c.map(|c| c.b),
+                                region,
+                            })
+                            .filter(|l| l.area() > tiny && l.p.iter().all(|p| p.is_finite())),
+                    );
+                }
+            }
+            let touched: std::collections::HashSet<u32> = regions
+                .iter()
+                .flat_map(|(s, _)| s.iter().map(|x| x.0))
+                .collect();
+            found.seams = touched.len();
+            let seams = Seams { planes, regions };
+            Ok((Mesh::build(world, leaves, Some(Arc::new(seams)))?, found))
+        };
+    // The share whose mesh displays the direct light best (a mesh without
+    // boundaries is the same at every share).
+    let shares: &[f64] = if cut { &SHARES } else { &[0.0] };
+    let mut chosen: Option<(f64, (Mesh, Found))> = None;
+    for &share in shares {
+        let mut m = assemble(counted(share))?;
+        m.1.share = share;
+        let e = super::nodal::direct_error(world, bvh, &m.0);
+        if chosen.as_ref().is_none_or(|c| e < c.0) {
+            chosen = Some((e, m));
         }
     }
-    let touched: std::collections::HashSet<u32> = regions
-        .iter()
-        .flat_map(|(s, _)| s.iter().map(|x| x.0))
-        .collect();
-    found.seams = touched.len();
-    let seams = Seams { planes, regions };
-    Ok((Mesh::build(world, leaves, Some(Arc::new(seams)))?, found))
+    Ok(chosen.expect("one share").1)
 }
