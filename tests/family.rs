@@ -79,6 +79,41 @@ fn reference_filtered(scene: &Scene, frames: u32, spp: u32, box_filter: bool) ->
         .collect()
 }
 
+/// [`reference`] at `spp` as the mean of two independent halves (seeds 1
+/// and 2), and the TE that the reference's own noise alone gives: a
+/// renderer without error would still read it. The noise of the mean is
+/// distributed as half the halves' difference, so it is half the TE of one
+/// half against the other.
+fn reference_and_floor(scene: &Scene, frames: u32, spp: u32) -> (Vec<Frame>, f64) {
+    let half = |seed: u64| -> Vec<Frame> {
+        (0..frames)
+            .map(|i| {
+                let (w, _) = frame(scene, i);
+                let s = bounce::reference::Settings {
+                    width: SIZE.0,
+                    height: SIZE.1,
+                    spp: (spp / 2).max(1),
+                    seed,
+                    box_filter: false,
+                    ..Default::default()
+                };
+                bounce::reference::render(&w, &w.bvh(), &s, &|| {}).unwrap()
+            })
+            .collect()
+    };
+    let (a, b) = (half(1), half(2));
+    let floor = 0.5 * flicker::temporal_error(&a, Some(&b)).unwrap();
+    let mean = a
+        .iter()
+        .zip(&b)
+        .map(|(a, b)| {
+            let px = a.pixels.iter().zip(&b.pixels).map(|(x, y)| 0.5 * (*x + *y));
+            Frame::from_pixels(a.width, a.height, px.collect())
+        })
+        .collect();
+    (mean, floor)
+}
+
 /// `frames` frames at the defaults with `kind` and `seed`.
 fn render(scene: &Scene, frames: u32, kind: SamplerKind, seed: u64) -> Vec<Frame> {
     render_with(scene, frames, kind, seed, false)
@@ -133,9 +168,15 @@ struct SceneFigures {
     n: u64,
     te: Vec<(f64, f64)>,
     rel: Vec<(f64, f64)>,
+    /// The TE of the reference's own noise (`reference_and_floor`).
+    floor: f64,
 }
 
 impl SceneFigures {
+    /// MH's TE, the mean over seeds.
+    fn mh_te(&self) -> f64 {
+        self.te.iter().map(|p| p.1).sum::<f64>() / self.te.len().max(1) as f64
+    }
     fn te_ratio(&self) -> f64 {
         ratio_interval(&self.te).0
     }
@@ -155,11 +196,12 @@ fn flicker_over_family(what: &str, moving: Moving, spp: u32) -> Vec<SceneFigures
             // Nothing moves: not a moving-block case.
             continue;
         }
-        let refs = reference(&scene, FRAMES, spp);
+        let (refs, floor) = reference_and_floor(&scene, FRAMES, spp);
         let mut f = SceneFigures {
             n,
             te: Vec::new(),
             rel: Vec::new(),
+            floor,
         };
         for seed in 0..seeds() {
             let mh = render(&scene, FRAMES, SamplerKind::Mh, seed);
@@ -171,9 +213,10 @@ fn flicker_over_family(what: &str, moving: Moving, spp: u32) -> Vec<SceneFigures
         }
         let (_, lo, hi) = ratio_interval(&f.te);
         eprintln!(
-            "{what}: {} | TE MH/CDF {:.3} [{lo:.3}, {hi:.3}] | relMSE MH/CDF {:.3}",
+            "{what}: {} | TE MH/CDF {:.3} [{lo:.3}, {hi:.3}] | TE MH {:.4}, the reference's own {floor:.4} | relMSE MH/CDF {:.3}",
             draw.describe(),
             f.te_ratio(),
+            f.mh_te(),
             f.rel_ratio()
         );
         out.push(f);
@@ -186,15 +229,17 @@ fn flicker_over_family(what: &str, moving: Moving, spp: u32) -> Vec<SceneFigures
         .max_by(|a, b| a.1.total_cmp(b.1))
         .map_or(0, |(i, _)| i)]
     .n;
+    let floor: Vec<f64> = out.iter().map(|f| f.floor / f.mh_te()).collect();
     eprintln!(
         "{what} over {} scenes x {} seeds: TE MH/CDF median {:.3}, worst {:.3} (family:{at_worst}); \
-         relMSE MH/CDF median {:.3}, worst {:.3}",
+         relMSE MH/CDF median {:.3}, worst {:.3}; the reference's own TE over MH's: median {:.2}",
         out.len(),
         seeds(),
         median(&te),
         worst(&te),
         median(&rel),
-        worst(&rel)
+        worst(&rel),
+        median(&floor)
     );
     out
 }
@@ -307,12 +352,17 @@ fn moving_light_flicker_over_the_family() {
 /// set has a fixed error field on the surfaces, and a moving camera sweeps
 /// the pixels across it, so MH's TE grows with the camera's speed in
 /// pixels per frame (median 0.58, 0.40 and 0.23 with the same paths
-/// sampled at 12, 36 and 120 fps; 3 scenes × 2 seeds, 128 spp). The bounds
-/// are the measured figures with a margin: they still fail when MH loses
-/// its coherence (fresh draws give about 1).
+/// sampled at 12, 36 and 120 fps; 3 scenes × 2 seeds, 128 spp). Part of
+/// the figure is the reference's own noise, which the test prints per
+/// scene: 0.66 of MH's TE in the median scene at 512 spp, where the
+/// median reads 0.460; `BOUNCE_FAMILY_CAMERA_SPP=4096` reads 0.360
+/// (docs/scene-family.md). The bounds are the 512-spp figures with a
+/// margin: they still fail when MH loses its coherence (fresh draws give
+/// about 1).
 #[test]
 fn moving_camera_flicker_over_the_family() {
-    let figs = flicker_over_family("camera", Moving::CAMERA, 512);
+    let spp = env("BOUNCE_FAMILY_CAMERA_SPP", 512) as u32;
+    let figs = flicker_over_family("camera", Moving::CAMERA, spp);
     check("camera", &figs, 0.55, 0.90, 1.05);
 }
 
