@@ -23,11 +23,6 @@
 // albedo / π) into the unfiltered direct light (`irradiance` is
 // Targets::direct), so that the filter cannot move it.
 override RADIANCE: bool = false;
-// Where step 0's emitted residual at x goes when RADIANCE is false: true,
-// as radiance into the unfiltered direct light (`irradiance` is then
-// Targets::direct for step 0 alone). Sampled on every emitter within
-// reach, it is smooth, and the filter would only spread it over its tile.
-override EMITTED_RADIANCE: bool = false;
 
 // Must match `CompensationU` in src/render/compensate.rs.
 struct Compensation {
@@ -75,21 +70,32 @@ fn tangent_of(n: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(1.0 + s * n.x * n.x * a, s * n.x * n.y * a, -s * n.x);
 }
 
-// With this many emitting triangles or fewer, the emitted residual takes
-// NEAR_SAMPLES stratified points on each triangle within reach of x;
-// with more, one point on an emitter chosen by power. Both are unbiased.
-// The first puts samples where the residual is (next to a lamp, the wall
-// it touches), so that a small lamp, chosen by power one pixel in a
-// hundred, no longer speckles its hot spot (docs/renderer.md, Bias
-// compensation).
-const NEAR_EMITTERS: u32 = 64u;
-// A 2×2 stratified set on each triangle (one random offset per pixel and
-// step, shared by the triangles).
-const NEAR_SIDE: u32 = 2u;
-const NEAR_SAMPLES: u32 = NEAR_SIDE * NEAR_SIDE;
-
-// (G − g_max)⁺ Le V at x from point (b1, b2) of emissive triangle `tri`.
-fn residual_at(tri: u32, b1: f32, b2: f32, x: vec3<f32>, n: vec3<f32>) -> vec3<f32> {
+// The emitted residual at x: (G − g_max)⁺ Le V / pdf for one point on an
+// emitter chosen by power, uniformly on its triangle.
+fn emitted_residual(x: vec3<f32>, n: vec3<f32>, state: ptr<function, u32>) -> vec3<f32> {
+    let count = cu.step.w;
+    let u = rand(state);
+    let u1 = rand(state);
+    let u2 = rand(state);
+    if (count == 0u) {
+        return vec3<f32>(0.0);
+    }
+    // The first emitter whose CDF exceeds u.
+    var lo = 0u;
+    var hi = count - 1u;
+    while (lo < hi) {
+        let mid = (lo + hi) / 2u;
+        if (emitters[mid].y > u) {
+            hi = mid;
+        } else {
+            lo = mid + 1u;
+        }
+    }
+    let e = emitters[lo];
+    let tri = bitcast<u32>(e.x);
+    let su = sqrt(u1);
+    let b1 = 1.0 - su;
+    let b2 = u2 * su;
     let t = tri * TRI_STRIDE;
     let p0 = tris[t].xyz;
     let p1 = tris[t + 1u].xyz;
@@ -99,7 +105,7 @@ fn residual_at(tri: u32, b1: f32, b2: f32, x: vec3<f32>, n: vec3<f32>) -> vec3<f
     let ng = ng_raw * inverseSqrt(max(dot(ng_raw, ng_raw), 1e-38));
     let d = q - x;
     let d2 = dot(d, d);
-    if (d2 <= 1e-30) {
+    if (d2 <= 1e-30 || e.z <= 0.0) {
         return vec3<f32>(0.0);
     }
     let inv = inverseSqrt(d2);
@@ -120,67 +126,7 @@ fn residual_at(tri: u32, b1: f32, b2: f32, x: vec3<f32>, n: vec3<f32>) -> vec3<f
     }
     // The emitted radiance where the point lies (front face, seen from x).
     let le = surface_point(tri, b1, b2, x).emission.rgb;
-    return le * (g - sh.g_max);
-}
-
-// The emitted residual at x: ∫ (G − g_max)⁺ Le V dA over the emitters.
-fn emitted_residual(x: vec3<f32>, n: vec3<f32>, state: ptr<function, u32>) -> vec3<f32> {
-    let count = cu.step.w;
-    if (count == 0u) {
-        return vec3<f32>(0.0);
-    }
-    if (count <= NEAR_EMITTERS) {
-        let o1 = rand(state);
-        let o2 = rand(state);
-        var sum = vec3<f32>(0.0);
-        for (var k = 0u; k < count; k++) {
-            if (emitters[k].z <= 0.0) {
-                continue;
-            }
-            let tri = bitcast<u32>(emitters[k].x);
-            let t = tri * TRI_STRIDE;
-            let p0 = tris[t].xyz;
-            let p1 = tris[t + 1u].xyz;
-            let p2 = tris[t + 2u].xyz;
-            // No point of a triangle whose bounding sphere lies beyond
-            // reach has G > g_max (G ≤ 1 / d²).
-            let c = (p0 + p1 + p2) / 3.0;
-            let r2 = max(dot(p0 - c, p0 - c), max(dot(p1 - c, p1 - c), dot(p2 - c, p2 - c)));
-            if (length(x - c) - sqrt(r2) >= cu.reach.x) {
-                continue;
-            }
-            let area = 0.5 * length(cross(p1 - p0, p2 - p0));
-            var part = vec3<f32>(0.0);
-            for (var s = 0u; s < NEAR_SAMPLES; s++) {
-                let u1 = (f32(s % NEAR_SIDE) + o1) / f32(NEAR_SIDE);
-                let u2 = (f32(s / NEAR_SIDE) + o2) / f32(NEAR_SIDE);
-                let su = sqrt(u1);
-                part += residual_at(tri, 1.0 - su, u2 * su, x, n);
-            }
-            sum += part * (area / f32(NEAR_SAMPLES));
-        }
-        return sum;
-    }
-    let u = rand(state);
-    let u1 = rand(state);
-    let u2 = rand(state);
-    // The first emitter whose CDF exceeds u.
-    var lo = 0u;
-    var hi = count - 1u;
-    while (lo < hi) {
-        let mid = (lo + hi) / 2u;
-        if (emitters[mid].y > u) {
-            hi = mid;
-        } else {
-            lo = mid + 1u;
-        }
-    }
-    let e = emitters[lo];
-    if (e.z <= 0.0) {
-        return vec3<f32>(0.0);
-    }
-    let su = sqrt(u1);
-    return residual_at(bitcast<u32>(e.x), 1.0 - su, u2 * su, x, n) / e.z;
+    return le * ((g - sh.g_max) / e.z);
 }
 
 @compute @workgroup_size(8, 8)
@@ -210,8 +156,7 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     if (step == 0u) {
         // To the VPL sum, or through x's albedo / π to its radiance.
         let to = select(vec3<f32>(1.0), px.albedo.rgb / PI, RADIANCE);
-        let here = select(to, px.albedo.rgb / PI, EMITTED_RADIANCE);
-        add = here * emitted_residual(x, n, &state);
+        add = to * emitted_residual(x, n, &state);
         onward = PI * to;
     } else {
         let t = px.emission.rgb * px.albedo.rgb;

@@ -33,13 +33,10 @@ fn render(scene: &Scene, s: Settings, frames: u32, checkpoints: &[u32]) -> Vec<F
 /// `tiny_lamp` (a 2 × 2 cm emitter of radiance 20 000 30 cm above the
 /// floor, by a block in a corner): one real-time frame at the defaults
 /// (clamp 100, compensation, K = 4, MH, 256 VPLs) at 96×72, mean over
-/// twelve seeds, against the reference. Measured: compensation on 0.970
-/// (seeds 0.937 to 0.990; standard error of the mean about 0.006; 0.981
-/// before the emitted residual sampled the lamp itself, which over 32
-/// seeds reads 0.988 ± 0.004 against the power-chosen point's 0.992 ±
-/// 0.004: the same within their noise, and 64 accumulated frames give
-/// 1.001 and 0.997 against 0.999 and 0.998); off 0.736 — the clamp drops
-/// a quarter of the light. Mutations: compensation
+/// twelve seeds, against the reference. Measured: compensation on 0.981
+/// (seeds 0.958 to 1.006: one compensation ray per pixel on a fixed
+/// pattern is most of the spread; standard error of the mean 0.005); off
+/// 0.736 — the clamp drops a quarter of the light. Mutations: compensation
 /// off 0.736; no emitted (next-event) residual 0.803; no reflected steps
 /// (`STEPS` = 0) 0.880. The bound ±4 % is four standard errors from the
 /// measured mean and excludes every mutation.
@@ -235,104 +232,4 @@ fn compensation_stays_finite_at_singular_receivers() {
         let img = &render(&scene, s, 4, &[4])[0];
         assert!(img.mean() > 0.0, "the scene renders black");
     }
-}
-
-/// Next to a lamp that touches a wall, the wall's direct light rises to a
-/// hot spot that the clamp leaves almost wholly to the compensation's
-/// emitted residual. `family:0` (still; its 3 × 5 cm lamp hangs 2 mm under
-/// the ceiling in a corner), 128×96, one real-time frame at the defaults
-/// (K = 4) and at K = 1, seeds 0 and 1: relMSE over the hot pixels (the
-/// reference above 4× its mean, with no emitter in their 3×3
-/// neighbourhood) against a 1024-spp reference at pixel centres.
-/// Measured (94 pixels): K = 4 0.066, K = 1 0.19. Mutations, each failing:
-/// one point on one emitter chosen by power per pixel and step
-/// (`NEAR_EMITTERS` 0 in `shaders/compensate.wgsl`, the estimator before)
-/// gives 1.46 and 12.8 (the lamp, a 300th of the emitted power, is hit
-/// one pixel in 300: speckles); the emitters within reach sampled but the
-/// residual added before the interleaving filter (`EMITTED_RADIANCE`
-/// false in `render/compensate.rs`, which smears it across the crease)
-/// 0.32 at K = 4.
-#[test]
-fn the_hot_spot_beside_a_lamp_is_sampled_on_the_lamp() {
-    use bounce::trace::Ray;
-    let _g = device();
-    let scene = open("family:0").unwrap();
-    let (w, h) = (128u32, 96u32);
-    let world = scene.world(0.0);
-    let bvh = world.bvh();
-    let cam = world.camera(None);
-    let s = bounce::reference::Settings {
-        width: w,
-        height: h,
-        spp: 1024,
-        seed: 5,
-        box_filter: false,
-        ..Default::default()
-    };
-    let truth = bounce::reference::render(&world, &bvh, &s, &|| {}).unwrap();
-    let lamp: Vec<bool> = (0..h)
-        .flat_map(|y| (0..w).map(move |x| (x, y)))
-        .map(|(x, y)| {
-            let d = cam
-                .direction(x as f32 + 0.5, y as f32 + 0.5, w, h)
-                .normalize();
-            bvh.intersect(&Ray::new(cam.position, d), f32::INFINITY)
-                .is_some_and(|t| world.mean_emission(t.tri as usize).max_element() > 0.0)
-        })
-        .collect();
-    let mean = truth.mean() as f32;
-    let hot: Vec<usize> = (0..(w * h) as usize)
-        .filter(|&i| {
-            let (x, y) = ((i as u32 % w) as i32, (i as u32 / w) as i32);
-            let near_lamp = (-1..=1).any(|dy| {
-                (-1..=1).any(|dx| {
-                    let (u, v) = (x + dx, y + dy);
-                    (0..w as i32).contains(&u)
-                        && (0..h as i32).contains(&v)
-                        && lamp[(v * w as i32 + u) as usize]
-                })
-            });
-            !near_lamp && truth.pixels[i].element_sum() / 3.0 > 4.0 * mean
-        })
-        .collect();
-    assert!(
-        hot.len() >= 20,
-        "only {} hot pixels: the scene no longer has its hot spot",
-        hot.len()
-    );
-    let err = |interleave: u32| -> f64 {
-        let e: f64 = (0..2)
-            .map(|seed| {
-                let s = Settings {
-                    width: w,
-                    height: h,
-                    seed,
-                    interleave,
-                    ..Settings::default()
-                };
-                let img = render(&scene, s, 1, &[1]).remove(0);
-                let sq: f64 = hot
-                    .iter()
-                    .map(|&i| {
-                        let (a, b) = (img.pixels[i], truth.pixels[i]);
-                        (0..3)
-                            .map(|c| {
-                                ((a[c] - b[c]) as f64).powi(2) / ((b[c] as f64).powi(2) + 1e-3)
-                            })
-                            .sum::<f64>()
-                            / 3.0
-                    })
-                    .sum();
-                sq / hot.len() as f64
-            })
-            .sum();
-        e / 2.0
-    };
-    let (k4, k1) = (err(4), err(1));
-    eprintln!(
-        "hot spot beside the lamp: {} pixels; relMSE K = 4 {k4:.4}, K = 1 {k1:.4}",
-        hot.len()
-    );
-    assert!(k4 < 0.15, "K = 4: relMSE {k4:.4} over the hot spot");
-    assert!(k1 < 0.5, "K = 1: relMSE {k1:.4} over the hot spot");
 }

@@ -348,14 +348,14 @@ fn moving_light_flicker_over_the_family() {
 /// camera moving, a reference's pixels see new points every frame, so its
 /// own noise is not correlated from frame to frame: at 128 spp it added a
 /// floor that read 0.514 here). The target (median ≤ 0.30) is not
-/// met at 12 fps: measured median 0.416, worst 0.800 (family:3). A kept VPL
+/// met at 12 fps: measured median 0.461, worst 0.796 (family:3). A kept VPL
 /// set has a fixed error field on the surfaces, and a moving camera sweeps
 /// the pixels across it, so MH's TE grows with the camera's speed in
 /// pixels per frame (median 0.58, 0.40 and 0.23 with the same paths
 /// sampled at 12, 36 and 120 fps; 3 scenes × 2 seeds, 128 spp). Part of
 /// the figure is the reference's own noise, which the test prints per
-/// scene: 0.68 of MH's TE in the median scene at 512 spp, where the
-/// median reads 0.416; `BOUNCE_FAMILY_CAMERA_SPP=4096` reads 0.342
+/// scene: 0.66 of MH's TE in the median scene at 512 spp, where the
+/// median reads 0.460; `BOUNCE_FAMILY_CAMERA_SPP=4096` reads 0.360
 /// (docs/scene-family.md). The bounds are the 512-spp figures with a
 /// margin: they still fail when MH loses its coherence (fresh draws give
 /// about 1).

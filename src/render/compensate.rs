@@ -97,13 +97,6 @@ pub fn secondary_source(ray_queries: bool) -> Result<String, GpuError> {
 /// the filter's weights at creases (where the residual peaks) cost the
 /// image up to 3.5 % before it; after it, nothing. Before, then.
 const RADIANCE: bool = false;
-/// With [`RADIANCE`] false, step 0's emitted residual at the pixel itself
-/// still goes to the unfiltered direct light: it is sampled on every
-/// emitter within reach (`shaders/compensate.wgsl`, `NEAR_EMITTERS`), so
-/// it is smooth and needs no filter, which spread the hot spot beside a
-/// lamp over its tile: relMSE over that hot spot 0.32 before the filter,
-/// 0.066 after (`tests/compensate.rs`, `family:0`, K = 4).
-const EMITTED_RADIANCE: bool = true;
 /// The secondary gathers sum one VPL in this many of each chunk (a random
 /// offset a frame, the key of the steps' streams), weighted by it: an
 /// unbiased estimate of the VPL sum at the secondary points for a quarter
@@ -177,11 +170,7 @@ impl Pass for CompensatePass {
     fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
         use Slot::*;
         let own = slots(&[Read, Dynamic, Read, Write, Write, Read]);
-        let flag = |b: bool| if b { 1.0 } else { 0.0 };
-        let radiance = [
-            ("RADIANCE", flag(RADIANCE)),
-            ("EMITTED_RADIANCE", flag(EMITTED_RADIANCE && !RADIANCE)),
-        ];
+        let radiance = [("RADIANCE", if RADIANCE { 1.0 } else { 0.0 })];
         Ok(Self {
             step: Kernel::new(
                 gpu,
@@ -208,8 +197,7 @@ impl Pass for CompensatePass {
     }
 
     /// Encodes every step and gather, adding the residual to the VPL sum
-    /// (`Targets::irradiance`) before the filter, but for step 0's emitted
-    /// residual ([`EMITTED_RADIANCE`]: the unfiltered direct light).
+    /// (`Targets::irradiance`) before the filter.
     fn encode(&mut self, f: &Frame, encoder: &mut wgpu::CommandEncoder) {
         if f.plan.compensation.is_none() {
             return;
@@ -220,14 +208,13 @@ impl Pass for CompensatePass {
         }
         let p = self.points.as_ref().expect("made above");
         let (uniforms, emitters) = (&self.uniforms, &self.emitters);
-        let own = |src, step: u32| {
-            let radiance = RADIANCE || (EMITTED_RADIANCE && step == 0);
+        let own = |src| {
             [
                 Res::Buf(src),
                 Res::BufSized(uniforms, UNIFORM_SIZE as u64),
                 Res::Buf(&p.received),
                 Res::Buf(&p.next),
-                Res::Buf(if radiance { &t.direct } else { &t.irradiance }),
+                Res::Buf(if RADIANCE { &t.direct } else { &t.irradiance }),
                 Res::Buf(emitters),
             ]
         };
@@ -243,7 +230,7 @@ impl Pass for CompensatePass {
         let bytes = t.size.0 as u64 * t.size.1 as u64 * GPIXEL_SIZE;
         for s in 0..=self.steps {
             let src = if s == 0 { &t.gbuf } else { &p.points };
-            let (pipeline, bg) = self.step.bind_nth(f.gpu, (s > 0) as usize, &own(src, s));
+            let (pipeline, bg) = self.step.bind_nth(f.gpu, (s > 0) as usize, &own(src));
             let offset = [(SLOT * s as u64) as u32];
             let groups = [f.lookup, bg];
             image_pass(
