@@ -348,7 +348,7 @@ fn moving_light_flicker_over_the_family() {
 /// camera moving, a reference's pixels see new points every frame, so its
 /// own noise is not correlated from frame to frame: at 128 spp it added a
 /// floor that read 0.514 here). The target (median ≤ 0.30) is not
-/// met at 12 fps: measured median 0.461, worst 0.796 (family:3). A kept VPL
+/// met at 12 fps: measured median 0.460, worst 0.799 (family:3). A kept VPL
 /// set has a fixed error field on the surfaces, and a moving camera sweeps
 /// the pixels across it, so MH's TE grows with the camera's speed in
 /// pixels per frame (median 0.58, 0.40 and 0.23 with the same paths
