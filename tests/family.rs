@@ -62,6 +62,17 @@ fn reference(scene: &Scene, frames: u32, spp: u32) -> Vec<Frame> {
 /// [`reference`], box-filtered over each pixel if `box_filter` (what an
 /// accumulated, jittered frame converges to).
 fn reference_filtered(scene: &Scene, frames: u32, spp: u32, box_filter: bool) -> Vec<Frame> {
+    reference_seeded(scene, frames, spp, 1, box_filter)
+}
+
+/// [`reference_filtered`] with its seed.
+fn reference_seeded(
+    scene: &Scene,
+    frames: u32,
+    spp: u32,
+    seed: u64,
+    box_filter: bool,
+) -> Vec<Frame> {
     (0..frames)
         .map(|i| {
             let (w, _) = frame(scene, i);
@@ -70,7 +81,7 @@ fn reference_filtered(scene: &Scene, frames: u32, spp: u32, box_filter: bool) ->
                 width: SIZE.0,
                 height: SIZE.1,
                 spp,
-                seed: 1,
+                seed,
                 box_filter,
                 ..Default::default()
             };
@@ -85,22 +96,7 @@ fn reference_filtered(scene: &Scene, frames: u32, spp: u32, box_filter: bool) ->
 /// distributed as half the halves' difference, so it is half the TE of one
 /// half against the other.
 fn reference_and_floor(scene: &Scene, frames: u32, spp: u32) -> (Vec<Frame>, f64) {
-    let half = |seed: u64| -> Vec<Frame> {
-        (0..frames)
-            .map(|i| {
-                let (w, _) = frame(scene, i);
-                let s = bounce::reference::Settings {
-                    width: SIZE.0,
-                    height: SIZE.1,
-                    spp: (spp / 2).max(1),
-                    seed,
-                    box_filter: false,
-                    ..Default::default()
-                };
-                bounce::reference::render(&w, &w.bvh(), &s, &|| {}).unwrap()
-            })
-            .collect()
-    };
+    let half = |seed: u64| reference_seeded(scene, frames, (spp / 2).max(1), seed, false);
     let (a, b) = (half(1), half(2));
     let floor = 0.5 * flicker::temporal_error(&a, Some(&b)).unwrap();
     let mean = a
