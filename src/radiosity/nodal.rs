@@ -39,7 +39,10 @@ pub const MAX_EMITTERS: usize = 64;
 
 /// Direct incident radiance (irradiance / π) at each vertex of `mesh`.
 pub fn direct(world: &World, bvh: &Bvh, mesh: &Mesh) -> Vec<Vec3> {
-    let at = DirectLight::new(world, bvh);
+    at_vertices(&DirectLight::new(world, bvh), mesh)
+}
+
+fn at_vertices(at: &DirectLight, mesh: &Mesh) -> Vec<Vec3> {
     mesh.vertex_points()
         .par_iter()
         .map(|&(p, n)| at.at(p, n))
@@ -107,7 +110,7 @@ impl<'a> DirectLight<'a> {
 pub fn direct_error(world: &World, bvh: &Bvh, mesh: &Mesh) -> f64 {
     const POINTS: usize = 4;
     let at = DirectLight::new(world, bvh);
-    let d = mesh.lit.get_or_init(|| Arc::new(direct(world, bvh, mesh)));
+    let d = mesh.lit.get_or_init(|| Arc::new(at_vertices(&at, mesh)));
     let floor = 1e-2 * d.iter().map(|v| v.length_squared() as f64).sum::<f64>()
         / d.len().max(1) as f64
         + 1e-30;
@@ -117,12 +120,7 @@ pub fn direct_error(world: &World, bvh: &Bvh, mesh: &Mesh) -> f64 {
             let l = &mesh.leaves[e.leaf as usize];
             let mut err = 0.0f64;
             for k in 0..POINTS {
-                let u = glam::Vec2::new(
-                    (k as f32 + 0.5) / POINTS as f32,
-                    super::form_factor::radical_inverse(k as u32),
-                );
-                let w = crate::sampling::uniform_triangle(u);
-                let w = [1.0 - w.x - w.y, w.x, w.y];
+                let w = l.weights(k, POINTS);
                 let p = l.p[0] * w[0] + l.p[1] * w[1] + l.p[2] * w[2];
                 let lerp: Vec3 = (0..3).map(|i| d[e.vertices[i] as usize] * w[i]).sum();
                 let off = (e.centroid - p) * 1e-3;

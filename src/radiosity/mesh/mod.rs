@@ -106,15 +106,20 @@ impl Leaf {
         crate::trace::triangle_area(&self.p)
     }
 
-    /// Point k of `n` stratified ones (a Hammersley set) on the leaf: its
-    /// position and its barycentrics in the input triangle.
-    pub fn point(&self, k: usize, n: usize) -> (Vec3, Vec2) {
+    /// The weights of the leaf's corners at [`Leaf::point`] `k` of `n`.
+    pub fn weights(&self, k: usize, n: usize) -> [f32; 3] {
         let u = Vec2::new(
             (k as f32 + 0.5) / n as f32,
             super::form_factor::radical_inverse(k as u32),
         );
         let w = crate::sampling::uniform_triangle(u);
-        let (a, b, c) = (1.0 - w.x - w.y, w.x, w.y);
+        [1.0 - w.x - w.y, w.x, w.y]
+    }
+
+    /// Point k of `n` stratified ones (a Hammersley set) on the leaf: its
+    /// position and its barycentrics in the input triangle.
+    pub fn point(&self, k: usize, n: usize) -> (Vec3, Vec2) {
+        let [a, b, c] = self.weights(k, n);
         (
             self.p[0] * a + self.p[1] * b + self.p[2] * c,
             self.b[0] * a + self.b[1] * b + self.b[2] * c,
