@@ -968,3 +968,99 @@ fn still_frames_reuse_exact_work_bit_for_bit() {
         }
     }
 }
+
+/// A dark room (albedo 0 everywhere, so the image is the emission the camera
+/// sees and nothing else) with a lamp tilted in the image plane, whose edges
+/// cross pixels at every coverage.
+fn tilted_lamp() -> Scene {
+    let mut b = Builder::default();
+    let black = b.material("black", Vec3::ZERO, Vec3::ZERO);
+    let lamp = b.material("lamp", Vec3::ZERO, Vec3::splat(4.0));
+    let v = Vec3::new;
+    let eye = v(0.0, 0.0, 3.0);
+    b.quad(
+        [
+            v(-3., -3., 0.),
+            v(3., -3., 0.),
+            v(3., 3., 0.),
+            v(-3., 3., 0.),
+        ],
+        eye,
+    );
+    let back = b.finish_mesh(black);
+    let turn = Quat::from_rotation_z(0.3);
+    let corner = |x: f32, y: f32| turn * v(x, y, 0.5);
+    b.quad(
+        [
+            corner(-0.7, -0.5),
+            corner(0.7, -0.5),
+            corner(0.7, 0.5),
+            corner(-0.7, 0.5),
+        ],
+        eye,
+    );
+    let light = b.finish_mesh(lamp);
+    let roots = [
+        b.node(json!({ "mesh": back })),
+        b.node(json!({ "mesh": light })),
+        b.camera(0.9, eye, Quat::IDENTITY),
+    ];
+    scene_from(&b.finish(&roots))
+}
+
+/// Accumulating, the emission the camera sees is box-filtered from a 2×2
+/// raster whose samples sweep their quarters of the pixel as the jitter
+/// sweeps it (src/render/gbuffer.rs), so that the light's edge, which one
+/// centre sample gets all or nothing, converges like the rest. On
+/// [`tilted_lamp`] at 32² against the path tracer's box-filtered image: the
+/// mean squared error of the lamp's coverage over the pixels its edge
+/// crosses (measured: 0.0071 after one frame, 0.00029 after 32). Mutations:
+/// the centre sample's emission (the emission kernel skipped) reads 0.078
+/// and 0.0014, and fails the first bound; the fine raster without its
+/// jitter (fixed quarter centres, which never converge) 0.0071 and 0.0071,
+/// and fails the second.
+#[test]
+fn accumulation_box_filters_the_emission_it_sees() {
+    let _g = device();
+    let scene = tilted_lamp();
+    let world = scene.world(0.0);
+    let truth = reference(&scene, 32, 4096);
+    // The lamp's coverage of each pixel (its radiance is 4).
+    let coverage =
+        |img: &Frame| -> Vec<f64> { img.pixels.iter().map(|p| p.x as f64 / 4.0).collect() };
+    let reference = coverage(&truth);
+    let edge: Vec<usize> = (0..reference.len())
+        .filter(|&i| (0.02..0.98).contains(&reference[i]))
+        .collect();
+    assert!(
+        edge.len() > 20,
+        "the lamp's edge crosses {} pixels",
+        edge.len()
+    );
+    let s = Settings {
+        width: 32,
+        height: 32,
+        accumulate: true,
+        ..Settings::default()
+    };
+    let mut r = renderer(&scene, &world, s);
+    let cam = world.camera(None);
+    let mut errors = Vec::new();
+    for i in 1..=32 {
+        let img = r.render(&world, &cam).unwrap().image;
+        if i == 1 || i == 32 {
+            let c = coverage(&img);
+            let e = edge
+                .iter()
+                .map(|&k| (c[k] - reference[k]).powi(2))
+                .sum::<f64>();
+            errors.push(e / edge.len() as f64);
+        }
+    }
+    eprintln!(
+        "{} edge pixels; coverage MSE after 1 and 32 frames: {errors:?}",
+        edge.len()
+    );
+    assert!(errors[0] < 0.03, "one frame: {}", errors[0]);
+    assert!(errors[1] < 0.0007, "32 frames: {}", errors[1]);
+}

@@ -518,6 +518,8 @@ impl Renderer {
         // The G-buffer is the camera's and the geometry's alone: kept while
         // neither changes (moved geometry makes `reuse` forget it).
         plan.gbuffer = self.reuse.draw_gbuffer(bytemuck::bytes_of(&cam));
+        plan.fine_emission &=
+            plan.gbuffer && (p.gbuffer).upload_fine(gpu, world, camera, t.size, plan.jitter);
         prepare::upload_shading(
             gpu,
             t,

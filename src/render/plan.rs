@@ -58,6 +58,10 @@ pub struct FramePlan {
     /// it holds this frame's already (`Renderer::render`: the same camera
     /// bytes, jitter included, and no geometry moved since it was drawn).
     pub gbuffer: bool,
+    /// Box-filter the emission the camera sees from a 2×2 raster
+    /// (`gbuffer.rs`): accumulating only, and only where the scene has an
+    /// emitter (`Renderer::render` clears it otherwise).
+    pub fine_emission: bool,
 }
 
 impl FramePlan {
@@ -105,7 +109,19 @@ impl FramePlan {
             // within 0.14 px of frame f, and the 32 frames of a contact
             // shadow sampled each subset at one spot: relMSE 0.0198
             // against 0.0125 for independent offsets).
-            jitter: if acc {
+            //
+            // The first frame samples the pixel centres, as a real-time
+            // frame does: accumulation starts from the image the view
+            // already showed, without a sub-pixel jump, and a centre
+            // sample's coverage error at an edge is half a random
+            // offset's in expectation (midpoint against Monte Carlo).
+            // On the Cornell box at 128×96 one frame's relMSE against
+            // the box-filtered truth goes 0.051 → 0.026 (mean of seeds
+            // 0–23; median 0.035 → 0.025), most of it at the light's
+            // edge, and two frames' 0.022 → 0.019 (median 0.015 → 0.016).
+            // Later frames keep the shifted sequence from its second
+            // point, so accumulation stays consistent.
+            jitter: if acc && frame > 0 {
                 let shift = uniform2(&mut sampling::stream(s.seed ^ sampling::salt::JITTER, 0));
                 let (turn, within) = (frame / k2 as u64, frame % k2 as u64);
                 sampling::r2(within, shift + sampling::halton23(turn)) - 0.5
@@ -122,6 +138,7 @@ impl FramePlan {
             sky_frame: acc.then_some(frame),
             compensation,
             gbuffer: true,
+            fine_emission: acc,
         }
     }
 }
@@ -153,6 +170,7 @@ mod tests {
         assert_eq!(first.jitter, Vec2::ZERO);
         assert_eq!((first.blend, first.neighbours), (1.0, 1.0));
         assert_eq!(first.sky_frame, None);
+        assert!(!first.fine_emission);
         assert_eq!(first.rotation, 0);
         assert_eq!(
             first.compensation.map(|c| c.steps),
@@ -177,6 +195,7 @@ mod tests {
         for p in &plans {
             assert_eq!(p.blend, 1.0 / (p.frame + 1) as f32);
             assert_eq!(p.sky_frame, Some(p.frame));
+            assert!(p.fine_emission);
         }
         // The filter's neighbours fade: half after one turn, towards 0.
         assert_eq!(plans[0].neighbours, 1.0);
@@ -192,6 +211,9 @@ mod tests {
             );
         }
         assert_ne!(plans[1].jitter, plans[2].jitter);
+        // The first frame is the real-time frame's: pixel centres.
+        // Mutation: the shifted sequence's first point there fails it.
+        assert_eq!(plans[0].jitter, Vec2::ZERO);
         // Each subset (one frame a turn) is sampled at well-spread
         // offsets too: the first 4 turns' offsets of one subset lie at
         // least 0.2 px apart (0.27 with the Halton step; R2 alone brings
@@ -202,11 +224,11 @@ mod tests {
             assert!(spread > 0.2, "subset {r}: offsets {spread} apart");
         }
         // The jitter is stratified across frames (R2), not independent:
-        // the first 16 offsets lie at least 0.15 pixels apart, where 16
-        // independent ones would be 0.044 apart in the median and closer
-        // than 0.121 in 999 of 1000 draws. Mutation: the old independent
-        // draw per frame fails it.
-        let offsets: Vec<Vec2> = plans[..16].iter().map(|p| p.jitter).collect();
+        // the first turn's 15 offsets after the first frame's centre lie
+        // at least 0.15 pixels apart, where 15 independent ones would be
+        // 0.046 apart in the median and closer than 0.131 in 999 of 1000
+        // draws. Mutation: the old independent draw per frame fails it.
+        let offsets: Vec<Vec2> = plans[1..k2].iter().map(|p| p.jitter).collect();
         let spread = sampling::tests::min_distance(&offsets);
         assert!(spread > 0.15, "jitter offsets {spread} apart");
         assert_ne!(plans[1].compensation, plans[2].compensation);

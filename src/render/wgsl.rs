@@ -14,6 +14,7 @@ pub fn shaders() -> Vec<(&'static str, String)> {
     vec![
         ("gbuffer", gbuffer::RASTER_SOURCE.to_string()),
         ("resolve", gbuffer::RESOLVE_SOURCE.to_string()),
+        ("emission", gbuffer::EMISSION_SOURCE.to_string()),
         ("shadow", shadow::SOURCE.to_string()),
         ("ism", ism::SOURCE.to_string()),
         ("direct", direct::SOURCE.to_string()),
