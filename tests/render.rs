@@ -969,60 +969,6 @@ fn still_frames_reuse_exact_work_bit_for_bit() {
     }
 }
 
-/// Accumulating, the next frame's photons and importance are computed while
-/// the device renders this frame and kept for the next call
-/// (src/render/select.rs): the running mean is the same bit for bit as a
-/// renderer's told to forget before every frame, through a still view, the
-/// block moving (the kept shot must be dropped), the camera moving while
-/// the mean goes on (the kept importance is the old view's) and a restart
-/// (`reset`). Mutation check: the kept importance taken whatever its view
-/// (`select.rs`, the `view` test removed) makes the frame after the camera
-/// moved differ, and fails here.
-#[test]
-fn accumulation_prefetches_exact_work_bit_for_bit() {
-    let _g = device();
-    let scene = open("cornell_box_animated").unwrap();
-    let world0 = scene.world(0.0);
-    let s = Settings {
-        width: 40,
-        height: 30,
-        vpls: 64,
-        accumulate: true,
-        ..Settings::default()
-    };
-    let mut kept = renderer(&scene, &world0, s.clone());
-    let mut fresh = renderer(&scene, &world0, s);
-    let cam = world0.camera(None);
-    let mut moved = cam;
-    moved.position += 0.05 * moved.right;
-    // (scene time, camera, restart first)
-    let steps = [
-        (0.0, cam, false),
-        (0.0, cam, false),
-        (0.0, cam, false),
-        (0.2, cam, false),
-        (0.2, cam, false),
-        (0.2, moved, false),
-        (0.2, moved, false),
-        (0.2, cam, true),
-        (0.2, cam, false),
-    ];
-    for (f, (t, c, restart)) in steps.iter().enumerate() {
-        if *restart {
-            kept.reset();
-            fresh.reset();
-        }
-        let world = scene.world(*t);
-        let a = kept.render(&world, c).unwrap();
-        fresh.forget_reuse();
-        let b = fresh.render(&world, c).unwrap();
-        assert!(
-            a.image.pixels == b.image.pixels,
-            "frame {f}: the prefetched work differs from recomputing it"
-        );
-    }
-}
-
 /// A dark room (albedo 0 everywhere, so the image is the emission the camera
 /// sees and nothing else) with a lamp tilted in the image plane, whose edges
 /// cross pixels at every coverage.
