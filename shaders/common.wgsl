@@ -29,7 +29,9 @@ struct View {
     tile: vec4<f32>,
     // x: angle of one texel (perspective views), y: width of one texel (orthographic)
     texel: vec4<f32>,
-    pad: array<vec4<f32>, 10>,
+    // xy: the tile's size in texels
+    texels: vec4<f32>,
+    pad: array<vec4<f32>, 9>,
 }
 
 // A resolved G-buffer pixel (`GPIXEL_SIZE` bytes in src/render/targets.rs).

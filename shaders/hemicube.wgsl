@@ -46,6 +46,11 @@ const CAUSE_ISM_PYRAMID: u32 = 16u;
 // lies at or behind the receiver (lit by depth), where a thin occluder the
 // map does not resolve may stand in between.
 const CAUSE_NEARER: u32 = 32u;
+// A texel drawn by a thin triangle's edge line nearer than the receiver.
+const CAUSE_THIN: u32 = 64u;
+// Marks a texel of `atlas_ids` drawn by a thin triangle's edge line. Must
+// match `EDGE_FLAG` in shaders/shadow.wgsl.
+const EDGE_FLAG: u32 = 0x80000000u;
 
 // Visibility of `x` (the receiver, already offset along its normal;
 // `surface` its id) from VPL
@@ -119,14 +124,25 @@ fn vpl_shadow(v: Vpl, x: vec3<f32>, surface: u32, margin: f32, face_uv: vec4<f32
     let weights = vec4<f32>((1.0 - w.x) * w.y, w.x * w.y, w.x * (1.0 - w.y), (1.0 - w.x) * (1.0 - w.y));
     var vis = 0.0;
     var undecided = 0.0;
-    let own = any(ids == vec4<u32>(surface));
+    // A texel a thin triangle's edge line drew (shaders/shadow.wgsl).
+    let edge = (ids & vec4<u32>(EDGE_FLAG)) != vec4<u32>(0u);
+    let seen = ids & vec4<u32>(~EDGE_FLAG);
+    let own = any(seen == vec4<u32>(surface));
     for (var k = 0; k < 4; k++) {
         // Reversed Z with an infinite far plane (`frustum_reversed` in
         // src/gpu/projection.rs): distance = near / z; z = 0 is nothing.
         let gap = near / max(zs[k], 1e-38) - depth;
         var lit = gap >= -depth / 65536.0;
-        if (ids[k] == surface) {
+        if (seen[k] == surface) {
             lit = true;
+        } else if (edge[k] && !lit) {
+            // A triangle thinner than a texel or two in front of the
+            // receiver: whether it covers the receiver's own ray is below
+            // the map's resolution. Undecided, shadowed by depth.
+            undecided = 1.0;
+            if (CENSUS) {
+                census_cause |= CAUSE_THIN;
+            }
         } else if (abs(gap) < margin) {
             // Another surface within the receiver's depth band, which the
             // map cannot tell from the receiver at its resolution. A
@@ -150,7 +166,7 @@ fn vpl_shadow(v: Vpl, x: vec3<f32>, surface: u32, margin: f32, face_uv: vec4<f32
             //   receiver's own texels do.
             // Else undecided: the surface straddles the segment and may
             // block it (a thin wall just in front of the receiver).
-            let pl = planes[ids[k]];
+            let pl = planes[seen[k]];
             let sr = dot(pl.xyz, x) - pl.w;
             let sv = dot(pl.xyz, v.position.xyz) - pl.w;
             let coplanar = abs(dot(pl.xyz, rn)) > 0.999 && abs(sr) <= 2.0 * lift;

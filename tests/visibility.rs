@@ -393,3 +393,53 @@ fn the_pair_census_agrees_with_the_gathers_edge_slots() {
         assert!(fa.pixels == fb.pixels, "frame {i} changed by a census");
     }
 }
+
+/// A wall thinner than a texel of the VPL's map where the map sees it
+/// edge-on: `family:4`'s 28 mm doorway wall, from one VPL on its ceiling
+/// lamp (seed 182, one VPL, K = 1, no compensation, 128×96). Rasterising
+/// at texel centres can miss the wall altogether, and the map then lights
+/// the floor the wall hides; the band drawn around every thin triangle
+/// (`vs_thin` in shaders/shadow.wgsl) records it, flagged, and the lookup
+/// sends those pairs to exact rays. Hemicubes against rays for every pair,
+/// as shares of the rays' image: the light the map adds (measured 0.0034;
+/// what is left is the 2×2 lookup's blur of the shadow's edge, a texel
+/// wide) and the light it takes away (0.018). Mutations: without the bands
+/// the map adds 0.245 and fails the first bound; with the bands drawn but
+/// their flag ignored by the lookup (decided by depth) it takes away
+/// 0.191, a texel-wide false shadow around every thin triangle, and fails
+/// the second.
+#[test]
+fn a_thin_wall_seen_edge_on_does_not_leak() {
+    let _g = device();
+    let (text, _) = generate::family::family(4, generate::family::Moving::NONE);
+    let scene = scene_from(&text);
+    let world = scene.world(0.0);
+    let cam = world.camera(None);
+    let render = |shadows| {
+        let s = Settings {
+            width: 128,
+            height: 96,
+            vpls: 1,
+            interleave: 1,
+            compensate: false,
+            seed: 182,
+            visibility: shadows,
+            ..Settings::default()
+        };
+        renderer(&scene, &world, s)
+            .render(&world, &cam)
+            .unwrap()
+            .image
+    };
+    let (maps, rays) = (render(Visibility::Exact), render(Visibility::Rays));
+    let total: f64 = rays.pixels.iter().map(|p| p.element_sum() as f64).sum();
+    let (mut added, mut removed) = (0.0, 0.0);
+    for (m, r) in maps.pixels.iter().zip(&rays.pixels) {
+        let d = (m.element_sum() - r.element_sum()) as f64;
+        *(if d > 0.0 { &mut added } else { &mut removed }) += d.abs();
+    }
+    let (added, removed) = (added / total, removed / total);
+    eprintln!("light the maps add where the rays see none: {added:.4}; take away: {removed:.4}");
+    assert!(added < 0.02, "the map leaks {added:.3} of the image");
+    assert!(removed < 0.04, "the map darkens {removed:.3} of the image");
+}

@@ -50,10 +50,15 @@ impl Constants {
     /// 100 380-triangle hall; 46 + 20 ms of gather and edges for 786 k
     /// pairs in the Cornell room; rays 90 ms for those pairs (6 levels)
     /// and 260 ms in the hall (17.6 levels). `--shadows auto` uses them on
-    /// that device and until a device has measured its own.
+    /// that device and until a device has measured its own. The two map
+    /// costs were then scaled by what the thin triangles' bands
+    /// (`vs_thin` in shaders/shadow.wgsl) added in `bounce calibrate` on
+    /// that device, with and without them in one session: ×1.46 fixed
+    /// (82 → 120 µs) and ×3.8 per triangle (181 → 686 ns); not re-measured
+    /// by hand.
     pub const LAVAPIPE: Self = Self {
-        map_fixed_ns: 190_000.0,
-        map_per_triangle_ns: 630.0,
+        map_fixed_ns: 277_000.0,
+        map_per_triangle_ns: 2_390.0,
         lookup_ns: 83.0,
         ray_per_level_ns: 19.0,
     };

@@ -78,7 +78,8 @@ crate::gpu_struct! {
         view_proj: [f32; 16],
         tile: [f32; 4],
         texel: [f32; 4],
-        pad: [[f32; 4]; 10],
+        texels: [f32; 4],
+        pad: [[f32; 4]; 9],
     }
 }
 
@@ -148,6 +149,9 @@ pub struct Upload<'a> {
 
 pub struct ShadowPass {
     pipeline: wgpu::RenderPipeline,
+    /// A band around each triangle thinner than two texels, after the
+    /// triangles, into the VPLs' maps (`vs_thin` in shaders/shadow.wgsl).
+    thin: wgpu::RenderPipeline,
     /// Clears one tile (depth 0, id 0) before it is drawn again.
     clear: wgpu::RenderPipeline,
     bgl: wgpu::BindGroupLayout,
@@ -162,8 +166,10 @@ pub struct ShadowPass {
     pub sampler: wgpu::Sampler,
     /// Nearest, for gathering depths and ids.
     pub gather: wgpu::Sampler,
-    /// This frame's draws: (view index, pixel rectangle).
+    /// This frame's draws: (view index, pixel rectangle), the lights'
+    /// first; the VPLs' from `vpl_rects`.
     rects: Vec<(u32, [u32; 4])>,
+    vpl_rects: usize,
     /// Tiles cleared before this frame's draws (unless `clear_all`), as
     /// `draw_tiles` takes them (the clear reads no view: view 0).
     clears: Vec<(u32, [u32; 4])>,
@@ -203,8 +209,22 @@ impl Pass for ShadowPass {
             "shadow clear",
             (&module, ("vs_clear", "fs_clear")),
             &bgl,
-            vertices,
+            vertices.clone(),
             (FORMAT, wgpu::CompareFunction::Always),
+            Some(ID_FORMAT),
+        );
+        // No attributes, and a stride of 0: `vs_thin` reads the triangles
+        // from `tris`, 6 vertices a triangle, past the soup's 3.
+        let thin = raster_pipeline(
+            gpu,
+            "shadow thin",
+            (&module, ("vs_thin", "fs")),
+            &bgl,
+            wgpu::VertexBufferLayout {
+                array_stride: 0,
+                ..vertices.clone()
+            },
+            (FORMAT, wgpu::CompareFunction::Greater),
             Some(ID_FORMAT),
         );
         let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
@@ -225,6 +245,7 @@ impl Pass for ShadowPass {
         let ids_view = ids.create_view(&Default::default());
         Ok(Self {
             pipeline,
+            thin,
             clear,
             bgl,
             bind_group: BindGroupCache::default(),
@@ -237,6 +258,7 @@ impl Pass for ShadowPass {
             sampler,
             gather,
             rects: Vec::new(),
+            vpl_rects: 0,
             clears: Vec::new(),
             clear_all: true,
             kept: Kept::default(),
@@ -287,6 +309,12 @@ impl Pass for ShadowPass {
         pass.set_pipeline(&self.pipeline);
         let vertices = (&scene.vertices, scene.triangle_count * 3);
         draw_tiles(&mut pass, bind_group, vertices, &self.rects, VIEW_STRIDE);
+        let vpls = &self.rects[self.vpl_rects..];
+        if !vpls.is_empty() {
+            pass.set_pipeline(&self.thin);
+            let bands = (&scene.vertices, scene.triangle_count * 6);
+            draw_tiles(&mut pass, bind_group, bands, vpls, VIEW_STRIDE);
+        }
     }
 }
 
@@ -433,7 +461,8 @@ impl ShadowPass {
                 rect[3] as f32 / ah,
             ],
             texel,
-            pad: [[0.0; 4]; 10],
+            texels: [rect[2] as f32, rect[3] as f32, 0.0, 0.0],
+            pad: [[0.0; 4]; 9],
         };
         let light_rect = |k: usize| {
             let ((x, y), t) = (light_pos[k], &light_tiles[k]);
@@ -485,6 +514,7 @@ impl ShadowPass {
                 self.clears.push((0, [0, region, width, light_h]));
             }
         }
+        self.vpl_rects = self.rects.len();
         let vpl_texel = [2.0 / vpl_res as f32, 0.0, 0.0, 0.0];
         for &(i, s) in &drawn {
             let v = &u.vpls[i];
