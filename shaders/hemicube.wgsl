@@ -46,9 +46,10 @@ const CAUSE_ISM_PYRAMID: u32 = 16u;
 // lies at or behind the receiver (lit by depth), where a thin occluder the
 // map does not resolve may stand in between.
 const CAUSE_NEARER: u32 = 32u;
-// A texel drawn by a thin triangle's edge line nearer than the receiver.
+// A texel of a thin triangle's band nearer than the receiver (the census
+// counts it among the contacts).
 const CAUSE_THIN: u32 = 64u;
-// Marks a texel of `atlas_ids` drawn by a thin triangle's edge line. Must
+// Marks a texel of `atlas_ids` drawn by a thin triangle's band. Must
 // match `EDGE_FLAG` in shaders/shadow.wgsl.
 const EDGE_FLAG: u32 = 0x80000000u;
 
@@ -124,7 +125,7 @@ fn vpl_shadow(v: Vpl, x: vec3<f32>, surface: u32, margin: f32, face_uv: vec4<f32
     let weights = vec4<f32>((1.0 - w.x) * w.y, w.x * w.y, w.x * (1.0 - w.y), (1.0 - w.x) * (1.0 - w.y));
     var vis = 0.0;
     var undecided = 0.0;
-    // A texel a thin triangle's edge line drew (shaders/shadow.wgsl).
+    // A texel of a thin triangle's band (`vs_thin` in shaders/shadow.wgsl).
     let edge = (ids & vec4<u32>(EDGE_FLAG)) != vec4<u32>(0u);
     let seen = ids & vec4<u32>(~EDGE_FLAG);
     let own = any(seen == vec4<u32>(surface));
