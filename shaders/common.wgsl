@@ -104,3 +104,13 @@ fn pixel_subset(p: vec2<u32>, k: u32) -> u32 {
 }
 
 const PI: f32 = 3.14159265358979;
+
+// The index of the pixel invocation `id` shades in an image of `size.xy`
+// pixels (the camera's `size`), or -1 past its edge.
+fn camera_pixel(id: vec3<u32>, size: vec4<f32>) -> i32 {
+    let w = u32(size.x);
+    if (id.x >= w || id.y >= u32(size.y)) {
+        return -1;
+    }
+    return i32(id.y * w + id.x);
+}

@@ -16,12 +16,11 @@ const FINE: u32 = 2u;
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    let w = u32(cam.size.x);
-    let h = u32(cam.size.y);
-    if (id.x >= w || id.y >= h) {
+    let pi = camera_pixel(id, cam.size);
+    if (pi < 0) {
         return;
     }
-    let i = id.y * w + id.x;
+    let i = u32(pi);
     var e = vec3<f32>(0.0);
     for (var k = 0u; k < FINE * FINE; k++) {
         let q = id.xy * FINE + vec2<u32>(k % FINE, k / FINE);

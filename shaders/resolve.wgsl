@@ -17,18 +17,17 @@ fn sky_radiance(w: vec3<f32>) -> vec3<f32> {
 
 @compute @workgroup_size(8, 8)
 fn main(@builtin(global_invocation_id) id: vec3<u32>) {
-    let w = u32(cam.size.x);
-    let h = u32(cam.size.y);
-    if (id.x >= w || id.y >= h) {
+    let pi = camera_pixel(id, cam.size);
+    if (pi < 0) {
         return;
     }
-    let i = id.y * w + id.x;
+    let i = u32(pi);
     let v = textureLoad(vis, vec2<i32>(id.xy), 0);
     if (v.x == 0u) {
         // Background: no surface, the sky's radiance as emission.
         var px: GPixel;
         px.position = vec4<f32>(0.0);
-        let ndc = vec2<f32>((f32(id.x) + 0.5) / f32(w) * 2.0 - 1.0, 1.0 - (f32(id.y) + 0.5) / f32(h) * 2.0);
+        let ndc = vec2<f32>((f32(id.x) + 0.5) / cam.size.x * 2.0 - 1.0, 1.0 - (f32(id.y) + 0.5) / cam.size.y * 2.0);
         let q = cam.inv_view_proj * vec4<f32>(ndc, 0.5, 1.0);
         let d = q.xyz / q.w - cam.position.xyz;
         px.emission = vec4<f32>(sky_radiance(normalize(d)), 0.0);

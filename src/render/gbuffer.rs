@@ -57,6 +57,14 @@ struct Raster {
 }
 
 impl Raster {
+    /// The targets in `slot`, made anew unless they have `size` already.
+    fn sized<'a>(slot: &'a mut Option<Self>, gpu: &Gpu, size: (u32, u32)) -> &'a Self {
+        if slot.as_ref().is_none_or(|r| r.size != size) {
+            *slot = Some(Self::new(gpu, size));
+        }
+        slot.as_ref().expect("made above")
+    }
+
     fn new(gpu: &Gpu, size: (u32, u32)) -> Self {
         let tex = |label, format, usage| texture_2d(&gpu.device, label, size, format, usage);
         let vis = tex(
@@ -184,10 +192,7 @@ impl Pass for GBufferPass {
             return;
         }
         let (gpu, t, scene) = (f.gpu, f.targets, f.scene);
-        if self.targets.as_ref().is_none_or(|r| r.size != t.size) {
-            self.targets = Some(Raster::new(gpu, t.size));
-        }
-        let r = self.targets.as_ref().expect("made above");
+        let r = Raster::sized(&mut self.targets, gpu, t.size);
         let raster_res = |camera| {
             let mut res = vec![Res::Buf(camera)];
             res.extend(scene.material_resources());
@@ -214,11 +219,7 @@ impl Pass for GBufferPass {
         if !f.plan.fine_emission {
             return;
         }
-        let fine_size = (FINE * t.size.0, FINE * t.size.1);
-        if self.fine.as_ref().is_none_or(|r| r.size != fine_size) {
-            self.fine = Some(Raster::new(gpu, fine_size));
-        }
-        let fine = self.fine.as_ref().expect("made above");
+        let fine = Raster::sized(&mut self.fine, gpu, (FINE * t.size.0, FINE * t.size.1));
         let bg = (self.fine_bg).get(
             gpu,
             "gbuffer fine",

@@ -213,8 +213,7 @@ impl Pass for ShadowPass {
             (FORMAT, wgpu::CompareFunction::Always),
             Some(ID_FORMAT),
         );
-        // No attributes, and a stride of 0: `vs_thin` reads the triangles
-        // from `tris`, 6 vertices a triangle, past the soup's 3.
+        // Stride 0: `vs_thin` reads `tris`, 6 vertices a triangle.
         let thin = raster_pipeline(
             gpu,
             "shadow thin",
