@@ -46,9 +46,6 @@ const CAUSE_ISM_PYRAMID: u32 = 16u;
 // lies at or behind the receiver (lit by depth), where a thin occluder the
 // map does not resolve may stand in between.
 const CAUSE_NEARER: u32 = 32u;
-// A texel of a thin triangle's band nearer than the receiver (the census
-// counts it among the contacts).
-const CAUSE_THIN: u32 = 64u;
 // Marks a texel of `atlas_ids` drawn by a thin triangle's band. Must
 // match `EDGE_FLAG` in shaders/shadow.wgsl.
 const EDGE_FLAG: u32 = 0x80000000u;
@@ -139,11 +136,9 @@ fn vpl_shadow(v: Vpl, x: vec3<f32>, surface: u32, margin: f32, face_uv: vec4<f32
         } else if (edge[k] && !lit) {
             // A triangle thinner than a texel or two in front of the
             // receiver: whether it covers the receiver's own ray is below
-            // the map's resolution. Undecided, shadowed by depth.
+            // the map's resolution. Undecided, shadowed by depth (the
+            // census counts it among the contacts).
             undecided = 1.0;
-            if (CENSUS) {
-                census_cause |= CAUSE_THIN;
-            }
         } else if (abs(gap) < margin) {
             // Another surface within the receiver's depth band, which the
             // map cannot tell from the receiver at its resolution. A

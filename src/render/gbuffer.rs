@@ -193,18 +193,15 @@ impl Pass for GBufferPass {
         }
         let (gpu, t, scene) = (f.gpu, f.targets, f.scene);
         let r = Raster::sized(&mut self.targets, gpu, t.size);
-        let raster_res = |camera| {
-            let mut res = vec![Res::Buf(camera)];
-            res.extend(scene.material_resources());
-            res
-        };
-        let bg = (self.raster_bg).get(
-            gpu,
-            "gbuffer raster",
-            &self.raster.1,
-            &raster_res(&t.camera),
+        let raster = (&self.raster.0, &self.raster.1);
+        draw(
+            encoder,
+            f,
+            raster,
+            (&mut self.raster_bg, &t.camera),
+            r,
+            "gbuffer",
         );
-        draw(encoder, f, (&self.raster.0, bg), r, "gbuffer");
         let resolve_res = [
             Res::View(&r.vis_view),
             Res::Buf(&scene.triangles),
@@ -220,13 +217,8 @@ impl Pass for GBufferPass {
             return;
         }
         let fine = Raster::sized(&mut self.fine, gpu, (FINE * t.size.0, FINE * t.size.1));
-        let bg = (self.fine_bg).get(
-            gpu,
-            "gbuffer fine",
-            &self.raster.1,
-            &raster_res(&self.fine_camera),
-        );
-        draw(encoder, f, (&self.raster.0, bg), fine, "gbuffer fine");
+        let camera = (&mut self.fine_bg, &self.fine_camera);
+        draw(encoder, f, raster, camera, fine, "gbuffer fine");
         let mut emission_res = resolve_res;
         emission_res[0] = Res::View(&fine.vis_view);
         let (pipeline, bg) = self.emission.bind(gpu, &emission_res);
@@ -234,14 +226,19 @@ impl Pass for GBufferPass {
     }
 }
 
-/// Rasterises the scene's visibility buffer into `r`.
+/// Rasterises the scene's visibility buffer into `r`, seen by the camera
+/// uniform `camera` (its bind group kept in `cache`).
 fn draw(
     encoder: &mut wgpu::CommandEncoder,
     f: &Frame,
-    (pipeline, bg): (&wgpu::RenderPipeline, &wgpu::BindGroup),
+    (pipeline, bgl): (&wgpu::RenderPipeline, &wgpu::BindGroupLayout),
+    (cache, camera): (&mut BindGroupCache, &wgpu::Buffer),
     r: &Raster,
     label: &'static str,
 ) {
+    let mut res = vec![Res::Buf(camera)];
+    res.extend(f.scene.material_resources());
+    let bg = cache.get(f.gpu, label, bgl, &res);
     let mut pass = crate::gpu::color_depth_pass(
         encoder,
         label,

@@ -221,7 +221,7 @@ impl Pass for ShadowPass {
             &bgl,
             wgpu::VertexBufferLayout {
                 array_stride: 0,
-                ..vertices.clone()
+                ..vertices
             },
             (FORMAT, wgpu::CompareFunction::Greater),
             Some(ID_FORMAT),
