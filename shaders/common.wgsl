@@ -63,7 +63,8 @@ struct Shading {
     texel: vec2<f32>,
     // the filter's weight of neighbours relative to the pixel itself
     neighbours: f32,
-    pad: f32,
+    // how far the punctual lights' shadow rays start off the receiver
+    ray_offset: f32,
 }
 
 // Must match `GpuMaterial` in src/gpu/scene.rs.
@@ -84,7 +85,8 @@ struct Light {
     direction: vec4<f32>,
     // rgb intensity (W/sr; W/m² for directional), w cos(outer cone)
     intensity: vec4<f32>,
-    // x first shadow view
+    // x: its shadow view (the sky's directions), y: 1 for an exact shadow
+    // ray instead (the file's lights and the sun)
     view: vec4<u32>,
 }
 

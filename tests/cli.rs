@@ -629,7 +629,7 @@ fn absurd_numbers_are_refused_cleanly() {
         "--mh-rate",
         "--clamp",
         "--shadow-res",
-        "--light-shadow-res",
+        "--sky-shadow-res",
         "--normal-offset",
         "--view-points",
         "--interleave",

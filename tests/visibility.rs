@@ -443,3 +443,55 @@ fn a_thin_wall_seen_edge_on_does_not_leak() {
     assert!(added < 0.02, "the map leaks {added:.3} of the image");
     assert!(removed < 0.04, "the map darkens {removed:.3} of the image");
 }
+
+/// The sun through a fine grating (30 slats 15 mm wide, 40 mm apart, half a
+/// metre above a 20 m ground), seen from below the slats, at the defaults
+/// (256 VPLs, 48×36, 32 accumulated frames): the striped floor against the
+/// reference (1024 spp), per pixel. The file's lights and the sun are
+/// shadowed by exact rays; an orthographic map over this scene's bounding
+/// sphere (radius 14 m) has texels of 27 mm at 1024², coarser than the
+/// grating's period, and its stripes alias into a moiré. Measured: relMSE
+/// 0.0032 (rays), energy 0.993. Mutation check: the sun shadowed by a map
+/// like the sky's directions (`sky_lights = lights.len()` in
+/// `Renderer::upload`) at `sky_shadow_res` 1024, as the sun's map was
+/// before: relMSE 0.150 and energy 1.055, and this fails.
+#[test]
+fn the_sun_through_a_fine_grating_is_exact() {
+    let _g = device();
+    let mut b = bounce::scene::generate::Builder::default();
+    let grey = b.material("grey", glam::Vec3::splat(0.3), glam::Vec3::ZERO);
+    b.square(10.0, 0.0, glam::Vec3::Y);
+    for i in 0..30 {
+        let z = -0.6 + 0.04 * i as f32;
+        b.quad(
+            [
+                glam::Vec3::new(-0.6, 0.5, z),
+                glam::Vec3::new(0.6, 0.5, z),
+                glam::Vec3::new(0.6, 0.5, z + 0.015),
+                glam::Vec3::new(-0.6, 0.5, z + 0.015),
+            ],
+            glam::Vec3::Y,
+        );
+    }
+    let mesh = b.finish_mesh(grey);
+    let geo = b.node(serde_json::json!({ "mesh": mesh }));
+    let sun = b.light(serde_json::json!({ "type": "directional", "intensity": 2.0 }));
+    let down = glam::Quat::from_rotation_x(-std::f32::consts::FRAC_PI_2 + 0.15);
+    let sn = b.node(
+        serde_json::json!({ "extensions": { "KHR_lights_punctual": { "light": sun } }, "rotation": down.to_array() }),
+    );
+    let cam = b.camera(
+        0.7,
+        glam::Vec3::new(0.0, 0.3, 0.9),
+        glam::Quat::from_rotation_x(-0.45),
+    );
+    let scene = scene_from(&b.finish(&[geo, sn, cam]));
+    let size = (48, 36);
+    let truth = reference_view(&scene, 0, size, 1024);
+    let img = accumulated(&scene, 0, defaults(size, 256, Visibility::Auto), 32);
+    let e = metrics::relmse(&img, &truth).unwrap();
+    let energy = img.mean() / truth.mean();
+    eprintln!("sun through a grating: relMSE {e:.4}, energy {energy:.4}");
+    assert!((energy - 1.0).abs() < 0.03, "energy {energy:.4}");
+    assert!(e < 0.02, "relMSE {e:.4}");
+}

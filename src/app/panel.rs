@@ -254,9 +254,9 @@ fn renderer(ui: &mut egui::Ui, s: &mut Settings) {
             .text("VPL shadow res"),
     );
     ui.add(
-        egui::Slider::new(&mut s.light_shadow_res, Settings::SHADOW_RES)
+        egui::Slider::new(&mut s.sky_shadow_res, Settings::SHADOW_RES)
             .logarithmic(true)
-            .text("light shadow res"),
+            .text("sky shadow res"),
     );
     ui.add(
         egui::Slider::new(&mut s.normal_offset, Settings::NORMAL_OFFSET)

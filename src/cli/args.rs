@@ -298,9 +298,9 @@ pub struct ShadingArgs {
     /// Face size of each VPL's shadow map in texels: the hemicube's (4 to 4096), or the imperfect map's side (rounded up to a power of two, at most 256).
     #[arg(long, default_value_t = Settings::default().vpl_shadow_res)]
     pub shadow_res: u32,
-    /// Cube face size of each punctual light's shadow map, in texels (4 to 4096).
-    #[arg(long, default_value_t = Settings::default().light_shadow_res)]
-    pub light_shadow_res: u32,
+    /// Side of the shadow map of each of the sky's 32 directions, in texels (4 to 4096). The file's own lights and the sun have none: their shadows are exact rays.
+    #[arg(long, default_value_t = Settings::default().sky_shadow_res)]
+    pub sky_shadow_res: u32,
     /// Receiver offset along the normal before each shadow lookup, in shadow-map texels (0 to 64).
     #[arg(long, default_value_t = Settings::default().normal_offset, allow_negative_numbers = true)]
     pub normal_offset: f32,
@@ -378,7 +378,7 @@ impl ShadingArgs {
             paths: self.paths,
             clamp: self.clamp,
             vpl_shadow_res: self.shadow_res,
-            light_shadow_res: self.light_shadow_res,
+            sky_shadow_res: self.sky_shadow_res,
             normal_offset: self.normal_offset,
             view_points: self.view_points,
             mh_rate: self.mh_rate,

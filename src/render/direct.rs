@@ -9,6 +9,8 @@ pub const SOURCE: &str = concat!(
     include_str!("../../shaders/bindings.wgsl"),
     include_str!("../../shaders/lookup.wgsl"),
     include_str!("../../shaders/punctual.wgsl"),
+    include_str!("../../shaders/bvh.wgsl"),
+    include_str!("../../shaders/material.wgsl"),
     include_str!("../../shaders/direct.wgsl")
 );
 

@@ -489,9 +489,9 @@ impl Renderer {
                 priority,
                 budget,
                 keep: s.keep_maps,
-                lights: (&lights, sky_lights),
+                sky: &lights[lights.len() - sky_lights..],
                 sphere: world.bounding_sphere(),
-                res: (s.vpl_shadow_res, s.light_shadow_res),
+                res: (s.vpl_shadow_res, s.sky_shadow_res),
             },
         )?;
         let k = plan.interleave;
@@ -510,7 +510,7 @@ impl Renderer {
         // An integer below 2²³, exact in an f32.
         lookups.view[1] = (plan.compensation.as_ref().map_or(0, |c| c.seed) >> 9) as f32;
         self.chunks.upload(gpu, &vpls, &subsets, k, &lookups);
-        prepare::upload_lights(gpu, t, &lights, &layout);
+        prepare::upload_lights(gpu, t, &lights, &layout.light_views);
         if let Some(c) = &plan.compensation {
             p.compensate.upload(gpu, g_max, world.ray_offset(), c);
         }
@@ -531,6 +531,7 @@ impl Renderer {
                 atlas: p.shadow.atlas_size(),
                 interleave: k,
                 neighbours: plan.neighbours,
+                ray_offset: world.ray_offset(),
             },
         );
         Ok(frames.iter().map(|f| f.eye).collect())

@@ -255,12 +255,16 @@ pub fn light_count(world: &World) -> usize {
         }
 }
 
-/// Uploads the lights with their first shadow view.
-pub fn upload_lights(gpu: &Gpu, t: &Targets, lights: &[WorldLight], layout: &Layout) {
+/// Uploads the lights: the last `sky_views.len()` (the sky's directions)
+/// with their shadow views, the rest (the file's lights and the sun) with
+/// the flag that traces an exact shadow ray to them instead.
+pub fn upload_lights(gpu: &Gpu, t: &Targets, lights: &[WorldLight], sky_views: &[u32]) {
+    let rays = lights.len() - sky_views.len();
+    let views = std::iter::repeat_n([0, 1, 0, 0], rays).chain(sky_views.iter().map(|&v| [v, 0, 0, 0]));
     let lights: Vec<GpuLight> = lights
         .iter()
-        .zip(&layout.light_views)
-        .map(|(l, &first)| {
+        .zip(views)
+        .map(|(l, view)| {
             let (kind, ci, co) = match l.kind {
                 WorldLightKind::Point => (0.0, 1.0, 1.0),
                 WorldLightKind::Spot {
@@ -273,7 +277,7 @@ pub fn upload_lights(gpu: &Gpu, t: &Targets, lights: &[WorldLight], layout: &Lay
                 position: l.position.extend(kind).to_array(),
                 direction: l.direction.normalize_or_zero().extend(ci).to_array(),
                 intensity: l.intensity.extend(co).to_array(),
-                view: [first, 0, 0, 0],
+                view,
             }
         })
         .collect();
@@ -312,6 +316,9 @@ pub struct Shading {
     pub interleave: u32,
     /// The filter's weight of neighbours relative to the pixel itself.
     pub neighbours: f32,
+    /// How far the punctual lights' shadow rays start off the receiver
+    /// (`World::ray_offset`).
+    pub ray_offset: f32,
 }
 
 pub fn upload_shading(gpu: &Gpu, t: &Targets, s: &Shading) {
@@ -327,7 +334,7 @@ pub fn upload_shading(gpu: &Gpu, t: &Targets, s: &Shading) {
         interleave: s.interleave,
         texel: [1.0 / s.atlas.0 as f32, 1.0 / s.atlas.1 as f32],
         neighbours: s.neighbours,
-        pad: 0.0,
+        ray_offset: s.ray_offset,
     };
     gpu.queue
         .write_buffer(&t.shading, 0, bytemuck::bytes_of(&u));

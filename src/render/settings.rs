@@ -21,8 +21,9 @@ pub struct Settings {
     pub clamp: f32,
     /// Hemicube face size of a VPL's shadow map, in texels.
     pub vpl_shadow_res: u32,
-    /// Cube face size of a punctual light's shadow map, in texels.
-    pub light_shadow_res: u32,
+    /// Side of the shadow map of each of the sky's directions, in texels
+    /// (the file's lights and the sun take exact shadow rays, no map).
+    pub sky_shadow_res: u32,
     /// Receiver offset along its normal before a shadow lookup, in texels.
     pub normal_offset: f32,
     /// Camera rays that find the view points for importance.
@@ -85,7 +86,7 @@ impl Default for Settings {
             paths: None,
             clamp: DEFAULT_CLAMP,
             vpl_shadow_res: 64,
-            light_shadow_res: 512,
+            sky_shadow_res: 256,
             normal_offset: 1.0,
             view_points: 256,
             sampler: SamplerKind::Mh,
@@ -276,8 +277,8 @@ impl Settings {
         }
         within("--shadow-res", self.vpl_shadow_res, &Self::SHADOW_RES)?;
         within(
-            "--light-shadow-res",
-            self.light_shadow_res,
+            "--sky-shadow-res",
+            self.sky_shadow_res,
             &Self::SHADOW_RES,
         )?;
         within("--view-points", self.view_points, &Self::VIEW_POINTS)?;
@@ -333,7 +334,7 @@ impl Settings {
             paths: _,
             clamp,
             vpl_shadow_res,
-            light_shadow_res,
+            sky_shadow_res,
             normal_offset,
             view_points,
             sampler,
@@ -357,7 +358,7 @@ impl Settings {
             keep_maps,
             clamp,
             vpl_shadow_res,
-            light_shadow_res,
+            sky_shadow_res,
             normal_offset,
             view_points,
         );
@@ -459,7 +460,7 @@ mod tests {
             |s| s.paths = Some(0),
             |s| s.paths = Some(1_000_000_000),
             |s| s.vpl_shadow_res = 2,
-            |s| s.light_shadow_res = 1 << 20,
+            |s| s.sky_shadow_res = 1 << 20,
             |s| s.view_points = 0,
             |s| s.normal_offset = f32::NAN,
             |s| s.clamp = f32::INFINITY,

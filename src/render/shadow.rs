@@ -1,5 +1,5 @@
-//! Shadow pass: a depth map for every VPL and punctual light, packed into
-//! one depth atlas, each drawn from the full geometry and kept from frame
+//! Shadow pass: a depth map for every VPL and each of the sky's directions,
+//! packed into one depth atlas, each drawn from the full geometry and kept from frame
 //! to frame while it stays valid (Laine et al., "Incremental Instant
 //! Radiosity", EGSR 2007).
 //!
@@ -10,23 +10,24 @@
 //! for the VPLs without one, at most the frame's budget of them
 //! ([`Upload::budget`]); the others have no map this frame and the gathers
 //! trace a shadow ray per receiver for them (`VplShadow::Ray`), so every
-//! frame is exact. The lights' maps (the sky's directions among them) are
-//! kept while their views are unchanged and the geometry is still.
+//! frame is exact. The sky's maps are kept while their views are unchanged
+//! and the geometry is still.
 //!
 //! **What moved geometry invalidates** ([`ShadowPass::geometry_moved`],
 //! `kept.rs`): the bounding box of every triangle that changed, before and
 //! after the move (`GpuScene::update` finds them). A VPL's hemicube sees
 //! only the half-space in front of its plane (and a segment from the VPL
 //! to a receiver it lights lies in it), so a map is dropped when any
-//! corner of that box lies in front of or on the VPL's plane. The lights'
+//! corner of that box lies in front of or on the VPL's plane. The sky's
 //! maps are redrawn on any move.
 //!
 //! A VPL emits into a hemisphere, covered by a hemicube: the full face along
 //! its normal plus the upper halves of the four side faces (3 R² texels).
 //! Perspective faces project straight edges to straight edges, so no
 //! tessellation is needed (paraboloid maps would need it), and contact
-//! shadows stay tight. Point and spot lights get a full cube, directional
-//! lights one orthographic map over the scene's bounding sphere.
+//! shadows stay tight. Each of the sky's directions gets one orthographic
+//! map over the scene's bounding sphere. The file's punctual lights and the
+//! sun have no map: their shadows are exact rays (`shaders/punctual.wgsl`).
 //!
 //! Each view is one draw with its own viewport and scissor (its tile) and its
 //! matrices bound by a dynamic uniform offset, so it runs on every backend.
@@ -47,7 +48,7 @@ use crate::gpu::scene::raster_layout;
 use crate::gpu::{
     BindGroupCache, Gpu, GpuError, Res, draw_tiles, position_pipeline, raster_pipeline, texture_2d,
 };
-use crate::scene::{WorldLight, WorldLightKind};
+use crate::scene::WorldLight;
 use crate::vpl::VplFrame;
 use glam::{Mat4, Vec3};
 use wgpu::ShaderStages as S;
@@ -83,6 +84,7 @@ crate::gpu_struct! {
     }
 }
 
+#[derive(Clone, Copy)]
 struct Tile {
     w: u32,
     h: u32,
@@ -139,11 +141,11 @@ pub struct Upload<'a> {
     pub budget: usize,
     /// Keep maps between frames; false: draw every map every frame.
     pub keep: bool,
-    /// The punctual lights; the last `sky` are the sky's directions.
-    pub lights: (&'a [WorldLight], usize),
+    /// The sky's directions (directional lights), a map each.
+    pub sky: &'a [WorldLight],
     /// The scene's bounding sphere.
     pub sphere: (Vec3, f32),
-    /// Hemicube face and light cube face sizes, texels.
+    /// Hemicube face and sky map sizes, texels.
     pub res: (u32, u32),
 }
 
@@ -354,34 +356,22 @@ impl ShadowPass {
         }
     }
 
-    /// Lays out and uploads this frame's views: the lights' first (the
-    /// last `sky` lights are the sky's directions, with maps half the size
-    /// of a light's cube face), then 5 per VPL map drawn this frame.
-    /// VPL maps are kept where they can be (see the module doc).
+    /// Lays out and uploads this frame's views: the sky's directions'
+    /// first, then 5 per VPL map drawn this frame. VPL maps are kept where
+    /// they can be (see the module doc).
     pub fn upload(&mut self, gpu: &Gpu, u: &Upload) -> Result<Layout, GpuError> {
-        let ((lights, sky), (centre, radius)) = (u.lights, u.sphere);
-        let (mut vpl_res, light_res) = u.res;
+        let (lights, (centre, radius)) = (u.sky, u.sphere);
+        let (mut vpl_res, sky_res) = u.res;
         let near = NEAR * radius;
         let width = self.max_dim.min(4096);
-        let light_res = light_res.min(width / 2).max(4);
-        // The sky's many directions share the light: smaller maps each.
-        let sky_res = (light_res / 2).max(4);
-        let mut light_tiles = Vec::new();
-        for (i, l) in lights.iter().enumerate() {
-            let (n, r) = if i + sky >= lights.len() {
-                (1, sky_res)
-            } else if l.kind == WorldLightKind::Directional {
-                (1, 2 * light_res)
-            } else {
-                (6, light_res)
+        let sky_res = sky_res.min(width).max(4);
+        let light_tiles = vec![
+            Tile {
+                w: sky_res,
+                h: sky_res,
             };
-            for _ in 0..n {
-                light_tiles.push(Tile {
-                    w: r.min(width),
-                    h: r.min(width),
-                });
-            }
-        }
+            lights.len()
+        ];
         let (light_pos, light_h) = pack(&light_tiles, width);
         // VPL slots: a full face over four half faces, in rows across the
         // atlas, above the lights. Shrink the faces until the atlas fits
@@ -470,35 +460,14 @@ impl ShadowPass {
         let full = frustum_reversed(-near, near, -near, near, near);
         let half = frustum_reversed(-near, near, 0.0, near, near);
         let mut firsts = Vec::with_capacity(lights.len());
-        for (i, l) in lights.iter().enumerate() {
+        for l in lights {
             firsts.push(out.len() as u32);
-            if l.kind == WorldLightKind::Directional {
-                let res = if i + sky >= lights.len() {
-                    sky_res
-                } else {
-                    2 * light_res
-                };
-                let d = l.direction.normalize();
-                let up = if d.y.abs() < 0.9 { Vec3::Y } else { Vec3::X };
-                let look = look_to(centre - d * (2.0 * radius), d, up);
-                let proj =
-                    orthographic_reversed(-radius, radius, -radius, radius, 0.0, 4.0 * radius);
-                let texel = [0.0, 2.0 * radius / res as f32, 0.0, 0.0];
-                out.push(view(proj * look, light_rect(out.len()), texel));
-            } else {
-                let texel = [2.0 / light_res as f32, 0.0, 0.0, 0.0];
-                for (dir, up) in [
-                    (Vec3::X, Vec3::Y),
-                    (Vec3::NEG_X, Vec3::Y),
-                    (Vec3::Y, Vec3::Z),
-                    (Vec3::NEG_Y, Vec3::Z),
-                    (Vec3::Z, Vec3::Y),
-                    (Vec3::NEG_Z, Vec3::Y),
-                ] {
-                    let vp = full * look_to(l.position, dir, up);
-                    out.push(view(vp, light_rect(out.len()), texel));
-                }
-            }
+            let d = l.direction.normalize();
+            let up = if d.y.abs() < 0.9 { Vec3::Y } else { Vec3::X };
+            let look = look_to(centre - d * (2.0 * radius), d, up);
+            let proj = orthographic_reversed(-radius, radius, -radius, radius, 0.0, 4.0 * radius);
+            let texel = [0.0, 2.0 * radius / sky_res as f32, 0.0, 0.0];
+            out.push(view(proj * look, light_rect(out.len()), texel));
         }
         // The lights' views as uploaded (matrix, tile and texel), bit for bit.
         let light_views: Vec<u8> = bytemuck::cast_slice(&out).to_vec();

@@ -54,7 +54,8 @@ crate::gpu_struct! {
         pub texel: [f32; 2],
         /// Weight of the filter's neighbours relative to the pixel itself.
         pub neighbours: f32,
-        pub pad: f32,
+        /// How far the punctual lights' shadow rays start off the receiver.
+        pub ray_offset: f32,
     }
 }
 const _: () = {
