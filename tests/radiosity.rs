@@ -8,7 +8,7 @@ mod common;
 
 use bounce::radiosity::hemicube::{Hemicube, Row, Shooter};
 use bounce::radiosity::mesh::Mesh;
-use bounce::radiosity::{self, Options, Solver, display::Display};
+use bounce::radiosity::{self, MeshKind, Options, Solver, display::Display};
 use bounce::scene::generate::{self, Builder};
 use glam::{Quat, Vec3};
 
@@ -412,6 +412,35 @@ fn cornell_box_converges_to_the_reference_as_elements_shrink() {
     let gap = bounce::metrics::relmse(&jacobi, &shoot).unwrap();
     eprintln!("Jacobi vs shooting at 600 elements: relMSE {gap:.2e}");
     assert!(gap < JACOBI_GAP, "Jacobi vs shooting: relMSE {gap}");
+}
+
+/// `--elements N` means the same count for every mesh: the uniform mesh's
+/// nearest step to N, which the discontinuity mesh is then given, so that
+/// `--mesh` changes where the elements go and comparisons are at equal
+/// count. Measured on the Cornell box at N = 1000 and 4000: 1 060 against
+/// 1 060, 4 240 against 4 236. Mutation: the cut mesh given N itself (as
+/// before 2026-12-24) has 998 against 1 060, and this fails.
+#[test]
+fn every_mesh_gets_the_uniform_meshs_count() {
+    let gpu = common::gpu();
+    let scene = common::scene_from(&generate::cornell_box(false, false));
+    let (world, bvh) = common::world_and_bvh(&scene, 0.0);
+    for n in [1000, 4000] {
+        let count = |mesh| {
+            let o = Options {
+                elements: n,
+                mesh,
+                max_unshot: 0.5,
+                hemicube: 16,
+                ..Options::default()
+            };
+            let solved = radiosity::solve(&gpu, &world, &bvh, &o, &mut |_| {}).unwrap();
+            solved.mesh.elements.len() as f64
+        };
+        let (uniform, cut) = (count(MeshKind::Uniform), count(MeshKind::Discontinuity));
+        eprintln!("--elements {n}: uniform {uniform}, discontinuity {cut}");
+        assert!((cut / uniform - 1.0).abs() < 0.01, "--elements {n}: {cut} against {uniform}");
+    }
 }
 
 /// Gouraud shading is continuous across T-junctions: with an arbitrary

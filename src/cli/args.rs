@@ -475,13 +475,14 @@ pub struct SolveArgs {
     #[arg(long, conflicts_with = "elements", allow_negative_numbers = true)]
     pub element_size: Option<f32>,
     /// Target element count, front and back sides counted (each triangle
-    /// is two-sided, as in the path tracer).
+    /// is two-sided, as in the path tracer): the uniform mesh's nearest
+    /// step to it, which every --mesh then has.
     #[arg(long, default_value_t = crate::radiosity::Options::default().elements)]
     pub elements: usize,
     /// uniform: midpoint subdivision to the element size; adaptive:
     /// uniform, then --adaptive passes (2 if not given); discontinuity:
     /// triangles cut along the shadow boundaries and contacts of direct
-    /// light first, then bisected to the size that gives --elements (the
+    /// light, on a coarser uniform base, to the uniform mesh's count (the
     /// boundary search is under a second on the Cornell box; refused on
     /// scenes so large it would pass 4·10⁹ tests).
     #[arg(long, value_enum, default_value = "uniform")]

@@ -128,7 +128,8 @@ pub struct Options {
     /// Longest element edge in metres; `None`: from `elements`.
     pub element_size: Option<f32>,
     /// Target element count (front and back sides), used without
-    /// `element_size`.
+    /// `element_size`: the uniform mesh's nearest step to it, and the
+    /// same count for every `mesh`.
     pub elements: usize,
     pub mesh: MeshKind,
     /// Adaptive passes: re-mesh where the gradient is steep, re-solve.
@@ -439,10 +440,10 @@ pub fn solve_watched(
     }
     let (first, cuts) = match options.mesh {
         MeshKind::Discontinuity => {
-            let n = match options.element_size {
-                Some(s) => mesh::count_at(world, s),
-                None => options.elements,
-            };
+            // The uniform mesh's count for the same request (its nearest
+            // step to --elements), so that --mesh changes where the
+            // elements go, not how many there are.
+            let n = mesh::count_at(world, size);
             let (m, found) = discontinuity::mesh(world, bvh, n, true)?;
             (m, Some(found))
         }
