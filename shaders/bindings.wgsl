@@ -26,3 +26,8 @@
 @group(0) @binding(12) var<storage, read> materials: array<Material>;
 @group(0) @binding(13) var textures: texture_2d_array<f32>;
 @group(0) @binding(14) var tex_sampler: sampler;
+// Per emissive triangle: x its index (bits), y the CDF by power up to and
+// including it, z its selection probability per unit area
+// (`compensate::emitter_table`; `sh.emitters` rows). shaders/emitters.wgsl
+// samples it.
+@group(0) @binding(15) var<storage, read> emitters: array<vec4<f32>>;

@@ -65,6 +65,13 @@ struct Shading {
     neighbours: f32,
     // how far the punctual lights' shadow rays start off the receiver
     ray_offset: f32,
+    // rows of the emitter table (bindings.wgsl)
+    emitters: u32,
+    // shadow rays to the emitters per pixel in the direct pass (0: the
+    // VPLs carry their light), and their random key
+    emitter_rays: u32,
+    emitter_seed: u32,
+    pad: u32,
 }
 
 // Must match `GpuMaterial` in src/gpu/scene.rs.

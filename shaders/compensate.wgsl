@@ -26,7 +26,8 @@ override RADIANCE: bool = false;
 
 // Must match `CompensationU` in src/render/compensate.rs.
 struct Compensation {
-    // x: step, y: 1 if it traces the next point, z: seed, w: emitters
+    // x: step, y: 1 if it traces the next point, z: seed, w: unused (the
+    // emitter table's rows are `sh.emitters`)
     step: vec4<u32>,
     // x: 1 / √g_max, the ray's reach; y: how far rays start off surfaces
     reach: vec4<f32>,
@@ -41,21 +42,6 @@ struct Compensation {
 @group(1) @binding(2) var<storage, read> received: array<vec4<f32>>;
 @group(1) @binding(3) var<storage, read_write> next: array<GPixel>;
 @group(1) @binding(4) var<storage, read_write> irradiance: array<vec4<f32>>;
-// Per emissive triangle: x its index (bits), y the CDF by power up to and
-// including it, z its selection probability per unit area.
-@group(1) @binding(5) var<storage, read> emitters: array<vec4<f32>>;
-
-fn pcg(v: u32) -> u32 {
-    let s = v * 747796405u + 2891336453u;
-    let w = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
-    return (w >> 22u) ^ w;
-}
-
-// A uniform in [0, 1) from the state, which it advances.
-fn rand(state: ptr<function, u32>) -> f32 {
-    *state = pcg(*state);
-    return f32(*state >> 8u) * (1.0 / 16777216.0);
-}
 
 // Where a sum of finite values overflowed or met 0 · ∞: nothing.
 fn finite(v: vec3<f32>) -> vec3<f32> {
@@ -68,65 +54,6 @@ fn tangent_of(n: vec3<f32>) -> vec3<f32> {
     let s = select(-1.0, 1.0, n.z >= 0.0);
     let a = -1.0 / (s + n.z);
     return vec3<f32>(1.0 + s * n.x * n.x * a, s * n.x * n.y * a, -s * n.x);
-}
-
-// The emitted residual at x: (G − g_max)⁺ Le V / pdf for one point on an
-// emitter chosen by power, uniformly on its triangle.
-fn emitted_residual(x: vec3<f32>, n: vec3<f32>, state: ptr<function, u32>) -> vec3<f32> {
-    let count = cu.step.w;
-    let u = rand(state);
-    let u1 = rand(state);
-    let u2 = rand(state);
-    if (count == 0u) {
-        return vec3<f32>(0.0);
-    }
-    // The first emitter whose CDF exceeds u.
-    var lo = 0u;
-    var hi = count - 1u;
-    while (lo < hi) {
-        let mid = (lo + hi) / 2u;
-        if (emitters[mid].y > u) {
-            hi = mid;
-        } else {
-            lo = mid + 1u;
-        }
-    }
-    let e = emitters[lo];
-    let tri = bitcast<u32>(e.x);
-    let su = sqrt(u1);
-    let b1 = 1.0 - su;
-    let b2 = u2 * su;
-    let t = tri * TRI_STRIDE;
-    let p0 = tris[t].xyz;
-    let p1 = tris[t + 1u].xyz;
-    let p2 = tris[t + 2u].xyz;
-    let q = p0 + (p1 - p0) * b1 + (p2 - p0) * b2;
-    let ng_raw = cross(p1 - p0, p2 - p0);
-    let ng = ng_raw * inverseSqrt(max(dot(ng_raw, ng_raw), 1e-38));
-    let d = q - x;
-    let d2 = dot(d, d);
-    if (d2 <= 1e-30 || e.z <= 0.0) {
-        return vec3<f32>(0.0);
-    }
-    let inv = inverseSqrt(d2);
-    let cos_x = dot(n, d) * inv;
-    let cos_e = -dot(ng, d) * inv;
-    if (cos_x <= 0.0 || cos_e <= 0.0) {
-        return vec3<f32>(0.0);
-    }
-    let g = cos_x * cos_e / d2;
-    if (g <= sh.g_max) {
-        return vec3<f32>(0.0);
-    }
-    let off = cu.reach.y;
-    let o = x + n * off;
-    let hit = occluded(o, q + ng * off - o);
-    if (hit != 0) {
-        return vec3<f32>(0.0);
-    }
-    // The emitted radiance where the point lies (front face, seen from x).
-    let le = surface_point(tri, b1, b2, x).emission.rgb;
-    return le * ((g - sh.g_max) / e.z);
 }
 
 @compute @workgroup_size(8, 8)
@@ -153,14 +80,21 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     // through x's albedo to the next point's throughput.
     var add: vec3<f32>;
     var onward: vec3<f32>;
+    // With rays to the emitters (`sh.emitter_rays` > 0) the direct pass has
+    // the emitters' whole light at x, unclamped, and the VPLs carry none of
+    // it: nothing of it is left at x, and a later point takes it whole (one
+    // ray, `least` 0). Otherwise the bounce-0 VPLs carry it, clamped: x and
+    // every later point take what the clamp left out.
+    let rays = sh.emitter_rays > 0u;
     if (step == 0u) {
         // To the VPL sum, or through x's albedo / π to its radiance.
         let to = select(vec3<f32>(1.0), px.albedo.rgb / PI, RADIANCE);
-        add = to * emitted_residual(x, n, &state);
+        add = to * emitted(x, n, sh.g_max, 3.4e38, false, &state);
         onward = PI * to;
     } else {
         let t = px.emission.rgb * px.albedo.rgb;
-        let e = received[i].rgb + punctual(x, n) + emitted_residual(x, n, &state);
+        let least = select(sh.g_max, 0.0, rays);
+        let e = received[i].rgb + punctual(x, n) + emitted(x, n, least, 3.4e38, false, &state);
         add = t / PI * e;
         onward = t;
     }

@@ -1,6 +1,8 @@
-// Direct light from punctual lights (each with its own shadow views), plus
-// the emission the camera sees. Area lights reach the image through the
-// bounce-0 VPLs instead.
+// Direct light from punctual lights (an exact ray to each of the file's
+// lights and the sun, the sky's directions through their maps), plus the
+// emission the camera sees. Area lights reach the image through the
+// bounce-0 VPLs, or by rays to points on them (`--emitters rays`,
+// shaders/emitter_rays.wgsl).
 
 @group(1) @binding(0) var<storage, read> gbuf: array<GPixel>;
 @group(1) @binding(1) var<storage, read_write> direct: array<vec4<f32>>;

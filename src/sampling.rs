@@ -37,6 +37,8 @@ pub mod salt {
     pub const SKY: u64 = 0x736b_795f_6c61_7474;
     /// "walk_rad": particle k of the stochastic radiosity solver.
     pub const WALK: u64 = 0x7761_6c6b_5f72_6164;
+    /// "emitNEE!": the direct pass's points on the emitters (`--emitters rays`).
+    pub const EMITTERS: u64 = 0x656d_6974_4e45_4521;
 }
 
 /// A seeded stream for one-off uses (tests, generators).

@@ -77,6 +77,39 @@ fn compensation_keeps_the_light_of_a_tiny_bright_lamp() {
     );
 }
 
+/// The emitters' light by rays (`--emitters rays`, the default while
+/// accumulating) on `tiny_lamp`, real time as above (12 seeds, 96×72): the
+/// direct pass's rays with the clamped term, the compensation's first step
+/// putting back what the clamp leaves out, and its later points taking the
+/// emitters' whole light, with the bounce-0 VPLs left out of the photons.
+/// Measured: 0.982 (seeds 0.945 to 1.038; VPLs 0.981). Mutations: the
+/// bounce-0 VPLs kept as well 1.18; no residual at the first step 0.84;
+/// the later points taking only the residual 0.951; each fails the ±4 %
+/// bound.
+#[test]
+fn the_emitters_light_by_rays_keeps_the_energy() {
+    use bounce::render::settings::EmitterLight;
+    let _g = device();
+    let scene = open("tiny_lamp").unwrap();
+    let size = (96, 72);
+    let truth = reference_image(&scene, size, 1024, 77);
+    let ratios: Vec<f64> = (0..12)
+        .map(|seed| {
+            let s = Settings {
+                width: size.0,
+                height: size.1,
+                seed,
+                emitters: EmitterLight::Rays,
+                ..Settings::default()
+            };
+            render(&scene, s, 1, &[1])[0].mean() / truth.mean()
+        })
+        .collect();
+    let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
+    eprintln!("emitters by rays: energy ratio {mean:.4}, seeds {ratios:?}");
+    assert!((mean - 1.0).abs() < 0.04, "energy ratio {mean:.4}");
+}
+
 /// The pixels of `a` (and `b`, the same view) away from the image border,
 /// emitters and edges: no pixel within one of it sees an emitter (radiance
 /// above 1) and the 3×3 neighbourhood's brightest pixel is less than twice

@@ -439,7 +439,10 @@ fn every_mesh_gets_the_uniform_meshs_count() {
         };
         let (uniform, cut) = (count(MeshKind::Uniform), count(MeshKind::Discontinuity));
         eprintln!("--elements {n}: uniform {uniform}, discontinuity {cut}");
-        assert!((cut / uniform - 1.0).abs() < 0.01, "--elements {n}: {cut} against {uniform}");
+        assert!(
+            (cut / uniform - 1.0).abs() < 0.01,
+            "--elements {n}: {cut} against {uniform}"
+        );
     }
 }
 

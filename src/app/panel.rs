@@ -231,6 +231,15 @@ fn renderer(ui: &mut egui::Ui, s: &mut Settings) {
             ui.radio_value(&mut s.ray_queries, q, q.name());
         }
     });
+    ui.horizontal(|ui| {
+        use crate::render::settings::EmitterLight;
+        ui.label("emitters").on_hover_text(
+            "The direct light of emissive surfaces: rays (exact shadow rays from each pixel to points on the emitters), vpls (the VPLs on the emitters, clamped and compensated), auto (rays while the view accumulates, vpls while it moves)",
+        );
+        for e in [EmitterLight::Auto, EmitterLight::Rays, EmitterLight::Vpls] {
+            ui.radio_value(&mut s.emitters, e, e.name());
+        }
+    });
     ui.checkbox(&mut s.keep_maps, "keep shadow maps across frames")
         .on_hover_text("Draw a VPL's hemicube only when it is new, moved, or moved geometry may show in it; off: every map every frame (the same image)");
     ui.add(

@@ -48,6 +48,7 @@ pub const SOURCE: &str = concat!(
     include_str!("../../shaders/punctual.wgsl"),
     include_str!("../../shaders/bvh.wgsl"),
     include_str!("../../shaders/material.wgsl"),
+    include_str!("../../shaders/emitters.wgsl"),
     include_str!("../../shaders/compensate.wgsl")
 );
 
@@ -112,7 +113,7 @@ crate::gpu_struct! {
     /// Must match `Compensation` in `shaders/compensate.wgsl`.
     #[derive(Default)]
     struct CompensationU [pub UNIFORM_SIZE = 32] {
-        /// step, 1 if it traces, seed, emitter count
+        /// step, 1 if it traces, seed, unused
         step: [u32; 4],
         /// the rays' reach 1/√g_max, how far rays start off surfaces
         reach: [f32; 4],
@@ -169,7 +170,7 @@ pub struct CompensatePass {
 impl Pass for CompensatePass {
     fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
         use Slot::*;
-        let own = slots(&[Read, Dynamic, Read, Write, Write, Read]);
+        let own = slots(&[Read, Dynamic, Read, Write, Write]);
         let radiance = [("RADIANCE", if RADIANCE { 1.0 } else { 0.0 })];
         Ok(Self {
             step: Kernel::new(
@@ -207,7 +208,7 @@ impl Pass for CompensatePass {
             self.points = Some(Points::new(f.gpu, t.size));
         }
         let p = self.points.as_ref().expect("made above");
-        let (uniforms, emitters) = (&self.uniforms, &self.emitters);
+        let uniforms = &self.uniforms;
         let own = |src| {
             [
                 Res::Buf(src),
@@ -215,7 +216,6 @@ impl Pass for CompensatePass {
                 Res::Buf(&p.received),
                 Res::Buf(&p.next),
                 Res::Buf(if RADIANCE { &t.direct } else { &t.irradiance }),
-                Res::Buf(emitters),
             ]
         };
         let mut gathered = vec![
@@ -286,6 +286,15 @@ fn secondary_gather(gpu: &Gpu, c: &PassConfig) -> Result<(Kernel, bool), GpuErro
 }
 
 impl CompensatePass {
+    /// The emitter table (group 0's, `shaders/bindings.wgsl`) and its rows.
+    pub fn emitters(&self) -> &wgpu::Buffer {
+        &self.emitters
+    }
+
+    pub fn emitter_count(&self) -> u32 {
+        self.emitter_count
+    }
+
     /// Takes `old`'s emitter table (the scene's, which no setting changes).
     pub fn take_emitters(&mut self, old: Self) {
         (self.emitters, self.emitter_count) = (old.emitters, old.emitter_count);
@@ -329,7 +338,7 @@ impl CompensatePass {
         let mut data = vec![0u8; (SLOT * (STEPS_MAX as u64 + 1)) as usize];
         for s in 0..=self.steps {
             let u = CompensationU {
-                step: [s, (s < self.steps) as u32, plan.seed, self.emitter_count],
+                step: [s, (s < self.steps) as u32, plan.seed, 0],
                 reach: [reach, ray_offset, 0.0, 0.0],
             };
             let at = (SLOT * s as u64) as usize;

@@ -4,7 +4,8 @@
 //! (`shaders/bindings.wgsl`) and once here ([`entries`], [`LookupSet::bind`]):
 //! the shading uniform, the shadow views, the depth and id atlases with
 //! their samplers, the surface planes, the imperfect maps, the punctual
-//! lights, the BVH, and the scene's triangles, materials and textures.
+//! lights, the BVH, the scene's triangles, materials and textures, and the
+//! emitter table.
 
 use super::ism::IsmPass;
 use super::shadow::ShadowPass;
@@ -48,6 +49,7 @@ fn entries() -> Vec<wgpu::BindGroupLayoutEntry> {
         storage(10, true, c),
     ];
     e.extend(material_layout(11, c, c));
+    e.push(storage(15, true, c));
     e
 }
 
@@ -83,7 +85,7 @@ impl LookupSet {
         &mut self,
         gpu: &Gpu,
         (t, shadow, ism): (&Targets, &ShadowPass, &IsmPass),
-        (scene, bvh): (&GpuScene, &GpuBvh),
+        (scene, bvh, emitters): (&GpuScene, &GpuBvh, &wgpu::Buffer),
     ) -> &wgpu::BindGroup {
         let mut res = vec![
             Res::Buf(&t.shading),
@@ -99,6 +101,7 @@ impl LookupSet {
             Res::Buf(&bvh.tris),
         ];
         res.extend(scene.material_resources());
+        res.push(Res::Buf(emitters));
         self.group.get(gpu, "lookup set", &self.layout, &res)
     }
 }

@@ -8,14 +8,13 @@
 //!    chunks, shadow views, lights and the camera and shading uniforms,
 //!    as the plan says;
 //! 4. **encoding**, one `Pass` per file (`pass.rs`), in the order of
-//!    `Renderer::encode`: G-buffer
-//!    (`gbuffer.rs`), shadow atlas (`shadow.rs`) and imperfect shadow
-//!    maps (`ism.rs`), punctual direct light
+//!    `Renderer::encode`: G-buffer (`gbuffer.rs`), shadow atlas
+//!    (`shadow.rs`) and imperfect maps (`ism.rs`), punctual direct light
 //!    (`direct.rs`), the VPL sum over each pixel's interleaving subset
-//!    (`indirect.rs`), exact rays where shadow maps are undecided
-//!    (`edges.rs`), the clamp's bias compensation (`compensate.rs`), and
-//!    the reconstruction filter with the composition and
-//!    the running mean (`filter.rs`);
+//!    (`indirect.rs`), exact rays where maps are undecided (`edges.rs`),
+//!    rays to the emitters (`emitter_rays.rs`), the clamp's compensation
+//!    (`compensate.rs`), and the reconstruction filter with the
+//!    composition and the running mean (`filter.rs`);
 //! 5. **readback** of the linear frame.
 //!
 //! The same `Renderer` serves the headless frame writer and the window.
@@ -28,6 +27,7 @@ pub mod compensate;
 pub mod cost;
 pub mod direct;
 pub mod edges;
+pub mod emitter_rays;
 pub mod filter;
 pub mod gbuffer;
 pub mod indirect;
@@ -56,10 +56,9 @@ pub use census::PairCensus;
 use chunks::VplChunks;
 use glam::Vec3;
 use lookup::LookupSet;
-use pass::{Frame, Pass, PassConfig};
+use pass::{Frame, Pass, PassConfig, Passes};
 use plan::FramePlan;
 pub use settings::{Settings, SettingsError};
-use shadow::ShadowPass;
 pub use stats::{FrameStats, GPU_STAGE, Laps, StageTimes};
 use std::time::Instant;
 use targets::Targets;
@@ -98,18 +97,6 @@ pub(crate) enum Encode {
     Shadows,
     /// The pair census over the last frame, for [`Renderer::census`].
     Census,
-}
-
-/// The passes a frame encodes, in order.
-struct Passes {
-    gbuffer: gbuffer::GBufferPass,
-    shadow: ShadowPass,
-    ism: ism::IsmPass,
-    direct: direct::DirectPass,
-    indirect: indirect::IndirectPass,
-    edges: edges::EdgesPass,
-    compensate: compensate::CompensatePass,
-    filter: filter::FilterPass,
 }
 
 pub struct Renderer {
@@ -172,16 +159,7 @@ impl Renderer {
             lookup: lookup.layout(),
             chunk,
         };
-        let mut passes = Passes {
-            gbuffer: Pass::new(&gpu, &c)?,
-            shadow: Pass::new(&gpu, &c)?,
-            ism: Pass::new(&gpu, &c)?,
-            direct: Pass::new(&gpu, &c)?,
-            indirect: Pass::new(&gpu, &c)?,
-            edges: Pass::new(&gpu, &c)?,
-            compensate: Pass::new(&gpu, &c)?,
-            filter: Pass::new(&gpu, &c)?,
-        };
+        let mut passes = Passes::new(&gpu, &c)?;
         passes.compensate.upload_emitters(&gpu, world);
         let bvh = world.bvh();
         Ok(Self {
@@ -404,7 +382,16 @@ impl Renderer {
         let shot = self.reuse.take_shot(&key);
         let pool = match &shot {
             Some(c) => c.pool.clone(),
-            None => stage::shoot(world, &self.bvh, s.paths(), s.seed, first_path),
+            None => {
+                let on_emitters = !s.emitter_rays();
+                stage::shoot(
+                    world,
+                    &self.bvh,
+                    (s.paths(), on_emitters),
+                    s.seed,
+                    first_path,
+                )
+            }
         };
         laps.lap("photons");
         // With the clamp off, importance still clamps (at the default) so
@@ -532,6 +519,8 @@ impl Renderer {
                 interleave: k,
                 neighbours: plan.neighbours,
                 ray_offset: world.ray_offset(),
+                emitters: p.compensate.emitter_count(),
+                emitter_rays: plan.emitter_rays,
             },
         );
         Ok(frames.iter().map(|f| f.eye).collect())
@@ -549,7 +538,7 @@ impl Renderer {
         let lookup = self.lookup.bind(
             &self.gpu,
             (&self.targets, &p.shadow, &p.ism),
-            (&self.scene, &self.gpu_bvh),
+            (&self.scene, &self.gpu_bvh, p.compensate.emitters()),
         );
         let f = Frame {
             gpu: &self.gpu,
@@ -581,6 +570,7 @@ impl Renderer {
         p.direct.encode(&f, enc);
         p.indirect.encode(&f, enc);
         p.edges.encode(&f, enc);
+        p.emitter_rays.encode(&f, enc);
         p.compensate.encode(&f, enc);
         p.filter.encode(&f, enc);
     }

@@ -3,7 +3,7 @@
 //! the passes only carry it out, so that what a frame does can be read (and
 //! tested) in one place, on the CPU.
 
-use super::settings::{Settings, effective_interleave};
+use super::settings::{EMITTER_SAMPLES, Settings, effective_interleave};
 use crate::sampling::{self, uniform2};
 use glam::Vec2;
 
@@ -62,6 +62,11 @@ pub struct FramePlan {
     /// (`gbuffer.rs`): accumulating only, and only where the scene has an
     /// emitter (`Renderer::render` clears it otherwise).
     pub fine_emission: bool,
+    /// `--emitters rays`: the random key of the direct pass's points on
+    /// the emitters (the same every frame of a coherent sequence, so that
+    /// each pixel keeps its points; new every accumulated frame), and the
+    /// rays per pixel.
+    pub emitter_rays: Option<(u32, u32)>,
 }
 
 impl FramePlan {
@@ -139,6 +144,12 @@ impl FramePlan {
             compensation,
             gbuffer: true,
             fine_emission: acc,
+            emitter_rays: s.emitter_rays().then(|| {
+                let key = if acc { frame } else { 0 };
+                let seed =
+                    sampling::mix64(s.seed ^ sampling::salt::EMITTERS ^ sampling::mix64(key));
+                (seed as u32, EMITTER_SAMPLES)
+            }),
         }
     }
 }

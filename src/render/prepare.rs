@@ -260,7 +260,8 @@ pub fn light_count(world: &World) -> usize {
 /// the flag that traces an exact shadow ray to them instead.
 pub fn upload_lights(gpu: &Gpu, t: &Targets, lights: &[WorldLight], sky_views: &[u32]) {
     let rays = lights.len() - sky_views.len();
-    let views = std::iter::repeat_n([0, 1, 0, 0], rays).chain(sky_views.iter().map(|&v| [v, 0, 0, 0]));
+    let views =
+        std::iter::repeat_n([0, 1, 0, 0], rays).chain(sky_views.iter().map(|&v| [v, 0, 0, 0]));
     let lights: Vec<GpuLight> = lights
         .iter()
         .zip(views)
@@ -319,6 +320,10 @@ pub struct Shading {
     /// How far the punctual lights' shadow rays start off the receiver
     /// (`World::ray_offset`).
     pub ray_offset: f32,
+    /// Rows of the emitter table.
+    pub emitters: u32,
+    /// The plan's rays to the emitters: (key, rays per pixel).
+    pub emitter_rays: Option<(u32, u32)>,
 }
 
 pub fn upload_shading(gpu: &Gpu, t: &Targets, s: &Shading) {
@@ -335,6 +340,10 @@ pub fn upload_shading(gpu: &Gpu, t: &Targets, s: &Shading) {
         texel: [1.0 / s.atlas.0 as f32, 1.0 / s.atlas.1 as f32],
         neighbours: s.neighbours,
         ray_offset: s.ray_offset,
+        emitters: s.emitters,
+        emitter_rays: s.emitter_rays.map_or(0, |r| r.1),
+        emitter_seed: s.emitter_rays.map_or(0, |r| r.0),
+        pad: 0,
     };
     gpu.queue
         .write_buffer(&t.shading, 0, bytemuck::bytes_of(&u));

@@ -66,7 +66,54 @@ pub struct Settings {
     /// deinterleaved copy of the G-buffer (one sub-image per subset,
     /// Segovia et al. 2006) rather than from every K-th pixel in place.
     pub deinterleave: bool,
+    /// How the direct light of emissive surfaces reaches the image: exact
+    /// shadow rays to points on the emitters from every pixel, or the
+    /// VPLs on the emitters (bounce 0) like the rest of the light.
+    pub emitters: EmitterLight,
 }
+
+/// How the direct light of emissive surfaces is found (`--emitters`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum EmitterLight {
+    /// Rays while a still view accumulates, the VPLs in a coherent
+    /// sequence (docs/renderer.md, Rays to the emitters).
+    #[default]
+    Auto,
+    /// Next-event estimation: each pixel traces [`EMITTER_SAMPLES`] shadow
+    /// rays to points on the emitters (chosen by power and by their
+    /// unoccluded light at the pixel; fixed per pixel in a coherent
+    /// sequence, new every accumulated frame), added to the VPL sum with
+    /// its clamp; the VPLs carry only the reflected light.
+    Rays,
+    /// The VPLs on the emitters (the light paths' first vertices), with the
+    /// clamp and its compensation like every other VPL.
+    Vpls,
+}
+
+impl EmitterLight {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Rays => "rays",
+            Self::Vpls => "vpls",
+        }
+    }
+}
+
+impl Settings {
+    /// Whether the emitters' direct light is traced by rays this frame
+    /// (rather than carried by the bounce-0 VPLs).
+    pub fn emitter_rays(&self) -> bool {
+        match self.emitters {
+            EmitterLight::Auto => self.accumulate,
+            EmitterLight::Rays => true,
+            EmitterLight::Vpls => false,
+        }
+    }
+}
+
+/// Shadow rays to the emitters per pixel and frame with `--emitters rays`.
+pub const EMITTER_SAMPLES: u32 = 4;
 
 /// A setting out of its range. The message names the command-line flag.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -102,6 +149,7 @@ impl Default for Settings {
             compensate: true,
             interleave: DEFAULT_INTERLEAVE,
             deinterleave: false,
+            emitters: EmitterLight::Auto,
         }
     }
 }
@@ -276,11 +324,7 @@ impl Settings {
             );
         }
         within("--shadow-res", self.vpl_shadow_res, &Self::SHADOW_RES)?;
-        within(
-            "--sky-shadow-res",
-            self.sky_shadow_res,
-            &Self::SHADOW_RES,
-        )?;
+        within("--sky-shadow-res", self.sky_shadow_res, &Self::SHADOW_RES)?;
         within("--view-points", self.view_points, &Self::VIEW_POINTS)?;
         within("--ism-points", self.ism_points, &Self::ISM_POINTS)?;
         within("--normal-offset", self.normal_offset, &Self::NORMAL_OFFSET)?;
@@ -350,6 +394,7 @@ impl Settings {
             compensate,
             interleave,
             deinterleave,
+            emitters,
         } = self;
         // Fields that keep the history (listed so that a new field must be
         // placed here or below). Kept maps give the same image as drawn
@@ -374,7 +419,8 @@ impl Settings {
         // `paths` counts through `paths()`: None and Some(4 N) are the same.
         let history = (*vpls, *accumulate, self.paths()) != (old.vpls, old.accumulate, old.paths())
             || (*visibility, *ism_points) != (old.visibility, old.ism_points)
-            || (*compensate, *interleave) != (old.compensate, old.interleave);
+            || (*compensate, *interleave) != (old.compensate, old.interleave)
+            || *emitters != old.emitters;
         Changes {
             resize,
             sampler,
@@ -445,10 +491,37 @@ mod tests {
             |s| s.compensate = false,
             |s| s.visibility = Visibility::Ism,
             |s| s.accumulate = true,
+            |s| s.emitters = EmitterLight::Vpls,
         ] {
             let ch = c(edit);
             assert!(ch.reset && !ch.gather && !ch.resize && !ch.sampler);
         }
+    }
+
+    #[test]
+    fn the_emitters_take_rays_while_accumulating_at_the_default() {
+        let s = Settings::default();
+        assert!(!s.emitter_rays());
+        assert!(
+            Settings {
+                accumulate: true,
+                ..s.clone()
+            }
+            .emitter_rays()
+        );
+        let vpls = Settings {
+            emitters: EmitterLight::Vpls,
+            accumulate: true,
+            ..s.clone()
+        };
+        assert!(!vpls.emitter_rays());
+        assert!(
+            Settings {
+                emitters: EmitterLight::Rays,
+                ..s
+            }
+            .emitter_rays()
+        );
     }
 
     #[test]

@@ -40,7 +40,7 @@ pub fn slots(pixels: u64) -> u32 {
 
 crate::gpu_struct! {
     /// Must match `Shading` in `shaders/common.wgsl`.
-    pub struct ShadingU [pub SHADING_SIZE = 48] {
+    pub struct ShadingU [pub SHADING_SIZE = 64] {
         pub width: u32,
         pub height: u32,
         pub light_count: u32,
@@ -56,6 +56,13 @@ crate::gpu_struct! {
         pub neighbours: f32,
         /// How far the punctual lights' shadow rays start off the receiver.
         pub ray_offset: f32,
+        /// Rows of the emitter table (`compensate::emitter_table`).
+        pub emitters: u32,
+        /// Shadow rays to the emitters per pixel in the direct pass (0: the
+        /// VPLs carry their light) and their random key.
+        pub emitter_rays: u32,
+        pub emitter_seed: u32,
+        pub pad: u32,
     }
 }
 const _: () = {

@@ -3,8 +3,8 @@
 //! validates with naga and checks against naga's layout of the WGSL.
 
 use super::{
-    census, chunks, compensate, direct, edges, filter, gbuffer, indirect, ism, present, shadow,
-    targets,
+    census, chunks, compensate, direct, edges, emitter_rays, filter, gbuffer, indirect, ism,
+    present, shadow, targets,
 };
 use crate::gpu::{camera, scene};
 
@@ -28,6 +28,7 @@ pub fn shaders() -> Vec<(&'static str, String)> {
         ),
         ("split", indirect::SPLIT_SOURCE.to_string()),
         ("edges", edges::SOURCE.to_string()),
+        ("emitter rays", emitter_rays::SOURCE.to_string()),
         ("census", census::SOURCE.to_string()),
         ("compensate", compensate::SOURCE.to_string()),
         (

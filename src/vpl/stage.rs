@@ -110,10 +110,24 @@ impl VplStage {
 }
 
 /// Photons: `paths` light paths from the world's lights, numbered from
-/// `first_path` (path k always draws the same random numbers).
-pub fn shoot(world: &World, bvh: &Bvh, paths: usize, seed: u64, first_path: u64) -> Pool {
+/// `first_path` (path k always draws the same random numbers). Without
+/// `on_emitters` the paths' first vertices, on the emitters, are left out
+/// (the renderer traces the emitters' light by rays, `--emitters rays`):
+/// the estimator's sum over the other candidates is unchanged, so the VPLs
+/// then carry the reflected light alone.
+pub fn shoot(
+    world: &World,
+    bvh: &Bvh,
+    (paths, on_emitters): (usize, bool),
+    seed: u64,
+    first_path: u64,
+) -> Pool {
     let emitters = Emitters::new(world);
-    photons::shoot(world, bvh, &emitters, paths, seed, first_path)
+    let mut pool = photons::shoot(world, bvh, &emitters, paths, seed, first_path);
+    if !on_emitters {
+        pool.candidates.retain(|c| c.bounce > 0);
+    }
+    pool
 }
 
 /// View points and each candidate's importance for `camera`.
