@@ -20,9 +20,9 @@
 //!    group 1; `(&[], &own)` otherwise);
 //! 2. `shaders/NAME.wgsl`: its entry point and its `@group(1)` bindings,
 //!    composed after [`super::lookup::PRELUDE`] if it reads the lookup set;
-//! 3. `src/render/mod.rs`: `pub mod NAME;`, its field in `Passes`, its
-//!    `new` in `Renderer::new`, its line in `Renderer::encode` and its
-//!    shader in `wgsl.rs`'s `shaders()` (which naga validates in `tests/shaders.rs`).
+//! 3. `src/render/mod.rs`: `pub mod NAME;` and its line in
+//!    `Renderer::encode`; `passes.rs`: its field in `Passes` and its `new`;
+//!    its shader in `wgsl.rs`'s `shaders()` (which naga validates in `tests/shaders.rs`).
 //!    A struct it mirrors in WGSL is a `gpu_struct!` in its file and a row
 //!    of `wgsl.rs`'s `LAYOUTS`.
 //!
@@ -33,9 +33,7 @@
 use super::chunks::VplChunks;
 use super::plan::FramePlan;
 use super::settings::Settings;
-use super::shadow::ShadowPass;
 use super::targets::Targets;
-use super::{compensate, direct, edges, emitter_rays, filter, gbuffer, indirect, ism};
 use crate::gpu::scene::GpuScene;
 use crate::gpu::timer::Timer;
 use crate::gpu::{Gpu, GpuError};
@@ -70,33 +68,4 @@ pub trait Pass: Sized {
     /// Records this frame's work (nothing where the settings or the plan
     /// say the pass does not run).
     fn encode(&mut self, frame: &Frame, encoder: &mut wgpu::CommandEncoder);
-}
-
-/// The passes a frame encodes, in order (`Renderer::encode`).
-pub(super) struct Passes {
-    pub gbuffer: gbuffer::GBufferPass,
-    pub shadow: ShadowPass,
-    pub ism: ism::IsmPass,
-    pub direct: direct::DirectPass,
-    pub indirect: indirect::IndirectPass,
-    pub edges: edges::EdgesPass,
-    pub emitter_rays: emitter_rays::EmitterRaysPass,
-    pub compensate: compensate::CompensatePass,
-    pub filter: filter::FilterPass,
-}
-
-impl Passes {
-    pub fn new(gpu: &Gpu, c: &PassConfig) -> Result<Self, GpuError> {
-        Ok(Self {
-            gbuffer: Pass::new(gpu, c)?,
-            shadow: Pass::new(gpu, c)?,
-            ism: Pass::new(gpu, c)?,
-            direct: Pass::new(gpu, c)?,
-            indirect: Pass::new(gpu, c)?,
-            edges: Pass::new(gpu, c)?,
-            emitter_rays: Pass::new(gpu, c)?,
-            compensate: Pass::new(gpu, c)?,
-            filter: Pass::new(gpu, c)?,
-        })
-    }
 }
