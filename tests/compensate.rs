@@ -30,6 +30,31 @@ fn render(scene: &Scene, s: Settings, frames: u32, checkpoints: &[u32]) -> Vec<F
     out
 }
 
+/// `tiny_lamp` and its reference at 96×72 (1024 spp).
+fn tiny_lamp() -> (Scene, Frame) {
+    let scene = open("tiny_lamp").unwrap();
+    let truth = reference_image(&scene, (96, 72), 1024, 77);
+    (scene, truth)
+}
+
+/// `tiny_lamp`'s energy: one real-time frame at the reference's size for
+/// each of seeds 0–11 under `settings` (size and seed set here), each
+/// frame's mean over the reference's.
+fn tiny_lamp_ratios((scene, truth): &(Scene, Frame), settings: Settings) -> Vec<f64> {
+    let size = (truth.width, truth.height);
+    (0..12)
+        .map(|seed| {
+            let s = Settings {
+                width: size.0,
+                height: size.1,
+                seed,
+                ..settings.clone()
+            };
+            render(scene, s, 1, &[1])[0].mean() / truth.mean()
+        })
+        .collect()
+}
+
 /// `tiny_lamp` (a 2 × 2 cm emitter of radiance 20 000 30 cm above the
 /// floor, by a block in a corner): one real-time frame at the defaults
 /// (clamp 100, compensation, K = 4, MH, 256 VPLs) at 96×72, mean over
@@ -43,22 +68,15 @@ fn render(scene: &Scene, s: Settings, frames: u32, checkpoints: &[u32]) -> Vec<F
 #[test]
 fn compensation_keeps_the_light_of_a_tiny_bright_lamp() {
     let _g = device();
-    let scene = open("tiny_lamp").unwrap();
-    let size = (96, 72);
-    let truth = reference_image(&scene, size, 1024, 77);
+    let lamp = tiny_lamp();
     let ratio = |compensate: bool| -> f64 {
-        let ratios: Vec<f64> = (0..12)
-            .map(|seed| {
-                let s = Settings {
-                    width: size.0,
-                    height: size.1,
-                    seed,
-                    compensate,
-                    ..Settings::default()
-                };
-                render(&scene, s, 1, &[1])[0].mean() / truth.mean()
-            })
-            .collect();
+        let ratios = tiny_lamp_ratios(
+            &lamp,
+            Settings {
+                compensate,
+                ..Settings::default()
+            },
+        );
         eprintln!("compensate {compensate}: ratios {ratios:?}");
         ratios.iter().sum::<f64>() / ratios.len() as f64
     };
@@ -90,21 +108,13 @@ fn compensation_keeps_the_light_of_a_tiny_bright_lamp() {
 fn the_emitters_light_by_rays_keeps_the_energy() {
     use bounce::render::settings::EmitterLight;
     let _g = device();
-    let scene = open("tiny_lamp").unwrap();
-    let size = (96, 72);
-    let truth = reference_image(&scene, size, 1024, 77);
-    let ratios: Vec<f64> = (0..12)
-        .map(|seed| {
-            let s = Settings {
-                width: size.0,
-                height: size.1,
-                seed,
-                emitters: EmitterLight::Rays,
-                ..Settings::default()
-            };
-            render(&scene, s, 1, &[1])[0].mean() / truth.mean()
-        })
-        .collect();
+    let ratios = tiny_lamp_ratios(
+        &tiny_lamp(),
+        Settings {
+            emitters: EmitterLight::Rays,
+            ..Settings::default()
+        },
+    );
     let mean = ratios.iter().sum::<f64>() / ratios.len() as f64;
     eprintln!("emitters by rays: energy ratio {mean:.4}, seeds {ratios:?}");
     assert!((mean - 1.0).abs() < 0.04, "energy ratio {mean:.4}");
