@@ -67,8 +67,8 @@ struct Shading {
     ray_offset: f32,
     // rows of the emitter table (bindings.wgsl)
     emitters: u32,
-    // shadow rays to the emitters per pixel in the direct pass (0: the
-    // VPLs carry their light), and their random key
+    // shadow rays to the emitters per pixel (shaders/emitter_rays.wgsl; 0:
+    // the VPLs carry their light), and their random key
     emitter_rays: u32,
     emitter_seed: u32,
     pad: u32,

@@ -43,12 +43,6 @@ struct Compensation {
 @group(1) @binding(3) var<storage, read_write> next: array<GPixel>;
 @group(1) @binding(4) var<storage, read_write> irradiance: array<vec4<f32>>;
 
-// Where a sum of finite values overflowed or met 0 · ∞: nothing.
-fn finite(v: vec3<f32>) -> vec3<f32> {
-    let ok = all(abs(v) < vec3<f32>(1e30));
-    return select(vec3<f32>(0.0), v, ok);
-}
-
 // Any unit vector orthogonal to n (Duff et al. 2017).
 fn tangent_of(n: vec3<f32>) -> vec3<f32> {
     let s = select(-1.0, 1.0, n.z >= 0.0);
@@ -80,11 +74,12 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     // through x's albedo to the next point's throughput.
     var add: vec3<f32>;
     var onward: vec3<f32>;
-    // With rays to the emitters (`sh.emitter_rays` > 0) the direct pass has
-    // the emitters' whole light at x, unclamped, and the VPLs carry none of
-    // it: nothing of it is left at x, and a later point takes it whole (one
-    // ray, `least` 0). Otherwise the bounce-0 VPLs carry it, clamped: x and
-    // every later point take what the clamp left out.
+    // x takes what the clamp leaves out of the emitters' light: the
+    // bounce-0 VPLs carry the clamped part, or with rays to the emitters
+    // (`sh.emitter_rays` > 0) shaders/emitter_rays.wgsl does. A later
+    // point's VPL sum lacks the bounce-0 VPLs with rays, so it takes the
+    // emitters' whole light (one ray, `least` 0); without rays, the part
+    // the clamp left out.
     let rays = sh.emitter_rays > 0u;
     if (step == 0u) {
         // To the VPL sum, or through x's albedo / π to its radiance.

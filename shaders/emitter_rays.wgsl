@@ -1,6 +1,6 @@
 // The emitters' direct light by rays (`--emitters rays`): each pixel's
 // estimate from `sh.emitter_rays` shadow rays to points on the emitters,
-// chosen by power (shaders/emitters.wgsl), with the geometry term clamped as
+// chosen by power and by their light at the pixel (shaders/emitters.wgsl), with the geometry term clamped as
 // the VPLs' is (the compensation's first step puts back what the clamp
 // leaves out, as for the bounce-0 VPLs it replaces). Added to the VPL sum
 // before the interleaving filter, which averages it over the tile.
@@ -26,8 +26,5 @@ fn main(@builtin(global_invocation_id) id: vec3<u32>) {
     for (var k = 0u; k < rays; k++) {
         sum += emitted(px.position.xyz, px.normal.xyz, 0.0, cap, true, &state);
     }
-    // Where a sum overflowed or met 0 · ∞: nothing.
-    if (all(abs(sum) < vec3<f32>(1e30))) {
-        irradiance[i] = vec4<f32>(irradiance[i].rgb + sum / f32(rays), 1.0);
-    }
+    irradiance[i] = vec4<f32>(irradiance[i].rgb + finite(sum) / f32(rays), 1.0);
 }

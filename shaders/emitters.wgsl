@@ -1,13 +1,19 @@
-// Points on the emitters by power, for the passes that bind the lookup set
-// and include shaders/bvh.wgsl and shaders/material.wgsl: the direct pass
-// (`--emitters rays`: the emitters' whole light) and the compensation's
-// steps (what the clamp leaves out of the bounce-0 VPLs, or the whole
-// light at its later points).
+// Points on the emitters, for the passes that bind the lookup set and
+// include shaders/bvh.wgsl and shaders/material.wgsl: the emitter-rays pass
+// (`--emitters rays`: the clamped part of the emitters' light) and the
+// compensation's steps (what the clamp leaves out, or the whole light at
+// its later points).
 
 fn pcg(v: u32) -> u32 {
     let s = v * 747796405u + 2891336453u;
     let w = ((s >> ((s >> 28u) + 4u)) ^ s) * 277803737u;
     return (w >> 22u) ^ w;
+}
+
+// Where a sum of finite values overflowed or met 0 · ∞: nothing.
+fn finite(v: vec3<f32>) -> vec3<f32> {
+    let ok = all(abs(v) < vec3<f32>(1e30));
+    return select(vec3<f32>(0.0), v, ok);
 }
 
 // A uniform in [0, 1) from the state, which it advances.

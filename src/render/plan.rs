@@ -62,7 +62,7 @@ pub struct FramePlan {
     /// (`gbuffer.rs`): accumulating only, and only where the scene has an
     /// emitter (`Renderer::render` clears it otherwise).
     pub fine_emission: bool,
-    /// `--emitters rays`: the random key of the direct pass's points on
+    /// `--emitters rays`: the random key of the emitter-rays pass's points on
     /// the emitters (the same every frame of a coherent sequence, so that
     /// each pixel keeps its points; new every accumulated frame), and the
     /// rays per pixel.

@@ -58,7 +58,7 @@ crate::gpu_struct! {
         pub ray_offset: f32,
         /// Rows of the emitter table (`compensate::emitter_table`).
         pub emitters: u32,
-        /// Shadow rays to the emitters per pixel in the direct pass (0: the
+        /// Shadow rays to the emitters per pixel (`emitter_rays.rs`; 0: the
         /// VPLs carry their light) and their random key.
         pub emitter_rays: u32,
         pub emitter_seed: u32,
