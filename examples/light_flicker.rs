@@ -62,7 +62,7 @@ fn main() -> anyhow::Result<()> {
     for seed in 0..seeds {
         let mut stages: Vec<_> = kinds
             .into_iter()
-            .map(|k| vpl::stage::VplStage::new(k, seed, rate))
+            .map(|k| vpl::stage::VplStage::new(k, seed, (rate, vpl::mh::DEFAULT_HISTORY)))
             .collect();
         // Per kind: last frame's (id, weight, contribution per point) per slot.
         let mut last: Vec<Vec<Option<Slot>>> = vec![vec![None; n]; 3];
@@ -91,7 +91,12 @@ fn main() -> anyhow::Result<()> {
                 for c in &sel.chosen {
                     let cand = &pool.candidates[c.candidate];
                     let v: Vec<f64> = g[c.candidate].iter().map(|g| g * c.weight).collect();
-                    slots[c.slot] = Some(((cand.path, cand.bounce), c.weight, v));
+                    // A slot's first entry is its state; an MH chain's later
+                    // ones (past frames' states) add to its contribution.
+                    match &mut slots[c.slot] {
+                        Some(s) => s.2.iter_mut().zip(&v).for_each(|(a, b)| *a += b),
+                        None => slots[c.slot] = Some(((cand.path, cand.bounce), c.weight, v)),
+                    }
                 }
                 let est: Vec<f64> = (0..px.len())
                     .map(|j| slots.iter().flatten().map(|s| s.2[j]).sum())

@@ -30,7 +30,13 @@ fn main() -> anyhow::Result<()> {
     for seed in 0..seeds {
         let mut samplers: Vec<_> = kinds
             .into_iter()
-            .map(|kind| vpl::make_sampler(kind, seed, vpl::mh::DEFAULT_RATE))
+            .map(|kind| {
+                vpl::make_sampler(
+                    kind,
+                    seed,
+                    (vpl::mh::DEFAULT_RATE, vpl::mh::DEFAULT_HISTORY),
+                )
+            })
             .collect();
         {
             let mut prev_p: Option<Vec<f64>> = None;

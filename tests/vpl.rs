@@ -149,7 +149,7 @@ fn cdf_selection_is_unbiased() {
     let g = |c: &vpl::Candidate| t.g(c);
     assert!(full > 0.0);
     for kind in [SamplerKind::Cdf, SamplerKind::Stratified] {
-        let mut s = vpl::make_sampler(kind, 9, 0.1);
+        let mut s = vpl::make_sampler(kind, 9, (0.1, 1));
         let frames = 4000;
         let mut mean = 0.0;
         for f in 0..frames {
@@ -189,7 +189,7 @@ fn empty_and_small_pools() {
     let (w, bvh) = world_and_bvh(&scene, 0.0);
     let p = photons::shoot(&w, &bvh, &Emitters::new(&w), 100, 1, 0);
     assert!(p.candidates.is_empty());
-    let mut s = vpl::make_sampler(SamplerKind::Cdf, 1, 0.1);
+    let mut s = vpl::make_sampler(SamplerKind::Cdf, 1, (0.1, 1));
     assert!(s.select(&p, &[], 16, 0, &|_| true).0.is_empty());
     // N larger than the pool: N VPLs (with repeats), weights still unbiased.
     more_than_the_pool(s.as_mut(), (2, 7), 50, 0);
@@ -213,7 +213,7 @@ fn mh_chains_stay_move_and_are_unbiased() {
     let mut prev: Vec<usize> = Vec::new();
     for f in 0..frames {
         let (chosen, st) = vpl::VplSampler::select(&mut s, p, imp, n, f, &|_| true);
-        assert_eq!(chosen.len(), n);
+        assert_eq!(vpl::slots(&chosen), n);
         assert!(
             chosen
                 .iter()
@@ -224,7 +224,14 @@ fn mh_chains_stay_move_and_are_unbiased() {
             .map(|c| c.weight * g(&p.candidates[c.candidate]))
             .sum::<f64>();
         acc += st.acceptance;
-        let ids: Vec<usize> = chosen.iter().map(|c| c.candidate).collect();
+        // Each slot's own state (its first entry; the second is last
+        // frame's state).
+        let ids: Vec<usize> = chosen
+            .iter()
+            .enumerate()
+            .filter(|&(k, _)| vpl::first_of_slot(&chosen, k))
+            .map(|(_, c)| c.candidate)
+            .collect();
         kept += ids.iter().zip(&prev).filter(|(a, b)| a == b).count();
         prev = ids;
         if f == 0 {
@@ -258,7 +265,11 @@ fn mh_chains_stay_move_and_are_unbiased() {
 
 #[test]
 fn mh_hard_cases() {
-    let mut s = vpl::make_sampler(SamplerKind::Mh, 3, vpl::mh::DEFAULT_RATE);
+    let mut s = vpl::make_sampler(
+        SamplerKind::Mh,
+        3,
+        (vpl::mh::DEFAULT_RATE, vpl::mh::DEFAULT_HISTORY),
+    );
     // Empty pool (no light): nothing, and no panic; the chains wait.
     let empty = Pool {
         candidates: Vec::new(),
@@ -341,11 +352,19 @@ fn vpls_stay_on_their_side_of_a_thin_wall_at_any_offset() {
 /// on a line, whose importance bump moves by 20 candidates (more than its
 /// width) a frame. Over 400 seeds, the weighted estimate of the bump's
 /// leading half (where p rose, so where lagging chains are missing) at every
-/// frame matches the exact sum within 2 %. Mutation checks: chains that
+/// frame matches the exact sum within 2 %, and so does the trailing half
+/// (where p fell, so where last frame's states, which each frame also
+/// gathers, lie). Mutation checks: chains that
 /// leave their state for a fresh draw from p_t instead of the residual
 /// (p_t − p_{t−1})⁺ give 0.855 of it at frame 1; the earlier sampler
 /// (faster proposals where p changed, r = rate + 2·|ln(p_t/p_{t−1})|, and
-/// no coupling) gives 0.187: its chains lag behind the target.
+/// no coupling) gives 0.187: its chains lag behind the target. Past
+/// frames' states (`MhSampler::with_history`, default 4) weighted like this
+/// frame's draws, 1/(N·p_t), instead of by the balance heuristic over the
+/// frames' sets, 1/(N·Σ_j p_{t−j}), give 1.50× the trailing half at frame 1
+/// (and 1.053× the pool's sum in `mh_chains_stay_move_and_are_unbiased`); a
+/// state that several sets hold weighted once, not once per set, gives
+/// 0.92× here and 0.26× there.
 #[test]
 fn mh_chains_follow_a_moving_target_exactly() {
     let m = 200;
@@ -364,30 +383,32 @@ fn mh_chains_follow_a_moving_target_exactly() {
     let centre = |t: u64| 40.0 + 20.0 * t as f64;
     let bump = |t: u64, k: usize| (-((k as f64 - centre(t)) / 8.0).powi(2)).exp();
     let (n, seeds, frames) = (32, 400, 6u64);
-    let mut est = vec![0.0f64; frames as usize];
+    // Per frame, the estimates of the leading and the trailing half.
+    let mut est = vec![[0.0f64; 2]; frames as usize];
+    let half = |t: u64, k: usize| usize::from(k as f64 <= centre(t));
     for seed in 0..seeds {
         let mut s = vpl::mh::MhSampler::new(seed, vpl::mh::DEFAULT_RATE);
         for t in 0..frames {
             let imp: Vec<f64> = (0..m).map(|k| bump(t, k)).collect();
             let (chosen, _) = vpl::VplSampler::select(&mut s, &pool, &imp, n, t, &|_| true);
-            assert_eq!(chosen.len(), n);
-            est[t as usize] += chosen
-                .iter()
-                .filter(|c| c.candidate as f64 > centre(t))
-                .map(|c| c.weight * imp[c.candidate])
-                .sum::<f64>();
+            assert_eq!(vpl::slots(&chosen), n);
+            for c in &chosen {
+                est[t as usize][half(t, c.candidate)] += c.weight * imp[c.candidate];
+            }
         }
     }
     for t in 0..frames {
-        let exact: f64 = (0..m)
-            .filter(|&k| k as f64 > centre(t))
-            .map(|k| bump(t, k))
-            .sum::<f64>()
-            / m as f64;
-        let e = est[t as usize] / seeds as f64;
-        assert!(
-            (e - exact).abs() < 0.02 * exact,
-            "frame {t}: the chains' estimate of the leading half {e:.5} vs exact {exact:.5}"
-        );
+        for (h, name) in [(0, "leading"), (1, "trailing")] {
+            let exact: f64 = (0..m)
+                .filter(|&k| half(t, k) == h)
+                .map(|k| bump(t, k))
+                .sum::<f64>()
+                / m as f64;
+            let e = est[t as usize][h] / seeds as f64;
+            assert!(
+                (e - exact).abs() < 0.02 * exact,
+                "frame {t}: the chains' estimate of the {name} half {e:.5} vs exact {exact:.5}"
+            );
+        }
     }
 }

@@ -257,6 +257,11 @@ fn renderer(ui: &mut egui::Ui, s: &mut Settings) {
             .smallest_positive(1e-3)
             .text("MH proposal rate"),
     );
+    ui.add_enabled(
+        mh,
+        egui::Slider::new(&mut s.mh_history, 1..=crate::vpl::mh::MAX_HISTORY)
+            .text("MH frames gathered"),
+    );
     ui.add(
         egui::Slider::new(&mut s.vpl_shadow_res, Settings::SHADOW_RES)
             .logarithmic(true)

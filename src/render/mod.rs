@@ -165,7 +165,7 @@ impl Renderer {
         passes.compensate.upload_emitters(&gpu, world);
         let bvh = world.bvh();
         Ok(Self {
-            vpl: VplStage::new(settings.sampler, settings.seed, settings.mh_rate),
+            vpl: VplStage::new(settings.sampler, settings.seed, settings.mh()),
             gpu_bvh: GpuBvh::new(&gpu, &bvh),
             bvh,
             diag: world.diagonal(),
@@ -225,7 +225,7 @@ impl Renderer {
             self.targets = Targets::new(&self.gpu, s.width, s.height, lights)?;
         }
         if changes.sampler {
-            self.vpl.set_sampler(s.sampler, s.seed, s.mh_rate);
+            self.vpl.set_sampler(s.sampler, s.seed, s.mh());
         }
         if changes.gather {
             if indirect::uses_ray_queries(&self.gpu, s, &self.scene) {
@@ -334,7 +334,7 @@ impl Renderer {
         }
         laps.lap("geometry");
         let (sel, importance) = self.select(world, camera, &mut laps);
-        let mut plan = FramePlan::new(&self.settings, self.frames, sel.chosen.len());
+        let mut plan = FramePlan::new(&self.settings, self.frames, sel.slots());
         let eyes = self.upload(world, camera, &sel, &importance, &mut plan)?;
         laps.lap("upload");
         self.timer.begin_frame();

@@ -167,7 +167,8 @@ pub fn subset(slot: usize, k: u32, rotation: u32) -> u32 {
 /// gathers one subset, so a subset of n_s of the N VPLs is weighted N/n_s
 /// (K² when K² divides N): each subset alone is an unbiased estimate of the
 /// full sum, and with equal subsets the mean over a tile, one pixel of
-/// each, is the full sum exactly.
+/// each, is the full sum exactly. N and n_s count slots: an MH chain that
+/// also gathers last frame's state gives two VPLs to its slot's subset.
 pub fn gpu_vpls(
     sel: &Selection,
     frames: &[VplFrame],
@@ -179,11 +180,15 @@ pub fn gpu_vpls(
         .iter()
         .map(|c| subset(c.slot, k, rotation))
         .collect();
+    // Sizes in slots, not VPLs: an MH chain's two entries (its state and
+    // last frame's, weighted as one sample set) are one slot's share.
     let mut sizes = vec![0usize; (k * k) as usize];
-    for &s in &subsets {
-        sizes[s as usize] += 1;
+    for (j, &s) in subsets.iter().enumerate() {
+        if crate::vpl::first_of_slot(&sel.chosen, j) {
+            sizes[s as usize] += 1;
+        }
     }
-    let n = sel.chosen.len() as f32;
+    let n = sel.slots() as f32;
     let vpls = sel
         .chosen
         .iter()

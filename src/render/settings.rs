@@ -31,6 +31,9 @@ pub struct Settings {
     pub sampler: SamplerKind,
     /// MH only: probability that a chain proposes a move each frame.
     pub mh_rate: f64,
+    /// MH only: the frames whose chain states each frame gathers (this
+    /// one's and the last `mh_history − 1`, balance-heuristic weights).
+    pub mh_history: usize,
     pub seed: u64,
     /// Keller's accumulation: new photons, new VPLs and a sub-pixel jitter
     /// every frame, averaged. For still views.
@@ -101,6 +104,12 @@ impl EmitterLight {
 }
 
 impl Settings {
+    /// The MH chains' proposal rate and history, as `vpl::make_sampler`
+    /// takes them.
+    pub fn mh(&self) -> (f64, usize) {
+        (self.mh_rate, self.mh_history)
+    }
+
     /// Whether the emitters' direct light is traced by rays this frame
     /// (rather than carried by the bounce-0 VPLs).
     pub fn emitter_rays(&self) -> bool {
@@ -138,6 +147,7 @@ impl Default for Settings {
             view_points: 256,
             sampler: SamplerKind::Mh,
             mh_rate: vpl::mh::DEFAULT_RATE,
+            mh_history: vpl::mh::DEFAULT_HISTORY,
             seed: 0,
             accumulate: false,
             shadows: true,
@@ -336,6 +346,7 @@ impl Settings {
             );
         }
         within("--mh-rate", self.mh_rate, &(0.0..=1.0))?;
+        within("--mh-history", self.mh_history, &(1..=vpl::mh::MAX_HISTORY))?;
         if !Self::INTERLEAVE.contains(&self.interleave) {
             return err(
                 "--interleave",
@@ -383,6 +394,7 @@ impl Settings {
             view_points,
             sampler,
             mh_rate,
+            mh_history,
             seed,
             accumulate,
             shadows,
@@ -408,7 +420,8 @@ impl Settings {
             view_points,
         );
         let resize = (*width, *height) != (old.width, old.height);
-        let sampler = (*sampler, *seed, *mh_rate) != (old.sampler, old.seed, old.mh_rate);
+        let sampler = (*sampler, *seed, *mh_rate, *mh_history)
+            != (old.sampler, old.seed, old.mh_rate, old.mh_history);
         let gather = (*shadows, *exact_edges, *deinterleave, *ray_queries)
             != (
                 old.shadows,
@@ -479,6 +492,8 @@ mod tests {
         assert!(size.resize && size.reset && !size.gather);
         let seed = c(|s| s.seed = 3);
         assert!(seed.sampler && seed.reset && !seed.resize);
+        let history = c(|s| s.mh_history = 1);
+        assert!(history.sampler && history.reset && !history.resize);
         let edges = c(|s| s.exact_edges = false);
         assert!(edges.gather && edges.reset);
         let rq = c(|s| s.ray_queries = RayQueries::Off);
@@ -527,7 +542,7 @@ mod tests {
     #[test]
     fn defaults_are_valid_and_every_range_is_checked() {
         assert_eq!(Settings::default().validate(), Ok(()));
-        let bad: [fn(&mut Settings); 14] = [
+        let bad: [fn(&mut Settings); 16] = [
             |s| s.vpls = 0,
             |s| s.vpls = 1 << 20,
             |s| s.paths = Some(0),
@@ -539,6 +554,8 @@ mod tests {
             |s| s.clamp = f32::INFINITY,
             |s| s.clamp = -1.0,
             |s| s.mh_rate = f64::NAN,
+            |s| s.mh_history = 0,
+            |s| s.mh_history = 17,
             |s| s.width = 0,
             |s| s.interleave = 5,
             |s| s.interleave = 0,

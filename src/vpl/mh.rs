@@ -47,6 +47,21 @@
 //!   draw chain i from stratum i of p's CDF (the `stratified` sample), and
 //!   the coupling and the p-invariant MH steps keep the sum exact, so a
 //!   low-rate chain set stays close to a stratified sample.
+//! - **Past frames' states** (`history`, default 4). Each frame's estimate
+//!   also gathers the chains' states of the last `history − 1` frames,
+//!   re-traced in the current scene, as further sample sets: the set of
+//!   frame t−j holds N draws whose marginals summed to N·p_{t−j}. With the
+//!   balance heuristic over the sets (multi-sample MIS), a state s gets
+//!   weight m_s / (M·N·Σ_j p_{t−j}(s)), m_s the number of sets that hold it
+//!   in its chain, and the estimate is unbiased for this frame's sum
+//!   wherever p_t > 0 covers it (the defensive share makes sure). A chain
+//!   that moves thus fades its old VPL out over `history` frames instead of
+//!   dropping it, and a kept state's weight follows the mean of p over the
+//!   frames rather than p_t alone. It costs the VPLs the past states add:
+//!   the share of chains that moved in the last `history − 1` frames. On
+//!   the scene family (16 scenes, moving light) TE MH/CDF's median went
+//!   0.194 → 0.167 at 4 (0.153 at 8, with 1.5 × N VPLs under a fast light),
+//!   the moving camera's 0.460 → 0.425 (docs/sampling-and-flicker.md).
 //! - **Replacing states outright** (an invisible state, say) would not be
 //!   an MH move: it biases the chains towards visible candidates while
 //!   their weights still assume p.
@@ -71,6 +86,25 @@ use crate::sampling::{self, Distribution, uniform};
 /// Default probability that a chain proposes a move in a frame.
 pub const DEFAULT_RATE: f64 = 0.02;
 
+/// Default number of frames whose chain states each frame's estimate
+/// gathers (this one's and the last `history − 1`), with balance-heuristic
+/// weights over their sample sets (see the module docs, "Past frames'
+/// states"); 1 = this frame's alone.
+pub const DEFAULT_HISTORY: usize = 4;
+
+/// Most frames `--mh-history` may gather.
+pub const MAX_HISTORY: usize = 16;
+
+/// One past frame: the chains' states and the target p by identity (sorted).
+type Past = (Vec<Option<(u32, u32)>>, Vec<((u32, u32), f64)>);
+
+/// p of `id` in a past frame's sorted table; 0 where it was no candidate.
+fn p_of(table: &[((u32, u32), f64)], id: (u32, u32)) -> f64 {
+    table
+        .binary_search_by(|e| e.0.cmp(&id))
+        .map_or(0.0, |k| table[k].1)
+}
+
 pub struct MhSampler {
     seed: u64,
     rate: f64,
@@ -78,6 +112,10 @@ pub struct MhSampler {
     chains: Vec<Option<(u32, u32)>>,
     /// Last frame's target p by candidate identity (sorted).
     prev: Vec<((u32, u32), f64)>,
+    /// Frames whose states each estimate gathers (1 to [`MAX_HISTORY`]).
+    history: usize,
+    /// The last `history − 1` frames, newest first.
+    past: std::collections::VecDeque<Past>,
 }
 
 /// Per-frame event counts of the chains.
@@ -113,7 +151,16 @@ impl MhSampler {
             rate: rate.clamp(0.0, 1.0),
             chains: Vec::new(),
             prev: Vec::new(),
+            history: DEFAULT_HISTORY,
+            past: Default::default(),
         }
+    }
+
+    /// Gathers the states of the last `history` frames (this one's
+    /// included; clamped to 1..=[`MAX_HISTORY`]).
+    pub fn with_history(mut self, history: usize) -> Self {
+        self.history = history.clamp(1, MAX_HISTORY);
+        self
     }
 
     /// The chains' states.
@@ -164,8 +211,11 @@ impl VplSampler for MhSampler {
             // Nothing to light with: keep the chains for when light returns.
             return (out, SamplerStats::default());
         };
+        // Past frames' states: the other sample sets of the estimator below
+        // (none after a reset or a change of N).
         if self.chains.len() != n {
             self.chains = vec![None; n];
+            self.past.clear();
         }
         // Last frame's p of each current candidate (0 for a new identity).
         let prev = &self.prev;
@@ -259,26 +309,53 @@ impl VplSampler for MhSampler {
                     }
                 }
             };
-            let Some(x) = x else { continue };
-            let c = &pool.candidates[x];
-            *chain = Some((c.path, c.bounce));
-            out.push(Chosen {
-                candidate: x,
-                weight: 1.0 / (n as f64 * pool.paths as f64 * target.pmf(x)),
-                slot: i,
+            if let Some(x) = x {
+                let c = &pool.candidates[x];
+                *chain = Some((c.path, c.bounce));
+            }
+            // This chain's states in this frame and the past ones, re-traced
+            // now (a state whose path no longer reaches its bounce carries
+            // no light this frame), with how many of the sets hold each.
+            let mut states: Vec<(usize, f64)> = Vec::with_capacity(self.history);
+            let past = self.past.iter().filter_map(|(chains, table)| {
+                let id = chains.get(i).copied().flatten()?;
+                (p_of(table, id) > 0.0).then_some(id)
             });
+            for s in x.into_iter().chain(past.filter_map(|id| find(pool, id))) {
+                match states.iter_mut().find(|e| e.0 == s) {
+                    Some(e) => e.1 += 1.0,
+                    None => states.push((s, 1.0)),
+                }
+            }
+            for (s, times) in states {
+                let id = (pool.candidates[s].path, pool.candidates[s].bounce);
+                // The balance heuristic over the frames' sets: each set
+                // holds N draws whose marginals sum to N·p of its frame.
+                let sum_p = target.pmf(s) + self.past.iter().map(|(_, t)| p_of(t, id)).sum::<f64>();
+                out.push(Chosen {
+                    candidate: s,
+                    weight: times / (n as f64 * pool.paths as f64 * sum_p),
+                    slot: i,
+                });
+            }
         }
         self.prev = pool
             .candidates
             .iter()
-            .zip(&p)
-            .map(|(c, &v)| ((c.path, c.bounce), v))
+            .enumerate()
+            .map(|(k, c)| ((c.path, c.bounce), target.pmf(k)))
             .collect();
+        if self.history > 1 {
+            self.past
+                .push_front((self.chains.clone(), self.prev.clone()));
+        }
+        self.past.truncate(self.history - 1);
         (out, st.stats(n))
     }
 
     fn reset(&mut self) {
         self.chains.clear();
         self.prev.clear();
+        self.past.clear();
     }
 }

@@ -55,6 +55,20 @@ pub struct Chosen {
     pub slot: usize,
 }
 
+/// Whether `chosen[k]` is its slot's first entry: the slot's own VPL (an
+/// MH chain's second entry is its state of last frame; a slot's entries
+/// are adjacent).
+pub fn first_of_slot(chosen: &[Chosen], k: usize) -> bool {
+    k == 0 || chosen[k - 1].slot != chosen[k].slot
+}
+
+/// The number of slots (chains or draws) in `chosen`: N.
+pub fn slots(chosen: &[Chosen]) -> usize {
+    (0..chosen.len())
+        .filter(|&k| first_of_slot(chosen, k))
+        .count()
+}
+
 /// Per-frame sampler statistics.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SamplerStats {
@@ -145,11 +159,15 @@ pub trait VplSampler: Send {
     fn reset(&mut self);
 }
 
-/// A sampler; `mh_rate` is the MH chains' proposal rate per frame.
-pub fn make_sampler(kind: SamplerKind, seed: u64, mh_rate: f64) -> Box<dyn VplSampler> {
-    let rate = mh_rate;
+/// A sampler; `(rate, history)`: the MH chains' proposal rate per frame and
+/// the frames whose states each estimate gathers.
+pub fn make_sampler(
+    kind: SamplerKind,
+    seed: u64,
+    (rate, history): (f64, usize),
+) -> Box<dyn VplSampler> {
     match kind {
-        SamplerKind::Mh => Box::new(mh::MhSampler::new(seed, rate)),
+        SamplerKind::Mh => Box::new(mh::MhSampler::new(seed, rate).with_history(history)),
         SamplerKind::Cdf => Box::new(cdf::CdfSampler::new(seed, false)),
         SamplerKind::Stratified => Box::new(cdf::CdfSampler::new(seed, true)),
     }

@@ -23,34 +23,43 @@ pub struct Selection {
     pub kept: f64,
 }
 
+impl Selection {
+    /// The number of slots (chains or draws) the VPLs come from: N, where
+    /// an MH chain may give two VPLs (its state and last frame's).
+    pub fn slots(&self) -> usize {
+        super::slots(&self.chosen)
+    }
+}
+
 /// The sampler and what it remembers between frames.
 pub struct VplStage {
     sampler: Box<dyn VplSampler>,
     kind: SamplerKind,
     seed: u64,
-    mh_rate: f64,
+    mh: (f64, usize),
     /// (path, bounce) of last frame's VPLs, for `kept`.
     prev_ids: Vec<(u32, u32)>,
 }
 
 impl VplStage {
-    pub fn new(kind: SamplerKind, seed: u64, mh_rate: f64) -> Self {
+    /// `mh`: the MH chains' proposal rate and history (`make_sampler`).
+    pub fn new(kind: SamplerKind, seed: u64, mh: (f64, usize)) -> Self {
         Self {
-            sampler: make_sampler(kind, seed, mh_rate),
+            sampler: make_sampler(kind, seed, mh),
             kind,
             seed,
-            mh_rate,
+            mh,
             prev_ids: Vec::new(),
         }
     }
 
     /// Switches the sampler (a new one starts without history); a no-op if
     /// nothing changed. Returns true if it changed.
-    pub fn set_sampler(&mut self, kind: SamplerKind, seed: u64, mh_rate: f64) -> bool {
-        if (kind, seed, mh_rate) == (self.kind, self.seed, self.mh_rate) {
+    pub fn set_sampler(&mut self, kind: SamplerKind, seed: u64, mh: (f64, usize)) -> bool {
+        if (kind, seed, mh) == (self.kind, self.seed, self.mh) {
             return false;
         }
-        *self = Self::new(kind, seed, mh_rate);
+        *self = Self::new(kind, seed, mh);
         true
     }
 
@@ -82,9 +91,13 @@ impl VplStage {
             importance::lights_any(world, bvh, &pool.candidates[i], points, VISIBILITY_TESTS)
         };
         let (chosen, stats) = self.sampler.select(&pool, importance, n, frame, &visible);
+        // Each slot's own VPL: the first of its entries (an MH chain also
+        // gathers last frame's state, after its own).
         let ids: Vec<(u32, u32)> = chosen
             .iter()
-            .map(|c| {
+            .enumerate()
+            .filter(|&(k, _)| super::first_of_slot(&chosen, k))
+            .map(|(_, c)| {
                 let cand = &pool.candidates[c.candidate];
                 (cand.path, cand.bounce)
             })
