@@ -19,8 +19,10 @@
 //!
 //! `cargo run --release --example light_flicker -- [SEEDS] [FRAMES] [VPLS] [CASE]`
 //! (`MH_RATE` sets the MH rate)
-//! with CASE `room` (`cornell_room` at 12 fps, the default) or `box` (the
-//! flicker test's moving light at 30 fps).
+//! with CASE `room` (`cornell_room` at 12 fps, the default), `box` (the
+//! flicker test's moving light at 30 fps) or a family scene such as
+//! `family:15:light` (12 fps). `MH_HISTORY` sets `--mh-history`; with more
+//! than 1 a slot's past states count as its own in every part.
 mod common;
 
 use bounce::scene::emitters::Emitters;
@@ -47,22 +49,31 @@ fn main() -> anyhow::Result<()> {
             ),
             30.0,
         ),
-        other => anyhow::bail!("unknown case '{other}' (room or box)"),
+        other if other.starts_with("family:") => (String::new(), 12.0),
+        other => anyhow::bail!("unknown case '{other}' (room, box or family:N:light)"),
     };
-    let scene = common::scene(&text, case)?;
+    let scene = if text.is_empty() {
+        bounce::scene::open(case)?
+    } else {
+        common::scene(&text, case)?
+    };
     let (w, h) = (128u32, 96u32);
     let kinds = [SamplerKind::Cdf, SamplerKind::Stratified, SamplerKind::Mh];
     let rate = std::env::var("MH_RATE")
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(vpl::mh::DEFAULT_RATE);
+    let history = std::env::var("MH_HISTORY")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(vpl::mh::DEFAULT_HISTORY);
     // [kind] → [replaced, moved, weight, te, relmse]; MH events [moved, followed, invalid].
     let mut sums = [[0.0f64; 5]; 3];
     let mut events = [0.0f64; 3];
     for seed in 0..seeds {
         let mut stages: Vec<_> = kinds
             .into_iter()
-            .map(|k| vpl::stage::VplStage::new(k, seed, (rate, vpl::mh::DEFAULT_HISTORY)))
+            .map(|k| vpl::stage::VplStage::new(k, seed, (rate, history)))
             .collect();
         // Per kind: last frame's (id, weight, contribution per point) per slot.
         let mut last: Vec<Vec<Option<Slot>>> = vec![vec![None; n]; 3];
