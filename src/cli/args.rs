@@ -295,7 +295,7 @@ pub struct ShadingArgs {
     /// How shadow rays are traced: auto (hardware ray queries on a GPU that has them, the software BVH on a CPU adapter such as lavapipe, where its ray queries measured about 3.5× slower), on (ray queries wherever the adapter has them: Mesa 25's lavapipe does), off (the software BVH). Alpha-tested scenes always take the BVH. The `note:` line says which is used.
     #[arg(long, value_enum, default_value_t = Settings::default().ray_queries)]
     pub ray_queries: crate::render::settings::RayQueries,
-    /// The direct light of emissive surfaces: rays (each pixel traces 4 exact shadow rays a frame to points on the emitters, chosen by power and by their light at the pixel; the VPLs carry only reflected light), vpls (the VPLs on the emitters, clamped and compensated like the rest), or auto (rays with --accumulate, where one frame's error measured 39 % lower on the Cornell box; vpls in a frame sequence, whose MH chains keep them steady).
+    /// The direct light of emissive surfaces: rays (each pixel traces 4 exact shadow rays a frame to points on the emitters, 1 while accumulating, chosen by power and by their light at the pixel; the VPLs carry only reflected light), vpls (the VPLs on the emitters, clamped and compensated like the rest), or auto (rays with --accumulate, where one frame's error measured 39 % lower on the Cornell box; vpls in a frame sequence, whose MH chains keep them steady).
     #[arg(long, value_enum, default_value_t = Settings::default().emitters)]
     pub emitters: crate::render::settings::EmitterLight,
     /// Points each VPL's imperfect shadow map splats (64 to 1048576).

@@ -3,7 +3,9 @@
 //! the passes only carry it out, so that what a frame does can be read (and
 //! tested) in one place, on the CPU.
 
-use super::settings::{EMITTER_SAMPLES, Settings, effective_interleave};
+use super::settings::{
+    EMITTER_SAMPLES, EMITTER_SAMPLES_ACCUMULATING, Settings, effective_interleave,
+};
 use crate::sampling::{self, uniform2};
 use glam::Vec2;
 
@@ -148,7 +150,12 @@ impl FramePlan {
                 let key = if acc { frame } else { 0 };
                 let seed =
                     sampling::mix64(s.seed ^ sampling::salt::EMITTERS ^ sampling::mix64(key));
-                (seed as u32, EMITTER_SAMPLES)
+                let rays = if acc {
+                    EMITTER_SAMPLES_ACCUMULATING
+                } else {
+                    EMITTER_SAMPLES
+                };
+                (seed as u32, rays)
             }),
         }
     }

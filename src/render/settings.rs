@@ -83,7 +83,7 @@ pub enum EmitterLight {
     #[default]
     Auto,
     /// Next-event estimation: each pixel traces [`EMITTER_SAMPLES`] shadow
-    /// rays to points on the emitters (chosen by power and by their
+    /// rays a frame ([`EMITTER_SAMPLES_ACCUMULATING`] while accumulating) to points on the emitters (chosen by power and by their
     /// unoccluded light at the pixel; fixed per pixel in a coherent
     /// sequence, new every accumulated frame), added to the VPL sum with
     /// its clamp; the VPLs carry only the reflected light.
@@ -121,8 +121,16 @@ impl Settings {
     }
 }
 
-/// Shadow rays to the emitters per pixel and frame with `--emitters rays`.
+/// Shadow rays to the emitters per pixel and frame with `--emitters rays`
+/// in a coherent sequence (each frame's estimate is what is seen).
 pub const EMITTER_SAMPLES: u32 = 4;
+
+/// The same while a still view accumulates: every frame's rays are new, and
+/// one per pixel converges faster per second than four, whose cost buys
+/// little against the VPLs' noise (Cornell box 128×96: relMSE after 1 and
+/// 8 frames 0.0172 and 0.0036 against 0.0166 and 0.0035, at 14.9 against
+/// 17.3 ms a frame; docs/renderer.md, Rays to the emitters).
+pub const EMITTER_SAMPLES_ACCUMULATING: u32 = 1;
 
 /// A setting out of its range. The message names the command-line flag.
 #[derive(Debug, thiserror::Error, PartialEq)]
