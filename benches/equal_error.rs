@@ -1,5 +1,5 @@
 //! Speed at equal error: `cargo bench --bench equal_error [-- --quick]
-//! [--only SCENE@WxH] [--out DIR] [--force] [--no-mitsuba]`.
+//! [--only SCENE@WxH] [--repeat R] [--out DIR] [--force] [--no-mitsuba]`.
 //!
 //! For each case (the still Cornell box at 128×96 and 256×192, light in
 //! view; the indirect-only `corridor` at 128×96), relMSE against a
@@ -14,6 +14,12 @@
 //!   `examples/mitsuba/speed.py` where `python3` can import it (`pip
 //!   install mitsuba`, and Debian's `libllvm19`), each image timed by its
 //!   render call after a warm-up render.
+//!
+//! `--repeat R` (1 to 10, default 1) runs every estimator R times,
+//! interleaved (bounce, its path tracer, Mitsuba, bounce, …), and keeps each
+//! point's fastest time: this machine's speed drifts by up to 2× over
+//! minutes, and a drift between two estimators' runs would otherwise be
+//! read as a speed-up. The report gives each estimator's spread.
 //!
 //! Then the seconds each needs to reach relMSE 0.04, 0.02 and 0.01
 //! (interpolated in log-log between the points around it) and bounce's
@@ -142,6 +148,14 @@ fn main() -> anyhow::Result<()> {
     }
     std::fs::create_dir_all(&dir)?;
     let only = arg("--only");
+    let repeat: u32 = match arg("--repeat") {
+        Some(r) => r
+            .parse()
+            .ok()
+            .filter(|&r| (1..=10).contains(&r))
+            .ok_or_else(|| anyhow::anyhow!("--repeat {r}: must be 1 to 10"))?,
+        None => 1,
+    };
     let mitsuba = !flag("--no-mitsuba") && mitsuba_present();
     let device = common::gpu().describe();
     let mut report = String::new();
@@ -176,29 +190,45 @@ fn main() -> anyhow::Result<()> {
             ..Settings::default()
         };
         let limit = if quick { c.frames.1 / 6.0 } else { c.frames.1 };
-        eprintln!("{label}: bounce at the defaults");
-        let mut curves = vec![accumulate(
-            &scene,
-            &world,
-            &truth,
-            s,
-            (q(c.frames.0), limit),
-            "bounce, defaults, accumulating",
-        )?];
-        eprintln!("{label}: bounce reference");
-        curves.push(common::reference_curve(
-            &world,
-            &bvh,
-            c.size,
-            &truth,
-            (q(c.max_spp), limit),
-            7,
-        )?);
-        if mitsuba {
-            eprintln!("{label}: Mitsuba");
-            match mitsuba_curve(c.scene, c.size, &truth_path, q(c.max_spp)) {
-                Ok(m) => curves.push(m),
-                Err(e) => eprintln!("warning: Mitsuba failed: {e}"),
+        // Every estimator `repeat` times, interleaved, so that a drift of
+        // the machine's speed over minutes reaches them alike; each point
+        // keeps its fastest time (the errors repeat exactly: every method
+        // is seeded).
+        let mut curves: Vec<Curve> = Vec::new();
+        let mut spread: Vec<f64> = Vec::new();
+        for round in 1..=repeat {
+            eprintln!("{label}: bounce at the defaults (round {round} of {repeat})");
+            let mut run = vec![accumulate(
+                &scene,
+                &world,
+                &truth,
+                s.clone(),
+                (q(c.frames.0), limit),
+                "bounce, defaults, accumulating",
+            )?];
+            eprintln!("{label}: bounce reference");
+            run.push(common::reference_curve(
+                &world,
+                &bvh,
+                c.size,
+                &truth,
+                (q(c.max_spp), limit),
+                7,
+            )?);
+            if mitsuba {
+                eprintln!("{label}: Mitsuba");
+                match mitsuba_curve(c.scene, c.size, &truth_path, q(c.max_spp)) {
+                    Ok(m) => run.push(m),
+                    Err(e) => eprintln!("warning: Mitsuba failed: {e}"),
+                }
+            }
+            if curves.is_empty() {
+                spread = vec![1.0; run.len()];
+                curves = run;
+            } else {
+                for ((kept, new), sp) in curves.iter_mut().zip(&run).zip(&mut spread) {
+                    *sp = sp.max(kept.fastest(new));
+                }
             }
         }
         writeln!(
@@ -240,6 +270,18 @@ fn main() -> anyhow::Result<()> {
                 row += &format!(" {} |", ratio(times[2], times[0]));
             }
             writeln!(report, "{row}")?;
+        }
+        if repeat > 1 {
+            writeln!(
+                report,
+                "\nEach estimator ran {repeat} times, interleaved; each point keeps its fastest time. The slowest run of a point against its fastest: {}.",
+                curves
+                    .iter()
+                    .zip(&spread)
+                    .map(|(c, s)| format!("{} {s:.2}×", c.name))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )?;
         }
         writeln!(
             report,

@@ -51,6 +51,21 @@ pub struct Curve {
 }
 
 impl Curve {
+    /// Keeps, for every point whose count `other` has too, the faster of
+    /// the two times (the same estimator run again; its errors repeat).
+    /// Returns the largest ratio slower / faster of the points' times: how
+    /// much the machine's speed varied between the runs.
+    pub fn fastest(&mut self, other: &Curve) -> f64 {
+        let mut worst = 1.0f64;
+        for p in &mut self.points {
+            if let Some(o) = other.points.iter().find(|o| o.2 == p.2) {
+                worst = worst.max(p.0.max(o.0) / p.0.min(o.0).max(1e-12));
+                p.0 = p.0.min(o.0);
+            }
+        }
+        worst
+    }
+
     /// Seconds to reach relMSE `target`: interpolated in log-log between
     /// the last point above it and the first at or below it; the first
     /// point's time if that is below already (an upper bound); none if
