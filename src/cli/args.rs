@@ -280,7 +280,7 @@ pub struct ShadingArgs {
     /// MH only: probability that a chain proposes a move each frame, 0 to 1 (lower: steadier; a still view renews its VPLs more slowly). Chains follow a changing view or scene at any rate.
     #[arg(long, default_value_t = Settings::default().mh_rate, allow_negative_numbers = true)]
     pub mh_rate: f64,
-    /// MH only: frames whose chain states each frame gathers, 1 to 16 (this one's and the last N − 1, weighted by the balance heuristic over the frames' sample sets, so every frame stays unbiased). A chain that moved lights from its old state too for N − 1 frames, fading out instead of jumping: less flicker, at the cost of the VPLs those states add (about 1.2 × N under a moving light at 4, 1.03 × N in a still view). 1 = this frame's states alone.
+    /// MH only: frames H whose chain states each frame gathers, 1 to 16 (this one's and the last H − 1, weighted by the balance heuristic over the frames' sample sets, so every frame stays unbiased). A chain that moved keeps lighting from its old state for H − 1 frames, which fades out instead of jumping: less flicker, at the cost of the VPLs those states add (at 4, about 1.2 × --vpls under a fast-moving light and 1.05 × in a still view). 1 = this frame's states alone.
     #[arg(long, default_value_t = Settings::default().mh_history)]
     pub mh_history: usize,
     /// Geometry-term clamp, in units of 1/diagonal² of the scene bounds; 0 = off (unbiased).

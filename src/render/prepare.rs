@@ -168,7 +168,8 @@ pub fn subset(slot: usize, k: u32, rotation: u32) -> u32 {
 /// (K² when K² divides N): each subset alone is an unbiased estimate of the
 /// full sum, and with equal subsets the mean over a tile, one pixel of
 /// each, is the full sum exactly. N and n_s count slots: an MH chain that
-/// also gathers last frame's state gives two VPLs to its slot's subset.
+/// also gathers its past frames' states (`--mh-history`) gives its slot's
+/// subset a VPL for each distinct state.
 pub fn gpu_vpls(
     sel: &Selection,
     frames: &[VplFrame],
@@ -180,8 +181,9 @@ pub fn gpu_vpls(
         .iter()
         .map(|c| subset(c.slot, k, rotation))
         .collect();
-    // Sizes in slots, not VPLs: an MH chain's two entries (its state and
-    // last frame's, weighted as one sample set) are one slot's share.
+    // Sizes in slots, not VPLs: an MH chain's entries (its state and its
+    // past frames' states, whose weights already share the slot's part of
+    // the sum) are one slot's share.
     let mut sizes = vec![0usize; (k * k) as usize];
     for (j, &s) in subsets.iter().enumerate() {
         if crate::vpl::first_of_slot(&sel.chosen, j) {

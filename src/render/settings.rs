@@ -83,8 +83,9 @@ pub enum EmitterLight {
     #[default]
     Auto,
     /// Next-event estimation: each pixel traces [`EMITTER_SAMPLES`] shadow
-    /// rays a frame ([`EMITTER_SAMPLES_ACCUMULATING`] while accumulating) to points on the emitters (chosen by power and by their
-    /// unoccluded light at the pixel; fixed per pixel in a coherent
+    /// rays a frame ([`EMITTER_SAMPLES_ACCUMULATING`] while accumulating)
+    /// to points on the emitters (chosen by power and by their unoccluded
+    /// light at the pixel; fixed per pixel in a coherent
     /// sequence, new every accumulated frame), added to the VPL sum with
     /// its clamp; the VPLs carry only the reflected light.
     Rays,
