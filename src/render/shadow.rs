@@ -406,7 +406,11 @@ impl ShadowPass {
         let height = (region + light_h).max(1);
         let mut fresh = !u.keep || self.kept.res != vpl_res;
         if self.atlas.width() < width || self.atlas.height() < height {
-            let h = height.next_power_of_two().min(self.max_dim).max(height);
+            // Growing clears every kept map, so leave room for half as many
+            // VPLs again: the VPL count varies from frame to frame (MH's
+            // past states add up to about a third, `--mh-history`).
+            let roomy = (wanted + wanted / 2).div_ceil(per_row) as u32 * slot.1 + light_h;
+            let h = roomy.next_power_of_two().min(self.max_dim).max(height);
             (self.atlas, self.ids) = Self::atlas_textures(gpu, width, h);
             self.atlas_view = self.atlas.create_view(&Default::default());
             self.ids_view = self.ids.create_view(&Default::default());
