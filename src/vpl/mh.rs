@@ -110,11 +110,11 @@ pub struct MhSampler {
     rate: f64,
     /// (path, bounce) per chain; `None` until first drawn.
     chains: Vec<Option<(u32, u32)>>,
-    /// Last frame's target p by candidate identity (sorted).
-    prev: Vec<((u32, u32), f64)>,
     /// Frames whose states each estimate gathers (1 to [`MAX_HISTORY`]).
     history: usize,
-    /// The last `history − 1` frames, newest first.
+    /// The last max(1, `history − 1`) frames, newest first: the newest's p
+    /// is what the chains follow from, and the first `history − 1` are the
+    /// sets each estimate gathers.
     past: std::collections::VecDeque<Past>,
 }
 
@@ -150,7 +150,6 @@ impl MhSampler {
             seed,
             rate: rate.clamp(0.0, 1.0),
             chains: Vec::new(),
-            prev: Vec::new(),
             history: DEFAULT_HISTORY,
             past: Default::default(),
         }
@@ -218,14 +217,11 @@ impl VplSampler for MhSampler {
             self.past.clear();
         }
         // Last frame's p of each current candidate (0 for a new identity).
-        let prev = &self.prev;
+        let prev: &[_] = self.past.front().map_or(&[], |f| &f.1);
         let before: Vec<f64> = pool
             .candidates
             .iter()
-            .map(|c| {
-                prev.binary_search_by(|e| e.0.cmp(&(c.path, c.bounce)))
-                    .map_or(0.0, |k| prev[k].1)
-            })
+            .map(|c| p_of(prev, (c.path, c.bounce)))
             .collect();
         let base = self.rate;
         // Lazy chains propose with probability `rate`, but always from a
@@ -252,6 +248,10 @@ impl VplSampler for MhSampler {
         }
         let stratum = |k: usize, u: f32| ((k as f32 + u) / n as f32).min(1.0 - f32::EPSILON);
         let mut st = Counts::default();
+        // The past frames whose sets each estimate gathers, and one chain's
+        // states in them (reused from chain to chain).
+        let gathered = || self.past.iter().take(self.history - 1);
+        let mut states: Vec<(usize, f64)> = Vec::with_capacity(self.history);
         for (i, chain) in self.chains.iter_mut().enumerate() {
             let mut rng = sampling::stream(
                 self.seed ^ sampling::salt::MH_CHAIN,
@@ -316,8 +316,8 @@ impl VplSampler for MhSampler {
             // This chain's states in this frame and the past ones, re-traced
             // now (a state whose path no longer reaches its bounce carries
             // no light this frame), with how many of the sets hold each.
-            let mut states: Vec<(usize, f64)> = Vec::with_capacity(self.history);
-            let past = self.past.iter().filter_map(|(chains, table)| {
+            states.clear();
+            let past = gathered().filter_map(|(chains, table)| {
                 let id = chains.get(i).copied().flatten()?;
                 (p_of(table, id) > 0.0).then_some(id)
             });
@@ -327,11 +327,11 @@ impl VplSampler for MhSampler {
                     None => states.push((s, 1.0)),
                 }
             }
-            for (s, times) in states {
+            for &(s, times) in &states {
                 let id = (pool.candidates[s].path, pool.candidates[s].bounce);
                 // The balance heuristic over the frames' sets: each set
                 // holds N draws whose marginals sum to N·p of its frame.
-                let sum_p = target.pmf(s) + self.past.iter().map(|(_, t)| p_of(t, id)).sum::<f64>();
+                let sum_p = target.pmf(s) + gathered().map(|(_, t)| p_of(t, id)).sum::<f64>();
                 out.push(Chosen {
                     candidate: s,
                     weight: times / (n as f64 * pool.paths as f64 * sum_p),
@@ -339,23 +339,19 @@ impl VplSampler for MhSampler {
                 });
             }
         }
-        self.prev = pool
+        let table = pool
             .candidates
             .iter()
             .enumerate()
             .map(|(k, c)| ((c.path, c.bounce), target.pmf(k)))
             .collect();
-        if self.history > 1 {
-            self.past
-                .push_front((self.chains.clone(), self.prev.clone()));
-        }
-        self.past.truncate(self.history - 1);
+        self.past.push_front((self.chains.clone(), table));
+        self.past.truncate((self.history - 1).max(1));
         (out, st.stats(n))
     }
 
     fn reset(&mut self) {
         self.chains.clear();
-        self.prev.clear();
         self.past.clear();
     }
 }
