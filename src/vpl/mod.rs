@@ -56,7 +56,7 @@ pub struct Chosen {
 }
 
 /// Whether `chosen[k]` is its slot's first entry: the slot's own VPL (an
-/// MH chain's second entry is its state of last frame; a slot's entries
+/// MH chain's later entries are its past frames' states; a slot's entries
 /// are adjacent).
 pub fn first_of_slot(chosen: &[Chosen], k: usize) -> bool {
     k == 0 || chosen[k - 1].slot != chosen[k].slot

@@ -25,7 +25,8 @@ pub struct Selection {
 
 impl Selection {
     /// The number of slots (chains or draws) the VPLs come from: N, where
-    /// an MH chain may give two VPLs (its state and last frame's).
+    /// an MH chain may give several VPLs (its state and its past frames'
+    /// states, `--mh-history`).
     pub fn slots(&self) -> usize {
         super::slots(&self.chosen)
     }
@@ -92,7 +93,7 @@ impl VplStage {
         };
         let (chosen, stats) = self.sampler.select(&pool, importance, n, frame, &visible);
         // Each slot's own VPL: the first of its entries (an MH chain also
-        // gathers last frame's state, after its own).
+        // gathers its past frames' states, after its own).
         let ids: Vec<(u32, u32)> = chosen
             .iter()
             .enumerate()
