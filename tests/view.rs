@@ -24,9 +24,13 @@ impl Xvfb {
     fn start() -> Self {
         static NEXT: AtomicU32 = AtomicU32::new(0);
         for _ in 0..20 {
-            let n = 200 + (std::process::id() % 500) * 8 + NEXT.fetch_add(1, Ordering::Relaxed) % 8;
+            let n =
+                200 + (std::process::id() % 500) * 20 + NEXT.fetch_add(1, Ordering::Relaxed) % 20;
             let socket = PathBuf::from(format!("/tmp/.X11-unix/X{n}"));
-            if socket.exists() || Path::new(&format!("/tmp/.X{n}-lock")).exists() {
+            // A display is taken while its lock names a live process; Xvfb
+            // itself replaces a stale lock (one left by a killed server).
+            let lock = std::fs::read_to_string(format!("/tmp/.X{n}-lock"));
+            if lock.is_ok_and(|pid| Path::new(&format!("/proc/{}", pid.trim())).exists()) {
                 continue;
             }
             let child = Command::new("Xvfb")
@@ -91,7 +95,20 @@ impl Xvfb {
 }
 
 impl Drop for Xvfb {
+    /// SIGTERM first, so that Xvfb removes its lock and socket (SIGKILL
+    /// leaves them behind, and they used to pile up until no display was
+    /// free); SIGKILL if it has not gone within a second.
     fn drop(&mut self) {
+        let _ = Command::new("kill")
+            .arg(self.child.id().to_string())
+            .status();
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(1) {
+            if let Ok(Some(_)) = self.child.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
         let _ = self.child.kill();
         let _ = self.child.wait();
     }
