@@ -18,6 +18,13 @@ pub fn stream(seed: u64, key: u64) -> Rng {
     )
 }
 
+/// Sample `index` of work item `key` (a pixel's i-th path): its own stream,
+/// so the numbers one sample draws do not depend on how many the samples
+/// before it drew.
+pub fn sample_stream(seed: u64, key: u64, index: u32) -> Rng {
+    stream(seed, key ^ (u64::from(index) << 40))
+}
+
 /// Salts that keep the streams of different stages apart: a stage draws from
 /// `stream(seed ^ SALT, key)`. Each is its name in ASCII.
 pub mod salt {

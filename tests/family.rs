@@ -350,25 +350,28 @@ fn moving_light_flicker_over_the_family() {
 /// pixels per frame (median 0.58, 0.40 and 0.23 with the same paths
 /// sampled at 12, 36 and 120 fps; 3 scenes × 2 seeds, 128 spp). Part of
 /// the figure is the reference's own noise, which the test prints per
-/// scene: 0.66 of MH's TE in the median scene at 512 spp, where the
-/// median reads 0.460; `BOUNCE_FAMILY_CAMERA_SPP=4096` reads 0.360
+/// scene: 0.65 of MH's TE in the median scene at 512 spp. With
+/// `--mh-history 4` and the references' common random numbers (each
+/// sample's stream keyed by its pixel and index) the median reads 0.371
+/// (worst 0.755); `BOUNCE_FAMILY_CAMERA_SPP=4096` reads 0.311
 /// (docs/scene-family.md). The bounds are the 512-spp figures with a
-/// margin: they still fail when MH loses its coherence (fresh draws give
-/// about 1).
+/// margin (0.55 and 0.90 before the common random numbers): they still
+/// fail when MH loses its coherence (fresh draws give about 1).
 #[test]
 fn moving_camera_flicker_over_the_family() {
     let spp = env("BOUNCE_FAMILY_CAMERA_SPP", 512) as u32;
     let figs = flicker_over_family("camera", Moving::CAMERA, spp);
-    check("camera", &figs, 0.55, 0.90, 1.05);
+    check("camera", &figs, 0.45, 0.85, 1.05);
 }
 
 /// A moving block over the family (the issue's target: median ≤ 0.30),
 /// over the scenes that have a block. The worst scene's bound is the
-/// measured 0.47 with a margin (the issue sets none).
+/// measured 0.367 (family:3) with a margin (the issue sets none; 0.60
+/// when it measured 0.47, before the references' common random numbers).
 #[test]
 fn moving_block_flicker_over_the_family() {
     let figs = flicker_over_family("block", Moving::BLOCK, 128);
-    check("block", &figs, 0.30, 0.60, 1.05);
+    check("block", &figs, 0.30, 0.50, 1.05);
 }
 
 /// Pixels whose centre ray, and those of its 8 neighbours, hit no
@@ -401,8 +404,15 @@ fn away_from_emitters(scene: &Scene) -> Vec<bool> {
         .collect()
 }
 
-/// Energy at the defaults against the path tracer (512 spp), each scene
-/// of the family:
+/// The energy test's references. At 512 spp family:3's total still
+/// swings by ±4 % from seed to seed (its small lamps near walls make the
+/// path tracer's fireflies: 0.978–1.062 of an 8192-spp reference over
+/// seeds 1–4), as much as the bounds it checks; the test passed on one
+/// seed's draw and failed on another's. 2048 spp halves that spread.
+const ENERGY_SPP: u32 = 2048;
+
+/// Energy at the defaults against the path tracer ([`ENERGY_SPP`]), each
+/// scene of the family:
 /// - one real-time frame (pixel centres), mean over 6 seeds: the median
 ///   scene within 3 % and the worst within 8 % (one frame's own spread at
 ///   64×48 is ±8 %, so 6 seeds resolve about ±3 %);
@@ -412,11 +422,12 @@ fn away_from_emitters(scene: &Scene) -> Vec<bool> {
 ///   0) and 1.086 (seed 3) and 64 frames 0.992, with or without the clamp,
 ///   so the worst scene's bound is the noise of 16 frames, not a bias.
 ///
-/// Measured: one frame median 0.990 (|1 − ratio| 0.010, worst 0.052); 16
-/// accumulated median 0.994 (0.007, worst 0.084). Mutation: with the
-/// compensation off the clamp's light is lost: one frame's median scene is
-/// off by 0.031 and the accumulated one by 0.019, and both bounds fail (by
-/// a small margin: the clamp removes about 3 % on these scenes).
+/// Measured against 2048-spp references: one frame median 0.988 (|1 −
+/// ratio| 0.012, worst 0.075, family:3); 16 accumulated median 0.995
+/// (0.005, worst 0.048). Mutation: with the compensation off the clamp's
+/// light is lost: one frame's median scene is off by 0.034 and the
+/// accumulated one by 0.028, and both bounds fail (the first by a small
+/// margin: the clamp removes about 3 % on these scenes).
 #[test]
 fn energy_over_the_family() {
     let _g = device();
@@ -439,13 +450,13 @@ fn energy_over_the_family() {
     let (mut one, mut acc) = (Vec::new(), Vec::new());
     for n in 0..scenes() {
         let (scene, draw) = open(n, Moving::NONE);
-        let e_ref = total(&reference(&scene, 1, 512)[0]);
+        let e_ref = total(&reference(&scene, 1, ENERGY_SPP)[0]);
         let per_seed: Vec<f64> = (0..6)
             .map(|seed| total(&render(&scene, 1, SamplerKind::Mh, seed)[0]) / e_ref)
             .collect();
         let m = per_seed.iter().sum::<f64>() / per_seed.len() as f64;
         let keep = away_from_emitters(&scene);
-        let e_box = masked(&reference_filtered(&scene, 1, 512, true)[0], &keep);
+        let e_box = masked(&reference_filtered(&scene, 1, ENERGY_SPP, true)[0], &keep);
         let a = masked(
             &render_with(&scene, 16, SamplerKind::Mh, 0, true)[15],
             &keep,

@@ -424,3 +424,49 @@ fn cornell_box_error_falls_at_the_monte_carlo_rate() {
         "errors {errs:?}: 16× the samples gave ratio {ratio:.3}, expected 3.8"
     );
 }
+
+/// A reference sequence's noise stays put where the frames' paths do: each
+/// sample draws its own stream, keyed by pixel and index (common random
+/// numbers), so the flicker tests' references add little TE of their own.
+/// Two sequences of `family:1` with its camera moving (seeds 1 and 2):
+/// the noise of the frame-to-frame change, mean |ΔA − ΔB|, against one
+/// frame's, mean |A − B|. Independent noise every frame would give about
+/// √2. Measured: 0.414. Mutation: one stream per pixel, shared by its
+/// samples (the samples after a path whose length changed draw shifted
+/// numbers, as before 2026-12-24), gives 0.557, and fails.
+#[test]
+fn a_reference_sequence_keeps_its_noise_still() {
+    let scene = open("family:1:camera").unwrap();
+    let frames = |seed: u64| -> Vec<Frame> {
+        (0..3)
+            .map(|i| {
+                let (w, bvh) = world_and_bvh(&scene, i as f32 / 12.0);
+                let s = Settings {
+                    width: 48,
+                    height: 36,
+                    box_filter: false,
+                    ..settings(48, 64, seed)
+                };
+                reference::render(&w, &bvh, &s, &|| {}).unwrap()
+            })
+            .collect()
+    };
+    let (a, b) = (frames(1), frames(2));
+    let abs = |f: &dyn Fn(usize) -> Vec3| -> f64 {
+        (0..a[0].pixels.len())
+            .map(|i| f(i).abs().element_sum() as f64)
+            .sum::<f64>()
+    };
+    let (mut change, mut frame) = (0.0, 0.0);
+    for t in 1..a.len() {
+        change +=
+            abs(&|i| (a[t].pixels[i] - a[t - 1].pixels[i]) - (b[t].pixels[i] - b[t - 1].pixels[i]));
+        frame += abs(&|i| a[t].pixels[i] - b[t].pixels[i]);
+    }
+    let r = change / frame;
+    eprintln!("the change's noise over one frame's: {r:.3}");
+    assert!(
+        r < 0.48,
+        "a reference sequence's noise moves from frame to frame: {r:.3}"
+    );
+}

@@ -213,9 +213,16 @@ pub fn render(
         .enumerate()
         .for_each(|(y, row)| {
             for (x, px) in row.iter_mut().enumerate() {
-                let mut rng = sampling::stream(s.seed, (y * w as usize + x) as u64);
+                let pixel = (y * w as usize + x) as u64;
                 let mut sum = Vec3::ZERO;
-                for _ in 0..spp {
+                for i in 0..spp {
+                    // One stream per sample, not per pixel: a path's length
+                    // varies, so a shared stream would shift every later
+                    // sample's numbers. Keyed this way, sample i of a pixel
+                    // draws the same numbers in every frame of a sequence
+                    // (common random numbers), and the reference's noise
+                    // stays put instead of flickering.
+                    let mut rng = sampling::sample_stream(s.seed, pixel, i);
                     let j = uniform2(&mut rng);
                     let j = if s.box_filter {
                         j
