@@ -20,7 +20,8 @@ pub fn stream(seed: u64, key: u64) -> Rng {
 
 /// Sample `index` of work item `key` (a pixel's i-th path): its own stream,
 /// so the numbers one sample draws do not depend on how many the samples
-/// before it drew.
+/// before it drew. `key` must be below 2⁴⁰ (a pixel index is: 10⁶ × 10⁶
+/// pixels).
 pub fn sample_stream(seed: u64, key: u64, index: u32) -> Rng {
     stream(seed, key ^ (u64::from(index) << 40))
 }

@@ -405,9 +405,10 @@ fn away_from_emitters(scene: &Scene) -> Vec<bool> {
 }
 
 /// The energy test's references. At 512 spp family:3's total still
-/// swings by ±4 % from seed to seed (its small lamps near walls make the
-/// path tracer's fireflies: 0.978–1.062 of an 8192-spp reference over
-/// seeds 1–4), as much as the bounds it checks; the test passed on one
+/// swings by ±4 % from seed to seed (the path tracer's image there is
+/// dominated by fireflies, relMSE 1.5–4.5 against 8192 spp, and its total
+/// reads 0.978–1.062 of that reference over seeds 1–4), as much as the
+/// bounds it checks; the test passed on one
 /// seed's draw and failed on another's. 2048 spp halves that spread.
 const ENERGY_SPP: u32 = 2048;
 
