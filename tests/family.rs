@@ -353,8 +353,8 @@ fn moving_light_flicker_over_the_family() {
 /// scene: 0.65 of MH's TE in the median scene at 512 spp. With
 /// `--mh-history 4` and the references' common random numbers (each
 /// sample's stream keyed by its pixel and index) the median reads 0.371
-/// (worst 0.755); `BOUNCE_FAMILY_CAMERA_SPP=4096` reads 0.311
-/// (docs/scene-family.md). The bounds are the 512-spp figures with a
+/// (worst 0.755); `BOUNCE_FAMILY_CAMERA_SPP=4096` reads 0.311 and
+/// 16384 reads 0.281 (docs/scene-family.md). The bounds are the 512-spp figures with a
 /// margin (0.55 and 0.90 before the common random numbers): they still
 /// fail when MH loses its coherence (fresh draws give about 1).
 #[test]
