@@ -452,17 +452,19 @@ fn a_reference_sequence_keeps_its_noise_still() {
             .collect()
     };
     let (a, b) = (frames(1), frames(2));
-    let abs = |f: &dyn Fn(usize) -> Vec3| -> f64 {
-        (0..a[0].pixels.len())
-            .map(|i| f(i).abs().element_sum() as f64)
-            .sum::<f64>()
-    };
-    let (mut change, mut frame) = (0.0, 0.0);
-    for t in 1..a.len() {
-        change +=
-            abs(&|i| (a[t].pixels[i] - a[t - 1].pixels[i]) - (b[t].pixels[i] - b[t - 1].pixels[i]));
-        frame += abs(&|i| a[t].pixels[i] - b[t].pixels[i]);
-    }
+    // The change's noise is B's TE against A (`metrics::flicker`); one
+    // frame's is the same sum of |A_t − B_t| over the same steps and pixels.
+    let change = bounce::metrics::flicker::temporal_error(&b, Some(&a)).unwrap();
+    let mean_a = a.iter().map(|f| f.mean()).sum::<f64>() / a.len() as f64;
+    let frame = (1..a.len())
+        .map(|t| {
+            let d: f64 = (a[t].pixels.iter().zip(&b[t].pixels))
+                .map(|(x, y)| (*x - *y).abs().element_sum() as f64)
+                .sum();
+            d / (3 * a[t].pixels.len()) as f64 / mean_a
+        })
+        .sum::<f64>()
+        / (a.len() - 1) as f64;
     let r = change / frame;
     eprintln!("the change's noise over one frame's: {r:.3}");
     assert!(

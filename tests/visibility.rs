@@ -190,7 +190,8 @@ fn kept_against_drawn(
 /// same texels at another place in the atlas), 3 to 6 of 128–142 maps
 /// drawn a frame (the count varies with MH's past states). A regression
 /// this caught: the atlas grew when the count did, in frame 1, and growing
-/// drops every kept map (131 of 131 drawn); it now leaves room. Mutation check: a VPL taking any kept map of its normal (the
+/// drops every kept map (131 of 131 drawn); it now leaves room. Mutation
+/// check: a VPL taking any kept map of its normal (the
 /// lookup in `Kept::assign` by normal alone), a moved VPL keeps its
 /// old map: a difference of 0.41 of the mean, and this fails.
 #[test]

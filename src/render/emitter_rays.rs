@@ -1,8 +1,9 @@
 //! Rays to the emitters (`--emitters rays`): each pixel's estimate of the
 //! emitters' direct light, by [`EMITTER_SAMPLES`](super::settings::EMITTER_SAMPLES)
 //! shadow rays (one while accumulating,
-//! [`EMITTER_SAMPLES_ACCUMULATING`](super::settings::EMITTER_SAMPLES_ACCUMULATING)) to points on them (chosen by power and by their light at
-//! the pixel), added to the VPL sum
+//! [`EMITTER_SAMPLES_ACCUMULATING`](super::settings::EMITTER_SAMPLES_ACCUMULATING))
+//! to points on them (chosen by power and by their light at the pixel),
+//! added to the VPL sum
 //! before the interleaving filter (`shaders/emitter_rays.wgsl`). The
 //! bounce-0 VPLs it replaces are left out of the photons.
 
