@@ -276,3 +276,53 @@ fn compensation_stays_finite_at_singular_receivers() {
         assert!(img.mean() > 0.0, "the scene renders black");
     }
 }
+
+/// The furnace (a closed cube whose walls all emit 1 and reflect ρ, so
+/// that every pixel sees 1 / (1 − ρ)) at the defaults, 32×24: the mean of
+/// one real-time frame over seeds 0–15, and 256 accumulated frames. Every
+/// wall is in the near field of its neighbours (the clamp's reach is 0.35
+/// of the cube's 2 m), so the clamp removes 2–3 % of the image and the
+/// compensation must put it back; at ρ = 0.9 a tenth of the light arrives
+/// after 21 reflections or more, so a light path cut short shows too.
+///
+/// Measured (lavapipe, Mesa 25.0.7): ρ = 0.5 one frame 1.0004, accumulated
+/// 0.9937; ρ = 0.9 0.9990 and 0.9990 (one frame's own spread is 2.5 %).
+/// Mutations: photon paths capped at 32 vertices (the old `MAX_BOUNCES`)
+/// read 0.973 and 0.970 at ρ = 0.9; the compensation off (no steps in the
+/// frame plan) reads 0.983 and 0.979 at ρ = 0.5. Each fails.
+#[test]
+fn the_renderer_solves_the_furnace_at_the_defaults() {
+    for rho in [0.5f32, 0.9] {
+        let scene = scene_from(&bounce::scene::generate::furnace(rho, 1.0));
+        let want = 1.0 / (1.0 - rho as f64);
+        let base = Settings {
+            width: 32,
+            height: 24,
+            ..Settings::default()
+        };
+        let one = (0..16)
+            .map(|seed| {
+                let s = Settings {
+                    seed,
+                    ..base.clone()
+                };
+                render(&scene, s, 1, &[1])[0].mean() / want
+            })
+            .sum::<f64>()
+            / 16.0;
+        let s = Settings {
+            accumulate: true,
+            ..base.clone()
+        };
+        let acc = render(&scene, s, 256, &[256])[0].mean() / want;
+        println!("furnace ρ = {rho}: one frame {one:.4} (16 seeds), 256 accumulated {acc:.4}");
+        assert!(
+            (one - 1.0).abs() < 0.02,
+            "ρ = {rho}: one real-time frame reads {one:.4} of 1 / (1 − ρ)"
+        );
+        assert!(
+            (acc - 1.0).abs() < 0.015,
+            "ρ = {rho}: 256 accumulated frames read {acc:.4} of 1 / (1 − ρ)"
+        );
+    }
+}

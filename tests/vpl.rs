@@ -84,10 +84,12 @@ fn emitter_vertices_carry_the_emitted_power() {
 /// Instant radiosity with the whole pool, evaluated on the CPU (a convex box
 /// needs no visibility, and face centres keep the geometry term bounded)
 /// gives the furnace's E / (1 − ρ): the candidates' power is right at every
-/// bounce and Russian roulette is unbiased.
+/// bounce and Russian roulette is unbiased. At ρ = 0.95 a fifth of the light
+/// comes from paths of more than 32 vertices: with the path length capped
+/// at 32 (the old `MAX_BOUNCES`) it reads 16.5 against 20 and fails.
 #[test]
 fn the_full_pool_solves_the_furnace() {
-    for rho in [0.5f32, 0.8] {
+    for rho in [0.5f32, 0.8, 0.95] {
         let (_, p) = pool(&generate::furnace(rho, 1.0), 40_000, 4);
         let expected = 1.0 / (1.0 - rho as f64);
         for (x, n) in [

@@ -16,8 +16,12 @@ use glam::{Vec2, Vec3};
 use rayon::prelude::*;
 use std::f32::consts::{FRAC_1_PI, PI, TAU};
 
-/// Hard cap on vertices per path (Russian roulette ends nearly all before).
-pub const MAX_BOUNCES: u32 = 32;
+/// A guard on vertices per path, not a depth limit: Russian roulette
+/// survives a vertex with probability at most 0.95, so 0.95¹⁰²⁴ ≈ 10⁻²³ of
+/// paths reach it. (It was 32, and cut the light of every path longer:
+/// 0.9³³ ≈ 3 % of a closed white room's image at albedo 0.9, 18 % at 0.95;
+/// `the_full_pool_solves_the_furnace` fails with it.)
+pub const MAX_BOUNCES: u32 = 1024;
 
 /// The lights a photon can start from, with their power.
 pub struct LightTable {
