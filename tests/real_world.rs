@@ -368,3 +368,144 @@ fn vertex_colours_multiply_the_base_colour() {
         "GPU {g} ≠ {want}"
     );
 }
+
+/// A sun's beams aimed at a focus (`photons::Focus`) keep the flux they
+/// carry: a 1 m cube on a 10 m ground under a sun 60° up, irradiance 2, no
+/// sky; its top receives 2 · sin 60° = 1.732 W, which the first hits there
+/// estimate as Σ π P / ρ over the paths. Unfocused, 0.55 % of the paths
+/// land there; aimed at a sphere of 1.5 m around the cube, 9 %, and the
+/// estimate keeps its mean. Measured: 1.749 (400 000 paths, 2 216 hits) and
+/// 1.711 (100 000 aimed paths, 9 214 hits; 1 600 000 of them: 1.734).
+/// Mutation: the beams' flux not divided by the mixture's density (the
+/// whole disk's area kept) reads 29.1 and fails.
+#[test]
+fn aimed_beams_keep_their_flux() {
+    use bounce::scene::emitters::Emitters;
+    use bounce::vpl::photons::{self, Focus};
+    let mut b = Builder::default();
+    let m = b.material("grey", Vec3::splat(0.5), Vec3::ZERO);
+    let v = Vec3::new;
+    b.quad(
+        [
+            v(-5.0, 0.0, -5.0),
+            v(5.0, 0.0, -5.0),
+            v(5.0, 0.0, 5.0),
+            v(-5.0, 0.0, 5.0),
+        ],
+        Vec3::Y,
+    );
+    let (lo, hi) = (-0.5f32, 0.5f32);
+    b.block(
+        [
+            v(lo, 0.0, lo),
+            v(hi, 0.0, lo),
+            v(hi, 0.0, hi),
+            v(lo, 0.0, hi),
+        ],
+        [
+            v(lo, 1.0, lo),
+            v(hi, 1.0, lo),
+            v(hi, 1.0, hi),
+            v(lo, 1.0, hi),
+        ],
+    );
+    let mesh = b.finish_mesh(m);
+    let node = b.node(json!({ "mesh": mesh }));
+    let cam = b.camera(0.8, v(0.0, 3.0, 6.0), Quat::from_rotation_x(-0.4));
+    let sun = Sun {
+        azimuth: 20.0,
+        elevation: 60.0,
+        irradiance: 2.0,
+        color: Vec3::ONE,
+    };
+    let scene = lit(&b.finish(&[node, cam]), None, Some(sun));
+    let (w, bvh) = world_and_bvh(&scene, 0.0);
+    let e = Emitters::new(&w);
+    let want = 2.0 * 60f64.to_radians().sin();
+    // The world is anchored at the centre of the bounds: the cube's centre.
+    let focus = Focus {
+        centre: Vec3::ZERO,
+        radius: 1.5,
+    };
+    for (paths, f) in [(400_000, None), (100_000, Some(focus))] {
+        let pool = photons::shoot_focused(&w, &bvh, &e, (paths, f), 11, 0);
+        let top: Vec<_> = pool
+            .candidates
+            .iter()
+            .filter(|c| c.bounce == 1 && (c.pos.y - 0.5).abs() < 1e-3 && c.normal.y > 0.9)
+            .collect();
+        let flux = top
+            .iter()
+            .map(|c| PI as f64 * c.power.x as f64 / 0.5)
+            .sum::<f64>()
+            / paths as f64;
+        let sd = want / (top.len() as f64).sqrt();
+        println!(
+            "focus {f:?}: {} hits of {paths} paths, flux {flux:.4} (want {want:.4} ± {sd:.4})",
+            top.len()
+        );
+        assert!(
+            (flux - want).abs() < 4.0 * sd,
+            "focus {f:?}: the cube's top receives {flux:.4} W against {want:.4}"
+        );
+        if f.is_some() {
+            assert!(
+                top.len() * 40 > paths,
+                "aimed: only {} hits of {paths}",
+                top.len()
+            );
+        }
+    }
+}
+
+/// `sunlit_room` (the default sky and sun through a window with blinds;
+/// most light paths land outside) at the defaults: one real-time frame's
+/// energy over seeds 0–11 against the reference, with the automatic path
+/// count, and with the paths fixed at their base (4 × N); the sky's and
+/// sun's beams are aimed at the view (`photons::Focus`) in both. Measured at
+/// 64 × 48: mean 0.988, spread (sd) 0.029, against 0.980 and 0.063 fixed:
+/// the spread 0.46 ×. Mutation: the factor held at 1 makes both the same
+/// (1 ×) and fails; with the focus off too (the code before both), both
+/// read sd 0.43, one frame at 2.38.
+#[test]
+fn a_room_lit_through_a_window_gets_the_paths_it_needs() {
+    let mut scene = bounce::scene::open("sunlit_room").unwrap();
+    let _ = scene.apply_lighting(&Request {
+        sky: None,
+        sun: None,
+        no_default: false,
+    });
+    let size = (64, 48);
+    let truth = reference_image(&scene, size, 1024, 5).mean();
+    let world = scene.world(0.0);
+    let cam = world.camera(None);
+    let energy = |paths: Option<usize>| -> (f64, f64) {
+        let r: Vec<f64> = (0..12)
+            .map(|seed| {
+                let s = Settings {
+                    width: size.0,
+                    height: size.1,
+                    paths,
+                    seed,
+                    ..Settings::default()
+                };
+                let mut r = Renderer::new(gpu(), &scene, &world, s).expect("renderer");
+                last_frame(&mut r, &world, &cam, 1).mean() / truth
+            })
+            .collect();
+        let mean = r.iter().sum::<f64>() / 12.0;
+        let sd = (r.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 12.0).sqrt();
+        println!("paths {paths:?}: energy {r:.3?}, mean {mean:.3}, sd {sd:.3}");
+        (mean, sd)
+    };
+    let (mean, sd) = energy(None);
+    let (_, sd_fixed) = energy(Some(4 * Settings::default().vpls));
+    assert!(
+        sd < 0.6 * sd_fixed,
+        "one frame's energy spreads {sd:.3} (fixed paths: {sd_fixed:.3})"
+    );
+    assert!(
+        (mean - 1.0).abs() < 0.08,
+        "one frame's energy reads {mean:.3} of the reference"
+    );
+}

@@ -414,3 +414,72 @@ fn mh_chains_follow_a_moving_target_exactly() {
         }
     }
 }
+
+/// The automatic path count (`VplStage::fit_paths`): on `sunlit_room`,
+/// lit by the default sky and sun through a window, most light paths land
+/// outside and light nothing the camera sees, so the pool grows to a
+/// multiple of its base; on the Cornell box, where nearly every path
+/// does, it stays at the base, the same pool bit for bit. Either way the
+/// base paths are unchanged and the pool stays in path order (MH finds its
+/// states by binary search). Measured: `sunlit_room` 8 × its 1024 paths
+/// from this 64 × 48 view (4 × from 256 × 192). Mutation: a factor of 1
+/// everywhere fails the first assertion.
+#[test]
+fn the_path_count_follows_what_the_view_needs() {
+    use bounce::vpl::stage::{self, VplStage};
+    let base = 1024;
+    let mut factors = Vec::new();
+    for name in ["sunlit_room", "cornell_box"] {
+        let mut scene = open(name).unwrap();
+        // The default sky and sun, as the command line adds them.
+        let _ = scene.apply_lighting(&bounce::scene::lighting::Request {
+            sky: None,
+            sun: None,
+            no_default: false,
+        });
+        let (w, bvh) = world_and_bvh(&scene, 0.0);
+        let cam = w.camera(None);
+        let points = importance::view_points(&w, &bvh, &cam, 64, 48, 256);
+        let mut stage = VplStage::new(SamplerKind::Mh, 1, (0.02, 4));
+        let focus = stage.fit_focus(&w, cam.position, &points);
+        assert_eq!(
+            focus.is_some(),
+            name == "sunlit_room",
+            "{name}: focus {focus:?}"
+        );
+        let g_max = 100.0 / (w.diagonal() * w.diagonal());
+        let plain = stage::shoot(&w, &bvh, (base, true, focus), 3, 0);
+        let mut pool = plain.clone();
+        let mut imp = importance::importance(&pool.candidates, &points, g_max);
+        let paths = (base, true, focus);
+        let view = (points.as_slice(), g_max);
+        stage.fit_paths(&w, &bvh, (&mut pool, &mut imp), paths, (3, 0), view);
+        println!("{name}: {} paths of {base}", pool.paths);
+        assert_eq!(imp.len(), pool.candidates.len());
+        assert_eq!(
+            pool.candidates[..plain.candidates.len()],
+            plain.candidates[..]
+        );
+        assert!(
+            pool.candidates
+                .windows(2)
+                .all(|p| (p[0].path, p[0].bounce) < (p[1].path, p[1].bounce))
+        );
+        assert!(
+            pool.candidates
+                .iter()
+                .all(|c| (c.path as usize) < pool.paths)
+        );
+        factors.push(pool.paths / base);
+    }
+    assert!(
+        factors[0] >= 4,
+        "sunlit_room shot {} × its base",
+        factors[0]
+    );
+    assert_eq!(
+        factors[1], 1,
+        "the Cornell box shot {} × its base",
+        factors[1]
+    );
+}

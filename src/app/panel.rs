@@ -143,8 +143,8 @@ pub fn show(ctx: &egui::Context, c: &mut Controls, r: &Readout) -> bool {
             if let Some(f) = r.frame {
                 let s = &f.stats;
                 ui.label(format!(
-                    "{} VPLs of {} candidates, {} frame(s) averaged",
-                    s.vpls, s.candidates, f.accumulated
+                    "{} VPLs of {} candidates from {} light paths, {} frame(s) averaged",
+                    s.vpls, s.candidates, s.paths, f.accumulated
                 ));
                 let k = crate::render::settings::effective_interleave(
                     c.settings.interleave,

@@ -18,7 +18,8 @@ use std::path::PathBuf;
     long_about = "Instant-radiosity renderer (virtual point lights) with an unbiased CPU reference.\n\n\
         SCENE is a .gltf/.glb file or the name of a built-in scene: cornell_box, \
         cornell_box_animated, cornell_room, furnace, two_rooms, corridor, tiny_lamp, louvres (a room lit \
-        through 2 mm louvre slats), and the large hall_coarse (832 triangles), hall (100 380) and \
+        through 2 mm louvre slats), sunlit_room (the default sky and sun through a window with \
+        blinds), and the large hall_coarse (832 triangles), hall (100 380) and \
         terrain (999 700), generated when loaded.\n\n\
         With no command, bounce opens the window on the built-in Cornell box when a display \
         is present (DISPLAY or WAYLAND_DISPLAY set; the same as `bounce view`), and otherwise \
@@ -274,7 +275,7 @@ pub struct RendererArgs {
 /// Renderer flags shared by `render`, `view` and `bench`.
 #[derive(Args, Debug, Clone)]
 pub struct ShadingArgs {
-    /// Light paths shot per frame (M), 1 to 16777216. Default: 4 × VPLS.
+    /// Light paths shot per frame (M), 1 to 16777216. Default: 4 × VPLS, doubled up to 16 × where a pilot of a quarter of that finds under half of its paths reaching what the camera sees (a room lit through a window: the sun's paths on the roof light nothing); `--stats` prints the count.
     #[arg(long)]
     pub paths: Option<usize>,
     /// MH only: probability that a chain proposes a move each frame, 0 to 1 (lower: steadier; a still view renews its VPLs more slowly). Chains follow a changing view or scene at any rate.

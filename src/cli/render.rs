@@ -89,7 +89,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
                 .map(|(k, v)| format!("{k} {v:.2}"))
                 .collect();
             let line = format!(
-                "frame {i}: {:.1} ms | cpu ms: {} | gpu ms: {} | {} candidates, {} vpls, accepted {:.2}, kept {:.2} | shadows: {} | {census}",
+                "frame {i}: {:.1} ms | cpu ms: {} | gpu ms: {} | {} paths, {} candidates, {} vpls, accepted {:.2}, kept {:.2} | shadows: {} | {census}",
                 s.total_ms,
                 cpu.join(", "),
                 if gpu.is_empty() {
@@ -97,6 +97,7 @@ pub fn run(a: RenderArgs) -> Result<()> {
                 } else {
                     gpu.join(", ")
                 },
+                s.paths,
                 s.candidates,
                 s.vpls,
                 s.acceptance,

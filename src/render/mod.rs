@@ -40,6 +40,7 @@ pub mod plan;
 pub mod prepare;
 pub mod present;
 pub mod reuse;
+mod select;
 pub mod settings;
 pub mod shadow;
 pub mod stats;
@@ -52,7 +53,7 @@ use crate::gpu::timer::Timer;
 use crate::gpu::{Gpu, GpuError};
 use crate::scene::{Camera, Scene, World};
 use crate::trace::Bvh;
-use crate::vpl::stage::{self, Selection, VplStage};
+use crate::vpl::stage::{Selection, VplStage};
 pub use census::PairCensus;
 use chunks::VplChunks;
 use glam::Vec3;
@@ -364,6 +365,7 @@ impl Renderer {
                 cpu_ms: laps.laps,
                 gpu_ms,
                 total_ms: start.elapsed().as_secs_f64() * 1e3,
+                paths: sel.pool.paths,
                 candidates: sel.pool.candidates.len(),
                 vpls: sel.chosen.len(),
                 acceptance: sel.stats.acceptance,
@@ -372,73 +374,6 @@ impl Renderer {
                 shadows: self.visibility().name(),
             },
         })
-    }
-
-    /// CPU preparation: photons, importance and selection. Returns the
-    /// selection and each chosen VPL's importance to the view.
-    fn select(&mut self, world: &World, camera: &Camera, laps: &mut Laps) -> (Selection, Vec<f64>) {
-        let s = &self.settings;
-        let first_path = FramePlan::first_path(s, self.frames);
-        // The same light paths through the same scene: the same photons.
-        let key = reuse::ShotKey::of(world, first_path);
-        let shot = self.reuse.take_shot(&key);
-        let pool = match &shot {
-            Some(c) => c.pool.clone(),
-            None => {
-                let on_emitters = !s.emitter_rays();
-                stage::shoot(
-                    world,
-                    &self.bvh,
-                    (s.paths(), on_emitters),
-                    s.seed,
-                    first_path,
-                )
-            }
-        };
-        laps.lap("photons");
-        // With the clamp off, importance still clamps (at the default) so
-        // that selection never chases singular VPLs.
-        let clamp = if s.clamp > 0.0 {
-            s.clamp
-        } else {
-            settings::DEFAULT_CLAMP
-        };
-        let view = (
-            *camera,
-            (s.width, s.height),
-            s.view_points,
-            self.g_max(clamp),
-        );
-        // and seen from the same view, the same importance.
-        let (points, imp) = match shot.filter(|c| c.view == view) {
-            Some(c) => (c.points, c.importance),
-            None => stage::view_importance(world, &self.bvh, camera, view.1, view.2, &pool, view.3),
-        };
-        laps.lap("importance");
-        // Accumulating, every frame shoots new light paths: a kept shot
-        // could never match, so it is not copied.
-        if !s.accumulate {
-            self.reuse.keep_shot(reuse::Shot {
-                key,
-                pool: pool.clone(),
-                view,
-                points: points.clone(),
-                importance: imp.clone(),
-            });
-        }
-        let sel = self.vpl.select(
-            world,
-            &self.bvh,
-            pool,
-            &imp,
-            &points,
-            s.vpls,
-            self.frames,
-            s.accumulate,
-        );
-        laps.lap("selection");
-        let chosen = sel.chosen.iter().map(|c| imp[c.candidate]).collect();
-        (sel, chosen)
     }
 
     /// Upload: carries out `plan`, writing the VPLs, shadow views, lights

@@ -16,6 +16,7 @@ use super::kept::{MapKey, map_key};
 use crate::scene::texture::Texture;
 use crate::scene::{Camera, Material, Sky, World, WorldLight};
 use crate::vpl::importance::ViewPoint;
+use crate::vpl::photons::Focus;
 use crate::vpl::{Pool, VplFrame};
 use std::collections::HashSet;
 use std::sync::Arc;
@@ -25,22 +26,31 @@ pub struct ShotKey {
     lights: (Vec<WorldLight>, Option<Sky>),
     assets: (Arc<[Material]>, Arc<[Texture]>),
     first_path: u64,
+    /// Where the sky's and suns' beams were aimed.
+    focus: Option<Focus>,
 }
 
 impl ShotKey {
-    pub fn of(world: &World, first_path: u64) -> Self {
+    pub fn of(world: &World, first_path: u64, focus: Option<Focus>) -> Self {
         Self {
             lights: (world.lights.clone(), world.sky),
             assets: (world.materials.clone(), world.textures.clone()),
             first_path,
+            focus,
         }
     }
 
-    fn matches(&self, o: &Self) -> bool {
+    /// The same world, lights and paths, whatever the focus: what the view
+    /// points depend on besides the view and the geometry (the albedos).
+    fn same_world(&self, o: &Self) -> bool {
         self.first_path == o.first_path
             && self.lights == o.lights
             && Arc::ptr_eq(&self.assets.0, &o.assets.0)
             && Arc::ptr_eq(&self.assets.1, &o.assets.1)
+    }
+
+    fn matches(&self, o: &Self) -> bool {
+        self.same_world(o) && self.focus == o.focus
     }
 }
 
@@ -87,6 +97,16 @@ impl Reuse {
             self.gbuffer_of = Some(cam.to_vec());
         }
         draw
+    }
+
+    /// The last frame's view points, if it had this world (lights,
+    /// materials, first path) and `view`.
+    pub fn points(&self, world: &World, first_path: u64, view: &View) -> Option<Vec<ViewPoint>> {
+        let key = ShotKey::of(world, first_path, None);
+        self.shot
+            .as_ref()
+            .filter(|s| s.key.same_world(&key) && s.view == *view)
+            .map(|s| s.points.clone())
     }
 
     /// The last frame's photons and importance, if shot with `key`.

@@ -14,7 +14,8 @@ pub struct Settings {
     pub height: u32,
     /// N, the number of VPLs per frame.
     pub vpls: usize,
-    /// M, light paths shot per frame; `None`: 4 N.
+    /// M, light paths shot per frame; `None`: 4 N, or up to 16 × that where
+    /// the view needs it (`vpl::stage::VplStage::fit_paths`).
     pub paths: Option<usize>,
     /// Geometry-term clamp in units of 1/diagonal² of the scene bounds
     /// (100: G ≤ 1/(0.1·diagonal)²). 0 turns clamping off.

@@ -13,6 +13,9 @@ pub struct FrameStats {
     /// GPU passes from timestamp queries (empty without the feature).
     pub gpu_ms: Vec<(&'static str, f64)>,
     pub total_ms: f64,
+    /// Light paths shot (the estimator's M: `--paths`, or what the
+    /// automatic count chose).
+    pub paths: usize,
     pub candidates: usize,
     pub vpls: usize,
     pub acceptance: f64,

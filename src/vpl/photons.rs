@@ -29,7 +29,30 @@ pub struct LightTable {
     /// Radius and centre of the scene's bounding sphere (directional lights).
     radius: f32,
     centre: Vec3,
+    /// Where the sky's and the directional lights' photons are aimed.
+    focus: Option<Focus>,
 }
+
+/// A sphere that the sky's and the directional lights' photons are aimed
+/// at, besides the whole scene: around what the camera sees. Their
+/// beams enter the scene over its bounding sphere's cross-section; where
+/// the camera sees a room lit through a window, a beam lands on the
+/// window's part of that cross-section once in thousands of paths (the
+/// rest light the roof or the ground), so few distinct VPLs light the room
+/// and one frame is splotched. With a focus, a beam's origin is drawn from
+/// a mixture: with probability [`UNFOCUSED`] uniformly over the whole
+/// cross-section, and otherwise over the focus's; its flux is divided by
+/// the mixture's density where it lands, so the estimate stays unbiased
+/// whatever the focus (every point of the cross-section keeps a density).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Focus {
+    pub centre: Vec3,
+    pub radius: f32,
+}
+
+/// The share of the sky's and suns' beams drawn over the whole scene when
+/// a focus is set.
+pub const UNFOCUSED: f32 = 0.25;
 
 /// Power of each light group (W, channel mean): area emitters first, then
 /// each punctual light.
@@ -61,11 +84,18 @@ pub fn light_powers(world: &World, emitters: &Emitters) -> (Vec<f64>, f32, Vec3)
 
 impl LightTable {
     pub fn new(world: &World, emitters: &Emitters) -> Self {
+        Self::focused(world, emitters, None)
+    }
+
+    /// The lights, with the sky's and the directional lights' beams aimed
+    /// at `focus` too (see [`Focus`]).
+    pub fn focused(world: &World, emitters: &Emitters, focus: Option<Focus>) -> Self {
         let (powers, radius, centre) = light_powers(world, emitters);
         Self {
             dist: Distribution::new(powers),
             radius,
             centre,
+            focus,
         }
     }
 
@@ -84,7 +114,20 @@ pub fn shoot(
     seed: u64,
     first_path: u64,
 ) -> Pool {
-    let lights = LightTable::new(world, emitters);
+    shoot_focused(world, bvh, emitters, (paths, None), seed, first_path)
+}
+
+/// [`shoot`] with the sky's and the directional lights' beams aimed at
+/// `focus` too (see [`Focus`]).
+pub fn shoot_focused(
+    world: &World,
+    bvh: &Bvh,
+    emitters: &Emitters,
+    (paths, focus): (usize, Option<Focus>),
+    seed: u64,
+    first_path: u64,
+) -> Pool {
+    let lights = LightTable::focused(world, emitters, focus);
     if lights.is_empty() || paths == 0 {
         return Pool {
             candidates: Vec::new(),
@@ -151,9 +194,8 @@ fn trace_path(
             return out;
         };
         let (w, pdf) = sky.sample(u_dir);
-        let o = disk_beyond(lights, -w, u_b);
-        let area = PI * lights.radius * lights.radius;
-        (o, -w, sky.radiance(w) * area / (pdf * p_light))
+        let (o, per_area) = beam_origin(lights, -w, u_a, u_b);
+        (o, -w, sky.radiance(w) * per_area / (pdf * p_light))
     } else {
         let l = &world.lights[li - 1];
         match l.kind {
@@ -178,11 +220,8 @@ fn trace_path(
             }
             WorldLightKind::Directional => {
                 let d = l.direction;
-                (
-                    disk_beyond(lights, d, u_b),
-                    d,
-                    l.intensity * (PI * lights.radius * lights.radius) / p_light,
-                )
+                let (o, per_area) = beam_origin(lights, d, u_a, u_b);
+                (o, d, l.intensity * per_area / p_light)
             }
         }
     };
@@ -228,14 +267,38 @@ fn trace_path(
     out
 }
 
-/// A uniform point on the disk of the bounding sphere's radius across
-/// direction of travel `d`, two radii back from the centre: where a
-/// parallel beam enters the scene.
-fn disk_beyond(lights: &LightTable, d: Vec3, u: Vec2) -> Vec3 {
+/// Where a parallel beam travelling along `d` enters the scene, and the
+/// area it stands for (one over the density per unit area): uniformly on
+/// the disk of the bounding sphere's radius across `d`, two radii back from
+/// the centre; with a focus, from the mixture of that disk and the
+/// focus's disk on the same plane that [`Focus`] describes (`u_pick`
+/// chooses the part).
+fn beam_origin(lights: &LightTable, d: Vec3, u_pick: f32, u: Vec2) -> (Vec3, f32) {
     let (t, b) = sampling::basis(d);
-    let r = lights.radius * u.x.sqrt();
-    let phi = TAU * u.y;
-    lights.centre + (t * phi.cos() + b * phi.sin()) * r - d * (2.0 * lights.radius)
+    let back = lights.centre - d * (2.0 * lights.radius);
+    let on = |c: Vec3, r: f32| {
+        let phi = TAU * u.y;
+        c + (t * phi.cos() + b * phi.sin()) * (r * u.x.sqrt())
+    };
+    let area = |r: f32| PI * r * r;
+    let Some(f) = lights.focus else {
+        return (on(back, lights.radius), area(lights.radius));
+    };
+    let rel = f.centre - back;
+    let fc = back + t * rel.dot(t) + b * rel.dot(b);
+    let full = u_pick < UNFOCUSED;
+    let o = if full {
+        on(back, lights.radius)
+    } else {
+        on(fc, f.radius)
+    };
+    // The part drawn from holds its point by construction (no rounding at
+    // its rim); the other is asked.
+    let in_full = full || (o - back).length_squared() <= lights.radius * lights.radius;
+    let in_focus = !full || (o - fc).length_squared() <= f.radius * f.radius;
+    let density = UNFOCUSED * f32::from(u8::from(in_full)) / area(lights.radius)
+        + (1.0 - UNFOCUSED) * f32::from(u8::from(in_focus)) / area(f.radius);
+    (o, 1.0 / density)
 }
 
 fn uniform_sphere(u: Vec2) -> Vec3 {

@@ -9,7 +9,7 @@ mod rooms;
 
 pub use bias::{corridor, lamp_in_corner, tiny_lamp};
 pub use large::{hall, hall_coarse, louvres, louvres_with, terrain};
-pub use rooms::{two_rooms, two_rooms_door};
+pub use rooms::{sunlit_room, two_rooms, two_rooms_door};
 
 use base64::Engine;
 use glam::{Quat, Vec3};
@@ -28,9 +28,10 @@ pub const BUILTIN: &[&str] = &[
 
 /// Built-in scenes generated when loaded, not committed: `hall` (about 10⁵
 /// triangles) and `terrain` (about 10⁶), with `hall_coarse` (about 10³)
-/// beside them for the scaling measurements, and `louvres`, the
-/// thin-occluder case of the visibility tests.
-pub const GENERATED: &[&str] = &["hall_coarse", "hall", "terrain", "louvres"];
+/// beside them for the scaling measurements, `louvres`, the thin-occluder
+/// case of the visibility tests, and `sunlit_room`, a room lit by the
+/// default sky and sun through a window with blinds.
+pub const GENERATED: &[&str] = &["hall_coarse", "hall", "terrain", "louvres", "sunlit_room"];
 
 /// The glTF text of a built-in scene.
 pub fn builtin(name: &str) -> Option<String> {
@@ -46,6 +47,7 @@ pub fn builtin(name: &str) -> Option<String> {
         "hall_coarse" => Some(hall_coarse()),
         "terrain" => Some(terrain()),
         "louvres" => Some(louvres()),
+        "sunlit_room" => Some(sunlit_room()),
         _ => None,
     }
 }

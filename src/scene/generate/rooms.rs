@@ -182,3 +182,145 @@ fn rooms(wall: f32, window: bool, door: bool) -> String {
     ));
     b.finish(&roots)
 }
+
+/// Built-in `sunlit_room`: a closed room (4 × 2.8 × 5 m inside, walls 0.2 m
+/// thick) on a 60 m ground, with no light of its own, so that the default
+/// sky and sun light it through one window (1.3 × 2 m) behind
+/// blinds: 16 horizontal slats 2 mm thick and 5 cm deep, 8 cm apart; the
+/// window faces +z, towards the default sun. The camera stands at the
+/// back, facing the window. Most of the sky's and the
+/// sun's light paths land on the roof, the walls' outside and the ground,
+/// and light nothing the camera sees: the case that the automatic path
+/// count is for (`vpl::stage::VplStage::fit_paths`).
+pub fn sunlit_room() -> String {
+    let mut b = Builder::default();
+    let white = b.material("plaster", Vec3::splat(0.7), Vec3::ZERO);
+    let ground = b.material("ground", Vec3::new(0.3, 0.3, 0.25), Vec3::ZERO);
+    let slat = b.material("blinds", Vec3::splat(0.8), Vec3::ZERO);
+    let v = Vec3::new;
+    let (w, h, d, t) = (4.0f32, 2.8f32, 5.0f32, 0.2f32);
+    // The window in the x = w wall: y from WIN.0 to WIN.1, z from WIN.2 to WIN.3.
+    let win = (0.9f32, 2.2f32, 1.5f32, 3.5f32);
+    let inside = v(0.5 * w, 0.5 * h, 0.5 * d);
+    // The faces of x = const walls with the window cut out where `hole`.
+    let x_wall = |b: &mut Builder, x: f32, (lo, hi): (Vec3, Vec3), hole: bool, towards: Vec3| {
+        let rect = |y0: f32, y1: f32, z0: f32, z1: f32| {
+            [v(x, y0, z0), v(x, y1, z0), v(x, y1, z1), v(x, y0, z1)]
+        };
+        if hole {
+            for q in [
+                rect(lo.y, win.0, lo.z, hi.z),
+                rect(win.1, hi.y, lo.z, hi.z),
+                rect(win.0, win.1, lo.z, win.2),
+                rect(win.0, win.1, win.3, hi.z),
+            ] {
+                b.quad(q, towards);
+            }
+        } else {
+            b.quad(rect(lo.y, hi.y, lo.z, hi.z), towards);
+        }
+    };
+    // The inner faces, facing the room.
+    let (lo, hi) = (v(0.0, 0.0, 0.0), v(w, h, d));
+    x_wall(&mut b, 0.0, (lo, hi), false, inside);
+    x_wall(&mut b, w, (lo, hi), true, inside);
+    for y in [0.0, h] {
+        b.quad(
+            [v(0.0, y, 0.0), v(w, y, 0.0), v(w, y, d), v(0.0, y, d)],
+            inside,
+        );
+    }
+    for z in [0.0, d] {
+        b.quad(
+            [v(0.0, 0.0, z), v(w, 0.0, z), v(w, h, z), v(0.0, h, z)],
+            inside,
+        );
+    }
+    // The outer faces, facing out (the shell's underside lies on the ground).
+    let (olo, ohi) = (v(-t, -t, -t), v(w + t, h + t, d + t));
+    let far = |p: Vec3| 2.0 * p - inside;
+    x_wall(&mut b, -t, (olo, ohi), false, v(-10.0, 0.5 * h, 0.5 * d));
+    x_wall(
+        &mut b,
+        w + t,
+        (olo, ohi),
+        true,
+        v(w + 10.0, 0.5 * h, 0.5 * d),
+    );
+    b.quad(
+        [
+            v(-t, h + t, -t),
+            v(w + t, h + t, -t),
+            v(w + t, h + t, d + t),
+            v(-t, h + t, d + t),
+        ],
+        far(v(0.5 * w, h + t, 0.5 * d)),
+    );
+    for z in [-t, d + t] {
+        b.quad(
+            [
+                v(-t, -t, z),
+                v(w + t, -t, z),
+                v(w + t, h + t, z),
+                v(-t, h + t, z),
+            ],
+            far(v(0.5 * w, 0.5 * h, z)),
+        );
+    }
+    // The window's reveal, through the wall, facing the opening's axis.
+    let axis = v(w + 0.5 * t, 0.5 * (win.0 + win.1), 0.5 * (win.2 + win.3));
+    for y in [win.0, win.1] {
+        b.quad(
+            [
+                v(w, y, win.2),
+                v(w + t, y, win.2),
+                v(w + t, y, win.3),
+                v(w, y, win.3),
+            ],
+            axis,
+        );
+    }
+    for z in [win.2, win.3] {
+        b.quad(
+            [
+                v(w, win.0, z),
+                v(w + t, win.0, z),
+                v(w + t, win.1, z),
+                v(w, win.1, z),
+            ],
+            axis,
+        );
+    }
+    let shell = b.finish_mesh(white);
+    let g = 30.0;
+    b.quad(
+        [v(-g, -t, -g), v(g, -t, -g), v(g, -t, g), v(-g, -t, g)],
+        v(0.0, 1.0, 0.0),
+    );
+    let ground_mesh = b.finish_mesh(ground);
+    // The blinds, inside the window's reveal.
+    for i in 0..16 {
+        let y = win.0 + 0.04 + 0.08 * i as f32;
+        let (x0, x1, y0, y1) = (w + 0.05, w + 0.1, y - 0.001, y + 0.001);
+        let (z0, z1) = (win.2 + 0.01, win.3 - 0.01);
+        b.block(
+            [v(x0, y0, z0), v(x1, y0, z0), v(x1, y0, z1), v(x0, y0, z1)],
+            [v(x0, y1, z0), v(x1, y1, z0), v(x1, y1, z1), v(x0, y1, z1)],
+        );
+    }
+    let blinds = b.finish_mesh(slat);
+    // Built along +x, turned so that the window faces +z, towards the
+    // default sun (azimuth 30° from +z).
+    let turn = Quat::from_rotation_y(-std::f32::consts::FRAC_PI_2);
+    let q = turn.to_array();
+    let mut roots = vec![];
+    for (name, mesh) in [("room", shell), ("ground", ground_mesh), ("blinds", blinds)] {
+        roots.push(b.node(json!({ "name": name, "mesh": mesh, "rotation": q })));
+    }
+    // From the back wall, facing the window (the camera looks down −z:
+    // turned −90° about y in the room's frame) and a little down.
+    let look =
+        turn * Quat::from_rotation_y(-std::f32::consts::FRAC_PI_2) * Quat::from_rotation_x(-0.2);
+    roots.push(b.camera(65f32.to_radians(), turn * v(0.4, 1.6, 2.5), look));
+    b.finish(&roots)
+}
