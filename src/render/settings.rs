@@ -83,8 +83,8 @@ pub enum EmitterLight {
     /// sequence (docs/renderer.md, Rays to the emitters).
     #[default]
     Auto,
-    /// Next-event estimation: each pixel traces [`EMITTER_SAMPLES`] shadow
-    /// rays a frame ([`EMITTER_SAMPLES_ACCUMULATING`] while accumulating)
+    /// Next-event estimation: each pixel traces 4 shadow rays a frame (1
+    /// while accumulating; `EMITTER_SAMPLES`, `EMITTER_SAMPLES_ACCUMULATING`)
     /// to points on the emitters (chosen by power and by their unoccluded
     /// light at the pixel; fixed per pixel in a coherent
     /// sequence, new every accumulated frame), added to the VPL sum with
@@ -473,6 +473,13 @@ fn within<T: PartialOrd + std::fmt::Display>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `--emitters rays`' help gives the counts in words (clap prints doc
+    /// comments as they are): it must say what the constants are.
+    #[test]
+    fn the_emitters_help_gives_the_ray_counts() {
+        assert_eq!((EMITTER_SAMPLES, EMITTER_SAMPLES_ACCUMULATING), (4, 1));
+    }
 
     #[test]
     fn interleaving_never_leaves_a_subset_empty() {
