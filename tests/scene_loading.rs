@@ -533,3 +533,22 @@ fn punctual_lights_and_units() {
     let (_, _, e) = light.incident(Vec3::new(1.9, 0.0, 0.0));
     assert_eq!(e, Vec3::ZERO);
 }
+
+/// glTF draws a double-sided material's back faces, emission and all;
+/// bounce's emitters light from their front faces only, and the loader's
+/// note says so for a double-sided emissive material (a lamp modelled
+/// facing the ceiling would otherwise leave its room dark without a
+/// word), and only for one. Mutation: the note removed fails it.
+#[test]
+fn back_face_emission_of_double_sided_materials_is_noted() {
+    let text = generate::furnace(0.5, 1.0);
+    let noted =
+        |s: &bounce::scene::Scene| s.report.ignored.keys().any(|k| k.contains("double-sided"));
+    assert!(!noted(&load_text(&text, Path::new(".")).unwrap()));
+    let two = with_json(&text, |v| v["materials"][0]["doubleSided"] = json!(true));
+    assert!(noted(&load_text(&two, Path::new(".")).unwrap()));
+    let dark = with_json(&two, |v| {
+        v["materials"][0]["emissiveFactor"] = json!([0.0, 0.0, 0.0])
+    });
+    assert!(!noted(&load_text(&dark, Path::new(".")).unwrap()));
+}

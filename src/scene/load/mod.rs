@@ -456,6 +456,12 @@ impl Loader<'_> {
         let albedo = bc.truncate();
         let strength = m.emissive_strength().unwrap_or(1.0);
         let emission = Vec3::from_array(m.emissive_factor()) * strength;
+        // glTF draws a double-sided material's back faces too, and its
+        // emission with them; bounce's emitters light from the front only.
+        if m.double_sided() && (emission.max_element() > 0.0 || m.emissive_texture().is_some()) {
+            self.report
+                .ignore("back-face emission of double-sided materials (emitters light from their front faces only)");
+        }
         let label = m.index().map_or("default".to_string(), |i| i.to_string());
         if !albedo.is_finite()
             || albedo.min_element() < 0.0
