@@ -6,7 +6,7 @@
 use super::photons::{self, Focus};
 use super::{Chosen, Pool, SamplerKind, VplSampler, importance, make_sampler};
 use crate::scene::emitters::Emitters;
-use crate::scene::{Camera, World, WorldLightKind};
+use crate::scene::{World, WorldLightKind};
 use crate::trace::Bvh;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -154,21 +154,6 @@ pub fn shoot(
         pool.candidates.retain(|c| c.bounce > 0);
     }
     pool
-}
-
-/// View points and each candidate's importance for `camera`.
-pub fn view_importance(
-    world: &World,
-    bvh: &Bvh,
-    camera: &Camera,
-    (width, height): (u32, u32),
-    view_points: usize,
-    pool: &Pool,
-    g_max: f32,
-) -> (Vec<importance::ViewPoint>, Vec<f64>) {
-    let points = importance::view_points(world, bvh, camera, width, height, view_points);
-    let imp = importance::importance(&pool.candidates, &points, g_max);
-    (points, imp)
 }
 
 /// A focus is set only where it is at most this share of the scene's
@@ -365,5 +350,50 @@ impl VplStage {
             _ => new,
         };
         self.focus
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::vpl::Candidate;
+
+    /// A pilot of `paths` paths, one candidate each, the first `lit` of
+    /// them lighting the view.
+    fn pilot(paths: u32, lit: u32) -> (Pool, Vec<bool>) {
+        let c = |path| Candidate {
+            pos: Vec3::ZERO,
+            normal: Vec3::Y,
+            power: Vec3::ONE,
+            path,
+            bounce: 1,
+        };
+        let pool = Pool {
+            candidates: (0..paths).map(c).collect(),
+            paths: paths as usize,
+        };
+        (pool, (0..paths).map(|k| k < lit).collect())
+    }
+
+    /// The factor makes half a base light the view, up to 16; it grows at
+    /// once and shrinks only when a quarter of it would do. Mutations: no
+    /// hysteresis (`f(40, 8)`) or no cap (`f(0, 1)`) fail.
+    #[test]
+    fn the_path_factor_asks_for_half_a_base_and_holds_it() {
+        let f = |lit, previous| {
+            let (p, l) = pilot(256, lit);
+            path_factor(&p, &l, previous)
+        };
+        assert_eq!(f(256, 1), 1);
+        assert_eq!(f(128, 1), 1);
+        assert_eq!(f(0, 1), MAX_PATH_FACTOR);
+        assert_eq!(f(127, 1), 2);
+        assert_eq!(f(20, 1), 8);
+        // Last frame took 8: a pilot that asks for 4 keeps it; one that
+        // asks for a quarter of it (2) or less, or for more (16), moves.
+        assert_eq!(f(40, 8), 8);
+        assert_eq!(f(127, 8), 2);
+        assert_eq!(f(200, 8), 1);
+        assert_eq!(f(5, 8), 16);
     }
 }

@@ -10,7 +10,7 @@ pub mod limits;
 mod read;
 
 use super::animation::Trs;
-use super::texture::{Texture, Wrap};
+use super::texture::Texture;
 use super::{LightKind, LoadReport, Local, Material, Node, Perspective, PunctualLight, Scene};
 use base64::Engine;
 use glam::{Mat4, Quat, Vec3, Vec4};
@@ -499,42 +499,6 @@ impl Loader<'_> {
             alpha: bc.w.clamp(0.0, 1.0),
             alpha_cutoff,
         })
-    }
-
-    fn texture(&mut self, info: &gltf::texture::Info) -> Result<Option<usize>, LoadError> {
-        if info.tex_coord() != 0 {
-            self.report.ignore("texture coordinate sets other than 0");
-            return Ok(None);
-        }
-        let tex = info.texture();
-        if let Some(&i) = self.texture_map.get(&tex.index()) {
-            return Ok(Some(i));
-        }
-        let image = tex.source();
-        let (bytes, uri) = match image.source() {
-            gltf::image::Source::Uri { uri, .. } => (self.read_uri("image", uri)?, uri.to_string()),
-            gltf::image::Source::View { view, .. } => {
-                let uri = format!("bufferView {}", view.index());
-                let buf = &self.buffers[view.buffer().index()];
-                let bytes = buf
-                    .get(view.offset()..view.offset().saturating_add(view.length()))
-                    .ok_or_else(|| {
-                        self.reference("image", &uri, "the bufferView lies outside its buffer")
-                    })?;
-                (bytes.to_vec(), uri)
-            }
-        };
-        let img = super::texture::decode(&bytes).map_err(|e| self.reference("image", &uri, e))?;
-        let sampler = tex.sampler();
-        let t = Texture::from_srgb_image(
-            &img,
-            Wrap::from(sampler.wrap_s()),
-            Wrap::from(sampler.wrap_t()),
-        );
-        self.textures.push(t);
-        let idx = self.textures.len() - 1;
-        self.texture_map.insert(tex.index(), idx);
-        Ok(Some(idx))
     }
 }
 

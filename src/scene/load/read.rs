@@ -4,10 +4,53 @@
 use super::{LoadError, Loader};
 use crate::scene::Primitive;
 use crate::scene::animation::{Animation, Channel, Interpolation, Property};
+use crate::scene::texture::{Texture, Wrap};
 use glam::{Vec2, Vec3, Vec4};
 use gltf::accessor::{DataType, Dimensions};
 
 impl Loader<'_> {
+    /// The scene texture for `info`, decoded once per glTF texture; none
+    /// for a texture coordinate set other than 0 (noted).
+    pub(super) fn texture(
+        &mut self,
+        info: &gltf::texture::Info,
+    ) -> Result<Option<usize>, LoadError> {
+        if info.tex_coord() != 0 {
+            self.report.ignore("texture coordinate sets other than 0");
+            return Ok(None);
+        }
+        let tex = info.texture();
+        if let Some(&i) = self.texture_map.get(&tex.index()) {
+            return Ok(Some(i));
+        }
+        let image = tex.source();
+        let (bytes, uri) = match image.source() {
+            gltf::image::Source::Uri { uri, .. } => (self.read_uri("image", uri)?, uri.to_string()),
+            gltf::image::Source::View { view, .. } => {
+                let uri = format!("bufferView {}", view.index());
+                let buf = &self.buffers[view.buffer().index()];
+                let bytes = buf
+                    .get(view.offset()..view.offset().saturating_add(view.length()))
+                    .ok_or_else(|| {
+                        self.reference("image", &uri, "the bufferView lies outside its buffer")
+                    })?;
+                (bytes.to_vec(), uri)
+            }
+        };
+        let img =
+            crate::scene::texture::decode(&bytes).map_err(|e| self.reference("image", &uri, e))?;
+        let sampler = tex.sampler();
+        let t = Texture::from_srgb_image(
+            &img,
+            Wrap::from(sampler.wrap_s()),
+            Wrap::from(sampler.wrap_t()),
+        );
+        self.textures.push(t);
+        let idx = self.textures.len() - 1;
+        self.texture_map.insert(tex.index(), idx);
+        Ok(Some(idx))
+    }
+
     fn check_accessor(
         &self,
         what: &str,
