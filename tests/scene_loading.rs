@@ -125,6 +125,20 @@ fn node_animation_is_sampled_on_one_clock() {
     assert_eq!(tri.world(0.0).material(0).albedo, Vec3::ONE);
 }
 
+/// The small generated scenes (the two large ones have their own tests in
+/// tests/visibility.rs and benches) load with nothing ignored.
+#[test]
+fn small_generated_scenes_load_cleanly() {
+    for name in generate::GENERATED {
+        if matches!(*name, "hall" | "terrain") {
+            continue;
+        }
+        let s = open(name).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(s.report.ignored.is_empty(), "{name}: {:?}", s.report.ignored);
+        assert!(!s.world(0.0).triangles.is_empty(), "{name}");
+    }
+}
+
 #[test]
 fn built_in_scenes_match_the_committed_files() {
     for name in generate::BUILTIN {

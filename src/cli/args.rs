@@ -19,7 +19,7 @@ use std::path::PathBuf;
         SCENE is a .gltf/.glb file or the name of a built-in scene: cornell_box, \
         cornell_box_animated, cornell_room, furnace, two_rooms, corridor, tiny_lamp, louvres (a room lit \
         through 2 mm louvre slats), sunlit_room (the default sky and sun through a window with \
-        blinds), and the large hall_coarse (832 triangles), hall (100 380) and \
+        blinds), cove_room (lit only by an LED strip hidden in a cove, facing the wall), and the large hall_coarse (832 triangles), hall (100 380) and \
         terrain (999 700), generated when loaded.\n\n\
         With no command, bounce opens the window on the built-in Cornell box when a display \
         is present (DISPLAY or WAYLAND_DISPLAY set; the same as `bounce view`), and otherwise \

@@ -9,12 +9,15 @@ use super::settings::{
 use crate::sampling::{self, uniform2};
 use glam::Vec2;
 
-/// Reflected bounces the compensation traces in a real-time frame: what
-/// the recursion leaves out past them measured −0.6 % of the image on
-/// `tiny_lamp` (a 2 cm lamp 30 cm off the floor by a block, the hardest
-/// case), −0.07 % on `corridor` and −0.02 % on `cornell_box`
-/// (docs/renderer.md, Bias compensation).
-pub const COMPENSATION_STEPS: u32 = 2;
+/// Reflected bounces the compensation traces in a real-time frame. Two
+/// left out −0.6 % of the image on `tiny_lamp`, −0.07 % on `corridor` and
+/// −0.02 % on `cornell_box`, but 4.4 % on `cove_room`, where the light
+/// reaches the view through a cavity whose every wall lies in the clamp's
+/// reach of the others (one frame, mean of 12 seeds: 0.878 → 0.922 of the
+/// accumulated truth with four; eight: 0.927). Four cost about a quarter
+/// more compensation, a few per cent of a frame (docs/renderer.md, Bias
+/// compensation).
+pub const COMPENSATION_STEPS: u32 = 4;
 /// When accumulating: each step added a quarter to a third of the one
 /// before on `tiny_lamp` (+8.4, +1.9, +0.45 %), so about 0.1 % is left.
 pub const COMPENSATION_STEPS_ACCUMULATING: u32 = 4;

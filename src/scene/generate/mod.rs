@@ -9,7 +9,7 @@ mod rooms;
 
 pub use bias::{corridor, lamp_in_corner, tiny_lamp};
 pub use large::{hall, hall_coarse, louvres, louvres_with, terrain};
-pub use rooms::{sunlit_room, two_rooms, two_rooms_door};
+pub use rooms::{cove_room, sunlit_room, two_rooms, two_rooms_door};
 
 use base64::Engine;
 use glam::{Quat, Vec3};
@@ -30,8 +30,16 @@ pub const BUILTIN: &[&str] = &[
 /// triangles) and `terrain` (about 10⁶), with `hall_coarse` (about 10³)
 /// beside them for the scaling measurements, `louvres`, the thin-occluder
 /// case of the visibility tests, and `sunlit_room`, a room lit by the
-/// default sky and sun through a window with blinds.
-pub const GENERATED: &[&str] = &["hall_coarse", "hall", "terrain", "louvres", "sunlit_room"];
+/// default sky and sun through a window with blinds, and `cove_room`, a
+/// room lit only by an LED strip hidden in a cove.
+pub const GENERATED: &[&str] = &[
+    "hall_coarse",
+    "hall",
+    "terrain",
+    "louvres",
+    "sunlit_room",
+    "cove_room",
+];
 
 /// The glTF text of a built-in scene.
 pub fn builtin(name: &str) -> Option<String> {
@@ -48,6 +56,7 @@ pub fn builtin(name: &str) -> Option<String> {
         "terrain" => Some(terrain()),
         "louvres" => Some(louvres()),
         "sunlit_room" => Some(sunlit_room()),
+        "cove_room" => Some(cove_room()),
         _ => None,
     }
 }

@@ -324,3 +324,94 @@ pub fn sunlit_room() -> String {
     roots.push(b.camera(65f32.to_radians(), turn * v(0.4, 1.6, 2.5), look));
     b.finish(&roots)
 }
+
+/// A room lit only by a cove: an LED strip on a ledge along one wall, 2 cm
+/// from the wall and facing it, hidden from the room by the ledge's lip.
+/// The strip lights a band of wall a few centimetres high, and that band
+/// lights the ceiling and the room: every visible path has a bounce in it,
+/// and the light that the view sees comes from VPLs packed into a thin,
+/// very bright band beside the receivers around it (the wall above and
+/// below the strip, the ledge, the ceiling over it). The common interior
+/// lighting that the clamp and its compensation find hardest.
+pub fn cove_room() -> String {
+    let mut b = Builder::default();
+    let white = b.material("plaster", Vec3::splat(0.75), Vec3::ZERO);
+    let floor = b.material("floor", Vec3::new(0.45, 0.35, 0.25), Vec3::ZERO);
+    let led = b.material(
+        "led strip",
+        Vec3::splat(0.2),
+        Vec3::new(400.0, 380.0, 330.0),
+    );
+    let v = Vec3::new;
+    let (w, h, d) = (5.0f32, 2.8f32, 4.0f32);
+    let inside = v(0.5 * w, 0.5 * h, 0.5 * d);
+    // The walls and the ceiling, facing the room.
+    b.quad(
+        [v(0.0, h, 0.0), v(w, h, 0.0), v(w, h, d), v(0.0, h, d)],
+        inside,
+    );
+    for x in [0.0, w] {
+        b.quad(
+            [v(x, 0.0, 0.0), v(x, h, 0.0), v(x, h, d), v(x, 0.0, d)],
+            inside,
+        );
+    }
+    for z in [0.0, d] {
+        b.quad(
+            [v(0.0, 0.0, z), v(w, 0.0, z), v(w, h, z), v(0.0, h, z)],
+            inside,
+        );
+    }
+    // The ledge along x = 0, 30 cm under the ceiling: a 2 cm board 25 cm
+    // deep and a lip 15 cm high at its front.
+    let (y0, z0, z1) = (h - 0.3, 0.05f32, d - 0.05);
+    let slab = |b: &mut Builder, lo: Vec3, hi: Vec3| {
+        b.block(
+            [
+                v(lo.x, lo.y, lo.z),
+                v(hi.x, lo.y, lo.z),
+                v(hi.x, lo.y, hi.z),
+                v(lo.x, lo.y, hi.z),
+            ],
+            [
+                v(lo.x, hi.y, lo.z),
+                v(hi.x, hi.y, lo.z),
+                v(hi.x, hi.y, hi.z),
+                v(lo.x, hi.y, hi.z),
+            ],
+        );
+    };
+    slab(&mut b, v(0.0, y0, z0), v(0.25, y0 + 0.02, z1));
+    slab(&mut b, v(0.23, y0 + 0.02, z0), v(0.25, y0 + 0.17, z1));
+    let shell = b.finish_mesh(white);
+    b.quad(
+        [
+            v(0.0, 0.0, 0.0),
+            v(w, 0.0, 0.0),
+            v(w, 0.0, d),
+            v(0.0, 0.0, d),
+        ],
+        inside,
+    );
+    let floor_mesh = b.finish_mesh(floor);
+    // The strip: 2 cm high, on the ledge, 2 cm from the wall, facing it.
+    let (ly0, ly1) = (y0 + 0.03, y0 + 0.05);
+    b.quad(
+        [
+            v(0.02, ly0, z0 + 0.1),
+            v(0.02, ly1, z0 + 0.1),
+            v(0.02, ly1, z1 - 0.1),
+            v(0.02, ly0, z1 - 0.1),
+        ],
+        v(-1.0, ly0, 0.5 * d),
+    );
+    let strip = b.finish_mesh(led);
+    let mut roots = vec![];
+    for (name, mesh) in [("room", shell), ("floor", floor_mesh), ("strip", strip)] {
+        roots.push(b.node(json!({ "name": name, "mesh": mesh })));
+    }
+    // From the far wall, facing the cove (−x) and looking up a little.
+    let look = Quat::from_rotation_y(std::f32::consts::FRAC_PI_2) * Quat::from_rotation_x(0.2);
+    roots.push(b.camera(65f32.to_radians(), v(4.7, 1.4, 2.0), look));
+    b.finish(&roots)
+}
