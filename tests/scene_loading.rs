@@ -134,7 +134,11 @@ fn small_generated_scenes_load_cleanly() {
             continue;
         }
         let s = open(name).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert!(s.report.ignored.is_empty(), "{name}: {:?}", s.report.ignored);
+        assert!(
+            s.report.ignored.is_empty(),
+            "{name}: {:?}",
+            s.report.ignored
+        );
         assert!(!s.world(0.0).triangles.is_empty(), "{name}");
     }
 }
@@ -565,4 +569,77 @@ fn back_face_emission_of_double_sided_materials_is_noted() {
         v["materials"][0]["emissiveFactor"] = json!([0.0, 0.0, 0.0])
     });
     assert!(!noted(&load_text(&dark, Path::new(".")).unwrap()));
+}
+
+/// A lamp modelled flush with its ceiling (emissive triangles in another
+/// surface's plane, overlapping it) is noted: the rasterized view and the
+/// path-traced reference then disagree on which of the two is seen (the
+/// Cornell box with its light on the ceiling: 0.78 of the reference in one
+/// frame, all in the lamp's pixels). The same lamp a millimetre below, the
+/// Cornell box's 0.1 mm, or a lamp filling a hole in the ceiling, flush
+/// with it, is not. Mutations: the plane tolerance 100× larger notes the
+/// millimetre and fails; the overlap test dropped notes the lamp in the
+/// hole and fails; the note removed fails.
+#[test]
+fn a_lamp_flush_with_its_ceiling_is_noted() {
+    // A 2 m ceiling at y = 2 (with a hole for the lamp if `hole`), a floor,
+    // and a 0.4 m lamp at `lamp_y`, both facing down.
+    let scene = |lamp_y: f32, hole: bool| {
+        let mut b = Builder::default();
+        let white = b.material("white", Vec3::splat(0.7), Vec3::ZERO);
+        let lamp = b.material("lamp", Vec3::splat(0.7), Vec3::splat(10.0));
+        let v = Vec3::new;
+        let down = v(0.0, 0.0, 0.0);
+        let rect = |b: &mut Builder, (x0, x1): (f32, f32), (z0, z1): (f32, f32), y: f32| {
+            b.quad(
+                [v(x0, y, z0), v(x1, y, z0), v(x1, y, z1), v(x0, y, z1)],
+                down,
+            )
+        };
+        if hole {
+            rect(&mut b, (-1.0, -0.2), (-1.0, 1.0), 2.0);
+            rect(&mut b, (0.2, 1.0), (-1.0, 1.0), 2.0);
+            rect(&mut b, (-0.2, 0.2), (-1.0, -0.2), 2.0);
+            rect(&mut b, (-0.2, 0.2), (0.2, 1.0), 2.0);
+        } else {
+            rect(&mut b, (-1.0, 1.0), (-1.0, 1.0), 2.0);
+        }
+        b.quad(
+            [
+                v(-1.0, 0.0, -1.0),
+                v(1.0, 0.0, -1.0),
+                v(1.0, 0.0, 1.0),
+                v(-1.0, 0.0, 1.0),
+            ],
+            v(0.0, 1.0, 0.0),
+        );
+        let room = b.finish_mesh(white);
+        rect(&mut b, (-0.2, 0.2), (-0.2, 0.2), lamp_y);
+        let light = b.finish_mesh(lamp);
+        let roots = [
+            b.node(json!({ "mesh": room })),
+            b.node(json!({ "mesh": light })),
+        ];
+        load_text(&b.finish(&roots), Path::new(".")).unwrap()
+    };
+    let noted = |s: &bounce::scene::Scene| {
+        s.report
+            .notes
+            .iter()
+            .any(|n| n.contains("plane of another surface"))
+    };
+    let flush = scene(2.0, false);
+    assert!(
+        flush
+            .report
+            .notes
+            .iter()
+            .any(|n| n.starts_with("2 of 2 emissive triangles (100 %")),
+        "{:?}",
+        flush.report.notes
+    );
+    assert!(!noted(&scene(1.999, false)), "a millimetre below");
+    assert!(!noted(&scene(2.0, true)), "flush in a hole of the ceiling");
+    let cornell = open("cornell_box").unwrap();
+    assert!(!noted(&cornell), "{:?}", cornell.report.notes);
 }

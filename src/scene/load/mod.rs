@@ -5,6 +5,7 @@
 //! (and so that a malformed URI is an error, not a panic).
 
 pub mod check;
+mod coincident;
 mod contain;
 pub mod limits;
 mod read;
@@ -143,8 +144,18 @@ fn load_checked(bytes: &[u8], path: &Path, base: &Path, name: String) -> Result<
         texture_map: HashMap::new(),
     };
     loader.load_buffers(gltf.blob.clone())?;
-    let scene = loader.build(name)?;
+    let mut scene = loader.build(name)?;
     limits::scene(&scene).map_err(invalid)?;
+    let emissive = scene
+        .materials
+        .iter()
+        .any(|m| m.emission.max_element() > 0.0);
+    if let Some(note) = emissive
+        .then(|| coincident::note(&scene.world(0.0)))
+        .flatten()
+    {
+        scene.report.notes.push(note);
+    }
     Ok(scene)
 }
 
