@@ -14,7 +14,8 @@ use glam::Vec2;
 /// −0.02 % on `cornell_box`, but 4.4 % on `cove_room`, where the light
 /// reaches the view through a cavity whose every wall lies in the clamp's
 /// reach of the others (one frame, mean of 12 seeds: 0.878 → 0.922 of the
-/// accumulated truth with four; eight: 0.927). Four cost about a quarter
+/// accumulated truth with four; eight: 0.927), and 5 % on `sunlit_room`,
+/// whose clamp reaches across the room (0.955 → 1.009). Four cost about a quarter
 /// more compensation, a few per cent of a frame (docs/renderer.md, Bias
 /// compensation).
 pub const COMPENSATION_STEPS: u32 = 4;
