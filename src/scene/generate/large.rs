@@ -40,7 +40,7 @@ fn column(b: &mut Builder, base: Vec3, radius: f32, height: f32, segments: u32, 
 }
 
 /// An axis-aligned block from `lo` to `hi` (top and four sides).
-fn cuboid(b: &mut Builder, lo: Vec3, hi: Vec3) {
+pub(super) fn cuboid(b: &mut Builder, lo: Vec3, hi: Vec3) {
     let v = Vec3::new;
     b.block(
         [

@@ -2,6 +2,7 @@
 //! doorway scene of the benchmarks.
 
 use super::Builder;
+use super::large::cuboid;
 use glam::{Quat, Vec3};
 use serde_json::json;
 
@@ -365,24 +366,8 @@ pub fn cove_room() -> String {
     // The ledge along x = 0, 30 cm under the ceiling: a 2 cm board 25 cm
     // deep and a lip 15 cm high at its front.
     let (y0, z0, z1) = (h - 0.3, 0.05f32, d - 0.05);
-    let slab = |b: &mut Builder, lo: Vec3, hi: Vec3| {
-        b.block(
-            [
-                v(lo.x, lo.y, lo.z),
-                v(hi.x, lo.y, lo.z),
-                v(hi.x, lo.y, hi.z),
-                v(lo.x, lo.y, hi.z),
-            ],
-            [
-                v(lo.x, hi.y, lo.z),
-                v(hi.x, hi.y, lo.z),
-                v(hi.x, hi.y, hi.z),
-                v(lo.x, hi.y, hi.z),
-            ],
-        );
-    };
-    slab(&mut b, v(0.0, y0, z0), v(0.25, y0 + 0.02, z1));
-    slab(&mut b, v(0.23, y0 + 0.02, z0), v(0.25, y0 + 0.17, z1));
+    cuboid(&mut b, v(0.0, y0, z0), v(0.25, y0 + 0.02, z1));
+    cuboid(&mut b, v(0.23, y0 + 0.02, z0), v(0.25, y0 + 0.17, z1));
     let shell = b.finish_mesh(white);
     b.quad(
         [
