@@ -56,7 +56,8 @@ pub(super) fn note(world: &World) -> Option<String> {
     let mut covered = vec![false; emitters.len()];
     let mut pairs = 0usize;
     'triangles: for (i, t) in tris.iter().enumerate() {
-        if is_emitter[i] || !overlap(bbox(t), union) {
+        let tb = bbox(t);
+        if is_emitter[i] || !overlap(tb, union) {
             continue;
         }
         for (k, &e) in emitters.iter().enumerate() {
@@ -64,7 +65,7 @@ pub(super) fn note(world: &World) -> Option<String> {
             if pairs > MAX_PAIRS {
                 break 'triangles;
             }
-            if !covered[k] && overlap(bbox(t), boxes[k]) && coincident(&tris[e], t, tol) {
+            if !covered[k] && overlap(tb, boxes[k]) && coincident(&tris[e], t, tol) {
                 covered[k] = true;
             }
         }
